@@ -1,0 +1,16 @@
+"""Declaring and executing activity hierarchies."""
+
+from hierarl.activities.activity import (Activity, Binding, Delta, Maximize, Minimize, Operator,
+                                         Param, Target)
+from hierarl.activities.control import (Executor, PersistentExecutor, StepwiseExecutor,
+                                        TrialOutcome)
+from hierarl.activities.exploration import EpsilonGreedy, Exploration, Softmax
+from hierarl.activities.hierarchy import Hierarchy
+from hierarl.activities.learner import REWARDS, ActivityLearner, QSpec, RewardFn
+
+__all__ = [
+    "Activity", "Binding", "Delta", "Maximize", "Minimize", "Operator", "Param", "Target",
+    "Executor", "PersistentExecutor", "StepwiseExecutor", "TrialOutcome",
+    "EpsilonGreedy", "Exploration", "Softmax", "Hierarchy",
+    "REWARDS", "ActivityLearner", "QSpec", "RewardFn",
+]

@@ -1,0 +1,261 @@
+"""Running a hierarchy: the paper's two control designs.
+
+`PersistentExecutor` is the design Utgoff & Cohen settled on: a selected sub-activity keeps
+control until its goal holds or `patience` consecutive applications of its own operators fail to
+reach a new minimum distance to its goal; then the parent backs up Q for that operator with the
+reward accumulated over the child's whole execution. `StepwiseExecutor` is their first design,
+kept to reproduce why it failed: the whole path of activities is re-selected from the root at
+every primitive step, so an activity's experience is a string of one-step fragments with
+"unexplained jumps" between them.
+
+Both bound a trial in primitive steps and in decisions (an application that takes no step still
+costs a decision), so no policy can loop forever. Reaching the root goal ends the trial at once;
+every active activity then backs up what it has seen so far.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hierarl.activities.activity import Activity, Delta, Param, _Bound
+from hierarl.activities.hierarchy import Hierarchy, _as_binding
+from hierarl.activities.learner import ActivityLearner, QSpec
+from hierarl.errors import HierarchyError
+from hierarl.state import MappedState
+from hierarl.worlds.base import Effector, State
+
+__all__ = ["PersistentExecutor", "StepwiseExecutor", "TrialOutcome", "Executor"]
+
+
+@dataclass
+class TrialOutcome:
+    """What one trial did: primitive steps, decisions, whether the root goal was reached."""
+
+    steps: int
+    decisions: int
+    success: bool
+    invocations: dict[str, int] = field(default_factory=dict)
+
+
+class _Op:
+    """A compiled operator: an effector number, or a child node and the bindings to pass it."""
+
+    __slots__ = ("name", "effector", "child", "bindings")
+
+    def __init__(self, name: str, effector: int | None = None, child: "_Node | None" = None,
+                 bindings: tuple = ()):
+        self.name, self.effector, self.child, self.bindings = name, effector, child, bindings
+
+    def child_params(self, params: dict) -> dict:
+        """The child's parameters: bound values, with the parent's `Param`s looked up."""
+        if not self.bindings:
+            return _NO_PARAMS
+        return {k: params[v.name] if isinstance(v, Param) else v for k, v in self.bindings}
+
+
+_NO_PARAMS: dict = {}
+
+
+class _Node:
+    """A compiled activity: its mapped state, goal rules, learner, operators and patience."""
+
+    def __init__(self, activity: Activity, world_space, spec: QSpec):
+        self.activity, self.name, self.spec = activity, activity.name, spec
+        self.mapped = MappedState(world_space, list(activity.goal), scaled=spec.state == "mapped-scaled")
+        self.rules = _goal_rules(activity, world_space)
+        self.ops: list[_Op] = []
+        self.learner: ActivityLearner | None = None
+        self.reward = spec.reward_fn
+        self.patience = spec.patience
+
+    def goal(self, state: State, params: dict) -> tuple[float, ...]:
+        """The goal values of this activity when invoked at `state` with `params`."""
+        return _resolve(self.rules, state, params)
+
+
+def _goal_rules(activity: Activity, space) -> tuple:
+    """How to compute the activity's goal at invocation, one rule per goal variable:
+    ("const", v), ("delta", index, k, low, high) or ("param", name, low, high)."""
+    rules = []
+    for name, target in activity.goal.items():
+        var = space[name]
+        if isinstance(target, _Bound):
+            rules.append(("const", var.high if target.upper else var.low))
+        elif isinstance(target, Delta):
+            rules.append(("delta", space.index(name), target.k, var.low, var.high))
+        elif isinstance(target, Param):
+            rules.append(("param", target.name, var.low, var.high))
+        else:
+            rules.append(("const", var.clip(float(target))))
+    return tuple(rules)
+
+
+def _resolve(rules: tuple, state: State, params: dict) -> tuple[float, ...]:
+    goal = []
+    for rule in rules:
+        kind = rule[0]
+        if kind == "const":
+            goal.append(rule[1])
+        elif kind == "delta":
+            _, i, k, lo, hi = rule
+            goal.append(min(max(state[i] + k, lo), hi))
+        else:
+            _, p, lo, hi = rule
+            v = params[p]
+            goal.append((hi if v.upper else lo) if isinstance(v, _Bound) else min(max(v, lo), hi))
+    return tuple(goal)
+
+
+class Executor:
+    """Compiles a hierarchy into learners and runs trials; subclasses choose the control.
+
+    Parameters
+    ----------
+    hierarchy : Hierarchy
+    spec : QSpec
+        The spec of every activity that declares none of its own.
+    rng : numpy.random.Generator
+        The only source of exploration randomness.
+    max_steps : int
+        Primitive-step cap per trial; a trial that hits it is recorded as a failure.
+    max_decisions : int or None
+        Decision cap per trial (default 20 x `max_steps`).
+    """
+
+    def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
+                 max_steps: int = 1000, max_decisions: int | None = None):
+        if max_steps < 1:
+            raise HierarchyError(f"max_steps must be >= 1, got {max_steps}")
+        self.hierarchy, self.world, self.rng = hierarchy, hierarchy.world, rng
+        self.max_steps = max_steps
+        self.max_decisions = max_decisions or 20 * max_steps
+        self.nodes: dict[str, _Node] = {}
+        for name, act in hierarchy.activities.items():
+            self.nodes[name] = _Node(act, self.world.space, act.spec or spec)
+        for name, node in self.nodes.items():
+            for op in node.activity.operators:
+                op = _as_binding(op, name)
+                if isinstance(op, Effector):
+                    node.ops.append(_Op(op.name, effector=op.index))
+                else:
+                    node.ops.append(_Op(op.name, child=self.nodes[op.activity.name],
+                                        bindings=tuple(op.values.items())))
+            node.learner = ActivityLearner(name, [o.name for o in node.ops],
+                                           node.mapped.n_features, node.spec)
+        self.root = self.nodes[hierarchy.root.name]
+
+    def root_goal(self, state: State) -> dict[str, float]:
+        """The root activity's goal, resolved at `state`, as {variable: value}."""
+        return dict(zip(self.hierarchy.root.goal, self.root.goal(state, _NO_PARAMS)))
+
+    def run_trial(self, start: State, trial: int) -> TrialOutcome:
+        """Run one trial from `start` (learning as it goes) until the root goal or a cap."""
+        self.world.set_state(start)
+        self._trial, self._steps, self._decisions = trial, 0, 0
+        self._invocations: Counter[str] = Counter()
+        self._root_goal = self.root.goal(start, _NO_PARAMS)
+        self._root_achieved = self.root.mapped.achieved
+        self._done = self._root_achieved(start, self._root_goal)
+        if not self._done:
+            self._run_root()
+        return TrialOutcome(self._steps, self._decisions, self._done, dict(self._invocations))
+
+    def _run_root(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _primitive(self, effector: int) -> State:
+        state = self.world.step(effector)
+        self._steps += 1
+        self._done = self._root_achieved(state, self._root_goal)
+        return state
+
+    def _exhausted(self) -> bool:
+        return self._steps >= self.max_steps or self._decisions >= self.max_decisions
+
+
+class PersistentExecutor(Executor):
+    """Persistence-based control: stay in a sub-activity until its goal or `patience` failures."""
+
+    def _run_root(self) -> None:
+        self._execute(self.root, self._root_goal, {}, root=True)
+
+    def _execute(self, node: _Node, goal: tuple, params: dict, root: bool = False) -> None:
+        # the innermost loop of every run: locals instead of attribute lookups, no helper calls
+        self._invocations[node.name] += 1
+        world, rng, trial = self.world, self.rng, self._trial
+        step, root_goal, root_achieved = world.step, self._root_goal, self._root_achieved
+        max_steps, max_decisions = self.max_steps, self.max_decisions
+        features, distance, tol = node.mapped.map, node.mapped.distance, node.mapped.tolerance
+        values, select, update = node.learner.values, node.learner.select, node.learner.update
+        ops, reward, patience = node.ops, node.reward, node.patience
+        gamma_on = node.spec.gamma > 0.0
+        state = world.state
+        dist = distance(state, goal)
+        best, fails = dist, 0
+        while (dist > tol and not self._done and self._steps < max_steps
+               and self._decisions < max_decisions):
+            x = features(state, goal)
+            q = values(x)
+            i = select(q, rng, trial)
+            op = ops[i]
+            self._decisions += 1
+            steps_before = self._steps
+            if op.effector is not None:
+                state = step(op.effector)
+                self._steps += 1
+                self._done = root_achieved(state, root_goal)
+            else:
+                child_params = op.child_params(params)
+                self._execute(op.child, op.child.goal(state, child_params), child_params)
+                state = world.state
+            steps = self._steps - steps_before
+            new = distance(state, goal)
+            reached = new <= tol
+            update(x, i, q[i], reward(dist, new, steps),
+                   features(state, goal) if gamma_on and not reached else None,
+                   steps, reached, trial)
+            dist = new
+            if new < best:
+                best, fails = new, 0
+            elif not root:
+                fails += 1
+                if fails >= patience:
+                    return
+
+
+class StepwiseExecutor(Executor):
+    """The paper's first design: re-select the whole path from the root at every step."""
+
+    def _run_root(self) -> None:
+        root, world, rng = self.root, self.world, self.rng
+        while not self._done and not self._exhausted():
+            state = world.state
+            path = []
+            node, goal, params = root, self._root_goal, _NO_PARAMS
+            while True:
+                self._invocations[node.name] += 1
+                x = node.mapped.map(state, goal)
+                q = node.learner.values(x)
+                i = node.learner.select(q, rng, self._trial)
+                self._decisions += 1
+                path.append((node, goal, x, i, q[i], node.mapped.distance(state, goal)))
+                op = node.ops[i]
+                if op.effector is not None:
+                    state = self._primitive(op.effector)
+                    break
+                params = op.child_params(params)
+                child_goal = op.child.goal(state, params)
+                if op.child.mapped.achieved(state, child_goal):
+                    break  # nothing to do: a decision without a step
+                node, goal = op.child, child_goal
+            steps = 1 if path[-1][0].ops[path[-1][3]].effector is not None else 0
+            for node, goal, x, i, old, dist in path:
+                new = node.mapped.distance(state, goal)
+                reached = new <= node.mapped.tolerance
+                x_next = node.mapped.map(state, goal) if node.spec.gamma > 0 and not reached else None
+                node.learner.update(x, i, old, node.reward(dist, new, steps), x_next, steps,
+                                    reached, self._trial)

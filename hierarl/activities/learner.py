@@ -1,0 +1,214 @@
+"""`QSpec`, the eight specifications of a Q-learning task, and the per-activity learner.
+
+Utgoff & Cohen list what must be specified (and tinkered with) before Q-learning can learn an
+activity: (1) the state space, (2) the operators, (3) the function approximator, (4) the
+immediate reward, (5) the penultimate (terminal) reward, (6) the step size alpha, (7) the
+discount gamma, (8) the exploration strategy. `QSpec` holds one validated field per item, plus
+the persistence `patience` of the paper's control, so that "programming in specification space"
+is a matter of swapping fields, and a named preset reproduces the paper.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from functools import partial
+from typing import Callable, Literal, Union
+
+import numpy as np
+
+from hierarl.activities.exploration import EpsilonGreedy, Exploration
+from hierarl.approximators.base import ApproximatorFactory
+from hierarl.errors import DivergenceError, SpecError
+
+__all__ = ["QSpec", "ActivityLearner", "RewardFn", "REWARDS"]
+
+RewardFn = Callable[[float, float, int], float]
+"""Immediate reward of one operator application: `(distance_before, distance_after, steps)`."""
+
+
+def _distance_reduction(before: float, after: float, steps: int) -> float:
+    return before - after
+
+
+def _step_cost(before: float, after: float, steps: int) -> float:
+    return -float(steps)
+
+
+REWARDS: dict[str, RewardFn] = {
+    "distance-reduction": _distance_reduction,
+    "step-cost": _step_cost,
+}
+"""Named immediate rewards. The paper chose distance reduction over -1 per step because "some
+steps are better than others"."""
+
+
+def _default_approximator() -> ApproximatorFactory:
+    from hierarl.approximators import ObliqueLinearTree
+
+    return ObliqueLinearTree
+
+
+@dataclass(frozen=True)
+class QSpec:
+    """The specification of one activity's Q-learning task.
+
+    Fields
+    ------
+    state : "mapped" or "mapped-scaled"
+        (1) The paper's mapped state (raw values, overshoot/undershoot for goal variables), or
+        the same with every feature divided by its variable's span.
+    operators : "per-operator" or "shared"
+        (2) How Q covers the activity's operators: one approximator each (the paper: one ATI
+        per sub-activity), or one approximator over the features plus a one-hot operator code.
+    approximator : factory
+        (3) Called as `factory(learning_rate=alpha, n_features=d)` once per approximator; a class from
+        `hierarl.approximators` or a `functools.partial` of one.
+    reward : name or callable
+        (4) Immediate reward `(d_before, d_after, steps) -> float`: "distance-reduction" (the
+        paper) or "step-cost" (-1 per primitive step), or your own callable.
+    terminal_reward : float
+        (5) The paper's penultimate reward, added when the activity's goal is reached (0).
+    alpha : float in (0, 1]
+        (6) Step size: how far Q(x, op) moves toward its target per update.
+    gamma : float in [0, 1]
+        (7) Discount per primitive step; 0 makes Q the expected immediate reward.
+    exploration : Exploration
+        (8) Operator selection, e.g. `EpsilonGreedy(0.02)` (98 % greedy).
+    patience : int >= 1
+        Persistence: an invoked sub-activity returns after this many consecutive applications
+        of its operators that fail to reach a new minimum distance to its goal.
+    """
+
+    state: Literal["mapped", "mapped-scaled"] = "mapped-scaled"
+    operators: Literal["per-operator", "shared"] = "per-operator"
+    approximator: ApproximatorFactory = field(default_factory=_default_approximator)
+    reward: Union[str, RewardFn] = "distance-reduction"
+    terminal_reward: float = 0.0
+    alpha: float = 0.3
+    gamma: float = 0.0
+    exploration: Exploration = field(
+        default_factory=lambda: EpsilonGreedy(0.02, final_epsilon=0.002, decay_trials=1000))
+    patience: int = 4
+
+    def __post_init__(self) -> None:
+        def bad(name: str, value: object, valid: str) -> SpecError:
+            return SpecError(f"QSpec.{name}: got {value!r}; valid values are {valid}")
+
+        if self.state not in ("mapped", "mapped-scaled"):
+            raise bad("state", self.state, "'mapped' or 'mapped-scaled'")
+        if self.operators not in ("per-operator", "shared"):
+            raise bad("operators", self.operators, "'per-operator' or 'shared'")
+        if not callable(self.approximator):
+            raise bad("approximator", self.approximator, "a factory such as ObliqueLinearTree")
+        if isinstance(self.reward, str) and self.reward not in REWARDS:
+            raise bad("reward", self.reward, f"one of {sorted(REWARDS)} or a callable")
+        if not isinstance(self.reward, str) and not callable(self.reward):
+            raise bad("reward", self.reward, f"one of {sorted(REWARDS)} or a callable")
+        if not math.isfinite(self.terminal_reward):
+            raise bad("terminal_reward", self.terminal_reward, "a finite number")
+        if not 0.0 < self.alpha <= 1.0:
+            raise bad("alpha", self.alpha, "a number in (0, 1]")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise bad("gamma", self.gamma, "a number in [0, 1]")
+        if not isinstance(self.exploration, Exploration):
+            raise bad("exploration", self.exploration, "an Exploration such as EpsilonGreedy(0.02)")
+        if isinstance(self.patience, bool) or not isinstance(self.patience, int) or self.patience < 1:
+            raise bad("patience", self.patience, "an integer >= 1")
+
+    @classmethod
+    def utgoff_cohen_1998(cls) -> "QSpec":
+        """The paper's configuration: raw mapped state, one ATI per operator, distance-reduction
+        reward, terminal reward 0, alpha 0.3, gamma 0, 98 % greedy, patience 4."""
+        from hierarl.approximators import ObliqueLinearTree
+
+        return cls(state="mapped", operators="per-operator", approximator=ObliqueLinearTree,
+                   reward="distance-reduction", terminal_reward=0.0, alpha=0.3, gamma=0.0,
+                   exploration=EpsilonGreedy(0.02), patience=4)
+
+    @property
+    def reward_fn(self) -> RewardFn:
+        return REWARDS[self.reward] if isinstance(self.reward, str) else self.reward
+
+    def replace(self, **changes: object) -> "QSpec":
+        """A copy with some fields changed (validated again); unknown names are refused."""
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise SpecError(f"QSpec has no field(s) {unknown}; its fields are {sorted(known)}")
+        return replace(self, **changes)
+
+    def describe(self) -> dict[str, object]:
+        """Plain values of every field, for run records and reports."""
+        def plain(v: object) -> object:
+            if isinstance(v, (int, float, str)) or v is None:
+                return v
+            if isinstance(v, partial):
+                return f"{v.func.__name__}({', '.join(f'{k}={x!r}' for k, x in v.keywords.items())})"
+            return getattr(v, "__name__", None) or repr(v)
+        return {f.name: plain(getattr(self, f.name)) for f in fields(self)}
+
+
+class ActivityLearner:
+    """The Q function of one activity over its mapped features, and its update rule.
+
+    With `operators="per-operator"` each operator has its own approximator over the mapped
+    features; with `"shared"` one approximator sees the features followed by a one-hot code of
+    the operator.
+    """
+
+    def __init__(self, activity: str, operator_names: list[str], n_features: int, spec: QSpec):
+        self.activity = activity
+        self.operator_names = operator_names
+        self.spec = spec
+        self.n_ops = len(operator_names)
+        self._shared = spec.operators == "shared"
+        if self._shared:
+            self._one = spec.approximator(learning_rate=spec.alpha,
+                                          n_features=n_features + self.n_ops)
+            self._codes = np.eye(self.n_ops)
+        else:
+            self.approximators = [spec.approximator(learning_rate=spec.alpha, n_features=n_features)
+                                  for _ in operator_names]
+            self._predictors = [a.predict_one for a in self.approximators]
+        self._select = spec.exploration.select
+        self._gamma = spec.gamma
+        self._terminal = spec.terminal_reward
+
+    def _input(self, x: np.ndarray, op: int) -> np.ndarray:
+        return np.concatenate((x, self._codes[op]))
+
+    def values(self, x: np.ndarray) -> list[float]:
+        """Q(x, op) for every operator, in operator order."""
+        if self._shared:
+            return [self._one.predict_one(self._input(x, i)) for i in range(self.n_ops)]
+        return [predict(x) for predict in self._predictors]
+
+    def select(self, q: list[float], rng: np.random.Generator, trial: int) -> int:
+        """The operator to apply given its values `q`, by the spec's exploration strategy."""
+        return self._select(q, rng, trial)
+
+    def update(self, x: np.ndarray, op: int, old: float, reward: float,
+               x_next: np.ndarray | None, steps: int, done: bool, trial: int) -> None:
+        """One Q-learning backup of Q(x, op), whose value was `old`, after an application
+        that took `steps` primitive steps.
+
+        The target is `reward + terminal_reward` when the goal was reached, else
+        `reward + gamma**max(steps, 1) * max Q(x_next)` (with gamma 0, just the reward). A non-finite
+        target or value raises `DivergenceError`.
+        """
+        if done:
+            target = reward + self._terminal
+        elif self._gamma > 0.0 and x_next is not None:
+            # at least one step of discount: an application that changed nothing must not be
+            # worth as much as the best operator here, or it becomes a loop that pays
+            target = reward + self._gamma ** max(steps, 1) * max(self.values(x_next))
+        else:
+            target = reward
+        if not (math.isfinite(target) and math.isfinite(old)):
+            raise DivergenceError(self.activity, self.operator_names[op], trial,
+                                  old if math.isfinite(target) else target)
+        if self._shared:
+            self._one.learn_one(self._input(x, op), target)
+        else:
+            self.approximators[op].learn_one(x, target)

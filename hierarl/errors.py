@@ -1,0 +1,37 @@
+"""One exception family for everything a user can get wrong.
+
+Every message names the object at fault (activity, field, flag, world) and says what would be
+valid, so that the CLI can print it as is, without a traceback.
+"""
+
+from __future__ import annotations
+
+__all__ = ["HierarlError", "SpecError", "HierarchyError", "DivergenceError", "WorldError"]
+
+
+class HierarlError(Exception):
+    """Base class of every error hierarl raises on purpose."""
+
+
+class SpecError(HierarlError, ValueError):
+    """A specification (a `QSpec` field, an experiment spec, a CLI value) is invalid."""
+
+
+class HierarchyError(HierarlError, ValueError):
+    """An activity hierarchy is malformed: a cycle, an unknown variable, a bad goal or binding."""
+
+
+class WorldError(HierarlError, ValueError):
+    """A world was asked for something it cannot do (an unknown effector, an invalid state)."""
+
+
+class DivergenceError(HierarlError, ArithmeticError):
+    """A Q value became non-finite; learning stopped instead of propagating it."""
+
+    def __init__(self, activity: str, operator: str, trial: int, value: float) -> None:
+        self.activity, self.operator, self.trial, self.value = activity, operator, trial, value
+        super().__init__(
+            f"Q value of activity {activity!r}, operator {operator!r} became {value!r} "
+            f"in trial {trial}; lower alpha or gamma, or scale the state features "
+            f"(QSpec(state='mapped-scaled'))"
+        )

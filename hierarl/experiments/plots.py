@@ -1,0 +1,41 @@
+"""Figures: efficiency curves as SVG and PNG (matplotlib, no screen needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["plot_efficiency"]
+
+
+def plot_efficiency(curves: dict[str, list[float]], block: int, path: "str | Path",
+                    title: str = "") -> list[Path]:
+    """Mean efficiency per block against trials, one line per curve, written as `path`.svg/.png.
+
+    The y axis starts at 1 (optimal) so that the distance from optimal reads directly.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+    for label, blocks in curves.items():
+        x = [block * (i + 1) for i in range(len(blocks))]
+        ax.plot(x, blocks, marker="o", markersize=2.5, linewidth=1.2, label=label)
+    ax.axhline(1.0, color="0.6", linewidth=0.8, linestyle="--")
+    ax.set_xlabel("trial")
+    ax.set_ylabel(f"mean efficiency per block of {block}\n(primitive steps / minimum steps)")
+    top = max((max(b) for b in curves.values() if b), default=2.0)
+    ax.set_ylim(0.9, max(2.0, min(top * 1.05, 50.0)))
+    if title:
+        ax.set_title(title)
+    if len(curves) > 1:
+        ax.legend()
+    path = Path(path)
+    written = []
+    for ext in ("svg", "png"):
+        target = path.with_suffix(f".{ext}")
+        fig.savefig(target, dpi=120, metadata={"Date": None} if ext == "svg" else None)
+        written.append(target)
+    plt.close(fig)
+    return written

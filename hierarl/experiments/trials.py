@@ -1,0 +1,161 @@
+"""Running a sequence of learning trials and measuring efficiency.
+
+Efficiency of a trial = primitive steps used / the world's `min_steps` from its start state to
+the root goal; 1.0 is optimal. A trial that fails (step or decision cap) counts as if it had used
+the whole step cap, so a policy that stalls without stepping cannot look efficient. A run is a sequence of trials by one learner that keeps learning
+across them, so the curve of block means shows learning.
+
+Randomness: one `SeedSequence(seed)` spawns two generators, one for start states and one for
+exploration, so the start states of a run do not depend on what the learner does, and two runs
+with one seed produce identical records.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Literal
+
+import numpy as np
+
+from hierarl.activities import (Activity, Hierarchy, PersistentExecutor, QSpec,
+                                StepwiseExecutor)
+from hierarl.errors import SpecError
+from hierarl.worlds.base import World
+
+__all__ = ["run_trials", "TrialsResult", "EXECUTORS", "block_means"]
+
+EXECUTORS = {"persistent": PersistentExecutor, "stepwise": StepwiseExecutor}
+
+_WALL_FIELDS = ("wall_seconds",)
+
+
+def _efficiency(steps: int, optimal: int | None) -> float | None:
+    """steps / optimal; None where the world has no oracle, 1.0 for an already-solved start."""
+    if optimal is None:
+        return None
+    return steps / optimal if optimal > 0 else (1.0 if steps == 0 else float(steps))
+
+
+def block_means(values: list[float], block: int) -> list[float]:
+    """Mean of each consecutive block of `block` values (a short last block is kept)."""
+    if block < 1:
+        raise SpecError(f"block size must be >= 1, got {block}")
+    return [float(np.mean(values[i:i + block])) for i in range(0, len(values), block)]
+
+
+@dataclass
+class TrialsResult:
+    """Per-trial records of one run, and the curves and summary derived from them."""
+
+    records: list[dict]
+    config: dict
+    wall_seconds: float
+    executor: object = field(repr=False, default=None)
+
+    @property
+    def efficiencies(self) -> list[float]:
+        return [r["efficiency"] for r in self.records]
+
+    @property
+    def primitive_steps(self) -> int:
+        return sum(r["steps"] for r in self.records)
+
+    def efficiency_curve(self, block: int = 50) -> list[float]:
+        """Mean efficiency per block of `block` trials, as in the paper's Figure 3."""
+        return block_means(self.efficiencies, block)
+
+    def summary(self, block: int = 50, last_blocks: int = 10) -> dict:
+        """Block means, the mean of the last `last_blocks` blocks, cost and speed."""
+        blocks = self.efficiency_curve(block)
+        tail = blocks[-last_blocks:]
+        steps = self.primitive_steps
+        return {
+            "trials": len(self.records),
+            "block": block,
+            "blocks": blocks,
+            "final_block_mean": blocks[-1] if blocks else math.nan,
+            "last_blocks_mean": float(np.mean(tail)) if tail else math.nan,
+            "last_blocks": len(tail),
+            "successes": sum(r["success"] for r in self.records),
+            "capped_after_500": sum(not r["success"] for r in self.records if r["trial"] >= 500),
+            "primitive_steps": steps,
+            "wall_seconds": self.wall_seconds,
+            "steps_per_second": steps / self.wall_seconds if self.wall_seconds > 0 else math.nan,
+            "config": self.config,
+        }
+
+    def write(self, out: "str | Path", block: int = 50) -> Path:
+        """Write `trials.jsonl`, `summary.json`, `efficiency.svg` and `efficiency.png` to `out`."""
+        from hierarl.experiments.plots import plot_efficiency
+
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / "trials.jsonl", "w") as f:
+            for r in self.records:
+                f.write(json.dumps(r, sort_keys=True) + "\n")
+        summary = self.summary(block)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        title = f"{self.config.get('agent', 'agent')} on {self.config.get('world', 'world')}"
+        plot_efficiency({self.config.get("label", "run"): summary["blocks"]}, block,
+                        out / "efficiency", title=title)
+        return out
+
+
+def run_trials(world: World, root: Activity, trials: int = 2000, seed: int = 0, *,
+               spec: QSpec | None = None,
+               executor: Literal["persistent", "stepwise"] = "persistent",
+               max_steps: int = 1000, config: dict | None = None,
+               on_trial: Callable[[dict], None] | None = None) -> TrialsResult:
+    """Run `trials` learning trials of the hierarchy under `root` on `world`.
+
+    Parameters
+    ----------
+    spec : QSpec, optional
+        For every activity that declares none (default `QSpec()`, the best measured default).
+    executor : "persistent" or "stepwise"
+        The paper's final and first control designs.
+    max_steps : int
+        Primitive-step cap per trial; a capped trial has `success = False`.
+    on_trial : callable, optional
+        Called with each record as it is made (progress bars, streaming to disk).
+    """
+    if trials < 1:
+        raise SpecError(f"trials must be >= 1, got {trials}")
+    if executor not in EXECUTORS:
+        raise SpecError(f"executor {executor!r} is unknown; valid executors are {sorted(EXECUTORS)}")
+    hierarchy = Hierarchy(root, world)
+    starts_ss, explore_ss = np.random.SeedSequence(seed).spawn(2)
+    starts_rng = np.random.default_rng(starts_ss)
+    runner = EXECUTORS[executor](hierarchy, spec or QSpec(), np.random.default_rng(explore_ss),
+                                 max_steps=max_steps)
+    records = []
+    t_run = time.perf_counter()
+    for trial in range(trials):
+        start = world.reset(starts_rng)
+        optimal = world.min_steps(start, runner.root_goal(start))
+        t0 = time.perf_counter()
+        outcome = runner.run_trial(start, trial)
+        record = {
+            "trial": trial,
+            "seed": seed,
+            "start": world.space.as_dict(start),
+            "steps": outcome.steps,
+            "decisions": outcome.decisions,
+            "min_steps": optimal,
+            "efficiency": _efficiency(outcome.steps if outcome.success else max_steps, optimal),
+            "success": outcome.success,
+            "invocations": outcome.invocations,
+            "wall_seconds": time.perf_counter() - t0,
+        }
+        records.append(record)
+        if on_trial is not None:
+            on_trial(record)
+    wall = time.perf_counter() - t_run
+    cfg = {"world": repr(world), "agent": root.name, "executor": executor, "seed": seed,
+           "trials": trials, "max_steps": max_steps, "spec": (spec or QSpec()).describe()}
+    cfg.update(config or {})
+    return TrialsResult(records, cfg, wall, executor=runner)

@@ -1,0 +1,223 @@
+"""State variables, state spaces, and the paper's mapped (overshoot/undershoot) state.
+
+A state is a tuple (on hot paths) or 1-D array of floats, ordered as its `StateSpace`. User code
+names variables (`space.arm_height`), never bare indices.
+
+`MappedState` is the one transformation of the state vector that Utgoff & Cohen allow: every
+non-goal variable passes through, every goal variable `s_i` with goal value `g_i` becomes the pair
+overshoot `max(s_i - g_i, 0)` and undershoot `max(g_i - s_i, 0)`. Because the goal is folded into
+the features, one Q function serves every binding of a goal-parameterized activity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterator, Sequence
+
+import numpy as np
+
+from hierarl.errors import HierarchyError, WorldError
+
+__all__ = ["StateVar", "StateSpace", "MappedState"]
+
+
+@dataclass(frozen=True)
+class StateVar:
+    """One named state variable with its bounds.
+
+    `discrete` variables take integer values; continuous ones are compared within `tolerance`
+    when deciding whether a goal holds.
+    """
+
+    name: str
+    low: float
+    high: float
+    discrete: bool = True
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier():
+            raise WorldError(f"state variable name {self.name!r} must be a Python identifier")
+        if not (math.isfinite(self.low) and math.isfinite(self.high) and self.low < self.high):
+            raise WorldError(
+                f"state variable {self.name!r}: bounds must be finite with low < high, "
+                f"got low={self.low}, high={self.high}"
+            )
+
+    @property
+    def span(self) -> float:
+        """`high - low`, the scale used to normalise mapped features."""
+        return self.high - self.low
+
+    def clip(self, value: float) -> float:
+        """`value` clipped into `[low, high]`."""
+        return min(max(value, self.low), self.high)
+
+
+class StateSpace:
+    """An ordered tuple of `StateVar`s, addressable by name or attribute."""
+
+    def __init__(self, variables: Sequence[StateVar]):
+        self.variables: tuple[StateVar, ...] = tuple(variables)
+        self._index = {v.name: i for i, v in enumerate(self.variables)}
+        if len(self._index) != len(self.variables):
+            raise WorldError(f"duplicate state variable names in {[v.name for v in variables]}")
+        self.low = np.array([v.low for v in self.variables])
+        self.high = np.array([v.high for v in self.variables])
+
+    def __getattr__(self, name: str) -> StateVar:
+        index = self.__dict__.get("_index", {})
+        if name in index:
+            return self.variables[index[name]]
+        raise AttributeError(f"state space has no variable {name!r}; it has {self.names}")
+
+    def __len__(self) -> int:
+        return len(self.variables)
+
+    def __iter__(self) -> Iterator[StateVar]:
+        return iter(self.variables)
+
+    def __contains__(self, var: object) -> bool:
+        name = var.name if isinstance(var, StateVar) else var
+        return name in self._index and (not isinstance(var, StateVar) or self[name] == var)
+
+    def __getitem__(self, name: str) -> StateVar:
+        return self.variables[self.index(name)]
+
+    def __repr__(self) -> str:
+        return f"StateSpace({list(self.variables)!r})"
+
+    @property
+    def names(self) -> list[str]:
+        return [v.name for v in self.variables]
+
+    def index(self, var: "StateVar | str") -> int:
+        """Position of `var` (a `StateVar` or its name); `HierarchyError` naming the valid ones."""
+        name = var.name if isinstance(var, StateVar) else var
+        try:
+            return self._index[name]
+        except KeyError:
+            raise HierarchyError(
+                f"unknown state variable {name!r}; valid variables are {self.names}"
+            ) from None
+
+    def as_dict(self, state: Sequence[float]) -> dict[str, float]:
+        """The state as `{name: value}`, for records and messages."""
+        return {v.name: float(x) for v, x in zip(self.variables, state)}
+
+    def validate(self, state: Sequence[float]) -> None:
+        """Raise `WorldError` unless `state` has one in-bounds finite value per variable."""
+        if len(state) != len(self.variables):
+            raise WorldError(f"state has {len(state)} values, the space has {len(self)}: {self.names}")
+        for v, x in zip(self.variables, state):
+            if not (math.isfinite(x) and v.low <= x <= v.high):
+                raise WorldError(f"{v.name}={x} is outside [{v.low}, {v.high}]")
+
+
+class MappedState:
+    """The mapped state of one activity: its features and its distance to a goal.
+
+    Parameters
+    ----------
+    space : StateSpace
+    goal_vars : sequence of StateVar or names
+        The activity's goal variables; each becomes an (overshoot, undershoot) pair.
+    scaled : bool
+        Divide every feature by its variable's span (and shift non-goal ones by `low`) so that
+        all features lie in [0, 1]. The paper used raw values; scaling keeps one linear unit from
+        being dominated by the widest variable.
+    tolerance : float
+        The goal holds when the distance is at most this (0 for discrete variables, up to
+        float rounding).
+    cache_size : int
+        Where every variable is discrete, mapped vectors are memoised by (state, goal), up to
+        this many (then the memo starts afresh): the same few states recur endlessly in a
+        discrete world, and mapping is a large share of a decision's cost. The cached arrays
+        are shared, so callers must not modify them.
+
+    Features are ordered: non-goal variables in space order, then one (over, under) pair per goal
+    variable in `goal_vars` order. `distance` is the sum of the mapped goal values, i.e. the L1
+    distance over goal variables, in the variables' own units.
+    """
+
+    def __init__(self, space: StateSpace, goal_vars: Sequence["StateVar | str"], *,
+                 scaled: bool = False, tolerance: float = 1e-9, cache_size: int = 200_000):
+        self.space = space
+        self.goal_index = tuple(space.index(v) for v in goal_vars)
+        if len(set(self.goal_index)) != len(self.goal_index):
+            raise HierarchyError(f"goal variables repeat: {[space.variables[i].name for i in self.goal_index]}")
+        self.other_index = tuple(i for i in range(len(space)) if i not in self.goal_index)
+        self.scaled = scaled
+        self.tolerance = tolerance
+        spans = [space.variables[i].span for i in self.other_index]
+        lows = [space.variables[i].low for i in self.other_index]
+        for i in self.goal_index:
+            spans += [space.variables[i].span] * 2
+            lows += [0.0, 0.0]
+        self._scale = 1.0 / np.array(spans)
+        self._offset = np.array(lows)
+        self._pairs = tuple(zip(self.goal_index, range(len(self.goal_index))))
+        # one and two goal variables are the common cases: spelled out, they cost a third
+        self._single = self.goal_index[0] if len(self.goal_index) == 1 else None
+        self._double = self.goal_index if len(self.goal_index) == 2 else None
+        self._memo: dict | None = {} if all(v.discrete for v in space) and cache_size else None
+        self._cache_size = cache_size
+
+    @property
+    def n_features(self) -> int:
+        return len(self.other_index) + 2 * len(self.goal_index)
+
+    @property
+    def feature_names(self) -> list[str]:
+        names = [self.space.variables[i].name for i in self.other_index]
+        for i in self.goal_index:
+            n = self.space.variables[i].name
+            names += [f"{n}_over", f"{n}_under"]
+        return names
+
+    def map(self, state: Sequence[float], goal: Sequence[float]) -> np.ndarray:
+        """Mapped feature vector of `state` for goal values `goal` (aligned with `goal_vars`).
+
+        `state` and `goal` must be tuples where the memo is on (every variable discrete).
+        """
+        memo = self._memo
+        if memo is None:
+            return self._map(state, goal)
+        key = (state, goal)
+        x = memo.get(key)
+        if x is None:
+            if len(memo) >= self._cache_size:
+                memo.clear()
+            x = memo[key] = self._map(state, goal)
+            x.flags.writeable = False
+        return x
+
+    def _map(self, state: Sequence[float], goal: Sequence[float]) -> np.ndarray:
+        feats = [state[i] for i in self.other_index]
+        for i, j in self._pairs:
+            d = state[i] - goal[j]
+            feats.append(d if d > 0.0 else 0.0)
+            feats.append(-d if d < 0.0 else 0.0)
+        x = np.array(feats, dtype=np.float64)
+        if self.scaled:
+            x -= self._offset
+            x *= self._scale
+        return x
+
+    def distance(self, state: Sequence[float], goal: Sequence[float]) -> float:
+        """Sum over goal variables of |s_i - g_i|: the paper's progress measure."""
+        if self._single is not None:
+            return abs(state[self._single] - goal[0])
+        if self._double is not None:
+            i, j = self._double
+            return abs(state[i] - goal[0]) + abs(state[j] - goal[1])
+        return sum(abs(state[i] - goal[j]) for i, j in self._pairs)
+
+    def achieved(self, state: Sequence[float], goal: Sequence[float]) -> bool:
+        """True when the goal holds: the distance is at most `tolerance`."""
+        return self.distance(state, goal) <= self.tolerance
+
+    def __repr__(self) -> str:
+        goals = [self.space.variables[i].name for i in self.goal_index]
+        return f"MappedState(space, goal_vars={goals!r}, scaled={self.scaled})"

@@ -1,0 +1,161 @@
+"""The world protocol: what learners and planners may know about a world.
+
+A world is a state space, a set of named primitive effectors, and a transition function.
+Learners see it only through `reset`, `step` and `space`; planners that are allowed a model also
+call `model`, the same transition as `step` but pure. `min_steps` is the oracle behind efficiency.
+
+A world knows nothing of activities, learners or planners.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections import deque
+from dataclasses import dataclass
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from hierarl.errors import WorldError
+from hierarl.state import StateSpace
+
+__all__ = ["Effector", "World", "State", "GoalValues"]
+
+State = tuple
+"""A state: one float per variable of the world's `StateSpace`, in its order."""
+
+GoalValues = Mapping[str, float]
+"""A resolved goal: variable name -> required value."""
+
+
+@dataclass(frozen=True)
+class Effector:
+    """A primitive operator: one switch of one effector, applied by `World.step(index)`."""
+
+    name: str
+    index: int
+    doc: str = ""
+
+    def __repr__(self) -> str:
+        return f"Effector({self.name!r})"
+
+
+class World(ABC):
+    """Base class of every world.
+
+    Subclasses set `space` and `effectors` and implement `_transition`, `_sample_start` and,
+    where they have one, a closed-form `min_steps`. Deterministic worlds get a breadth-first
+    oracle (`bfs_min_steps`, `goal_distances`) for free.
+    """
+
+    name: str = "world"
+    space: StateSpace
+    effectors: tuple[Effector, ...]
+
+    def __init__(self) -> None:
+        self.state: State = tuple(self.space.low)
+
+    # -- dynamics -----------------------------------------------------------------------
+    @abstractmethod
+    def _transition(self, state: State, effector: int) -> State:
+        """The successor of `state` under effector number `effector` (pure)."""
+
+    @abstractmethod
+    def _sample_start(self, rng: np.random.Generator) -> State:
+        """A start state drawn from the world's start distribution."""
+
+    def reset(self, rng: np.random.Generator) -> State:
+        """Draw a start state from `rng`, make it current and return it."""
+        self.state = self._sample_start(rng)
+        return self.state
+
+    def set_state(self, state: Sequence[float]) -> State:
+        """Make `state` current (validated); for tests, planners and replays."""
+        self.space.validate(state)
+        self.state = tuple(state)
+        return self.state
+
+    def step(self, effector: int) -> State:
+        """Apply effector number `effector` to the current state and return the new state."""
+        self.state = self._transition(self.state, effector)
+        return self.state
+
+    def model(self, state: Sequence[float], effector: "int | str | Effector") -> State:
+        """The state `effector` would lead to from `state`, without changing the world."""
+        return self._transition(tuple(state), self.effector(effector).index)
+
+    def effector(self, which: "int | str | Effector") -> Effector:
+        """Look an effector up by index, name or value; `WorldError` lists the valid names."""
+        if isinstance(which, Effector):
+            which = which.index
+        if isinstance(which, (int, np.integer)) and 0 <= which < len(self.effectors):
+            return self.effectors[int(which)]
+        for e in self.effectors:
+            if e.name == which:
+                return e
+        raise WorldError(
+            f"{self.name} has no effector {which!r}; valid effectors are "
+            f"{[e.name for e in self.effectors]}"
+        )
+
+    # -- goals and the oracle -------------------------------------------------------------
+    def goal_holds(self, state: Sequence[float], goal: GoalValues) -> bool:
+        """True when `state` meets every variable of `goal`."""
+        return all(state[self.space.index(n)] == v for n, v in goal.items())
+
+    def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
+        """Fewest primitive steps from `state` to a state where `goal` holds (None: unreachable).
+
+        Worlds override this with a closed form where they have one; the default is BFS.
+        """
+        return self.bfs_min_steps(state, goal)
+
+    def bfs_min_steps(self, state: Sequence[float], goal: GoalValues,
+                      max_states: int = 2_000_000) -> int | None:
+        """Breadth-first search over `_transition` from `state` until `goal` holds."""
+        start = tuple(state)
+        if self.goal_holds(start, goal):
+            return 0
+        seen = {start}
+        frontier = deque([(start, 0)])
+        n = len(self.effectors)
+        while frontier:
+            s, depth = frontier.popleft()
+            for e in range(n):
+                t = self._transition(s, e)
+                if t in seen:
+                    continue
+                if self.goal_holds(t, goal):
+                    return depth + 1
+                seen.add(t)
+                if len(seen) > max_states:
+                    raise WorldError(f"{self.name}: BFS gave up after {max_states} states")
+                frontier.append((t, depth + 1))
+        return None
+
+    def goal_distances(self, goal: GoalValues, starts: Iterable[State]) -> dict[State, int]:
+        """Exact steps-to-goal of every state reachable from `starts` (one backward BFS)."""
+        import networkx as nx
+
+        graph = nx.DiGraph()
+        todo = list({tuple(s) for s in starts})
+        seen = set(todo)
+        while todo:
+            s = todo.pop()
+            graph.add_node(s)
+            for e in range(len(self.effectors)):
+                t = self._transition(s, e)
+                if t != s:
+                    graph.add_edge(s, t)
+                if t not in seen:
+                    seen.add(t)
+                    todo.append(t)
+        sink = ("__goal__",)
+        graph.add_edges_from((s, sink) for s in seen if self.goal_holds(s, goal))
+        if sink not in graph:
+            return {}
+        lengths = nx.single_source_shortest_path_length(graph.reverse(copy=False), sink)
+        return {s: d - 1 for s, d in lengths.items() if s != sink}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
