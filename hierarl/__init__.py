@@ -1,0 +1,29 @@
+"""hierarl: hierarchical activity learning and planning.
+
+Declare a hierarchy of goal-parameterized Q-learners over a simulated world, run learning trials,
+and measure efficiency (primitive steps used / minimum steps needed), after Utgoff & Cohen (1998).
+"""
+
+from hierarl.activities import (Activity, ActivityLearner, Binding, Delta, EpsilonGreedy,
+                                Executor, Exploration, Hierarchy, Maximize, Minimize, Param,
+                                PersistentExecutor, QSpec, Softmax, StepwiseExecutor,
+                                TrialOutcome)
+from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
+from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, SpecError,
+                            WorldError)
+from hierarl.experiments import TrialsResult, block_means, plot_efficiency, run_trials
+from hierarl.state import MappedState, StateSpace, StateVar
+from hierarl.worlds import Effector, GripperBlock, World
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Activity", "ActivityLearner", "Binding", "Delta", "EpsilonGreedy", "Executor",
+    "Exploration", "Hierarchy", "Maximize", "Minimize", "Param", "PersistentExecutor", "QSpec",
+    "Softmax", "StepwiseExecutor", "TrialOutcome",
+    "LinearLMS", "ObliqueLinearTree", "Table",
+    "DivergenceError", "HierarchyError", "HierarlError", "SpecError", "WorldError",
+    "TrialsResult", "block_means", "plot_efficiency", "run_trials",
+    "MappedState", "StateSpace", "StateVar",
+    "Effector", "GripperBlock", "World",
+]

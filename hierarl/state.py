@@ -67,10 +67,14 @@ class StateSpace:
         self.high = np.array([v.high for v in self.variables])
 
     def __getattr__(self, name: str) -> StateVar:
-        index = self.__dict__.get("_index", {})
+        # only called for names not found normally; must not touch attributes that may be
+        # missing (during unpickling `variables` is not there yet)
+        index = self.__dict__.get("_index")
+        if index is None:
+            raise AttributeError(name)
         if name in index:
-            return self.variables[index[name]]
-        raise AttributeError(f"state space has no variable {name!r}; it has {self.names}")
+            return self.__dict__["variables"][index[name]]
+        raise AttributeError(f"state space has no variable {name!r}; it has {list(index)}")
 
     def __len__(self) -> int:
         return len(self.variables)

@@ -6,11 +6,11 @@ from hierarl.activities.control import (Executor, PersistentExecutor, StepwiseEx
                                         TrialOutcome)
 from hierarl.activities.exploration import EpsilonGreedy, Exploration, Softmax
 from hierarl.activities.hierarchy import Hierarchy
-from hierarl.activities.learner import REWARDS, ActivityLearner, QSpec, RewardFn
+from hierarl.activities.learner import PRESETS, REWARDS, ActivityLearner, QSpec, RewardFn
 
 __all__ = [
     "Activity", "Binding", "Delta", "Maximize", "Minimize", "Operator", "Param", "Target",
     "Executor", "PersistentExecutor", "StepwiseExecutor", "TrialOutcome",
     "EpsilonGreedy", "Exploration", "Softmax", "Hierarchy",
-    "REWARDS", "ActivityLearner", "QSpec", "RewardFn",
+    "PRESETS", "REWARDS", "ActivityLearner", "QSpec", "RewardFn",
 ]

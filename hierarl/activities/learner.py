@@ -21,7 +21,7 @@ from hierarl.activities.exploration import EpsilonGreedy, Exploration
 from hierarl.approximators.base import ApproximatorFactory
 from hierarl.errors import DivergenceError, SpecError
 
-__all__ = ["QSpec", "ActivityLearner", "RewardFn", "REWARDS"]
+__all__ = ["QSpec", "ActivityLearner", "RewardFn", "REWARDS", "PRESETS"]
 
 RewardFn = Callable[[float, float, int], float]
 """Immediate reward of one operator application: `(distance_before, distance_after, steps)`."""
@@ -212,3 +212,10 @@ class ActivityLearner:
             self._one.learn_one(self._input(x, op), target)
         else:
             self.approximators[op].learn_one(x, target)
+
+
+PRESETS: dict[str, Callable[[], QSpec]] = {
+    "default": QSpec,
+    "utgoff-cohen-1998": QSpec.utgoff_cohen_1998,
+}
+"""Named specs (the CLI's `--spec`): the measured best default and the paper's configuration."""

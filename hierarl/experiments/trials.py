@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,11 +28,9 @@ from hierarl.activities import (Activity, Hierarchy, PersistentExecutor, QSpec,
 from hierarl.errors import SpecError
 from hierarl.worlds.base import World
 
-__all__ = ["run_trials", "TrialsResult", "EXECUTORS", "block_means"]
+__all__ = ["run_trials", "TrialRun", "TrialsResult", "EXECUTORS", "block_means"]
 
 EXECUTORS = {"persistent": PersistentExecutor, "stepwise": StepwiseExecutor}
-
-_WALL_FIELDS = ("wall_seconds",)
 
 
 def _efficiency(steps: int, optimal: int | None) -> float | None:
@@ -105,6 +105,86 @@ class TrialsResult:
         return out
 
 
+class TrialRun:
+    """One learning run, advanced trial by trial, that can be checkpointed and resumed.
+
+    The whole learner (every Q function, the exploration generator) and the start-state
+    generator are pickled together, so a run resumed from a checkpoint continues exactly as the
+    uninterrupted run would have: same start states, same choices, same records.
+    """
+
+    def __init__(self, world: World, root: Activity, trials: int, seed: int = 0, *,
+                 spec: QSpec | None = None,
+                 executor: Literal["persistent", "stepwise"] = "persistent",
+                 max_steps: int = 1000, config: dict | None = None):
+        if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+            raise SpecError(f"trials must be an integer >= 1, got {trials!r}")
+        if executor not in EXECUTORS:
+            raise SpecError(f"executor {executor!r} is unknown; valid executors are {sorted(EXECUTORS)}")
+        spec = spec or QSpec()
+        self.world, self.trials, self.seed = world, trials, seed
+        starts_ss, explore_ss = np.random.SeedSequence(seed).spawn(2)
+        self._starts = np.random.default_rng(starts_ss)
+        self.executor = EXECUTORS[executor](Hierarchy(root, world), spec,
+                                            np.random.default_rng(explore_ss), max_steps=max_steps)
+        self.records: list[dict] = []
+        self.wall_seconds = 0.0
+        self.config = {"world": world.name, "world_config": repr(world), "agent": root.name, "executor": executor,
+                       "seed": seed, "trials": trials, "max_steps": max_steps,
+                       "spec": spec.describe(), **(config or {})}
+
+    @property
+    def done(self) -> bool:
+        return len(self.records) >= self.trials
+
+    def step(self) -> dict:
+        """Run the next trial and return its record."""
+        trial = len(self.records)
+        world, runner = self.world, self.executor
+        start = world.reset(self._starts)
+        optimal = world.min_steps(start, runner.root_goal(start))
+        t0 = time.perf_counter()
+        outcome = runner.run_trial(start, trial)
+        wall = time.perf_counter() - t0
+        self.wall_seconds += wall
+        record = {
+            "trial": trial,
+            "seed": self.seed,
+            "start": world.space.as_dict(start),
+            "steps": outcome.steps,
+            "decisions": outcome.decisions,
+            "min_steps": optimal,
+            "efficiency": _efficiency(outcome.steps if outcome.success else runner.max_steps, optimal),
+            "success": outcome.success,
+            "invocations": outcome.invocations,
+            "wall_seconds": wall,
+        }
+        self.records.append(record)
+        return record
+
+    def result(self) -> TrialsResult:
+        return TrialsResult(list(self.records), dict(self.config), self.wall_seconds,
+                            executor=self.executor)
+
+    def save(self, path: "str | Path") -> None:
+        """Checkpoint the whole run atomically (write, flush, rename)."""
+        path = Path(path)
+        tmp = path.with_suffix(path.suffix + ".part")
+        with open(tmp, "wb") as f:
+            pickle.dump(self, f, protocol=pickle.HIGHEST_PROTOCOL)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+
+    @staticmethod
+    def load(path: "str | Path") -> "TrialRun":
+        with open(path, "rb") as f:
+            run = pickle.load(f)
+        if not isinstance(run, TrialRun):
+            raise SpecError(f"{path} is not a hierarl trial-run checkpoint")
+        return run
+
+
 def run_trials(world: World, root: Activity, trials: int = 2000, seed: int = 0, *,
                spec: QSpec | None = None,
                executor: Literal["persistent", "stepwise"] = "persistent",
@@ -123,39 +203,10 @@ def run_trials(world: World, root: Activity, trials: int = 2000, seed: int = 0, 
     on_trial : callable, optional
         Called with each record as it is made (progress bars, streaming to disk).
     """
-    if trials < 1:
-        raise SpecError(f"trials must be >= 1, got {trials}")
-    if executor not in EXECUTORS:
-        raise SpecError(f"executor {executor!r} is unknown; valid executors are {sorted(EXECUTORS)}")
-    hierarchy = Hierarchy(root, world)
-    starts_ss, explore_ss = np.random.SeedSequence(seed).spawn(2)
-    starts_rng = np.random.default_rng(starts_ss)
-    runner = EXECUTORS[executor](hierarchy, spec or QSpec(), np.random.default_rng(explore_ss),
-                                 max_steps=max_steps)
-    records = []
-    t_run = time.perf_counter()
-    for trial in range(trials):
-        start = world.reset(starts_rng)
-        optimal = world.min_steps(start, runner.root_goal(start))
-        t0 = time.perf_counter()
-        outcome = runner.run_trial(start, trial)
-        record = {
-            "trial": trial,
-            "seed": seed,
-            "start": world.space.as_dict(start),
-            "steps": outcome.steps,
-            "decisions": outcome.decisions,
-            "min_steps": optimal,
-            "efficiency": _efficiency(outcome.steps if outcome.success else max_steps, optimal),
-            "success": outcome.success,
-            "invocations": outcome.invocations,
-            "wall_seconds": time.perf_counter() - t0,
-        }
-        records.append(record)
+    run = TrialRun(world, root, trials, seed, spec=spec, executor=executor,
+                   max_steps=max_steps, config=config)
+    while not run.done:
+        record = run.step()
         if on_trial is not None:
             on_trial(record)
-    wall = time.perf_counter() - t_run
-    cfg = {"world": repr(world), "agent": root.name, "executor": executor, "seed": seed,
-           "trials": trials, "max_steps": max_steps, "spec": (spec or QSpec()).describe()}
-    cfg.update(config or {})
-    return TrialsResult(records, cfg, wall, executor=runner)
+    return run.result()

@@ -1,0 +1,143 @@
+"""The `hierarl` command line: run trials, show hierarchies.
+
+User-facing output (progress, tables, errors) goes to stderr through rich; `--json` puts the
+machine-readable summary on stdout. Every error a user can cause (an unknown world, agent, spec
+or flag, a malformed hierarchy) is one line naming what is wrong and what would be valid, with
+exit code 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table as RichTable
+
+from hierarl.activities import PRESETS, Hierarchy
+from hierarl.errors import HierarlError
+from hierarl.examples import AGENTS
+from hierarl.experiments.trials import TrialRun
+from hierarl.worlds import WORLDS
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Hierarchical activity learning and planning (after Utgoff & Cohen 1998).")
+_err = Console(stderr=True)
+
+SpecName = Enum("SpecName", {name.replace("-", "_"): name for name in PRESETS}, type=str)
+WorldName = Enum("WorldName", {name: name for name in WORLDS}, type=str)
+AgentName = Enum("AgentName", {name: name for name in AGENTS}, type=str)
+
+
+class ExecutorName(str, Enum):
+    persistent = "persistent"
+    stepwise = "stepwise"
+
+
+def _fail(message: str) -> None:
+    _err.print(f"[bold red]error:[/] {message}", highlight=False)
+    raise typer.Exit(2)
+
+
+@app.command()
+def trials(
+    world: WorldName = typer.Argument(..., help="The world to run on."),
+    agent: AgentName = typer.Option("obtain", help="A named example hierarchy."),
+    trials: int = typer.Option(2000, min=1, help="Number of learning trials."),
+    seed: int = typer.Option(0, help="The one seed every random choice derives from."),
+    out: Path = typer.Option(Path("runs/obtain"), help="Output directory."),
+    spec: SpecName = typer.Option("default", help="Named QSpec: the best measured default or "
+                                  "the paper's faithful configuration."),
+    executor: ExecutorName = typer.Option("persistent", help="persistent: the paper's final "
+                                          "control; stepwise: its first."),
+    block: int = typer.Option(50, min=1, help="Trials per block of the efficiency curve."),
+    max_steps: int = typer.Option(1000, min=1, help="Primitive-step cap per trial."),
+    resume: bool = typer.Option(False, help="Continue an interrupted run in OUT from its last "
+                                "checkpoint instead of starting afresh."),
+    checkpoint_every: int = typer.Option(100, min=1, help="Trials between checkpoints."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+) -> None:
+    """Run learning trials and write trials.jsonl, summary.json and the efficiency curve."""
+    try:
+        checkpoint = out / "checkpoint.pkl"
+        if resume and checkpoint.exists():
+            run = TrialRun.load(checkpoint)
+            _err.print(f"resuming {out} at trial {len(run.records)} of {run.trials}")
+        else:
+            if resume:
+                _err.print(f"no checkpoint in {out}; starting afresh")
+            w = WORLDS[world.value]()
+            root = AGENTS[agent.value](w)
+            run = TrialRun(w, root, trials, seed, spec=PRESETS[spec.value](),
+                           executor=executor.value, max_steps=max_steps,
+                           config={"spec_name": spec.value, "label": f"{agent.value} ({spec.value})"})
+        _run_with_progress(run, out, checkpoint, checkpoint_every)
+        result = run.result()
+        result.write(out, block=block)
+        checkpoint.unlink(missing_ok=True)
+    except HierarlError as exc:
+        _fail(str(exc))
+    summary = result.summary(block)
+    _print_blocks(summary)
+    _err.print(f"wrote {out}/trials.jsonl, summary.json, efficiency.svg, efficiency.png")
+    if as_json:
+        typer.echo(json.dumps(summary, sort_keys=True))
+
+
+def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    columns = (TextColumn("[progress.description]{task.description}"), BarColumn(),
+               MofNCompleteColumn(), TextColumn("eff {task.fields[eff]}"), TimeRemainingColumn())
+    with Progress(*columns, console=_err, transient=False) as progress:
+        task = progress.add_task("trials", total=run.trials, completed=len(run.records), eff="-")
+        window: list[float] = []
+        while not run.done:
+            record = run.step()
+            window = (window + [record["efficiency"]])[-50:]
+            progress.update(task, advance=1, eff=f"{sum(window) / len(window):.2f}")
+            if len(run.records) % every == 0 and not run.done:
+                run.save(checkpoint)
+
+
+def _print_blocks(summary: dict) -> None:
+    table = RichTable(title=f"mean efficiency per block of {summary['block']}")
+    table.add_column("trials", justify="right")
+    table.add_column("efficiency", justify="right")
+    b = summary["block"]
+    for i, mean in enumerate(summary["blocks"]):
+        table.add_row(f"{i * b + 1}-{min((i + 1) * b, summary['trials'])}", f"{mean:.3f}")
+    _err.print(table)
+    _err.print(f"last {summary['last_blocks']} blocks: {summary['last_blocks_mean']:.3f}   "
+               f"successes: {summary['successes']}/{summary['trials']}   "
+               f"{summary['primitive_steps']:,} steps in {summary['wall_seconds']:.1f} s "
+               f"({summary['steps_per_second']:,.0f}/s)")
+
+
+@app.command()
+def show(
+    name: AgentName = typer.Argument(..., help="A named example hierarchy."),
+    world: WorldName = typer.Option("gripper", help="The world it is declared over."),
+) -> None:
+    """Print an activity hierarchy as a tree with each activity's goal."""
+    try:
+        w = WORLDS[world.value]()
+        hierarchy = Hierarchy(AGENTS[name.value](w), w)
+    except HierarlError as exc:
+        _fail(str(exc))
+    typer.echo(hierarchy.render_text())
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app(prog_name="hierarl")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
