@@ -17,17 +17,12 @@ loaded or a faster machine.
 
 from __future__ import annotations
 
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 from sklearn.tree import DecisionTreeRegressor
 
-# A plain script run from a checkout: make the package importable without installing it.
-
-from hierarl.approximators.linear import LinearLMS  # noqa: E402
-from hierarl.approximators.tree import ObliqueLinearTree  # noqa: E402
+from hierarl.approximators import LinearLMS, ObliqueLinearTree
 
 N_SPEED = 40_000
 REPEATS = 5  # best of, interleaving the models, against other load on the machine

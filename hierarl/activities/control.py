@@ -24,7 +24,7 @@ import numpy as np
 from hierarl.activities.activity import Activity, Delta, Param, _Bound
 from hierarl.activities.hierarchy import Hierarchy, _as_binding
 from hierarl.activities.learner import ActivityLearner, QSpec
-from hierarl.errors import HierarchyError
+from hierarl.errors import SpecError
 from hierarl.state import MappedState
 from hierarl.worlds.base import Effector, State
 
@@ -128,8 +128,8 @@ class Executor:
 
     def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
                  max_steps: int = 1000, max_decisions: int | None = None):
-        if max_steps < 1:
-            raise HierarchyError(f"max_steps must be >= 1, got {max_steps}")
+        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+            raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.hierarchy, self.world, self.rng = hierarchy, hierarchy.world, rng
         self.max_steps = max_steps
         self.max_decisions = max_decisions or 20 * max_steps

@@ -77,7 +77,9 @@ class Hierarchy:
                 f"root activity {root.name!r} has unbound goal parameters {sorted(root.params)}; "
                 f"give the root numbers, Maximize or Minimize")
         for act in self.activities.values():
-            self._check(act)
+            self._check_goal(act)
+        for act in self.activities.values():
+            self._check_operators(act)
 
     def _collect(self, root: Activity) -> None:
         stack = [root]
@@ -101,7 +103,7 @@ class Hierarchy:
                     self.graph.add_edge(node, ("activity", op.activity.name), binding=op.values)
                     stack.append(op.activity)
 
-    def _check(self, act: Activity) -> None:
+    def _check_goal(self, act: Activity) -> None:
         space = self.world.space
         for name, target in act.goal.items():
             if name not in space:
@@ -109,11 +111,14 @@ class Hierarchy:
                     f"activity {act.name!r}: goal variable {name!r} is not a state variable of "
                     f"{self.world.name}; valid variables are {space.names}")
             _check_number(act.name, space[name], target, "goal")
+
+    def _check_operators(self, act: Activity) -> None:
+        space = self.world.space
         for op in act.operators:
             op = _as_binding(op, act.name)
             if isinstance(op, Effector):
                 valid = [e.name for e in self.world.effectors]
-                if op.name not in valid or self.world.effectors[op.index] != op:
+                if op not in self.world.effectors:
                     raise HierarchyError(
                         f"activity {act.name!r}: effector {op.name!r} does not belong to "
                         f"{self.world.name}; its effectors are {valid}")

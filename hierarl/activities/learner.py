@@ -11,6 +11,7 @@ is a matter of swapping fields, and a named preset reproduces the paper.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields, replace
 from functools import partial
 from typing import Callable, Literal, Union
@@ -61,6 +62,9 @@ class QSpec:
     operators : "per-operator" or "shared"
         (2) How Q covers the activity's operators: one approximator each (the paper: one ATI
         per sub-activity), or one approximator over the features plus a one-hot operator code.
+        "shared" needs an approximator that can mix operator and state (`Table`, or a tree
+        that splits on the code): with one linear unit Q(x, op) = w.x + b_op, and the greedy
+        operator would be the same in every state.
     approximator : factory
         (3) Called as `factory(learning_rate=alpha, n_features=d)` once per approximator; a class from
         `hierarl.approximators` or a `functools.partial` of one.
@@ -105,11 +109,14 @@ class QSpec:
             raise bad("reward", self.reward, f"one of {sorted(REWARDS)} or a callable")
         if not isinstance(self.reward, str) and not callable(self.reward):
             raise bad("reward", self.reward, f"one of {sorted(REWARDS)} or a callable")
-        if not math.isfinite(self.terminal_reward):
+        def real(v: object) -> bool:
+            return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+
+        if not real(self.terminal_reward):
             raise bad("terminal_reward", self.terminal_reward, "a finite number")
-        if not 0.0 < self.alpha <= 1.0:
+        if not (real(self.alpha) and 0.0 < self.alpha <= 1.0):
             raise bad("alpha", self.alpha, "a number in (0, 1]")
-        if not 0.0 <= self.gamma <= 1.0:
+        if not (real(self.gamma) and 0.0 <= self.gamma <= 1.0):
             raise bad("gamma", self.gamma, "a number in [0, 1]")
         if not isinstance(self.exploration, Exploration):
             raise bad("exploration", self.exploration, "an Exploration such as EpsilonGreedy(0.02)")

@@ -68,8 +68,9 @@ class TrialsResult:
         """Mean efficiency per block of `block` trials, as in the paper's Figure 3."""
         return block_means(self.efficiencies, block)
 
-    def summary(self, block: int = 50, last_blocks: int = 10) -> dict:
-        """Block means, the mean of the last `last_blocks` blocks, cost and speed."""
+    def summary(self, block: int = 50, last_blocks: int = 10, settled: int = 500) -> dict:
+        """Block means, the mean of the last `last_blocks` blocks, failures from trial
+        `settled` on (the paper's curve has settled by then), cost and speed."""
         blocks = self.efficiency_curve(block)
         tail = blocks[-last_blocks:]
         steps = self.primitive_steps
@@ -81,7 +82,9 @@ class TrialsResult:
             "last_blocks_mean": float(np.mean(tail)) if tail else math.nan,
             "last_blocks": len(tail),
             "successes": sum(r["success"] for r in self.records),
-            "capped_after_500": sum(not r["success"] for r in self.records if r["trial"] >= 500),
+            "settled_from": settled,
+            "failures_after_settled": sum(not r["success"] for r in self.records
+                                          if r["trial"] >= settled),
             "primitive_steps": steps,
             "wall_seconds": self.wall_seconds,
             "steps_per_second": steps / self.wall_seconds if self.wall_seconds > 0 else math.nan,
@@ -139,13 +142,13 @@ class TrialRun:
 
     def step(self) -> dict:
         """Run the next trial and return its record."""
+        t0 = time.perf_counter()
         trial = len(self.records)
         world, runner = self.world, self.executor
         start = world.reset(self._starts)
         optimal = world.min_steps(start, runner.root_goal(start))
-        t0 = time.perf_counter()
         outcome = runner.run_trial(start, trial)
-        wall = time.perf_counter() - t0
+        wall = time.perf_counter() - t0  # the trial with its start draw and oracle call
         self.wall_seconds += wall
         record = {
             "trial": trial,

@@ -88,7 +88,8 @@ class World(ABC):
         """Look an effector up by index, name or value; `WorldError` lists the valid names."""
         if isinstance(which, Effector):
             which = which.index
-        if isinstance(which, (int, np.integer)) and 0 <= which < len(self.effectors):
+        if (isinstance(which, (int, np.integer)) and not isinstance(which, bool)
+                and 0 <= which < len(self.effectors)):
             return self.effectors[int(which)]
         for e in self.effectors:
             if e.name == which:

@@ -121,7 +121,8 @@ class GripperBlock(World):
             if h > 0 and not (self.solid and g < 0 and d == 0 and h == 1 and a < w):
                 h -= 1
         else:
-            raise WorldError(f"gripper has effectors 0..5, got {effector!r}")
+            raise WorldError(f"gripper has effectors 0..5 ({[e.name for e in self.effectors]}), "
+                             f"got {effector!r}")
         if g > 0:
             z = h
         elif d == 0 and h == 0 and a == w:
@@ -148,4 +149,7 @@ class GripperBlock(World):
         lift = goal.get("block_elevation")
         if g > 0:
             return int(abs(h - lift)) if lift is not None else 0
-        return int(d + abs(a - self.block_width) + h + (lift or 0))
+        # in the grip configuration but not gripping (only `set_state` makes such a state) the
+        # automatic grip needs one step, any one that keeps the configuration
+        settle = int(d == 0 and h == 0 and a == self.block_width)
+        return int(d + abs(a - self.block_width) + h + (lift or 0)) + settle

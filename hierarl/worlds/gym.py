@@ -81,7 +81,11 @@ class WorldEnv(gymnasium.Env):
 
     def reset(self, *, seed: int | None = None,
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        """Draw a start state from the world's start distribution, seeded by `seed`."""
+        """Draw a start state from the world's start distribution.
+
+        `seed` re-seeds `np_random` (same seed, same sequence of start states); without one the
+        generator goes on. `options` are accepted, as Gymnasium requires, and ignored.
+        """
         super().reset(seed=seed)
         state = self.world.reset(self.np_random)
         self._steps = 0
@@ -136,9 +140,13 @@ def _check_goal(world: World, goal: GoalValues | None) -> dict[str, float]:
     return dict(goal)
 
 
-def _gripper_env(**kwargs: Any) -> WorldEnv:
-    """Entry point of `hierarl/GripperBlock-v0`: keyword arguments configure the world."""
-    return WorldEnv(GripperBlock(**kwargs))
+def _gripper_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
+    """Entry point of `hierarl/GripperBlock-v0`: keyword arguments configure the world.
+
+    `render_mode` is the one keyword Gymnasium itself may pass; it goes to the env, which
+    refuses any mode but None with a clear error instead of a `GripperBlock` TypeError.
+    """
+    return WorldEnv(GripperBlock(**world_kwargs), render_mode=render_mode)
 
 
 def register_envs() -> None:

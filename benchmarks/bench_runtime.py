@@ -1,0 +1,205 @@
+"""Runtime of learning runs and of the world, each against a baseline measured in this run.
+
+Run as `python benchmarks/bench_runtime.py [--trials N]` (about half a minute at the default
+2000 trials). Every ratio compares two measurements taken in this run, printed beside the
+absolute rates, so it means the same on a loaded or a faster machine. Targets are printed as
+PASS / MISS and never fail the script: speed depends on the machine.
+
+(a) Primitive steps per second of the paper's configuration (`QSpec.utgoff_cohen_1998()`, the
+    Obtain hierarchy, `run_trials` with its step cap of 1000) against the barest learner that
+    solves the same task: a flat tabular one-step Q-learner over raw state tuples, on the same
+    world, goal and start states. Ratio = the run's rate over the flat learner's, i.e. how much
+    of the per-step budget the hierarchy, mapped states and ATIs cost. Targets for 2000 trials
+    on one core: <= 10 s wall and >= 30,000 steps/s.
+(b) `GripperBlock.step` over a pre-drawn random effector sequence against a bare Python loop
+    calling a no-op function as often; ratio = the world's rate over the loop's, i.e. the share
+    of a step that is Python's call overhead. Target >= 1,000,000 steps/s.
+(c) The default `QSpec()` against the paper's configuration, same trials and seed; ratio = the
+    default's steps/s over the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+from operator import itemgetter
+
+import numpy as np
+
+import hierarl
+from hierarl.examples import obtain
+from hierarl.worlds import GripperBlock, World
+from hierarl.worlds.base import GoalValues, State
+
+SEED = 0
+MAX_STEPS = 1000  # run_trials' default cap, shared by the flat baseline
+TARGET_SECONDS = 10.0  # faithful run, 2000 trials
+TARGET_RUN_RATE = 30_000
+TARGET_WORLD_RATE = 1_000_000
+N_WORLD_STEPS = 1_000_000
+REPEATS = 5  # best of, for (b), interleaving the two loops against other load on the machine
+
+
+class _FlatQ:
+    """One-step tabular Q-learning over raw state tuples: the cheapest learner of the task.
+
+    Reward -1 per step, epsilon-greedy 0.02 (greedy ties to the first operator), alpha 0.3,
+    gamma 0.95, Q initialised to 0 in a dict filled as states are met. It calls `world.step`,
+    as the hierarchy does, so both pay for the same world.
+    """
+
+    def __init__(self, world: World, goal: GoalValues, rng: np.random.Generator, *,
+                 alpha: float = 0.3, gamma: float = 0.95, epsilon: float = 0.02):
+        self.world, self.rng = world, rng
+        self.alpha, self.gamma, self.epsilon = alpha, gamma, epsilon
+        self.q: dict[State, list[float]] = {}
+        names = list(goal)
+        # one comparison per step instead of a loop over the goal variables
+        self._goal_of = itemgetter(*(world.space.index(n) for n in names))
+        self._goal = itemgetter(*names)(goal)
+
+    def run(self, starts: list[State], max_steps: int) -> int:
+        """Learn over one trial per start state; the total number of primitive steps."""
+        world, rng, q_table = self.world, self.rng, self.q
+        step, goal_of, goal = world.step, self._goal_of, self._goal
+        alpha, gamma, epsilon = self.alpha, self.gamma, self.epsilon
+        n = len(world.effectors)
+        total = 0
+        for start in starts:
+            state = world.set_state(start)
+            q = q_table.setdefault(state, [0.0] * n)
+            for _ in range(max_steps):
+                if rng.random() < epsilon:
+                    a = int(rng.integers(n))
+                else:
+                    a = q.index(max(q))
+                state = step(a)
+                total += 1
+                if goal_of(state) == goal:
+                    q[a] += alpha * (-1.0 - q[a])
+                    break
+                q_next = q_table.setdefault(state, [0.0] * n)
+                q[a] += alpha * (-1.0 + gamma * max(q_next) - q[a])
+                q = q_next
+        return total
+
+
+@dataclass(frozen=True)
+class _Timed:
+    """A learning run and the wall seconds of the whole `run_trials` call (set-up included)."""
+
+    result: hierarl.TrialsResult
+    seconds: float
+
+    @property
+    def steps(self) -> int:
+        return self.result.primitive_steps
+
+    @property
+    def rate(self) -> float:
+        return self.steps / self.seconds
+
+
+def _learning_run(trials: int, spec: hierarl.QSpec | None) -> _Timed:
+    """Obtain on a fresh `GripperBlock` with `spec` (None: the default), timed whole."""
+    world = GripperBlock()
+    t0 = time.perf_counter()
+    result = hierarl.run_trials(world, obtain(world), trials=trials, seed=SEED, spec=spec,
+                                max_steps=MAX_STEPS)
+    return _Timed(result, time.perf_counter() - t0)
+
+
+def _row(label: str, steps: int, seconds: float, base_rate: float) -> None:
+    """Print one learning run's line, its rate as a ratio to `base_rate`."""
+    rate = steps / seconds
+    print(f"    {label:<34}{steps:>11,}{seconds:>9.2f}{rate:>12,.0f}{rate / base_rate:>8.2f}")
+
+
+def _verdict(ok: bool) -> str:
+    return "PASS" if ok else "MISS"
+
+
+def _header(title: str) -> None:
+    print(title)
+    print(f"    {'run':<34}{'steps':>11}{'wall s':>9}{'steps/s':>12}{'ratio':>8}")
+
+
+def bench_flat(faithful: _Timed) -> None:
+    """(a): the faithful run against the flat learner on the same start states."""
+    world = GripperBlock()
+    records = faithful.result.records
+    # the faithful run's own start states, read back from its records (as floats, which the
+    # world steps and hashes as it does ints)
+    starts = [tuple(r["start"][n] for n in world.space.names) for r in records]
+    flat = _FlatQ(world, faithful.result.executor.root_goal(starts[0]),
+                  np.random.default_rng(SEED))
+    t0 = time.perf_counter()
+    flat_steps = flat.run(starts, MAX_STEPS)
+    flat_seconds = time.perf_counter() - t0
+
+    _header(f"(a) {len(records)} trials on GripperBlock, seed {SEED}, the same start states; "
+            f"ratio = steps/s over the flat learner's")
+    flat_rate = flat_steps / flat_seconds
+    _row("flat tabular Q (baseline)", flat_steps, flat_seconds, flat_rate)
+    _row("utgoff_cohen_1998 (faithful)", faithful.steps, faithful.seconds, flat_rate)
+    wall = (f"{_verdict(faithful.seconds <= TARGET_SECONDS)} ({faithful.seconds:.1f} s)"
+            if len(records) == 2000 else "n/a (the target is for 2000 trials)")
+    print(f"    targets: faithful wall <= {TARGET_SECONDS:g} s for 2000 trials: {wall}; "
+          f">= {TARGET_RUN_RATE:,} steps/s: {_verdict(faithful.rate >= TARGET_RUN_RATE)}")
+
+
+def bench_default(faithful: _Timed) -> None:
+    """(c): the default spec's run, same trials and seed as the faithful one."""
+    default = _learning_run(len(faithful.result.records), None)
+    _header("\n(c) default QSpec() against the faithful run, same trials and seed; "
+            "ratio = steps/s over the faithful run's")
+    _row("utgoff_cohen_1998 (baseline)", faithful.steps, faithful.seconds, faithful.rate)
+    _row("QSpec() (default)", default.steps, default.seconds, faithful.rate)
+
+
+def _noop(effector: int) -> None:
+    """The baseline of (b): a call that does nothing with its argument."""
+
+
+def bench_world() -> None:
+    """(b): the world's raw step rate against a loop of no-op calls."""
+    rng = np.random.default_rng(SEED)
+    world = GripperBlock()
+    world.reset(rng)
+    effectors = rng.integers(0, len(world.effectors), N_WORLD_STEPS).tolist()
+    loops = [_noop, world.step]
+    best = [np.inf] * len(loops)
+    for _ in range(REPEATS):
+        for i, call in enumerate(loops):
+            start = time.perf_counter()
+            for e in effectors:
+                call(e)
+            best[i] = min(best[i], time.perf_counter() - start)
+    print(f"\n(b) {N_WORLD_STEPS:,} calls over pre-drawn random effectors, best of {REPEATS}; "
+          f"ratio = calls/s over the no-op loop's")
+    print(f"    {'loop':<34}{'calls/s':>12}{'ratio':>8}")
+    for label, seconds in zip(["no-op function (baseline)", "GripperBlock().step"], best):
+        print(f"    {label:<34}{N_WORLD_STEPS / seconds:>12,.0f}{best[0] / seconds:>8.2f}")
+    rate = N_WORLD_STEPS / best[1]
+    print(f"    target: >= {TARGET_WORLD_RATE:,} steps/s: {_verdict(rate >= TARGET_WORLD_RATE)}")
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=_positive, default=2000,
+                        help="trials per learning run in (a) and (c) (default 2000)")
+    args = parser.parse_args()
+    start = time.perf_counter()
+    faithful = _learning_run(args.trials, hierarl.QSpec.utgoff_cohen_1998())
+    bench_flat(faithful)
+    bench_world()
+    bench_default(faithful)
+    print(f"\ntotal {time.perf_counter() - start:.1f} s")

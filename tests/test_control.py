@@ -1,0 +1,238 @@
+"""The executors: persistence and patience, the step and decision caps, learning, determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import Scripted, state_of, time_limit
+
+import hierarl as hr
+from hierarl import (Activity, Delta, GripperBlock, Hierarchy, PersistentExecutor, QSpec,
+                     StepwiseExecutor)
+from hierarl.examples import obtain
+
+EXECUTORS = [PersistentExecutor, StepwiseExecutor]
+
+
+def _executor(cls, root, world, spec, seed=0, **kw):
+    return cls(Hierarchy(root, world), spec, np.random.default_rng(seed), **kw)
+
+
+def _start(world, distance=10, aperture=6, arm=5):
+    return state_of(world, aperture=aperture, gripping=-1, arm_height=arm, distance=distance)
+
+
+# ----------------------------------------------------------------------------------- patience
+
+
+@pytest.mark.parametrize("patience", [1, 2, 3, 4, 6])
+def test_a_child_that_never_improves_returns_after_patience_applications(world, fast_spec,
+                                                                         patience):
+    """Away can only step away from its goal; each invocation must last exactly `patience`
+    steps, so a 12-step trial invokes it ceil(12 / patience) times."""
+    v = world.space
+    away = Activity("Away", goal={v.distance: 0}, operators=[world.effector("loc-1")],
+                    spec=fast_spec.replace(patience=patience))
+    root = Activity("Root", goal={v.distance: 0}, operators=[away])
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=12)
+    out = ex.run_trial(_start(world, distance=5), trial=0)
+    assert out.steps == 12 and not out.success
+    assert out.invocations["Away"] == math.ceil(12 / patience)
+    assert out.invocations["Root"] == 1
+    assert out.decisions == 12 + math.ceil(12 / patience)
+
+
+def test_patience_counts_failures_to_reach_a_new_minimum_not_to_improve_on_the_last(
+        world, fast_spec):
+    """Away, then back, then away, ...: every second step improves on the step before, but none
+    reaches a new minimum, so the child must still return after `patience` (4) steps."""
+    v = world.space
+    wobble = Activity("Wobble", goal={v.distance: 0},
+                      operators=[world.effector("loc-1"), world.effector("loc+1")],
+                      spec=fast_spec.replace(patience=4, exploration=Scripted([0, 1])))
+    root = Activity("Root", goal={v.distance: 0}, operators=[wobble])
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=40)
+    out = ex.run_trial(_start(world, distance=10), trial=0)
+    assert out.steps == 40
+    assert out.invocations["Wobble"] == 10
+
+
+def test_a_new_minimum_resets_the_failure_count(world, fast_spec):
+    """With patience 3 and the script away, toward, toward (a new minimum), away, toward, away,
+    an invocation lasts six steps: the third step resets the count."""
+    v = world.space
+    wobble = Activity("Wobble", goal={v.distance: 0},
+                      operators=[world.effector("loc-1"), world.effector("loc+1")],
+                      spec=fast_spec.replace(patience=3, exploration=Scripted([0, 1, 1, 0, 1, 0])))
+    root = Activity("Root", goal={v.distance: 0}, operators=[wobble])
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=18)
+    out = ex.run_trial(_start(world, distance=10), trial=0)
+    assert out.steps == 18
+    assert out.invocations["Wobble"] == 3
+    assert world.state[world.space.index("distance")] == 10
+
+
+def test_an_improving_child_keeps_control_until_its_goal(world, fast_spec):
+    v = world.space
+    reach = Activity("Reach", goal={v.distance: 0}, operators=[world.effector("loc+1")],
+                     spec=fast_spec.replace(patience=1))
+    root = Activity("Root", goal={v.distance: 0}, operators=[reach])
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=100)
+    out = ex.run_trial(_start(world, distance=10), trial=0)
+    assert out.success and out.steps == 10
+    assert out.invocations == {"Root": 1, "Reach": 1}
+
+
+def test_a_child_returns_when_its_goal_holds_and_the_parent_goes_on(world, fast_spec):
+    """Lower (arm to 0) is done after 5 steps and hands control back; the root then picks Reach."""
+    v = world.space
+    lower = Activity("Lower", goal={v.arm_height: 0}, operators=[world.effector("arm-1")])
+    reach = Activity("Reach", goal={v.distance: 0}, operators=[world.effector("loc+1")])
+    root = Activity("Root", goal={v.distance: 0, v.arm_height: 0}, operators=[lower, reach],
+                    spec=fast_spec.replace(exploration=Scripted([0, 1])))
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=100)
+    out = ex.run_trial(_start(world, distance=7, arm=5), trial=0)
+    assert out.success and out.steps == 12
+    assert out.invocations == {"Root": 1, "Lower": 1, "Reach": 1}
+
+
+def test_the_root_never_gives_up(world, fast_spec):
+    v = world.space
+    root = Activity("Root", goal={v.distance: 0}, operators=[world.effector("loc-1")],
+                    spec=fast_spec.replace(patience=1))
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=50)
+    out = ex.run_trial(_start(world, distance=3), trial=0)
+    assert out.steps == 50 and out.decisions == 50 and not out.success
+
+
+# ---------------------------------------------------------------------------------- the caps
+
+
+@pytest.mark.parametrize("cls", EXECUTORS)
+def test_a_trial_that_cannot_succeed_stops_at_the_step_cap(world, fast_spec, cls):
+    v = world.space
+    root = Activity("Root", goal={v.distance: 0},
+                    operators=[world.effector("loc-1"), world.effector("arm+1")])
+    ex = _executor(cls, root, world, fast_spec, max_steps=37)
+    with time_limit(20):
+        out = ex.run_trial(_start(world), trial=0)
+    assert out.steps == 37 and not out.success
+
+
+@pytest.mark.parametrize("executor", ["persistent", "stepwise"])
+def test_capped_trials_are_failures_charged_the_whole_cap(world, fast_spec, executor):
+    v = world.space
+    root = Activity("Root", goal={v.distance: 0}, operators=[world.effector("loc-1")])
+    with time_limit(20):
+        result = hr.run_trials(world, root, trials=5, seed=0, spec=fast_spec,
+                               executor=executor, max_steps=40)
+    for r in result.records:
+        assert r["steps"] == 40 and r["success"] is False
+        assert r["min_steps"] == r["start"]["distance"]
+        assert r["efficiency"] == pytest.approx(40 / r["min_steps"])
+
+
+@pytest.mark.parametrize("max_decisions", [None, 300])
+@pytest.mark.parametrize("cls", EXECUTORS)
+def test_zero_step_applications_cannot_livelock(world, fast_spec, cls, max_decisions):
+    """Lower-by-one at the floor: its goal is clipped to the floor, so it holds at once and every
+    application takes no step. The decision cap must end the trial."""
+    v = world.space
+    down = Activity("Down", goal={v.arm_height: Delta(-1)}, operators=[world.effector("arm-1")])
+    root = Activity("Root", goal={v.distance: 0}, operators=[down])
+    ex = _executor(cls, root, world, fast_spec, max_steps=25, max_decisions=max_decisions)
+    with time_limit(20):
+        out = ex.run_trial(_start(world, arm=0), trial=0)
+    assert out.steps == 0 and not out.success
+    assert out.decisions == (max_decisions or 20 * 25)
+
+
+@pytest.mark.parametrize("cls", EXECUTORS)
+def test_a_start_at_the_goal_takes_no_decision(world, fast_spec, cls):
+    root = Activity("Root", goal={world.space.distance: 0}, operators=world.effectors)
+    out = _executor(cls, root, world, fast_spec).run_trial(_start(world, distance=0), 0)
+    assert (out.steps, out.decisions, out.success) == (0, 0, True)
+
+
+# ---------------------------------------------------------------------- outcomes and learning
+
+
+@pytest.mark.parametrize("cls, trials", [(PersistentExecutor, 60), (StepwiseExecutor, 15)])
+def test_success_means_the_root_goal_holds_and_never_beats_the_oracle(world, fast_spec, cls,
+                                                                      trials):
+    root = obtain(world)
+    ex = _executor(cls, root, world, fast_spec, seed=3, max_steps=400)
+    rng = np.random.default_rng(3)
+    successes = 0
+    for t in range(trials):
+        start = world.reset(rng)
+        goal = ex.root_goal(start)
+        out = ex.run_trial(start, t)
+        assert out.steps <= 400 and out.decisions <= ex.max_decisions
+        assert out.success == world.goal_holds(world.state, goal)
+        if out.success:
+            successes += 1
+            assert out.steps >= world.min_steps(start, goal)
+    assert successes > 0
+
+
+def test_root_goal_resolves_maximize_and_numbers():
+    world = GripperBlock()
+    ex = _executor(PersistentExecutor, obtain(world), world, QSpec(approximator=hr.LinearLMS))
+    assert ex.root_goal(_start(world)) == {"gripping": 1, "block_elevation": 20}
+    ex7 = _executor(PersistentExecutor, obtain(world, elevation=7), world,
+                    QSpec(approximator=hr.LinearLMS))
+    assert ex7.root_goal(_start(world)) == {"gripping": 1, "block_elevation": 7}
+
+
+def test_persistent_executor_learns_the_example_hierarchy(world, fast_spec):
+    result = hr.run_trials(world, obtain(world), trials=400, seed=0, spec=fast_spec)
+    eff = result.efficiencies
+    first, last = np.mean(eff[:100]), np.mean(eff[-100:])
+    assert last < 0.8 * first
+    assert all(e >= 1.0 for e in eff)
+    assert sum(r["success"] for r in result.records[-100:]) >= 95
+
+
+def test_stepwise_executor_runs_the_example_hierarchy(world, fast_spec):
+    result = hr.run_trials(world, obtain(world), trials=12, seed=0, spec=fast_spec,
+                           executor="stepwise", max_steps=300)
+    assert len(result.records) == 12
+    assert all(r["steps"] <= 300 for r in result.records)
+    assert any(r["success"] for r in result.records)
+    # stepwise re-selects from the root at every step: the root is "invoked" per decision path
+    r = result.records[0]
+    assert r["invocations"]["Obtain"] >= r["steps"] > 0
+
+
+# ------------------------------------------------------------------------------ determinism
+
+
+def _strip(records):
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
+
+
+@pytest.mark.parametrize("executor, trials", [("persistent", 60), ("stepwise", 6)])
+def test_same_seed_gives_identical_records(world, fast_spec, executor, trials):
+    kw = dict(trials=trials, seed=11, spec=fast_spec, executor=executor, max_steps=300)
+    a = hr.run_trials(world, obtain(world), **kw)
+    b = hr.run_trials(GripperBlock(), obtain(GripperBlock()), **kw)
+    assert _strip(a.records) == _strip(b.records)
+    assert all("wall_seconds" in r for r in a.records)
+
+
+def test_different_seeds_give_different_start_states(world, fast_spec):
+    kw = dict(trials=30, spec=fast_spec, max_steps=300)
+    a = hr.run_trials(world, obtain(world), seed=1, **kw)
+    b = hr.run_trials(world, obtain(world), seed=2, **kw)
+    assert [r["start"] for r in a.records] != [r["start"] for r in b.records]
+
+
+def test_start_states_do_not_depend_on_what_the_learner_does(world, fast_spec):
+    a = hr.run_trials(world, obtain(world), trials=20, seed=5, spec=fast_spec, max_steps=300)
+    b = hr.run_trials(world, obtain(world), trials=20, seed=5, max_steps=50,
+                      spec=fast_spec.replace(alpha=0.9, exploration=hr.EpsilonGreedy(0.5)))
+    assert [r["start"] for r in a.records] == [r["start"] for r in b.records]
+    assert [r["steps"] for r in a.records] != [r["steps"] for r in b.records]

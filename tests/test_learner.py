@@ -1,0 +1,362 @@
+"""`QSpec`, exploration strategies and the per-activity Q-learner."""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import partial
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import hierarl as hr
+from hierarl import (Activity, ActivityLearner, DivergenceError, EpsilonGreedy, LinearLMS,
+                     ObliqueLinearTree, Param, QSpec, Softmax, SpecError, Table)
+
+# ---------------------------------------------------------------------------------- QSpec
+
+
+@pytest.mark.parametrize("field, value", [
+    ("state", "raw"),
+    ("state", None),
+    ("operators", "both"),
+    ("approximator", 3),
+    ("approximator", "LinearLMS"),
+    ("reward", "bogus"),
+    ("reward", 5),
+    ("terminal_reward", math.nan),
+    ("terminal_reward", math.inf),
+    ("alpha", 0.0),
+    ("alpha", -0.1),
+    ("alpha", 1.5),
+    ("alpha", math.nan),
+    ("gamma", -0.1),
+    ("gamma", 1.01),
+    ("gamma", math.nan),
+    ("exploration", "greedy"),
+    ("exploration", 0.02),
+    ("patience", 0),
+    ("patience", -3),
+    ("patience", 2.5),
+    ("patience", True),
+])
+def test_each_invalid_field_raises_spec_error_naming_it(field, value):
+    with pytest.raises(SpecError) as e:
+        QSpec(**{field: value})
+    assert f"QSpec.{field}" in str(e.value)
+    assert "valid" in str(e.value)
+
+
+@pytest.mark.parametrize("field, value", [("alpha", "0.3"), ("gamma", None),
+                                          ("terminal_reward", "0")])
+def test_non_numeric_fields_raise_spec_error(field, value):
+    with pytest.raises(SpecError, match=f"QSpec.{field}"):
+        QSpec(**{field: value})
+
+
+@pytest.mark.parametrize("field, value", [
+    ("state", "mapped"), ("operators", "shared"), ("approximator", Table),
+    ("approximator", partial(LinearLMS, n_epochs=2)), ("reward", "step-cost"),
+    ("reward", lambda b, a, s: b - a), ("terminal_reward", 5.0), ("alpha", 1.0),
+    ("gamma", 0.0), ("gamma", 1.0), ("exploration", Softmax(0.5)), ("patience", 1),
+])
+def test_valid_fields_are_accepted(field, value):
+    assert getattr(QSpec(**{field: value}), field) is value
+
+
+def test_paper_preset_has_the_papers_values():
+    spec = QSpec.utgoff_cohen_1998()
+    assert spec.alpha == 0.3
+    assert spec.gamma == 0.0
+    assert spec.exploration == EpsilonGreedy(0.02)
+    assert spec.exploration.epsilon_at(5000) == 0.02  # no decay in the paper
+    assert spec.patience == 4
+    assert spec.state == "mapped"
+    assert spec.operators == "per-operator"
+    assert spec.reward == "distance-reduction"
+    assert spec.terminal_reward == 0
+    assert spec.approximator is ObliqueLinearTree
+
+
+def test_replace_changes_one_field_and_validates():
+    spec = QSpec(approximator=LinearLMS)
+    other = spec.replace(alpha=0.5, patience=2)
+    assert (other.alpha, other.patience) == (0.5, 2)
+    assert (spec.alpha, spec.patience) == (0.3, 4)
+    assert other.approximator is LinearLMS
+    with pytest.raises(SpecError, match="QSpec.alpha"):
+        spec.replace(alpha=2.0)
+
+
+def test_replace_refuses_unknown_fields():
+    with pytest.raises(SpecError) as e:
+        QSpec().replace(alpha=0.5, epsilon=0.1)
+    msg = str(e.value)
+    assert "epsilon" in msg and "alpha" in msg and "patience" in msg
+
+
+def test_reward_functions():
+    assert QSpec().reward_fn(5.0, 3.0, 4) == 2.0
+    assert QSpec(reward="step-cost").reward_fn(5.0, 3.0, 4) == -4.0
+    fn = lambda b, a, s: 42.0  # noqa: E731
+    assert QSpec(reward=fn).reward_fn is fn
+
+
+def test_describe_is_plain_and_json_serialisable():
+    for spec in (QSpec(), QSpec.utgoff_cohen_1998(),
+                 QSpec(approximator=partial(Table, initial=1.0), reward=lambda b, a, s: 0.0)):
+        d = spec.describe()
+        json.dumps(d)
+        assert set(d) == {"state", "operators", "approximator", "reward", "terminal_reward",
+                          "alpha", "gamma", "exploration", "patience"}
+    assert QSpec.utgoff_cohen_1998().describe()["approximator"] == "ObliqueLinearTree"
+
+
+# ---------------------------------------------------------------------------- EpsilonGreedy
+
+
+def _frequencies(strategy, q, n, seed=0, trial=0):
+    rng = np.random.default_rng(seed)
+    picks = np.array([strategy.select(q, rng, trial) for _ in range(n)])
+    return np.bincount(picks, minlength=len(q)) / n
+
+
+def _tol(p, n, z=5.0):
+    return z * math.sqrt(p * (1 - p) / n) + 1e-12
+
+
+@pytest.mark.parametrize("epsilon", [0.02, 0.1, 0.5])
+def test_epsilon_greedy_picks_a_different_action_with_probability_epsilon(epsilon):
+    q = [0.1, 0.7, -0.3, 0.2]          # operator 1 is greedy
+    n = 40_000
+    freq = _frequencies(EpsilonGreedy(epsilon), q, n)
+    assert abs((1 - freq[1]) - epsilon) < _tol(epsilon, n)
+    # the "different" action is uniform over the other three
+    for i in (0, 2, 3):
+        assert abs(freq[i] - epsilon / 3) < _tol(epsilon / 3, n)
+
+
+def test_epsilon_one_never_picks_the_greedy_action():
+    freq = _frequencies(EpsilonGreedy(1.0), [0.0, 5.0, 1.0], 3000)
+    assert freq[1] == 0
+    assert abs(freq[0] - 0.5) < _tol(0.5, 3000)
+
+
+def test_epsilon_zero_is_greedy_and_breaks_ties_uniformly():
+    assert set(_frequencies(EpsilonGreedy(0.0), [0.0, 2.0, 1.0], 500)) == {0.0, 1.0}
+    freq = _frequencies(EpsilonGreedy(0.0), [1.0, 0.0, 1.0, 1.0], 30_000)
+    assert freq[1] == 0
+    for i in (0, 2, 3):
+        assert abs(freq[i] - 1 / 3) < _tol(1 / 3, 30_000)
+
+
+def test_epsilon_greedy_with_one_operator():
+    assert set(_frequencies(EpsilonGreedy(1.0), [3.0], 200)) == {1.0}
+
+
+def test_epsilon_decays_linearly_then_stays():
+    e = EpsilonGreedy(0.2, final_epsilon=0.02, decay_trials=100)
+    assert e.epsilon_at(0) == pytest.approx(0.2)
+    assert e.epsilon_at(50) == pytest.approx(0.11)
+    assert e.epsilon_at(100) == pytest.approx(0.02)
+    assert e.epsilon_at(10_000) == pytest.approx(0.02)
+    values = [e.epsilon_at(t) for t in range(0, 150, 5)]
+    assert all(a >= b for a, b in zip(values, values[1:]))
+
+
+def test_decayed_epsilon_is_what_select_uses():
+    e = EpsilonGreedy(0.5, final_epsilon=0.05, decay_trials=10)
+    q, n = [0.0, 1.0, 0.5], 40_000
+    early = 1 - _frequencies(e, q, n, trial=0)[1]
+    late = 1 - _frequencies(e, q, n, trial=50)[1]
+    assert abs(early - 0.5) < _tol(0.5, n)
+    assert abs(late - 0.05) < _tol(0.05, n)
+
+
+@pytest.mark.parametrize("kwargs", [{"epsilon": -0.1}, {"epsilon": 1.5},
+                                    {"epsilon": math.nan},
+                                    {"final_epsilon": 0.01},
+                                    {"decay_trials": 10},
+                                    {"final_epsilon": 2.0, "decay_trials": 10},
+                                    {"final_epsilon": 0.01, "decay_trials": 0}])
+def test_epsilon_greedy_validation(kwargs):
+    with pytest.raises(SpecError, match="EpsilonGreedy"):
+        EpsilonGreedy(**kwargs)
+
+
+# ---------------------------------------------------------------------------------- Softmax
+
+
+def test_softmax_prefers_higher_values():
+    q = [0.0, 0.1, 0.2, -0.1]
+    n = 40_000
+    freq = _frequencies(Softmax(0.1), q, n)
+    assert freq[2] > freq[1] > freq[0] > freq[3]
+    p = np.exp(np.array(q) / 0.1)
+    p /= p.sum()
+    assert np.all(np.abs(freq - p) < [_tol(pi, n) for pi in p])
+
+
+def test_softmax_temperature_controls_greed():
+    q = [0.0, 1.0]
+    hot = _frequencies(Softmax(100.0), q, 20_000)[1]
+    cold = _frequencies(Softmax(0.01), q, 2000)[1]
+    assert abs(hot - 0.5) < 0.03 and cold == 1.0
+
+
+def test_softmax_is_stable_for_large_values():
+    freq = _frequencies(Softmax(0.001), [1e6, 1e6 + 1.0], 200)
+    assert freq[1] == 1.0
+
+
+@pytest.mark.parametrize("t", [0.0, -1.0, math.inf, math.nan])
+def test_softmax_validation(t):
+    with pytest.raises(SpecError, match="temperature"):
+        Softmax(t)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-100, 100), min_size=1, max_size=8), st.integers(0, 2**32 - 1))
+def test_every_strategy_returns_a_valid_index(q, seed):
+    rng = np.random.default_rng(seed)
+    for s in (EpsilonGreedy(0.3), EpsilonGreedy(0.0), Softmax(1.0)):
+        i = s.select(q, rng, 0)
+        assert isinstance(i, int) and 0 <= i < len(q)
+
+
+# --------------------------------------------------------------------------- ActivityLearner
+
+
+def _learner(mode="per-operator", **spec):
+    spec = QSpec(approximator=Table, operators=mode, **spec)
+    return ActivityLearner("Act", ["a", "b", "c"], 2, spec)
+
+
+X, Y = np.array([1.0, 2.0]), np.array([3.0, 4.0])
+
+
+@pytest.mark.parametrize("mode", ["per-operator", "shared"])
+def test_update_moves_only_the_applied_operator_alpha_of_the_way(mode):
+    lr = _learner(mode, alpha=0.5)
+    assert lr.values(X) == [0.0, 0.0, 0.0]
+    lr.update(X, 1, 0.0, 2.0, None, steps=1, done=False, trial=0)
+    assert lr.values(X) == [0.0, 1.0, 0.0]
+    lr.update(X, 1, 1.0, 2.0, None, steps=1, done=False, trial=0)
+    assert lr.values(X) == [0.0, 1.5, 0.0]
+    assert lr.values(Y) == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("mode", ["per-operator", "shared"])
+def test_terminal_reward_is_added_when_done(mode):
+    lr = _learner(mode, alpha=1.0, terminal_reward=10.0)
+    lr.update(X, 0, 0.0, 2.0, None, steps=3, done=True, trial=0)
+    lr.update(X, 2, 0.0, 2.0, None, steps=3, done=False, trial=0)
+    assert lr.values(X) == [12.0, 0.0, 2.0]
+
+
+@pytest.mark.parametrize("steps, power", [(0, 1), (1, 1), (3, 3)])
+def test_discounted_target_uses_gamma_to_the_steps_and_the_best_next_value(steps, power):
+    lr = _learner(alpha=1.0, gamma=0.5)
+    lr.update(Y, 2, 0.0, 8.0, None, steps=1, done=True, trial=0)     # Q(Y, c) = 8, the max
+    lr.update(Y, 0, 0.0, 3.0, None, steps=1, done=True, trial=0)     # Q(Y, a) = 3
+    lr.update(X, 1, 0.0, 1.0, Y, steps=steps, done=False, trial=0)
+    assert lr.values(X)[1] == pytest.approx(1.0 + 0.5 ** power * 8.0)
+    # done: no bootstrap, whatever x_next is
+    lr.update(X, 0, 0.0, 1.0, Y, steps=steps, done=True, trial=0)
+    assert lr.values(X)[0] == pytest.approx(1.0)
+
+
+def test_gamma_zero_ignores_the_next_state():
+    lr = _learner(alpha=1.0)
+    lr.update(Y, 0, 0.0, 100.0, None, steps=1, done=True, trial=0)
+    lr.update(X, 0, 0.0, 1.0, Y, steps=1, done=False, trial=0)
+    assert lr.values(X)[0] == 1.0
+
+
+def test_shared_mode_uses_one_approximator_over_features_and_operator_code():
+    lr = ActivityLearner("Act", ["a", "b"], 3, QSpec(approximator=LinearLMS, operators="shared"))
+    assert not hasattr(lr, "approximators")
+    assert lr._one.n_features_in_ == 3 + 2
+    x = np.array([1.0, 0.0, 2.0])
+    for _ in range(200):
+        lr.update(x, 0, lr.values(x)[0], 1.0, None, 1, False, 0)
+        lr.update(x, 1, lr.values(x)[1], -1.0, None, 1, False, 0)
+    a, b = lr.values(x)
+    assert a == pytest.approx(1.0, abs=0.05) and b == pytest.approx(-1.0, abs=0.05)
+
+
+def test_per_operator_mode_has_one_fresh_approximator_each():
+    lr = ActivityLearner("Act", ["a", "b", "c"], 4, QSpec(approximator=LinearLMS, alpha=0.7))
+    assert len(lr.approximators) == 3
+    assert len({id(a) for a in lr.approximators}) == 3
+    assert all(a.learning_rate == 0.7 and a.coef_.shape == (4,) for a in lr.approximators)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_update_with_non_finite_target_raises_divergence(bad):
+    lr = _learner()
+    with pytest.raises(DivergenceError) as e:
+        lr.update(X, 2, 0.0, bad, None, steps=1, done=False, trial=7)
+    err = e.value
+    assert (err.activity, err.operator, err.trial) == ("Act", "c", 7)
+    msg = str(err)
+    assert "'Act'" in msg and "'c'" in msg and "trial 7" in msg
+    assert lr.values(X) == [0.0, 0.0, 0.0]   # nothing was learned from it
+    assert isinstance(err, ArithmeticError) and isinstance(err, hr.HierarlError)
+
+
+def test_update_with_non_finite_old_value_raises_divergence():
+    lr = _learner()
+    with pytest.raises(DivergenceError) as e:
+        lr.update(X, 0, math.inf, 1.0, None, steps=1, done=False, trial=3)
+    assert e.value.value == math.inf and e.value.operator == "a"
+
+
+def test_divergence_in_a_real_run_names_activity_operator_and_trial(world, fast_spec):
+    """A reward that turns NaN on its third call, driven through run_trials: the error names
+    the activity whose Q diverged, the (bound) operator applied, and the trial it happened in."""
+    calls = []
+
+    def nan_on_third(before, after, steps):
+        calls.append(1)
+        return math.nan if len(calls) == 3 else before - after
+
+    v = world.space
+    arm = Activity("Arm", goal={v.arm_height: Param("height")}, operators=[world.effector("arm-1")])
+    root = Activity("Lower", goal={v.arm_height: 0}, operators=[arm.bind(height=0)],
+                    spec=fast_spec.replace(reward=nan_on_third))
+    seen = []
+    with pytest.raises(DivergenceError) as e:
+        hr.run_trials(world, root, trials=50, seed=0, spec=fast_spec, on_trial=seen.append)
+    err = e.value
+    assert err.activity == "Lower" and err.operator == "Arm(height=0)"
+    assert err.trial == len(seen) >= 2      # the trial that was running when it diverged
+    assert math.isnan(err.value)
+    msg = str(err)
+    assert "'Lower'" in msg and "'Arm(height=0)'" in msg and f"trial {err.trial}" in msg
+
+
+def _reach_run(mode, approximator, seed=0):
+    world = hr.GripperBlock(start_aperture=(4, 4), start_arm=(0, 0))
+    root = Activity("Reach", goal={world.space.distance: 0}, operators=world.effectors)
+    spec = QSpec(approximator=approximator, operators=mode)
+    return hr.run_trials(world, root, trials=100, seed=seed, spec=spec, max_steps=300)
+
+
+def test_shared_mode_with_a_table_is_equivalent_to_per_operator_tables():
+    """Exact cells over (features, operator code) are one table per operator in disguise, so a
+    run with shared operators must make exactly the decisions of a per-operator run."""
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rs]  # noqa
+    shared = _reach_run("shared", Table)
+    assert strip(shared.records) == strip(_reach_run("per-operator", Table).records)
+    eff = shared.efficiencies
+    assert sum(r["success"] for r in shared.records[-30:]) == 30
+    assert np.mean(eff[-30:]) < 0.5 * np.mean(eff[:30])
+
+
+def test_shared_mode_with_a_linear_unit_runs_to_the_goal():
+    result = _reach_run("shared", LinearLMS, seed=1)
+    assert sum(r["success"] for r in result.records[-30:]) == 30
+    assert np.mean(result.efficiencies[-30:]) < 1.5
