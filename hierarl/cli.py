@@ -134,6 +134,40 @@ def show(
     typer.echo(hierarchy.render_text())
 
 
+class Reproduction(str, Enum):
+    utgoff_cohen_1998 = "utgoff-cohen-1998"
+
+
+@app.command()
+def reproduce(
+    name: Reproduction = typer.Argument(..., help="The published result to reproduce."),
+    seeds: int = typer.Option(5, min=1, help="Seeds per configuration (0, 1, ...)."),
+    trials: int = typer.Option(2000, min=1, help="Trials per run."),
+    jobs: int = typer.Option(2, min=1, help="Parallel worker processes."),
+    out: Optional[Path] = typer.Option(None, help="Write every run's record as JSON here."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary rows as JSON."),
+) -> None:
+    """Measure a published result beside the improved default, over several seeds."""
+    from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
+
+    with _err.status(f"running {name.value}: {seeds} seeds x 3 configurations"):
+        runs = utgoff_cohen_1998(seeds=seeds, trials=trials, jobs=jobs)
+    rows = summarize(runs)
+    table = RichTable(title=f"{name.value}: mean efficiency of the last 10 blocks of 50")
+    for col in ("config", "mean", "per seed", "first block", "falls", "failures >= 500"):
+        table.add_column(col, justify="left" if col == "config" else "right")
+    for r in rows:
+        table.add_row(r["config"], f"{r['last_blocks_mean']:.3f}",
+                      " ".join(f"{v:.2f}" for v in r["per_seed"]), f"{r['first_block']:.2f}",
+                      "yes" if r["falls"] else "no", str(r["failures_after_500"]))
+    _err.print(table)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(runs, indent=1) + "\n")
+    if as_json:
+        typer.echo(json.dumps(rows))
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="hierarl")

@@ -51,7 +51,7 @@ def test_patience_counts_failures_to_reach_a_new_minimum_not_to_improve_on_the_l
     v = world.space
     wobble = Activity("Wobble", goal={v.distance: 0},
                       operators=[world.effector("loc-1"), world.effector("loc+1")],
-                      spec=fast_spec.replace(patience=4, exploration=Scripted([0, 1])))
+                      spec=fast_spec.replace(patience=4, operators="all", exploration=Scripted([0, 1])))
     root = Activity("Root", goal={v.distance: 0}, operators=[wobble])
     ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=40)
     out = ex.run_trial(_start(world, distance=10), trial=0)
@@ -65,7 +65,7 @@ def test_a_new_minimum_resets_the_failure_count(world, fast_spec):
     v = world.space
     wobble = Activity("Wobble", goal={v.distance: 0},
                       operators=[world.effector("loc-1"), world.effector("loc+1")],
-                      spec=fast_spec.replace(patience=3, exploration=Scripted([0, 1, 1, 0, 1, 0])))
+                      spec=fast_spec.replace(patience=3, operators="all", exploration=Scripted([0, 1, 1, 0, 1, 0])))
     root = Activity("Root", goal={v.distance: 0}, operators=[wobble])
     ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=18)
     out = ex.run_trial(_start(world, distance=10), trial=0)
@@ -91,7 +91,7 @@ def test_a_child_returns_when_its_goal_holds_and_the_parent_goes_on(world, fast_
     lower = Activity("Lower", goal={v.arm_height: 0}, operators=[world.effector("arm-1")])
     reach = Activity("Reach", goal={v.distance: 0}, operators=[world.effector("loc+1")])
     root = Activity("Root", goal={v.distance: 0, v.arm_height: 0}, operators=[lower, reach],
-                    spec=fast_spec.replace(exploration=Scripted([0, 1])))
+                    spec=fast_spec.replace(operators="all", exploration=Scripted([0, 1])))
     ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=100)
     out = ex.run_trial(_start(world, distance=7, arm=5), trial=0)
     assert out.success and out.steps == 12
@@ -142,11 +142,26 @@ def test_zero_step_applications_cannot_livelock(world, fast_spec, cls, max_decis
     v = world.space
     down = Activity("Down", goal={v.arm_height: Delta(-1)}, operators=[world.effector("arm-1")])
     root = Activity("Root", goal={v.distance: 0}, operators=[down])
-    ex = _executor(cls, root, world, fast_spec, max_steps=25, max_decisions=max_decisions)
+    spec = fast_spec.replace(operators="all")
+    ex = _executor(cls, root, world, spec, max_steps=25, max_decisions=max_decisions)
     with time_limit(20):
         out = ex.run_trial(_start(world, arm=0), trial=0)
     assert out.steps == 0 and not out.success
-    assert out.decisions == (max_decisions or 20 * 25)
+    assert out.decisions == (max_decisions or 10 * 25)
+
+
+@pytest.mark.parametrize("cls", EXECUTORS)
+def test_a_root_without_candidates_ends_the_trial_at_once(world, fast_spec, cls):
+    """With operators="unsatisfied" the same hierarchy has no candidate at all: the trial ends
+    as a failure without a decision instead of spinning to the cap."""
+    v = world.space
+    down = Activity("Down", goal={v.arm_height: Delta(-1)}, operators=[world.effector("arm-1")])
+    root = Activity("Root", goal={v.distance: 0}, operators=[down])
+    ex = _executor(cls, root, world, fast_spec.replace(operators="unsatisfied"), max_steps=25)
+    with time_limit(20):
+        out = ex.run_trial(_start(world, arm=0), trial=0)
+    assert (out.steps, out.success) == (0, False)
+    assert out.decisions <= 1
 
 
 @pytest.mark.parametrize("cls", EXECUTORS)
@@ -236,3 +251,16 @@ def test_start_states_do_not_depend_on_what_the_learner_does(world, fast_spec):
                       spec=fast_spec.replace(alpha=0.9, exploration=hr.EpsilonGreedy(0.5)))
     assert [r["start"] for r in a.records] == [r["start"] for r in b.records]
     assert [r["steps"] for r in a.records] != [r["steps"] for r in b.records]
+
+
+def test_unsatisfied_operators_never_apply_a_sub_activity_whose_goal_holds():
+    """With QSpec(operators="unsatisfied") a child whose goal already holds is not a candidate,
+    so no application takes zero steps; with "all" such applications happen early on."""
+    world = hr.GripperBlock()
+    counts = {}
+    for mode in ("all", "unsatisfied"):
+        spec = hr.QSpec(approximator=hr.LinearLMS, operators=mode)
+        result = hr.run_trials(world, obtain(world), trials=60, seed=2, spec=spec)
+        counts[mode] = sum(r["decisions"] for r in result.records), result.primitive_steps
+    (dec_all, steps_all), (dec_uns, steps_uns) = counts["all"], counts["unsatisfied"]
+    assert dec_uns / steps_uns < dec_all / steps_all

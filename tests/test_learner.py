@@ -57,7 +57,7 @@ def test_non_numeric_fields_raise_spec_error(field, value):
 
 
 @pytest.mark.parametrize("field, value", [
-    ("state", "mapped"), ("operators", "shared"), ("approximator", Table),
+    ("state", "mapped"), ("operators", "all"), ("operators", "unsatisfied"), ("approximator", Table),
     ("approximator", partial(LinearLMS, n_epochs=2)), ("reward", "step-cost"),
     ("reward", lambda b, a, s: b - a), ("terminal_reward", 5.0), ("alpha", 1.0),
     ("gamma", 0.0), ("gamma", 1.0), ("exploration", Softmax(0.5)), ("patience", 1),
@@ -74,7 +74,7 @@ def test_paper_preset_has_the_papers_values():
     assert spec.exploration.epsilon_at(5000) == 0.02  # no decay in the paper
     assert spec.patience == 4
     assert spec.state == "mapped"
-    assert spec.operators == "per-operator"
+    assert spec.operators == "all"
     assert spec.reward == "distance-reduction"
     assert spec.terminal_reward == 0
     assert spec.approximator is ObliqueLinearTree
@@ -229,17 +229,15 @@ def test_every_strategy_returns_a_valid_index(q, seed):
 # --------------------------------------------------------------------------- ActivityLearner
 
 
-def _learner(mode="per-operator", **spec):
-    spec = QSpec(approximator=Table, operators=mode, **spec)
-    return ActivityLearner("Act", ["a", "b", "c"], 2, spec)
+def _learner(**spec):
+    return ActivityLearner("Act", ["a", "b", "c"], 2, QSpec(approximator=Table, **spec))
 
 
 X, Y = np.array([1.0, 2.0]), np.array([3.0, 4.0])
 
 
-@pytest.mark.parametrize("mode", ["per-operator", "shared"])
-def test_update_moves_only_the_applied_operator_alpha_of_the_way(mode):
-    lr = _learner(mode, alpha=0.5)
+def test_update_moves_only_the_applied_operator_alpha_of_the_way():
+    lr = _learner(alpha=0.5)
     assert lr.values(X) == [0.0, 0.0, 0.0]
     lr.update(X, 1, 0.0, 2.0, None, steps=1, done=False, trial=0)
     assert lr.values(X) == [0.0, 1.0, 0.0]
@@ -248,9 +246,8 @@ def test_update_moves_only_the_applied_operator_alpha_of_the_way(mode):
     assert lr.values(Y) == [0.0, 0.0, 0.0]
 
 
-@pytest.mark.parametrize("mode", ["per-operator", "shared"])
-def test_terminal_reward_is_added_when_done(mode):
-    lr = _learner(mode, alpha=1.0, terminal_reward=10.0)
+def test_terminal_reward_is_added_when_done():
+    lr = _learner(alpha=1.0, terminal_reward=10.0)
     lr.update(X, 0, 0.0, 2.0, None, steps=3, done=True, trial=0)
     lr.update(X, 2, 0.0, 2.0, None, steps=3, done=False, trial=0)
     assert lr.values(X) == [12.0, 0.0, 2.0]
@@ -273,18 +270,6 @@ def test_gamma_zero_ignores_the_next_state():
     lr.update(Y, 0, 0.0, 100.0, None, steps=1, done=True, trial=0)
     lr.update(X, 0, 0.0, 1.0, Y, steps=1, done=False, trial=0)
     assert lr.values(X)[0] == 1.0
-
-
-def test_shared_mode_uses_one_approximator_over_features_and_operator_code():
-    lr = ActivityLearner("Act", ["a", "b"], 3, QSpec(approximator=LinearLMS, operators="shared"))
-    assert not hasattr(lr, "approximators")
-    assert lr._one.n_features_in_ == 3 + 2
-    x = np.array([1.0, 0.0, 2.0])
-    for _ in range(200):
-        lr.update(x, 0, lr.values(x)[0], 1.0, None, 1, False, 0)
-        lr.update(x, 1, lr.values(x)[1], -1.0, None, 1, False, 0)
-    a, b = lr.values(x)
-    assert a == pytest.approx(1.0, abs=0.05) and b == pytest.approx(-1.0, abs=0.05)
 
 
 def test_per_operator_mode_has_one_fresh_approximator_each():
@@ -336,27 +321,3 @@ def test_divergence_in_a_real_run_names_activity_operator_and_trial(world, fast_
     assert math.isnan(err.value)
     msg = str(err)
     assert "'Lower'" in msg and "'Arm(height=0)'" in msg and f"trial {err.trial}" in msg
-
-
-def _reach_run(mode, approximator, seed=0):
-    world = hr.GripperBlock(start_aperture=(4, 4), start_arm=(0, 0))
-    root = Activity("Reach", goal={world.space.distance: 0}, operators=world.effectors)
-    spec = QSpec(approximator=approximator, operators=mode)
-    return hr.run_trials(world, root, trials=100, seed=seed, spec=spec, max_steps=300)
-
-
-def test_shared_mode_with_a_table_is_equivalent_to_per_operator_tables():
-    """Exact cells over (features, operator code) are one table per operator in disguise, so a
-    run with shared operators must make exactly the decisions of a per-operator run."""
-    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rs]  # noqa
-    shared = _reach_run("shared", Table)
-    assert strip(shared.records) == strip(_reach_run("per-operator", Table).records)
-    eff = shared.efficiencies
-    assert sum(r["success"] for r in shared.records[-30:]) == 30
-    assert np.mean(eff[-30:]) < 0.5 * np.mean(eff[:30])
-
-
-def test_shared_mode_with_a_linear_unit_runs_to_the_goal():
-    result = _reach_run("shared", LinearLMS, seed=1)
-    assert sum(r["success"] for r in result.records[-30:]) == 30
-    assert np.mean(result.efficiencies[-30:]) < 1.5

@@ -76,6 +76,10 @@ class _Node:
         """The goal values of this activity when invoked at `state` with `params`."""
         return _resolve(self.rules, state, params)
 
+    def holds(self, state: State, params: dict) -> bool:
+        """Whether this activity's goal, invoked now with `params`, already holds."""
+        return self.mapped.achieved(state, self.goal(state, params))
+
 
 def _goal_rules(activity: Activity, space) -> tuple:
     """How to compute the activity's goal at invocation, one rule per goal variable:
@@ -123,7 +127,8 @@ class Executor:
     max_steps : int
         Primitive-step cap per trial; a trial that hits it is recorded as a failure.
     max_decisions : int or None
-        Decision cap per trial (default 20 x `max_steps`).
+        Decision cap per trial (default 10 x `max_steps`): an operator application, or for the
+        stepwise executor a path selected from the root.
     """
 
     def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
@@ -132,7 +137,7 @@ class Executor:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.hierarchy, self.world, self.rng = hierarchy, hierarchy.world, rng
         self.max_steps = max_steps
-        self.max_decisions = max_decisions or 20 * max_steps
+        self.max_decisions = max_decisions or 10 * max_steps
         self.nodes: dict[str, _Node] = {}
         for name, act in hierarchy.activities.items():
             self.nodes[name] = _Node(act, self.world.space, act.spec or spec)
@@ -167,6 +172,17 @@ class Executor:
     def _run_root(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def _choose(self, node: _Node, q: list[float], state: State, params: dict) -> int | None:
+        """The operator `node` applies next, among its candidates (QSpec.operators); None when
+        no candidate is left (every sub-activity's goal already holds)."""
+        if node.spec.operators == "all":
+            return node.learner.select(q, self.rng, self._trial)
+        candidates = [k for k, op in enumerate(node.ops)
+                      if op.effector is not None or not op.child.holds(state, op.child_params(params))]
+        if not candidates:
+            return None
+        return candidates[node.learner.select([q[k] for k in candidates], self.rng, self._trial)]
+
     def _primitive(self, effector: int) -> State:
         state = self.world.step(effector)
         self._steps += 1
@@ -191,6 +207,7 @@ class PersistentExecutor(Executor):
         max_steps, max_decisions = self.max_steps, self.max_decisions
         features, distance, tol = node.mapped.map, node.mapped.distance, node.mapped.tolerance
         values, select, update = node.learner.values, node.learner.select, node.learner.update
+        every_operator = node.spec.operators == "all"
         ops, reward, patience = node.ops, node.reward, node.patience
         gamma_on = node.spec.gamma > 0.0
         state = world.state
@@ -200,7 +217,9 @@ class PersistentExecutor(Executor):
                and self._decisions < max_decisions):
             x = features(state, goal)
             q = values(x)
-            i = select(q, rng, trial)
+            i = select(q, rng, trial) if every_operator else self._choose(node, q, state, params)
+            if i is None:
+                return
             op = ops[i]
             self._decisions += 1
             steps_before = self._steps
@@ -231,17 +250,19 @@ class StepwiseExecutor(Executor):
     """The paper's first design: re-select the whole path from the root at every step."""
 
     def _run_root(self) -> None:
-        root, world, rng = self.root, self.world, self.rng
+        root, world = self.root, self.world
         while not self._done and not self._exhausted():
             state = world.state
             path = []
             node, goal, params = root, self._root_goal, _NO_PARAMS
+            self._decisions += 1  # one decision: one path selected from the root
             while True:
                 self._invocations[node.name] += 1
                 x = node.mapped.map(state, goal)
                 q = node.learner.values(x)
-                i = node.learner.select(q, rng, self._trial)
-                self._decisions += 1
+                i = self._choose(node, q, state, params)
+                if i is None:
+                    break  # no candidate left here: a decision without a step
                 path.append((node, goal, x, i, q[i], node.mapped.distance(state, goal)))
                 op = node.ops[i]
                 if op.effector is not None:
@@ -252,6 +273,8 @@ class StepwiseExecutor(Executor):
                 if op.child.mapped.achieved(state, child_goal):
                     break  # nothing to do: a decision without a step
                 node, goal = op.child, child_goal
+            if not path:
+                return  # the root has no candidate: the trial cannot go on
             steps = 1 if path[-1][0].ops[path[-1][3]].effector is not None else 0
             for node, goal, x, i, old, dist in path:
                 new = node.mapped.distance(state, goal)

@@ -59,12 +59,12 @@ class QSpec:
     state : "mapped" or "mapped-scaled"
         (1) The paper's mapped state (raw values, overshoot/undershoot for goal variables), or
         the same with every feature divided by its variable's span.
-    operators : "per-operator" or "shared"
-        (2) How Q covers the activity's operators: one approximator each (the paper: one ATI
-        per sub-activity), or one approximator over the features plus a one-hot operator code.
-        "shared" needs an approximator that can mix operator and state (`Table`, or a tree
-        that splits on the code): with one linear unit Q(x, op) = w.x + b_op, and the greedy
-        operator would be the same in every state.
+    operators : "all" or "unsatisfied"
+        (2) Which of the activity's operators are candidates at a decision: all of them (the
+        paper), or only effectors and sub-activities whose goal does not already hold. An
+        activity whose goal holds has nothing to do: applying it takes no step, teaches
+        nothing but "useless here", and at a root that never gives up it can be chosen again
+        and again until exploration breaks the loop.
     approximator : factory
         (3) Called as `factory(learning_rate=alpha, n_features=d)` once per approximator; a class from
         `hierarl.approximators` or a `functools.partial` of one.
@@ -85,7 +85,7 @@ class QSpec:
     """
 
     state: Literal["mapped", "mapped-scaled"] = "mapped-scaled"
-    operators: Literal["per-operator", "shared"] = "per-operator"
+    operators: Literal["all", "unsatisfied"] = "unsatisfied"
     approximator: ApproximatorFactory = field(default_factory=_default_approximator)
     reward: Union[str, RewardFn] = "distance-reduction"
     terminal_reward: float = 0.0
@@ -101,8 +101,8 @@ class QSpec:
 
         if self.state not in ("mapped", "mapped-scaled"):
             raise bad("state", self.state, "'mapped' or 'mapped-scaled'")
-        if self.operators not in ("per-operator", "shared"):
-            raise bad("operators", self.operators, "'per-operator' or 'shared'")
+        if self.operators not in ("all", "unsatisfied"):
+            raise bad("operators", self.operators, "'all' or 'unsatisfied'")
         if not callable(self.approximator):
             raise bad("approximator", self.approximator, "a factory such as ObliqueLinearTree")
         if isinstance(self.reward, str) and self.reward not in REWARDS:
@@ -125,11 +125,12 @@ class QSpec:
 
     @classmethod
     def utgoff_cohen_1998(cls) -> "QSpec":
-        """The paper's configuration: raw mapped state, one ATI per operator, distance-reduction
-        reward, terminal reward 0, alpha 0.3, gamma 0, 98 % greedy, patience 4."""
+        """The paper's configuration: raw mapped state, every operator a candidate, one ATI per
+        operator, distance-reduction reward, terminal reward 0, alpha 0.3, gamma 0, 98 %
+        greedy, patience 4."""
         from hierarl.approximators import ObliqueLinearTree
 
-        return cls(state="mapped", operators="per-operator", approximator=ObliqueLinearTree,
+        return cls(state="mapped", operators="all", approximator=ObliqueLinearTree,
                    reward="distance-reduction", terminal_reward=0.0, alpha=0.3, gamma=0.0,
                    exploration=EpsilonGreedy(0.02), patience=4)
 
@@ -157,38 +158,23 @@ class QSpec:
 
 
 class ActivityLearner:
-    """The Q function of one activity over its mapped features, and its update rule.
-
-    With `operators="per-operator"` each operator has its own approximator over the mapped
-    features; with `"shared"` one approximator sees the features followed by a one-hot code of
-    the operator.
-    """
+    """The Q function of one activity, one approximator per operator over the mapped features,
+    and its update rule."""
 
     def __init__(self, activity: str, operator_names: list[str], n_features: int, spec: QSpec):
         self.activity = activity
         self.operator_names = operator_names
         self.spec = spec
         self.n_ops = len(operator_names)
-        self._shared = spec.operators == "shared"
-        if self._shared:
-            self._one = spec.approximator(learning_rate=spec.alpha,
-                                          n_features=n_features + self.n_ops)
-            self._codes = np.eye(self.n_ops)
-        else:
-            self.approximators = [spec.approximator(learning_rate=spec.alpha, n_features=n_features)
-                                  for _ in operator_names]
-            self._predictors = [a.predict_one for a in self.approximators]
+        self.approximators = [spec.approximator(learning_rate=spec.alpha, n_features=n_features)
+                              for _ in operator_names]
+        self._predictors = [a.predict_one for a in self.approximators]
         self._select = spec.exploration.select
         self._gamma = spec.gamma
         self._terminal = spec.terminal_reward
 
-    def _input(self, x: np.ndarray, op: int) -> np.ndarray:
-        return np.concatenate((x, self._codes[op]))
-
     def values(self, x: np.ndarray) -> list[float]:
         """Q(x, op) for every operator, in operator order."""
-        if self._shared:
-            return [self._one.predict_one(self._input(x, i)) for i in range(self.n_ops)]
         return [predict(x) for predict in self._predictors]
 
     def select(self, q: list[float], rng: np.random.Generator, trial: int) -> int:
@@ -215,10 +201,7 @@ class ActivityLearner:
         if not (math.isfinite(target) and math.isfinite(old)):
             raise DivergenceError(self.activity, self.operator_names[op], trial,
                                   old if math.isfinite(target) else target)
-        if self._shared:
-            self._one.learn_one(self._input(x, op), target)
-        else:
-            self.approximators[op].learn_one(x, target)
+        self.approximators[op].learn_one(x, target)
 
 
 PRESETS: dict[str, Callable[[], QSpec]] = {
