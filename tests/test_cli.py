@@ -1,0 +1,107 @@
+"""The command line: outputs, determinism, resuming, and errors that name what is wrong."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from hierarl.cli import app
+
+runner = CliRunner()
+
+
+def _trials(out, *extra):
+    return runner.invoke(app, ["trials", "gripper", "--agent", "obtain", "--trials", "40",
+                               "--seed", "3", "--block", "10", "--out", str(out), *extra])
+
+
+def _records(path):
+    return [{k: v for k, v in json.loads(line).items() if k != "wall_seconds"}
+            for line in path.read_text().splitlines()]
+
+
+def test_trials_writes_records_summary_and_figures(tmp_path):
+    result = _trials(tmp_path / "run", "--json")
+    assert result.exit_code == 0, result.output
+    run = tmp_path / "run"
+    records = _records(run / "trials.jsonl")
+    assert [r["trial"] for r in records] == list(range(40))
+    assert {"trial", "steps", "min_steps", "efficiency", "success"} <= set(records[0])
+    summary = json.loads((run / "summary.json").read_text())
+    assert len(summary["blocks"]) == 4
+    assert summary["final_block_mean"] == summary["blocks"][-1]
+    assert summary["primitive_steps"] == sum(r["steps"] for r in records)
+    assert summary["config"]["spec_name"] == "default"
+    assert (run / "efficiency.svg").read_text().lstrip().startswith("<?xml")
+    assert (run / "efficiency.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (run / "checkpoint.pkl").exists()
+
+
+def test_same_seed_gives_identical_records_apart_from_wall_clock(tmp_path):
+    assert _trials(tmp_path / "a").exit_code == 0
+    assert _trials(tmp_path / "b").exit_code == 0
+    a = (tmp_path / "a" / "trials.jsonl").read_text().splitlines()
+    b = (tmp_path / "b" / "trials.jsonl").read_text().splitlines()
+    strip = lambda line: {k: v for k, v in json.loads(line).items() if k != "wall_seconds"}  # noqa
+    assert [strip(x) for x in a] == [strip(x) for x in b]
+
+
+def test_the_paper_preset_and_the_stepwise_executor_are_selectable(tmp_path):
+    result = _trials(tmp_path / "p", "--spec", "utgoff-cohen-1998", "--executor", "stepwise")
+    assert result.exit_code == 0, result.output
+    config = json.loads((tmp_path / "p" / "summary.json").read_text())["config"]
+    assert config["spec_name"] == "utgoff-cohen-1998" and config["executor"] == "stepwise"
+    assert config["spec"]["operators"] == "all" and config["spec"]["state"] == "mapped"
+
+
+def test_resume_continues_a_checkpointed_run_to_the_same_records(tmp_path):
+    from hierarl import GripperBlock, QSpec
+    from hierarl.examples import obtain
+    from hierarl.experiments import TrialRun
+
+    world = GripperBlock()
+    run = TrialRun(world, obtain(world), 40, 3, spec=QSpec(),
+                   config={"spec_name": "default", "label": "obtain (default)"})
+    for _ in range(25):
+        run.step()
+    (tmp_path / "r").mkdir()
+    run.save(tmp_path / "r" / "checkpoint.pkl")   # as if killed after trial 25
+    result = _trials(tmp_path / "r", "--resume")
+    assert result.exit_code == 0, result.output
+    assert "resuming" in result.output
+    assert _trials(tmp_path / "fresh").exit_code == 0
+    assert _records(tmp_path / "r" / "trials.jsonl") == _records(tmp_path / "fresh" / "trials.jsonl")
+
+
+@pytest.mark.parametrize("args, words", [
+    (["trials", "gripper", "--bogus"], ["--bogus"]),
+    (["trials", "gripper", "--spec", "nope"], ["--spec", "utgoff-cohen-1998"]),
+    (["trials", "mars"], ["mars", "gripper"]),
+    (["trials", "gripper", "--executor", "x"], ["--executor", "persistent", "stepwise"]),
+    (["trials", "gripper", "--trials", "0"], ["--trials"]),
+    (["show", "nothing"], ["nothing", "obtain"]),
+])
+def test_bad_flags_and_values_exit_2_with_a_message_naming_them(args, words):
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+    for w in words:
+        assert w in result.output
+
+
+def test_a_corrupt_checkpoint_is_refused_with_exit_2(tmp_path):
+    import pickle
+
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / "checkpoint.pkl").write_bytes(pickle.dumps({"not": "a run"}))
+    result = _trials(tmp_path / "r", "--resume")
+    assert result.exit_code == 2
+    assert "checkpoint" in result.output and "Traceback" not in result.output
+
+
+def test_show_prints_the_tree_with_goals():
+    result = runner.invoke(app, ["show", "obtain"])
+    assert result.exit_code == 0
+    for name in ("Obtain", "Reach", "Grasp", "Arm(height=0)", "Arm(height=Maximize)",
+                 "distance-1", "loc+1"):
+        assert name in result.output
