@@ -160,7 +160,7 @@ def reproduce(
         table.add_row(r["config"], f"{r['last_blocks_mean']:.3f}",
                       " ".join(f"{v:.2f}" for v in r["per_seed"]), f"{r['first_block']:.2f}",
                       "yes" if r["falls"] else "no", str(r["failures_after_500"]))
-    _err.print(table)
+    _err.print(table, width=max(_err.width, 120))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(runs, indent=1) + "\n")

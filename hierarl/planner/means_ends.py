@@ -1,0 +1,352 @@
+"""`MeansEnds`: GPS-style means-ends analysis over a difference table, inside a complete search.
+
+**Means-ends analysis** (Newell & Simon's GPS). To achieve a set of conditions: take the
+largest difference (the unmet condition that needs most steps, by the table's largest step for
+its variable); choose an operator whose table entry reduces it, cheapest first (its repeats
+plus the steps its unmet preconditions need); if its preconditions do not hold, achieve them
+first, as a subgoal, recursively; then apply it while it keeps reducing the difference. Two
+checks keep the recursion honest:
+
+* loop check: a subgoal already being pursued further up is not pursued again, no plan visits a
+  state twice, and subgoals nest at most `max_depth` deep;
+* clobber check: a step may not undo a condition of the current subgoal that already holds.
+
+Every application is simulated with `table.predict`, so the plan is a sequence of predicted
+states; when a route fails, its steps are taken back and the next route is tried.
+
+**Backbone.** Means-ends analysis is fast and its plans explain themselves, but it is not
+complete: a goal may need a difference to grow before it can shrink. So when it fails, a
+best-first (A*) search over `table.predict` from the same state takes over; its heuristic is
+the table's means-ends estimate (`_estimate`: the repeats of the cheapest operator for every
+unmet condition plus, once per variable, the conditions those operators need, regressed the
+same way). The estimate is exact on the gripper world and an upper bound on nothing in
+general, so search plans are optimal only where it is admissible; the search is complete within
+`max_expansions` expansions either way, which also bounds means-ends analysis (in predictions),
+so `plan` always returns or raises in bounded time.
+
+**Failure.** An unreachable goal, or one the bound does not reach, raises `PlanningError`
+naming the difference that could not be reduced: a goal value outside its variable's bounds; a
+difference no operator in the table reduces (found before any search); or the difference left
+at the closest state the search reached.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from typing import Mapping, Sequence
+
+from hierarl.errors import SpecError
+from hierarl.planner.conditions import Precondition, _compile, _gap, _holds, _Test
+from hierarl.planner.errors import PlanningError
+from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
+from hierarl.planner.table import DifferenceTable, Effect
+from hierarl.worlds.base import State
+
+__all__ = ["MeansEnds"]
+
+_Route = tuple[float, int, int, str, Effect, tuple[_Test, ...]]
+"""(cost, table order, repeats, operator, effect, its compiled preconditions)."""
+
+
+class _Exhausted(Exception):
+    """Means-ends analysis used up its prediction budget."""
+
+
+class MeansEnds:
+    """A means-ends planner over `table`.
+
+    Parameters
+    ----------
+    table : DifferenceTable
+        The planner's model; it may change between calls (learning), never during one.
+    max_expansions : int
+        Bound on the work of one `plan` call: predictions for means-ends analysis, then state
+        expansions for the search.
+    max_depth : int, optional
+        Deepest subgoal nesting (default: twice the number of state variables).
+    """
+
+    def __init__(self, table: DifferenceTable, *, max_expansions: int = 20_000,
+                 max_depth: int | None = None):
+        for name, value in (("max_expansions", max_expansions), ("max_depth", max_depth)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                      or value < 1):
+                raise SpecError(f"MeansEnds {name} must be an integer >= 1, got {value!r}")
+        self.table = table
+        self.max_expansions = max_expansions
+        self.max_depth = max_depth if max_depth is not None else 2 * len(table.space)
+        self._version = -1
+        self._routes: list[list[tuple[str, Effect, tuple[_Test, ...]]]] = []
+        self._steps: list[tuple[float, float]] = []
+
+    def __repr__(self) -> str:
+        return (f"MeansEnds({self.table!r}, max_expansions={self.max_expansions}, "
+                f"max_depth={self.max_depth})")
+
+    # -- the public call ----------------------------------------------------------------
+    def plan(self, state: Sequence[float], goal: Mapping[str, float]) -> Plan:
+        """A plan from `state` to a state where every `goal` variable has its value."""
+        state = tuple(state)
+        targets = self._targets(state, goal)
+        space = self.table.space
+        root = Subgoal(tuple(t.source for t in targets))
+        self._sync()
+        if all(_gap(state[t.index], t) == 0 for t in targets):
+            return Plan(space, state, goal, [])
+        _, blocked, _ = self._estimate(state, targets)
+        if blocked is not None:
+            test, serves = blocked
+            raise PlanningError(
+                f"no plan for goal {dict(goal)}: the difference {self._difference(state, test)} "
+                f"cannot be reduced, no operator in the table {self._direction(state, test)}"
+                + (f" (it is a precondition on the way to {self._difference(state, serves)})"
+                   if serves is not test else ""),
+                goal=goal, difference=self._difference(state, serves))
+        trail: list[PlanStep] = []
+        budget = [self.max_expansions]
+        try:
+            if self._achieve(state, targets, root, (), trail, {state}, budget) is not None:
+                return Plan(space, state, goal, trail, method="means-ends",
+                            expansions=self.max_expansions - budget[0])
+        except _Exhausted:
+            pass
+        return self._search(state, goal, targets, root)
+
+    def _targets(self, state: State, goal: Mapping[str, float]) -> tuple[_Test, ...]:
+        space = self.table.space
+        if not goal:
+            raise PlanningError("the goal is empty; give at least one variable and its value, "
+                                "e.g. {'gripping': 1}", goal=goal)
+        for name, value in goal.items():
+            if name not in space:
+                raise PlanningError(f"goal variable {name!r} is not a state variable; valid "
+                                    f"variables are {space.names}", goal=goal)
+            var = space[name]
+            if not var.low <= value <= var.high:
+                diff = Difference(name, state[space.index(name)], Precondition(name, "==", value))
+                raise PlanningError(
+                    f"no plan for goal {dict(goal)}: the difference {diff} cannot be reduced, "
+                    f"{value:g} is outside {name}'s bounds [{var.low:g}, {var.high:g}]",
+                    goal=goal, difference=diff)
+        return _compile(space, [Precondition(n, "==", v) for n, v in goal.items()])
+
+    def _sync(self) -> None:
+        """Re-read the table's operators per variable after it changed."""
+        version = self.table.version
+        if version == self._version:
+            return
+        space = self.table.space
+        self._routes = [self.table._rules_on(i) for i in range(len(space))]
+        self._steps = [self.table.step_sizes(v.name) for v in space]
+        self._version = version
+
+    # -- differences and their costs --------------------------------------------------------
+    def _difference(self, state: State, test: _Test) -> Difference:
+        return Difference(test.source.variable, state[test.index], test.source)
+
+    def _direction(self, state: State, test: _Test) -> str:
+        x, name = state[test.index], test.source.variable
+        if x < test.low:
+            return f"increases {name}"
+        if x > test.high:
+            return f"decreases {name}"
+        return f"changes {name}"
+
+    def _steps_for(self, state: State, test: _Test) -> float:
+        """Fewest steps that could meet `test`, by the table's largest step (inf: none)."""
+        x = state[test.index]
+        gap = _gap(x, test)
+        if gap == 0:
+            return 0.0
+        up, down = self._steps[test.index]
+        step = up if x < test.low else down if x > test.high else max(up, down)
+        return math.ceil(gap / step - 1e-9) if step > 0 else math.inf
+
+    def _routes_for(self, state: State, test: _Test) -> list[_Route]:
+        """The operators whose effects reduce the difference of `test`, cheapest first."""
+        x = state[test.index]
+        gap = _gap(x, test)
+        var = self.table.space.variables[test.index]
+        routes = []
+        for order, (op, effect, tests) in enumerate(self._routes[test.index]):
+            if _gap(var.clip(effect.outcome(x)), test) >= gap:
+                continue
+            repeats = 1 if effect.delta is None else math.ceil(gap / abs(effect.delta) - 1e-9)
+            cost = repeats + sum(self._steps_for(state, p) for p in tests)
+            if cost < math.inf:
+                routes.append((cost, order, repeats, op, effect, tests))
+        routes.sort(key=lambda r: r[:2])
+        return routes
+
+    def _estimate(self, state: State, targets: Sequence[_Test]
+                  ) -> tuple[float, "tuple[_Test, _Test] | None", list[tuple[_Test, str, _Test]]]:
+        """The means-ends estimate of the steps to meet `targets` from `state`.
+
+        Returns (estimate, blocked, trace): `blocked` is (an unmet condition no operator
+        reduces, the goal condition it serves) or None; `trace` lists (precondition, the
+        operator that needs it, the condition that operator reduces), for justifying steps.
+        """
+        needed = [(t, t) for t in targets if _gap(state[t.index], t) > 0]
+        claimed = {t.index for t in targets}
+        trace: list[tuple[_Test, str, _Test]] = []
+        total = 0.0
+        while needed:
+            test, serves = needed.pop()
+            routes = self._routes_for(state, test)
+            if not routes:
+                return math.inf, (test, serves), trace
+            _, _, repeats, op, _, tests = routes[0]
+            total += repeats
+            for p in tests:
+                if p.index not in claimed and _gap(state[p.index], p) > 0:
+                    claimed.add(p.index)
+                    needed.append((p, serves))
+                    trace.append((p, op, test))
+        return total, None, trace
+
+    # -- means-ends analysis ------------------------------------------------------------
+    def _achieve(self, state: State, targets: tuple[_Test, ...], subgoal: Subgoal,
+                 stack: tuple[frozenset, ...], trail: list[PlanStep], visited: set[State],
+                 budget: list[int]) -> State | None:
+        """Meet every test of `targets` from `state`, appending steps to `trail`; the state
+        reached, or None (with `trail` and `visited` as they were)."""
+        key = frozenset(t.source for t in targets)
+        if key in stack or len(stack) > self.max_depth:
+            return None
+        stack = stack + (key,)
+        mark = len(trail)
+        while True:
+            unmet = [t for t in targets if _gap(state[t.index], t) > 0]
+            if not unmet:
+                return state
+            unmet.sort(key=lambda t: -self._steps_for(state, t))
+            for test in unmet:
+                reached = self._reduce(state, test, targets, subgoal, stack, trail, visited,
+                                       budget)
+                if reached is not None:
+                    state = reached
+                    break
+            else:
+                _rollback(trail, visited, mark)
+                return None
+
+    def _reduce(self, state: State, test: _Test, targets: tuple[_Test, ...], subgoal: Subgoal,
+                stack: tuple[frozenset, ...], trail: list[PlanStep], visited: set[State],
+                budget: list[int]) -> State | None:
+        """Reduce the difference of `test` by the first route that works; None if none does."""
+        difference = self._difference(state, test)
+        for _, _, _, op, _, tests in self._routes_for(state, test):
+            mark = len(trail)
+            s: State | None = state
+            if not _holds(s, tests):
+                needs = Subgoal(tuple(p.source for p in tests), enables=op,
+                                difference=difference, parent=subgoal)
+                s = self._achieve(s, tests, needs, stack, trail, visited, budget)
+                if s is None:
+                    continue
+            protected = [p for p in targets if p is not test and _gap(s[p.index], p) == 0]
+            applied = False
+            while _gap(s[test.index], test) > 0 and _holds(s, tests):
+                if budget[0] <= 0:
+                    raise _Exhausted
+                budget[0] -= 1
+                nxt = self.table.predict(s, op)
+                if (_gap(nxt[test.index], test) >= _gap(s[test.index], test) or nxt in visited
+                        or any(_gap(nxt[p.index], p) > 0 for p in protected)):
+                    break
+                trail.append(PlanStep(op, self._difference(s, test), subgoal, nxt))
+                visited.add(nxt)
+                s, applied = nxt, True
+            if applied:
+                return s
+            _rollback(trail, visited, mark)
+        return None
+
+    # -- the complete backbone --------------------------------------------------------------
+    def _search(self, start: State, goal: Mapping[str, float], targets: tuple[_Test, ...],
+                root: Subgoal) -> Plan:
+        """A* over `table.predict` with the means-ends estimate; the plan or `PlanningError`."""
+        operators = self.table.operators
+        predict = self.table.predict
+        h0 = self._estimate(start, targets)[0]
+        tie = itertools.count()
+        frontier = [(h0, h0, next(tie), start)]
+        cost = {start: 0}
+        parent: dict[State, tuple[State, str]] = {}
+        closed: set[State] = set()
+        best = (h0, start)
+        expansions = 0
+        while frontier and expansions < self.max_expansions:
+            _, h, _, s = heapq.heappop(frontier)
+            if s in closed:
+                continue
+            if all(_gap(s[t.index], t) == 0 for t in targets):
+                path = []
+                while s in parent:
+                    s, op = parent[s]
+                    path.append((s, op))
+                return Plan(self.table.space, start, goal,
+                            self._justify(path[::-1], targets, root),
+                            method="search", expansions=expansions)
+            closed.add(s)
+            expansions += 1
+            best = min(best, (h, s))
+            for op in operators:
+                nxt = predict(s, op)
+                g = cost[s] + 1
+                if nxt in closed or g >= cost.get(nxt, math.inf):
+                    continue
+                hn = self._estimate(nxt, targets)[0]
+                if hn == math.inf:
+                    continue
+                cost[nxt], parent[nxt] = g, (s, op)
+                heapq.heappush(frontier, (g + hn, hn, next(tie), nxt))
+        closest = best[1]
+        left = [t for t in targets if _gap(closest[t.index], t) > 0]
+        difference = self._difference(closest, left[0] if left else targets[0])
+        why = (f"the search bound max_expansions={self.max_expansions} ran out"
+               if frontier else f"no sequence of operators in the table reaches it "
+                                f"({expansions} states searched)")
+        raise PlanningError(
+            f"no plan for goal {dict(goal)}: {why}; the difference {difference} could not be "
+            f"reduced (closest state reached: {self.table.space.as_dict(closest)})",
+            goal=goal, difference=difference)
+
+    def _justify(self, path: list[tuple[State, str]], targets: tuple[_Test, ...],
+                 root: Subgoal) -> list[PlanStep]:
+        """Label each searched step with the difference it reduces: a goal condition, else a
+        precondition of the operator the estimate would use next, else the largest goal
+        difference left (a detour the estimate did not foresee)."""
+        steps = []
+        subgoals: dict[tuple[str, frozenset], Subgoal] = {}
+        for s, op in path:
+            nxt = self.table.predict(s, op)
+            better = [t for t in targets if _gap(nxt[t.index], t) < _gap(s[t.index], t)]
+            if better:
+                steps.append(PlanStep(op, self._difference(s, better[0]), root, nxt))
+                continue
+            trace = self._estimate(s, targets)[2]
+            helped = [(p, user, reduced) for p, user, reduced in trace
+                      if _gap(nxt[p.index], p) < _gap(s[p.index], p)]
+            if helped:
+                p, user, reduced = helped[0]
+                conditions = tuple(q for q, u, _ in trace if u == user)
+                key = (user, frozenset(q.source for q in conditions))
+                serves = subgoals.setdefault(key, Subgoal(
+                    tuple(q.source for q in conditions), enables=user,
+                    difference=self._difference(s, reduced), parent=root))
+                steps.append(PlanStep(op, self._difference(s, p), serves, nxt))
+                continue
+            left = [t for t in targets if _gap(s[t.index], t) > 0]
+            steps.append(PlanStep(op, self._difference(s, max(left, key=lambda t: _gap(
+                s[t.index], t))), root, nxt))
+        return steps
+
+
+def _rollback(trail: list[PlanStep], visited: set[State], mark: int) -> None:
+    """Take back the steps after `trail[mark]` (a route that failed)."""
+    for step in trail[mark:]:
+        visited.discard(step.predicted)
+    del trail[mark:]
