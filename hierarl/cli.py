@@ -21,7 +21,7 @@ from rich.table import Table as RichTable
 
 from hierarl.activities import PRESETS, Hierarchy
 from hierarl.errors import HierarlError
-from hierarl.examples import AGENTS
+from hierarl.examples import AGENTS, load_agent
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import WORLDS
 
@@ -33,7 +33,6 @@ _err = Console(stderr=True)
 
 SpecName = Enum("SpecName", {name.replace("-", "_"): name for name in PRESETS}, type=str)
 WorldName = Enum("WorldName", {name: name for name in WORLDS}, type=str)
-AgentName = Enum("AgentName", {name: name for name in AGENTS}, type=str)
 
 
 class ExecutorName(str, Enum):
@@ -49,7 +48,9 @@ def _fail(message: str) -> None:
 @app.command()
 def trials(
     world: WorldName = typer.Argument(..., help="The world to run on."),
-    agent: AgentName = typer.Option("obtain", help="A named example hierarchy."),
+    agent: str = typer.Option("obtain", help=f"A hierarchy: one of {sorted(AGENTS)}, "
+                              "'package.module:function' or 'file.py:function' (called with "
+                              "the world, returning the root Activity)."),
     trials: int = typer.Option(2000, min=1, help="Number of learning trials."),
     seed: int = typer.Option(0, help="The one seed every random choice derives from."),
     out: Path = typer.Option(Path("runs/obtain"), help="Output directory."),
@@ -74,10 +75,10 @@ def trials(
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
             w = WORLDS[world.value]()
-            root = AGENTS[agent.value](w)
+            root = load_agent(agent)(w)
             run = TrialRun(w, root, trials, seed, spec=PRESETS[spec.value](),
                            executor=executor.value, max_steps=max_steps,
-                           config={"spec_name": spec.value, "label": f"{agent.value} ({spec.value})"})
+                           config={"spec_name": spec.value, "label": f"{agent} ({spec.value})"})
         _run_with_progress(run, out, checkpoint, checkpoint_every)
         result = run.result()
         result.write(out, block=block)
@@ -122,13 +123,14 @@ def _print_blocks(summary: dict) -> None:
 
 @app.command()
 def show(
-    name: AgentName = typer.Argument(..., help="A named example hierarchy."),
+    name: str = typer.Argument(..., help=f"A hierarchy: one of {sorted(AGENTS)}, "
+                               "'package.module:function' or 'file.py:function'."),
     world: WorldName = typer.Option("gripper", help="The world it is declared over."),
 ) -> None:
     """Print an activity hierarchy as a tree with each activity's goal."""
     try:
         w = WORLDS[world.value]()
-        hierarchy = Hierarchy(AGENTS[name.value](w), w)
+        hierarchy = Hierarchy(load_agent(name)(w), w)
     except HierarlError as exc:
         _fail(str(exc))
     typer.echo(hierarchy.render_text())

@@ -105,3 +105,49 @@ def test_show_prints_the_tree_with_goals():
     for name in ("Obtain", "Reach", "Grasp", "Arm(height=0)", "Arm(height=Maximize)",
                  "distance-1", "loc+1"):
         assert name in result.output
+
+
+_BROKEN = '''
+from hierarl import Activity
+
+def broken(world):
+    v = world.space
+    return Activity("Root", goal={v.distance: 0, "height": 3}, operators=world.effectors)
+
+def fine(world):
+    return Activity("Root", goal={world.space.distance: 0}, operators=world.effectors)
+'''
+
+
+def test_a_users_hierarchy_runs_from_a_file(tmp_path):
+    (tmp_path / "mine.py").write_text(_BROKEN)
+    result = _trials(tmp_path / "run", "--agent", f"{tmp_path / 'mine.py'}:fine")
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "run" / "trials.jsonl").exists()
+
+
+@pytest.mark.parametrize("command", ["trials", "show"])
+def test_a_malformed_hierarchy_exits_2_naming_the_activity_and_the_valid_variables(tmp_path, command):
+    (tmp_path / "mine.py").write_text(_BROKEN)
+    agent = f"{tmp_path / 'mine.py'}:broken"
+    if command == "trials":
+        args = ["trials", "gripper", "--trials", "5", "--out", str(tmp_path / "r"), "--agent", agent]
+    else:
+        args = ["show", agent]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output
+    for word in ("'Root'", "'height'", "arm_height", "distance"):
+        assert word in result.output
+
+
+@pytest.mark.parametrize("agent, words", [
+    ("nobody", ["nobody", "obtain"]),
+    ("no_such_module_xyz:f", ["no_such_module_xyz"]),
+    ("hierarl.examples:nothing", ["nothing"]),
+])
+def test_an_unknown_agent_exits_2_naming_it(tmp_path, agent, words):
+    result = _trials(tmp_path / "r", "--agent", agent)
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    for w in words:
+        assert w in result.output

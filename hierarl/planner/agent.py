@@ -1,0 +1,178 @@
+"""`PlannerAgent`: plan, execute, monitor, replan, the paper's proposed alternative to a policy.
+
+The agent acts in a real world through `set_state` / `step` only, as the Q-learners do, and
+feeds every transition it makes to its difference table (`observe`), the same stream a learner
+sees. **Execution monitoring**: after each step the observed state is compared with the state
+the plan predicted; a surprise has already updated the table, and the agent replans from where
+it is. A changed goal is just another call: the table carries over, nothing is relearned.
+
+**When there is no plan** (an empty or incomplete table, or a goal the table says is out of
+reach) the agent explores: it applies an effector drawn from its generator and observes the
+result, in runs: the effector is repeated for a run length drawn from a geometric distribution
+with mean `explore_run` (temporally extended exploration, as in Dabney et al.'s epsilon-z-greedy).
+A one-step random walk rarely reaches the corner of the gripper's state space where the grip
+happens (median about 11,500 steps from a random start to the first grip, over 40 seeds); runs
+of mean length 10 sweep a variable to its bound and back (median about 1,500). It tries to
+plan again whenever the table has changed (`table.version`), since the same table gives the same
+answer, and abandons the run as soon as there is a plan. Every exploration step is a primitive
+step of the trial, so it counts against efficiency like any other.
+
+Modes (`for_world`): `declared` (the world's table from `domains.py`), `model` (derived from
+the world's model by probing its reachable states) and `learned` (an empty table, learned while
+acting).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Literal, Mapping, Sequence
+
+import numpy as np
+
+from hierarl.errors import SpecError
+from hierarl.planner.domains import declared_table
+from hierarl.planner.errors import PlanningError
+from hierarl.planner.means_ends import MeansEnds
+from hierarl.planner.plan import Plan
+from hierarl.planner.table import DifferenceTable
+from hierarl.worlds.base import Effector, World
+
+__all__ = ["PlannerAgent", "MODES"]
+
+MODES = ("declared", "model", "learned")
+"""Where a `PlannerAgent`'s table comes from."""
+
+_COUNTERS = ("plans", "replans", "surprises", "failed_plans", "exploration_steps")
+
+
+class PlannerAgent:
+    """A means-ends planner acting in a world with execution monitoring and replanning.
+
+    Parameters
+    ----------
+    table : DifferenceTable
+        The agent's model; it keeps learning from every step the agent takes.
+    rng : numpy.random.Generator
+        Draws exploration effectors.
+    mode : str
+        A label for records (`for_world` sets it).
+    max_expansions : int
+        The planner's bound per plan (`MeansEnds`).
+    explore_run : float
+        Mean length of an exploration run (1: a fresh effector every step).
+
+    Counters over the agent's life: `plans`, `replans` (plans made after a surprise),
+    `surprises`, `failed_plans`, `exploration_steps`, `planning_seconds`, `replanning_seconds`.
+    """
+
+    def __init__(self, table: DifferenceTable, rng: np.random.Generator, *,
+                 mode: str = "declared", max_expansions: int = 20_000,
+                 explore_run: float = 10.0):
+        if not explore_run >= 1:
+            raise SpecError(f"explore_run is a mean run length and must be >= 1, got {explore_run!r}")
+        self.table, self.rng, self.mode = table, rng, mode
+        self.explore_run = float(explore_run)
+        self._run: tuple[int, int] = (0, 0)  # (effector index, steps left in the run)
+        self.planner = MeansEnds(table, max_expansions=max_expansions)
+        self.plans = self.replans = self.surprises = self.failed_plans = 0
+        self.exploration_steps = 0
+        self.planning_seconds = self.replanning_seconds = 0.0
+        self.last_error: PlanningError | None = None
+
+    @classmethod
+    def for_world(cls, world: World, mode: Literal["declared", "model", "learned"],
+                  rng: np.random.Generator, *,
+                  preconditions: Literal["intersection", "tree"] = "intersection",
+                  max_expansions: int = 20_000, explore_run: float = 10.0) -> "PlannerAgent":
+        """An agent for `world` whose table is declared, derived from the model, or empty."""
+        if mode == "declared":
+            table = declared_table(world)
+        elif mode == "model":
+            table = DifferenceTable.from_model(world, preconditions=preconditions)
+        elif mode == "learned":
+            table = DifferenceTable(world.space, [e.name for e in world.effectors],
+                                    preconditions=preconditions)
+        else:
+            raise SpecError(f"planner mode {mode!r} is unknown; valid modes are {list(MODES)}")
+        return cls(table, rng, mode=mode, max_expansions=max_expansions, explore_run=explore_run)
+
+    def __repr__(self) -> str:
+        return (f"PlannerAgent({self.table!r}, rng, mode={self.mode!r}, "
+                f"max_expansions={self.planner.max_expansions}, explore_run={self.explore_run:g})")
+
+    def plan(self, state: Sequence[float], goal: Mapping[str, float], *,
+             replan: bool = False) -> Plan | None:
+        """A plan from `state`, timed and counted; None (and `last_error`) if there is none."""
+        t0 = time.perf_counter()
+        try:
+            plan = self.planner.plan(state, goal)
+        except PlanningError as error:
+            self.failed_plans += 1
+            self.last_error = error
+            plan = None
+        elapsed = time.perf_counter() - t0
+        self.planning_seconds += elapsed
+        if plan is not None:
+            self.plans += 1
+            if replan:
+                self.replans += 1
+                self.replanning_seconds += elapsed
+        return plan
+
+    def run_trial(self, world: World, start: Sequence[float], goal: Mapping[str, float],
+                  max_steps: int = 1000) -> tuple[int, bool, dict]:
+        """Reach `goal` from `start` in `world`: (primitive steps, success, info).
+
+        `info` holds this trial's counts (`plans`, `replans`, `surprises`, `failed_plans`,
+        `exploration_steps`), its planning and replanning time, and the first plan's length.
+        """
+        before = {name: getattr(self, name) for name in _COUNTERS}
+        seconds = (self.planning_seconds, self.replanning_seconds)
+        state = world.set_state(start)
+        plan: Plan | None = None
+        first_length = None
+        cursor = steps = 0
+        failed_at: int | None = None  # table version at which planning last failed
+        surprised = False
+        while steps < max_steps and not world.goal_holds(state, goal):
+            if plan is None or cursor == len(plan):
+                plan = None
+                if self.table.version != failed_at:
+                    plan = self.plan(state, goal, replan=surprised)
+                    cursor, surprised = 0, False
+                    failed_at = None if plan is not None else self.table.version
+                    if plan is not None:
+                        self._run = (0, 0)
+                    if plan is not None and first_length is None:
+                        first_length = len(plan)
+                if plan is None:
+                    effector = self._explore(world)
+                    post = world.step(effector.index)
+                    self.table.observe(state, effector.name, post)
+                    self.exploration_steps += 1
+                    steps += 1
+                    state = post
+                    continue
+            step = plan[cursor]
+            cursor += 1
+            post = world.step(world.effector(step.operator).index)
+            steps += 1
+            self.table.observe(state, step.operator, post)
+            if post != step.predicted:
+                self.surprises += 1
+                plan, surprised = None, True
+            state = post
+        info = {name: getattr(self, name) - before[name] for name in _COUNTERS}
+        info.update(planning_seconds=self.planning_seconds - seconds[0],
+                    replanning_seconds=self.replanning_seconds - seconds[1],
+                    first_plan_length=first_length)
+        return steps, world.goal_holds(state, goal), info
+
+    def _explore(self, world: World) -> Effector:
+        """The next exploration effector: the current run's, or a new run's."""
+        index, left = self._run
+        if left <= 0:
+            index = int(self.rng.integers(len(world.effectors)))
+            left = 1 if self.explore_run == 1 else int(self.rng.geometric(1 / self.explore_run))
+        self._run = (index, left - 1)
+        return world.effectors[index]
