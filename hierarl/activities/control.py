@@ -67,6 +67,8 @@ class _Node:
         self.activity, self.name, self.spec = activity, activity.name, spec
         self.mapped = MappedState(world_space, list(activity.goal), scaled=spec.state == "mapped-scaled")
         self.rules = _goal_rules(activity, world_space)
+        # the intended-change activities (one Delta goal) are invoked once per primitive step
+        self._delta = self.rules[0][1:] if len(self.rules) == 1 and self.rules[0][0] == "delta" else None
         self.ops: list[_Op] = []
         self.learner: ActivityLearner | None = None
         self.reward = spec.reward_fn
@@ -74,6 +76,10 @@ class _Node:
 
     def goal(self, state: State, params: dict) -> tuple[float, ...]:
         """The goal values of this activity when invoked at `state` with `params`."""
+        if self._delta is not None:
+            i, k, lo, hi = self._delta
+            v = state[i] + k
+            return (lo if v < lo else hi if v > hi else v,)
         return _resolve(self.rules, state, params)
 
     def holds(self, state: State, params: dict) -> bool:

@@ -8,7 +8,7 @@ first, as a subgoal, recursively; then apply it while it keeps reducing the diff
 checks keep the recursion honest:
 
 * loop check: a subgoal already being pursued further up is not pursued again, no plan visits a
-  state twice, and subgoals nest at most `max_depth` deep;
+  state twice, and goal and subgoals nest at most `max_depth` levels deep;
 * clobber check: a step may not undo a condition of the current subgoal that already holds.
 
 Every application is simulated with `table.predict`, so the plan is a sequence of predicted
@@ -65,7 +65,8 @@ class MeansEnds:
         Bound on the work of one `plan` call: predictions for means-ends analysis, then state
         expansions for the search.
     max_depth : int, optional
-        Deepest subgoal nesting (default: twice the number of state variables).
+        Most levels of goal and nested subgoals (1: the goal alone; default: twice the
+        number of state variables).
     """
 
     def __init__(self, table: DifferenceTable, *, max_expansions: int = 20_000,
@@ -213,7 +214,7 @@ class MeansEnds:
         """Meet every test of `targets` from `state`, appending steps to `trail`; the state
         reached, or None (with `trail` and `visited` as they were)."""
         key = frozenset(t.source for t in targets)
-        if key in stack or len(stack) > self.max_depth:
+        if key in stack or len(stack) >= self.max_depth:
             return None
         stack = stack + (key,)
         mark = len(trail)
