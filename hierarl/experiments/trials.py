@@ -19,16 +19,16 @@ import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal
+from typing import Callable, Literal, Protocol
 
 import numpy as np
 
 from hierarl.activities import (Activity, Hierarchy, PersistentExecutor, QSpec,
-                                StepwiseExecutor)
+                                StepwiseExecutor, TrialOutcome)
 from hierarl.errors import SpecError
 from hierarl.worlds.base import World
 
-__all__ = ["run_trials", "TrialRun", "TrialsResult", "EXECUTORS", "block_means"]
+__all__ = ["run_trials", "TrialRun", "TrialAgent", "AgentFactory", "TrialsResult", "EXECUTORS", "block_means"]
 
 EXECUTORS = {"persistent": PersistentExecutor, "stepwise": StepwiseExecutor}
 
@@ -108,33 +108,59 @@ class TrialsResult:
         return out
 
 
+class TrialAgent(Protocol):
+    """What a trial run needs of an agent: the root goal at a start state, and one trial.
+
+    The hierarchy executors are trial agents; so is anything else that acts in a world by
+    `World.step` (the planner agent), so that every agent is measured by the same runner.
+    """
+
+    max_steps: int
+
+    def root_goal(self, state: tuple) -> dict[str, float]: ...
+
+    def run_trial(self, start: tuple, trial: int) -> TrialOutcome: ...
+
+
+AgentFactory = Callable[[World, np.random.Generator, int], TrialAgent]
+"""Builds a trial agent from the world, its own generator and the step cap."""
+
+
 class TrialRun:
     """One learning run, advanced trial by trial, that can be checkpointed and resumed.
 
-    The whole learner (every Q function, the exploration generator) and the start-state
-    generator are pickled together, so a run resumed from a checkpoint continues exactly as the
+    The agent is a root `Activity` (run by the `executor` under `spec`) or an `AgentFactory`.
+    The whole agent (every Q function or table, its generator) and the start-state generator
+    are pickled together, so a run resumed from a checkpoint continues exactly as the
     uninterrupted run would have: same start states, same choices, same records.
     """
 
-    def __init__(self, world: World, root: Activity, trials: int, seed: int = 0, *,
-                 spec: QSpec | None = None,
+    def __init__(self, world: World, agent: "Activity | AgentFactory", trials: int,
+                 seed: int = 0, *, spec: QSpec | None = None,
                  executor: Literal["persistent", "stepwise"] = "persistent",
                  max_steps: int = 1000, config: dict | None = None):
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
             raise SpecError(f"trials must be an integer >= 1, got {trials!r}")
         if executor not in EXECUTORS:
             raise SpecError(f"executor {executor!r} is unknown; valid executors are {sorted(EXECUTORS)}")
-        spec = spec or QSpec()
         self.world, self.trials, self.seed = world, trials, seed
-        starts_ss, explore_ss = np.random.SeedSequence(seed).spawn(2)
+        starts_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
         self._starts = np.random.default_rng(starts_ss)
-        self.executor = EXECUTORS[executor](Hierarchy(root, world), spec,
-                                            np.random.default_rng(explore_ss), max_steps=max_steps)
+        agent_rng = np.random.default_rng(agent_ss)
+        if isinstance(agent, Activity):
+            spec = spec or QSpec()
+            self.executor: TrialAgent = EXECUTORS[executor](Hierarchy(agent, world), spec,
+                                                            agent_rng, max_steps=max_steps)
+            described = {"agent": agent.name, "executor": executor, "spec": spec.describe()}
+        elif callable(agent):
+            self.executor = agent(world, agent_rng, max_steps)
+            described = {"agent": getattr(agent, "name", repr(agent))}
+        else:
+            raise SpecError(f"agent must be a root Activity or an agent factory, got {agent!r}")
         self.records: list[dict] = []
         self.wall_seconds = 0.0
-        self.config = {"world": world.name, "world_config": repr(world), "agent": root.name, "executor": executor,
-                       "seed": seed, "trials": trials, "max_steps": max_steps,
-                       "spec": spec.describe(), **(config or {})}
+        self.config = {"world": world.name, "world_config": repr(world), **described,
+                       "seed": seed, "trials": trials, "max_steps": max_steps, **(config or {})}
 
     @property
     def done(self) -> bool:
@@ -188,12 +214,14 @@ class TrialRun:
         return run
 
 
-def run_trials(world: World, root: Activity, trials: int = 2000, seed: int = 0, *,
+def run_trials(world: World, root: "Activity | AgentFactory", trials: int = 2000,
+               seed: int = 0, *,
                spec: QSpec | None = None,
                executor: Literal["persistent", "stepwise"] = "persistent",
                max_steps: int = 1000, config: dict | None = None,
                on_trial: Callable[[dict], None] | None = None) -> TrialsResult:
-    """Run `trials` learning trials of the hierarchy under `root` on `world`.
+    """Run `trials` learning trials of the hierarchy under `root` (or of an agent factory)
+    on `world`.
 
     Parameters
     ----------
