@@ -9,9 +9,12 @@ from hierarl.activities import (Activity, ActivityLearner, Binding, Delta, Epsil
                                 PersistentExecutor, QSpec, Softmax, StepwiseExecutor,
                                 TrialOutcome)
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
-from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, SpecError,
-                            WorldError)
-from hierarl.experiments import TrialsResult, block_means, plot_efficiency, run_trials
+from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, PlanningError,
+                            SpecError, WorldError)
+from hierarl.experiments import (TrialRun, TrialsResult, block_means, plot_efficiency,
+                                 run_trials)
+from hierarl.experiments.agents import PlannerFactory
+from hierarl.planner import DifferenceTable, MeansEnds, Plan, PlannerAgent, declared_table
 from hierarl.state import MappedState, StateSpace, StateVar
 from hierarl.worlds import Effector, GripperBlock, World
 
@@ -22,8 +25,10 @@ __all__ = [
     "Exploration", "Hierarchy", "Maximize", "Minimize", "Param", "PersistentExecutor", "QSpec",
     "Softmax", "StepwiseExecutor", "TrialOutcome",
     "LinearLMS", "ObliqueLinearTree", "Table",
-    "DivergenceError", "HierarchyError", "HierarlError", "SpecError", "WorldError",
-    "TrialsResult", "block_means", "plot_efficiency", "run_trials",
+    "DivergenceError", "HierarchyError", "HierarlError", "PlanningError", "SpecError",
+    "WorldError",
+    "TrialRun", "TrialsResult", "block_means", "plot_efficiency", "run_trials",
+    "PlannerFactory", "DifferenceTable", "MeansEnds", "Plan", "PlannerAgent", "declared_table",
     "MappedState", "StateSpace", "StateVar",
     "Effector", "GripperBlock", "World",
 ]

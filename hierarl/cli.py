@@ -19,9 +19,9 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table as RichTable
 
-from hierarl.activities import PRESETS, Hierarchy
+from hierarl.activities import PRESETS, Activity, Hierarchy
 from hierarl.errors import HierarlError
-from hierarl.examples import AGENTS, load_agent
+from hierarl.experiments.agents import agent_names, load_agent
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import WORLDS
 
@@ -48,7 +48,7 @@ def _fail(message: str) -> None:
 @app.command()
 def trials(
     world: WorldName = typer.Argument(..., help="The world to run on."),
-    agent: str = typer.Option("obtain", help=f"A hierarchy: one of {sorted(AGENTS)}, "
+    agent: str = typer.Option("obtain", help=f"One of {agent_names()}, or your hierarchy: "
                               "'package.module:function' or 'file.py:function' (called with "
                               "the world, returning the root Activity)."),
     trials: int = typer.Option(2000, min=1, help="Number of learning trials."),
@@ -75,8 +75,7 @@ def trials(
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
             w = WORLDS[world.value]()
-            root = load_agent(agent)(w)
-            run = TrialRun(w, root, trials, seed, spec=PRESETS[spec.value](),
+            run = TrialRun(w, load_agent(agent, w), trials, seed, spec=PRESETS[spec.value](),
                            executor=executor.value, max_steps=max_steps,
                            config={"spec_name": spec.value, "label": f"{agent} ({spec.value})"})
         _run_with_progress(run, out, checkpoint, checkpoint_every)
@@ -123,17 +122,66 @@ def _print_blocks(summary: dict) -> None:
 
 @app.command()
 def show(
-    name: str = typer.Argument(..., help=f"A hierarchy: one of {sorted(AGENTS)}, "
+    name: str = typer.Argument(..., help="A named hierarchy (obtain), or yours: "
                                "'package.module:function' or 'file.py:function'."),
     world: WorldName = typer.Option("gripper", help="The world it is declared over."),
 ) -> None:
     """Print an activity hierarchy as a tree with each activity's goal."""
     try:
         w = WORLDS[world.value]()
-        hierarchy = Hierarchy(load_agent(name)(w), w)
+        root = load_agent(name, w)
+        if not isinstance(root, Activity):
+            _fail(f"{name!r} is not an activity hierarchy; `hierarl plan` explains a planner")
+        hierarchy = Hierarchy(root, w)
     except HierarlError as exc:
         _fail(str(exc))
     typer.echo(hierarchy.render_text())
+
+
+class TableSource(str, Enum):
+    declared = "declared"
+    model = "model"
+
+
+def _parse_goal(items: list[str]) -> dict[str, float]:
+    goal = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        try:
+            goal[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise typer.BadParameter(f"{item!r} is not VARIABLE=NUMBER (e.g. block_elevation=10)",
+                                     param_hint="--goal")
+    return goal
+
+
+@app.command()
+def plan(
+    world: WorldName = typer.Argument(..., help="The world to plan in."),
+    seed: int = typer.Option(0, help="Draws the start state from the world's start distribution."),
+    goal: list[str] = typer.Option([], help="VARIABLE=NUMBER, repeatable; overrides the "
+                                   "world's default goal."),
+    table: TableSource = typer.Option("declared", help="Where the difference table comes from."),
+    as_json: bool = typer.Option(False, "--json", help="Print the plan as JSON on stdout."),
+) -> None:
+    """Print an explained means-ends plan: which difference each step reduces, and why."""
+    import numpy as np
+
+    from hierarl.planner import DifferenceTable, MeansEnds, declared_table
+
+    try:
+        w = WORLDS[world.value]()
+        start = w.reset(np.random.default_rng(seed))
+        target = {**w.default_goal, **_parse_goal(goal)}
+        source = declared_table(w) if table is TableSource.declared else DifferenceTable.from_model(w)
+        result = MeansEnds(source).plan(start, target)
+    except HierarlError as exc:
+        _fail(str(exc))
+    _err.print(f"start {w.space.as_dict(start)}\ngoal {target}\n"
+               f"{len(result)} steps; minimum {w.min_steps(start, target)}", highlight=False)
+    typer.echo(json.dumps(result.to_dict()) if as_json else result.explain())
 
 
 class Reproduction(str, Enum):

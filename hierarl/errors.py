@@ -6,7 +6,10 @@ valid, so that the CLI can print it as is, without a traceback.
 
 from __future__ import annotations
 
-__all__ = ["HierarlError", "SpecError", "HierarchyError", "DivergenceError", "WorldError"]
+from typing import Any, Mapping
+
+__all__ = ["HierarlError", "SpecError", "HierarchyError", "DivergenceError", "WorldError",
+           "PlanningError"]
 
 
 class HierarlError(Exception):
@@ -35,3 +38,17 @@ class DivergenceError(HierarlError, ArithmeticError):
             f"in trial {trial}; lower alpha or gamma, or scale the state features "
             f"(QSpec(state='mapped-scaled'))"
         )
+
+
+class PlanningError(HierarlError, ValueError):
+    """The planner found no plan: the goal is unreachable under its table or the bound ran out.
+
+    `difference` is the goal difference that could not be reduced (None when the goal itself
+    is malformed), so that callers can report it or explore toward it.
+    """
+
+    def __init__(self, message: str, *, goal: Mapping[str, float] | None = None,
+                 difference: Any = None) -> None:
+        self.goal = dict(goal) if goal is not None else None
+        self.difference = difference
+        super().__init__(message)

@@ -151,3 +151,47 @@ def test_an_unknown_agent_exits_2_naming_it(tmp_path, agent, words):
     assert result.exit_code == 2 and "Traceback" not in result.output
     for w in words:
         assert w in result.output
+
+
+@pytest.mark.parametrize("mode", ["declared", "model"])
+def test_the_planner_runs_as_an_agent_with_efficiency_one(tmp_path, mode):
+    result = _trials(tmp_path / "p", "--agent", f"planner:{mode}")
+    assert result.exit_code == 0, result.output
+    records = _records(tmp_path / "p" / "trials.jsonl")
+    assert all(r["success"] and r["efficiency"] == 1.0 for r in records)
+    assert all(r["info"]["surprises"] == 0 for r in records)
+
+
+def test_the_learned_planner_counts_its_exploration_in_efficiency(tmp_path):
+    result = _trials(tmp_path / "p", "--agent", "planner:learned")
+    assert result.exit_code == 0, result.output
+    records = _records(tmp_path / "p" / "trials.jsonl")
+    assert records[0]["info"]["exploration_steps"] > 0
+    assert records[0]["efficiency"] > 1.0          # it had to explore first
+    assert records[-1]["efficiency"] == 1.0        # and then plans optimally
+
+
+def test_plan_prints_an_explained_plan_of_minimum_length():
+    result = runner.invoke(app, ["plan", "gripper", "--seed", "3", "--goal", "block_elevation=10"])
+    assert result.exit_code == 0, result.output
+    assert "block_elevation 0 -> 10" in result.output
+    import re
+    steps, minimum = map(int, re.search(r"(\d+) steps; minimum (\d+)", result.output).groups())
+    assert steps == minimum
+
+
+@pytest.mark.parametrize("goal, words", [
+    ("height=3", ["height", "arm_height"]),
+    ("block_elevation=30", ["block_elevation", "30"]),
+    ("foo", ["--goal", "VARIABLE=NUMBER"]),
+])
+def test_plan_refuses_bad_goals_with_exit_2(goal, words):
+    result = runner.invoke(app, ["plan", "gripper", "--goal", goal])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    for w in words:
+        assert w in result.output
+
+
+def test_show_refuses_a_planner():
+    result = runner.invoke(app, ["show", "planner:declared"])
+    assert result.exit_code == 2 and "plan" in result.output

@@ -33,12 +33,14 @@ __all__ = ["PersistentExecutor", "StepwiseExecutor", "TrialOutcome", "Executor"]
 
 @dataclass
 class TrialOutcome:
-    """What one trial did: primitive steps, decisions, whether the root goal was reached."""
+    """What one trial did: primitive steps, decisions, whether the root goal was reached, how
+    often each activity was invoked, and agent-specific counts (`info`, e.g. replans)."""
 
     steps: int
     decisions: int
     success: bool
     invocations: dict[str, int] = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
 
 
 class _Op:

@@ -188,6 +188,8 @@ class TrialRun:
             "invocations": outcome.invocations,
             "wall_seconds": wall,
         }
+        if outcome.info:
+            record["info"] = outcome.info
         self.records.append(record)
         return record
 

@@ -5,7 +5,7 @@ monitors execution and replans."""
 from hierarl.planner.agent import MODES, PlannerAgent
 from hierarl.planner.conditions import Precondition
 from hierarl.planner.domains import DECLARED_TABLES, declared_table, gripper_effects, gripper_table
-from hierarl.planner.errors import PlanningError
+from hierarl.errors import PlanningError
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
 from hierarl.planner.table import DifferenceTable, Effect, Tally

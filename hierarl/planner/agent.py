@@ -31,7 +31,7 @@ import numpy as np
 
 from hierarl.errors import SpecError
 from hierarl.planner.domains import declared_table
-from hierarl.planner.errors import PlanningError
+from hierarl.errors import PlanningError
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Plan
 from hierarl.planner.table import DifferenceTable
