@@ -186,6 +186,7 @@ def plan(
 
 class Reproduction(str, Enum):
     utgoff_cohen_1998 = "utgoff-cohen-1998"
+    goal_change = "goal-change"
 
 
 @app.command()
@@ -197,7 +198,15 @@ def reproduce(
     out: Optional[Path] = typer.Option(None, help="Write every run's record as JSON here."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary rows as JSON."),
 ) -> None:
-    """Measure a published result beside the improved default, over several seeds."""
+    """Measure a published result (or claim) beside the improved default, over several seeds.
+
+    utgoff-cohen-1998: Figure 3 (faithful, default and stepwise configurations).
+    goal-change: the paper's claim that a planner adapts to a new goal at once where a policy
+    must relearn (train on lifting as high as possible, test on lifting to 10).
+    """
+    if name is Reproduction.goal_change:
+        _reproduce_goal_change(seeds, trials, jobs, out, as_json)
+        return
     from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
 
     with _err.status(f"running {name.value}: {seeds} seeds x 3 configurations"):
@@ -216,6 +225,30 @@ def reproduce(
         out.write_text(json.dumps(runs, indent=1) + "\n")
     if as_json:
         typer.echo(json.dumps(rows))
+
+
+def _reproduce_goal_change(seeds: int, trials: int, jobs: int, out: Optional[Path],
+                           as_json: bool) -> None:
+    from joblib import Parallel, delayed
+
+    from hierarl.experiments.adaptation import goal_change
+
+    with _err.status(f"running goal-change: {seeds} seeds, {trials} training trials"):
+        runs = Parallel(n_jobs=jobs)(delayed(goal_change)(s, trials) for s in range(seeds))
+    table = RichTable(title="goal changed after training: lift to 10 instead of as high as possible")
+    for col in ("agent", "trained (last 200)", "new goal: first 50", "new goal: 200", "worst"):
+        table.add_column(col, justify="left" if col == "agent" else "right")
+    for agent in runs[0]["agents"]:
+        rows = [r["agents"][agent] for r in runs]
+        table.add_row(agent, *(f"{sum(r[k] for r in rows) / len(rows):.3f}" for k in
+                               ("train_last_200", "test_first_50", "test_mean")),
+                      f"{max(r['test_worst'] for r in rows):.2f}")
+    _err.print(table, width=max(_err.width, 100))
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(runs, indent=1) + "\n")
+    if as_json:
+        typer.echo(json.dumps(runs))
 
 
 def main() -> None:

@@ -161,6 +161,23 @@ class Executor:
                                            node.mapped.n_features, node.spec)
         self.root = self.nodes[hierarchy.root.name]
 
+    def adopt_learners(self, other: "Executor") -> list[str]:
+        """Take over `other`'s learned Q functions for every activity of the same name whose
+        mapped state has the same features; returns the names taken over.
+
+        This is how a policy meets a changed goal: the goal is folded into the mapped state, so
+        a Q function learned for one binding of a goal answers for another without relearning
+        (whether it answers *well* is what the adaptation experiment measures).
+        """
+        taken = []
+        for name, node in self.nodes.items():
+            theirs = other.nodes.get(name)
+            if (theirs is not None and theirs.mapped.feature_names == node.mapped.feature_names
+                    and [o.name for o in theirs.ops] == [o.name for o in node.ops]):
+                node.learner = theirs.learner
+                taken.append(name)
+        return taken
+
     def root_goal(self, state: State) -> dict[str, float]:
         """The root activity's goal, resolved at `state`, as {variable: value}."""
         return dict(zip(self.hierarchy.root.goal, self.root.goal(state, _NO_PARAMS)))

@@ -167,7 +167,7 @@ def _domain(solid: bool) -> str:
     name = "gripper-block-solid" if solid else "gripper-block"
     return (f"(define (domain {name})\n"
             "  (:requirements :strips :typing)\n"
-            "  (:types apt hgt dst - num)\n"
+            "  (:types num - object apt hgt dst - num)\n"
             "  (:predicates (succ ?x ?y - num) (zero ?x - num) (nonzero ?x - num)\n"
             "               (is-width ?a - apt) (not-width ?a - apt) (above-width ?a - apt)\n"
             "               (wide ?a - apt)\n"

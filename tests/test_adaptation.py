@@ -1,0 +1,28 @@
+"""A changed goal: the planner adapts at once, the hierarchy carries its Q functions over."""
+
+import numpy as np
+
+import hierarl as hr
+from hierarl.examples import obtain
+from hierarl.experiments.adaptation import goal_change
+
+
+def test_the_learned_planner_meets_a_new_goal_without_exploring():
+    result = goal_change(seed=1, train_trials=300, test_trials=40,
+                         spec=hr.QSpec(approximator=hr.LinearLMS))
+    planner = result["agents"]["planner:learned"]
+    assert planner["test_mean"] == 1.0 and planner["test_worst"] == 1.0
+    assert planner["test_exploration_steps"] == 0
+    q = result["agents"]["q-hierarchy"]
+    assert q["test_mean"] >= 1.0 and q["test_worst"] >= 1.0
+
+
+def test_adopted_learners_are_the_trained_ones_for_every_activity():
+    world = hr.GripperBlock()
+    trained = hr.run_trials(world, obtain(world), trials=20, seed=0,
+                            spec=hr.QSpec(approximator=hr.LinearLMS)).executor
+    fresh = hr.PersistentExecutor(hr.Hierarchy(obtain(world, elevation=10), world),
+                                  hr.QSpec(approximator=hr.LinearLMS), np.random.default_rng(0))
+    taken = fresh.adopt_learners(trained)
+    assert sorted(taken) == sorted(trained.nodes)
+    assert all(fresh.nodes[n].learner is trained.nodes[n].learner for n in taken)
