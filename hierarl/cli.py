@@ -212,13 +212,24 @@ def reproduce(
     with _err.status(f"running {name.value}: {seeds} seeds x 3 configurations"):
         runs = utgoff_cohen_1998(seeds=seeds, trials=trials, jobs=jobs)
     rows = summarize(runs)
-    table = RichTable(title=f"{name.value}: mean efficiency of the last 10 blocks of 50")
-    for col in ("config", "mean", "per seed", "first block", "falls", "failures >= 500"):
-        table.add_column(col, justify="left" if col == "config" else "right")
+    table = _table(f"{name.value}: mean efficiency of the last 10 blocks of 50",
+                   ("config", "mean", "per seed", "first block", "falls", "failures >= 500"))
     for r in rows:
         table.add_row(r["config"], f"{r['last_blocks_mean']:.3f}",
                       " ".join(f"{v:.2f}" for v in r["per_seed"]), f"{r['first_block']:.2f}",
                       "yes" if r["falls"] else "no", str(r["failures_after_500"]))
+    _emit(table, runs, rows, out, as_json)
+
+
+def _table(title: str, columns: tuple[str, ...]) -> RichTable:
+    table = RichTable(title=title)
+    for i, col in enumerate(columns):
+        table.add_column(col, justify="left" if i == 0 else "right")
+    return table
+
+
+def _emit(table: RichTable, runs: list, rows: list, out: Optional[Path], as_json: bool) -> None:
+    """Print the table (wide enough not to fold), write every run to `out`, rows as JSON."""
     _err.print(table, width=max(_err.width, 120))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -235,20 +246,14 @@ def _reproduce_goal_change(seeds: int, trials: int, jobs: int, out: Optional[Pat
 
     with _err.status(f"running goal-change: {seeds} seeds, {trials} training trials"):
         runs = Parallel(n_jobs=jobs)(delayed(goal_change)(s, trials) for s in range(seeds))
-    table = RichTable(title="goal changed after training: lift to 10 instead of as high as possible")
-    for col in ("agent", "trained (last 200)", "new goal: first 50", "new goal: 200", "worst"):
-        table.add_column(col, justify="left" if col == "agent" else "right")
+    table = _table("goal changed after training: lift to 10 instead of as high as possible",
+                   ("agent", "trained (last 200)", "new goal: first 50", "new goal: 200", "worst"))
     for agent in runs[0]["agents"]:
         rows = [r["agents"][agent] for r in runs]
         table.add_row(agent, *(f"{sum(r[k] for r in rows) / len(rows):.3f}" for k in
                                ("train_last_200", "test_first_50", "test_mean")),
                       f"{max(r['test_worst'] for r in rows):.2f}")
-    _err.print(table, width=max(_err.width, 100))
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(runs, indent=1) + "\n")
-    if as_json:
-        typer.echo(json.dumps(runs))
+    _emit(table, runs, runs, out, as_json)
 
 
 def main() -> None:
