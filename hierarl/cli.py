@@ -187,6 +187,7 @@ def plan(
 class Reproduction(str, Enum):
     utgoff_cohen_1998 = "utgoff-cohen-1998"
     goal_change = "goal-change"
+    learned_table = "learned-table"
 
 
 @app.command()
@@ -203,9 +204,14 @@ def reproduce(
     utgoff-cohen-1998: Figure 3 (faithful, default and stepwise configurations).
     goal-change: the paper's claim that a planner adapts to a new goal at once where a policy
     must relearn (train on lifting as high as possible, test on lifting to 10).
+    learned-table: exploration steps a planner with an initially empty difference table needs
+    before it plans optimally on 100 held-out start states.
     """
     if name is Reproduction.goal_change:
         _reproduce_goal_change(seeds, trials, jobs, out, as_json)
+        return
+    if name is Reproduction.learned_table:
+        _reproduce_learned_table(seeds, jobs, out, as_json)
         return
     from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
 
@@ -254,6 +260,25 @@ def _reproduce_goal_change(seeds: int, trials: int, jobs: int, out: Optional[Pat
                                ("train_last_200", "test_first_50", "test_mean")),
                       f"{max(r['test_worst'] for r in rows):.2f}")
     _emit(table, runs, runs, out, as_json)
+
+
+def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json: bool) -> None:
+    from joblib import Parallel, delayed
+
+    from hierarl.experiments.reproduction import learned_table_curve
+
+    with _err.status(f"running learned-table: {seeds} seeds"):
+        runs = Parallel(n_jobs=jobs)(delayed(learned_table_curve)(s) for s in range(seeds))
+    table = _table("planner with a learned difference table: held-out efficiency (100 starts)",
+                   ("seed", "exploration steps to 1.0", "curve (exploration steps: efficiency)"))
+    for r in runs:
+        curve = ", ".join(f"{c['exploration_steps']}: {c['held_out_efficiency']:.2f}"
+                          for c in r["curve"][:8])
+        table.add_row(str(r["seed"]), str(r["solved_at"]), curve + (" ..." if len(r["curve"]) > 8 else ""))
+    solved = sorted(r["solved_at"] for r in runs if r["solved_at"] is not None)
+    median = solved[len(solved) // 2] if len(solved) == len(runs) else None
+    table.caption = f"median exploration steps to efficiency 1.0: {median}"
+    _emit(table, runs, [{"seed": r["seed"], "solved_at": r["solved_at"]} for r in runs], out, as_json)
 
 
 def main() -> None:

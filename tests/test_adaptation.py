@@ -26,3 +26,14 @@ def test_adopted_learners_are_the_trained_ones_for_every_activity():
     taken = fresh.adopt_learners(trained)
     assert sorted(taken) == sorted(trained.nodes)
     assert all(fresh.nodes[n].learner is trained.nodes[n].learner for n in taken)
+
+
+def test_a_learned_table_planner_becomes_optimal_on_held_out_starts():
+    from hierarl.experiments.reproduction import learned_table_curve
+
+    result = learned_table_curve(seed=2, held_out=30, max_trials=20)
+    curve = result["curve"]
+    assert result["solved_at"] is not None and result["solved_at"] <= 20_000
+    assert curve[-1]["held_out_efficiency"] == 1.0
+    assert all(a["exploration_steps"] <= b["exploration_steps"] for a, b in zip(curve, curve[1:]))
+    assert all(c["held_out_efficiency"] >= 1.0 for c in curve)

@@ -21,7 +21,7 @@ from hierarl.examples import obtain
 from hierarl.experiments.trials import run_trials
 from hierarl.worlds import GripperBlock
 
-__all__ = ["UTGOFF_COHEN_CONFIGS", "utgoff_cohen_1998", "summarize"]
+__all__ = ["UTGOFF_COHEN_CONFIGS", "utgoff_cohen_1998", "summarize", "learned_table_curve"]
 
 UTGOFF_COHEN_CONFIGS: dict[str, tuple[Callable[[], QSpec], str]] = {
     "paper": (QSpec.utgoff_cohen_1998, "persistent"),
@@ -65,3 +65,39 @@ def summarize(runs: list[dict]) -> list[dict]:
             "failures_after_500": sum(r["failures_after_500"] for r in rs),
         })
     return rows
+
+
+def learned_table_curve(seed: int, held_out: int = 100, max_trials: int = 100,
+                        max_steps: int = 1000) -> dict:
+    """How many exploration steps a learned-table planner needs before it plans optimally.
+
+    A `planner:learned` agent runs training trials (exploring whenever its table cannot yet
+    produce a plan, every step counted); after each trial a copy of it is measured, without
+    touching the original, on `held_out` start states drawn from a separate generator. The
+    curve pairs the exploration steps so far with the held-out mean efficiency; `solved_at` is
+    the exploration count at which the held-out mean first reached 1.0 (None if it never did
+    within `max_trials`).
+    """
+    import copy
+
+    from hierarl.experiments.agents import PlannerFactory
+    from hierarl.experiments.trials import TrialRun
+
+    world = GripperBlock()
+    starts_rng = np.random.default_rng([seed, 99])
+    tests = [world.reset(starts_rng) for _ in range(held_out)]
+    goal = world.default_goal
+    optimal = [world.min_steps(s, goal) for s in tests]
+    run = TrialRun(world, PlannerFactory("learned"), max_trials, seed, max_steps=max_steps)
+    curve, solved_at = [], None
+    while not run.done and solved_at is None:
+        run.step()
+        probe = copy.deepcopy(run.executor.agent)
+        steps = [probe.run_trial(world, s, goal, max_steps)[0] for s in tests]
+        mean = float(np.mean([k / m for k, m in zip(steps, optimal)]))
+        explored = run.executor.agent.exploration_steps
+        curve.append({"trial": len(run.records), "exploration_steps": explored,
+                      "held_out_efficiency": mean})
+        if mean == 1.0:
+            solved_at = explored
+    return {"seed": seed, "solved_at": solved_at, "curve": curve}
