@@ -14,7 +14,8 @@ from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, Plann
 from hierarl.experiments import (TrialRun, TrialsResult, block_means, plot_efficiency,
                                  run_trials)
 from hierarl.experiments.agents import PlannerFactory
-from hierarl.planner import DifferenceTable, MeansEnds, Plan, PlannerAgent, declared_table
+from hierarl.planner import (DifferenceTable, HierarchicalPlanner, MeansEnds, Plan, PlanLibrary,
+                             PlannerAgent, declared_table)
 from hierarl.state import MappedState, StateSpace, StateVar
 from hierarl.worlds import Effector, GripperBlock, World
 
@@ -28,7 +29,8 @@ __all__ = [
     "DivergenceError", "HierarchyError", "HierarlError", "PlanningError", "SpecError",
     "WorldError",
     "TrialRun", "TrialsResult", "block_means", "plot_efficiency", "run_trials",
-    "PlannerFactory", "DifferenceTable", "MeansEnds", "Plan", "PlannerAgent", "declared_table",
+    "PlannerFactory", "DifferenceTable", "HierarchicalPlanner", "MeansEnds", "Plan",
+    "PlanLibrary", "PlannerAgent", "declared_table",
     "MappedState", "StateSpace", "StateVar",
     "Effector", "GripperBlock", "World",
 ]

@@ -18,7 +18,7 @@ bound itself, which the activity has already reached, instead of a goal it could
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Mapping, Sequence, Union
+from typing import TYPE_CHECKING, Iterable, Mapping, Sequence, Union
 
 from hierarl.errors import HierarchyError
 from hierarl.state import StateVar
@@ -26,8 +26,10 @@ from hierarl.worlds.base import Effector
 
 if TYPE_CHECKING:
     from hierarl.activities.learner import QSpec
+    from hierarl.state import StateSpace
 
-__all__ = ["Activity", "Binding", "Maximize", "Minimize", "Param", "Delta", "Target", "Operator"]
+__all__ = ["Activity", "Binding", "Maximize", "Minimize", "Param", "Delta", "Target", "Operator",
+           "compile_goal", "resolve_goal", "bound_params"]
 
 
 class _Bound:
@@ -154,6 +156,10 @@ class Binding:
         self.activity = activity
         self.values: dict[str, Target] = dict(values)
 
+    def params_for(self, parent_params: Mapping[str, Target]) -> dict:
+        """The child's parameters when its parent was invoked with `parent_params`."""
+        return bound_params(self.values.items(), parent_params)
+
     @property
     def name(self) -> str:
         """`Arm(height=0)`: how this operator appears in records and trees."""
@@ -173,3 +179,45 @@ Operator = Union[Effector, Activity, Binding]
 
 def _operator_name(op: Operator) -> str:
     return op.name
+
+
+def bound_params(bindings: Iterable[tuple[str, Target]], params: Mapping[str, Target]) -> dict:
+    """A child's parameters from its binding: bound values, the parent's `Param`s looked up."""
+    return {k: params[v.name] if isinstance(v, Param) else v for k, v in bindings}
+
+
+def compile_goal(activity: "Activity", space: "StateSpace") -> tuple:
+    """How to compute `activity`'s goal at invocation, one rule per goal variable:
+    ("const", v), ("delta", index, k, low, high) or ("param", name, low, high).
+
+    Compiled once, resolved (`resolve_goal`) at every invocation, by the executors and the
+    hierarchical planner alike; targets are clipped to their variable's range."""
+    rules = []
+    for name, target in activity.goal.items():
+        var = space[name]
+        if isinstance(target, _Bound):
+            rules.append(("const", var.high if target.upper else var.low))
+        elif isinstance(target, Delta):
+            rules.append(("delta", space.index(name), target.k, var.low, var.high))
+        elif isinstance(target, Param):
+            rules.append(("param", target.name, var.low, var.high))
+        else:
+            rules.append(("const", var.clip(float(target))))
+    return tuple(rules)
+
+
+def resolve_goal(rules: tuple, state: Sequence[float], params: Mapping[str, Target]) -> tuple[float, ...]:
+    """The goal values of compiled `rules` at `state` with the invocation's `params`."""
+    goal = []
+    for rule in rules:
+        kind = rule[0]
+        if kind == "const":
+            goal.append(rule[1])
+        elif kind == "delta":
+            _, i, k, lo, hi = rule
+            goal.append(min(max(state[i] + k, lo), hi))
+        else:
+            _, p, lo, hi = rule
+            v = params[p]
+            goal.append((hi if v.upper else lo) if isinstance(v, _Bound) else min(max(v, lo), hi))
+    return tuple(goal)

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hierarl.activities.activity import Activity, Delta, Param, _Bound
-from hierarl.activities.hierarchy import Hierarchy, _as_binding
+from hierarl.activities.activity import Activity, bound_params, compile_goal, resolve_goal
+from hierarl.activities.hierarchy import Hierarchy, as_binding
 from hierarl.activities.learner import ActivityLearner, QSpec
 from hierarl.errors import SpecError
 from hierarl.state import MappedState
@@ -54,9 +54,7 @@ class _Op:
 
     def child_params(self, params: dict) -> dict:
         """The child's parameters: bound values, with the parent's `Param`s looked up."""
-        if not self.bindings:
-            return _NO_PARAMS
-        return {k: params[v.name] if isinstance(v, Param) else v for k, v in self.bindings}
+        return bound_params(self.bindings, params) if self.bindings else _NO_PARAMS
 
 
 _NO_PARAMS: dict = {}
@@ -68,7 +66,7 @@ class _Node:
     def __init__(self, activity: Activity, world_space, spec: QSpec):
         self.activity, self.name, self.spec = activity, activity.name, spec
         self.mapped = MappedState(world_space, list(activity.goal), scaled=spec.state == "mapped-scaled")
-        self.rules = _goal_rules(activity, world_space)
+        self.rules = compile_goal(activity, world_space)
         # the intended-change activities (one Delta goal) are invoked once per primitive step
         self._delta = self.rules[0][1:] if len(self.rules) == 1 and self.rules[0][0] == "delta" else None
         self.ops: list[_Op] = []
@@ -82,44 +80,11 @@ class _Node:
             i, k, lo, hi = self._delta
             v = state[i] + k
             return (lo if v < lo else hi if v > hi else v,)
-        return _resolve(self.rules, state, params)
+        return resolve_goal(self.rules, state, params)
 
     def holds(self, state: State, params: dict) -> bool:
         """Whether this activity's goal, invoked now with `params`, already holds."""
         return self.mapped.achieved(state, self.goal(state, params))
-
-
-def _goal_rules(activity: Activity, space) -> tuple:
-    """How to compute the activity's goal at invocation, one rule per goal variable:
-    ("const", v), ("delta", index, k, low, high) or ("param", name, low, high)."""
-    rules = []
-    for name, target in activity.goal.items():
-        var = space[name]
-        if isinstance(target, _Bound):
-            rules.append(("const", var.high if target.upper else var.low))
-        elif isinstance(target, Delta):
-            rules.append(("delta", space.index(name), target.k, var.low, var.high))
-        elif isinstance(target, Param):
-            rules.append(("param", target.name, var.low, var.high))
-        else:
-            rules.append(("const", var.clip(float(target))))
-    return tuple(rules)
-
-
-def _resolve(rules: tuple, state: State, params: dict) -> tuple[float, ...]:
-    goal = []
-    for rule in rules:
-        kind = rule[0]
-        if kind == "const":
-            goal.append(rule[1])
-        elif kind == "delta":
-            _, i, k, lo, hi = rule
-            goal.append(min(max(state[i] + k, lo), hi))
-        else:
-            _, p, lo, hi = rule
-            v = params[p]
-            goal.append((hi if v.upper else lo) if isinstance(v, _Bound) else min(max(v, lo), hi))
-    return tuple(goal)
 
 
 class Executor:
@@ -151,7 +116,7 @@ class Executor:
             self.nodes[name] = _Node(act, self.world.space, act.spec or spec)
         for name, node in self.nodes.items():
             for op in node.activity.operators:
-                op = _as_binding(op, name)
+                op = as_binding(op, name)
                 if isinstance(op, Effector):
                     node.ops.append(_Op(op.name, effector=op.index))
                 else:

@@ -22,10 +22,11 @@ from hierarl.errors import HierarchyError
 from hierarl.state import StateVar
 from hierarl.worlds.base import Effector, World
 
-__all__ = ["Hierarchy"]
+__all__ = ["Hierarchy", "as_binding"]
 
 
-def _as_binding(op: object, parent: str) -> "Binding | Effector":
+def as_binding(op: object, parent: str) -> "Binding | Effector":
+    """An operator as declared, normalised: an `Activity` becomes its `Binding` with no values."""
     if isinstance(op, Activity):
         return Binding(op, {})
     if isinstance(op, (Binding, Effector)):
@@ -95,7 +96,7 @@ class Hierarchy:
             node = ("activity", act.name)
             self.graph.add_node(node, kind="activity", doc=act.doc)
             for op in act.operators:
-                op = _as_binding(op, act.name)
+                op = as_binding(op, act.name)
                 if isinstance(op, Effector):
                     self.graph.add_node(("effector", op.name), kind="effector", doc=op.doc)
                     self.graph.add_edge(node, ("effector", op.name), binding=None)
@@ -115,7 +116,7 @@ class Hierarchy:
     def _check_operators(self, act: Activity) -> None:
         space = self.world.space
         for op in act.operators:
-            op = _as_binding(op, act.name)
+            op = as_binding(op, act.name)
             if isinstance(op, Effector):
                 valid = [e.name for e in self.world.effectors]
                 if op not in self.world.effectors:
@@ -152,7 +153,7 @@ class Hierarchy:
             yield depth, label, node, first
             if first and node[0] == "activity":
                 for op in self.activities[node[1]].operators:
-                    op = _as_binding(op, node[1])
+                    op = as_binding(op, node[1])
                     child = (("effector", op.name) if isinstance(op, Effector)
                              else ("activity", op.activity.name))
                     yield from visit(child, op.name, depth + 1)

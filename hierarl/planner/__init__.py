@@ -1,11 +1,14 @@
 """The means-ends planner: a difference table (declared, derived or learned), GPS-style
-means-ends analysis inside a complete best-first search, explained plans, and an agent that
-monitors execution and replans."""
+means-ends analysis inside a complete best-first search, explained plans, a library of plans
+that worked, planning over declared activities, and an agent that monitors execution and
+replans."""
 
+from hierarl.errors import PlanningError
 from hierarl.planner.agent import MODES, PlannerAgent
 from hierarl.planner.conditions import Precondition
 from hierarl.planner.domains import DECLARED_TABLES, declared_table, gripper_effects, gripper_table
-from hierarl.errors import PlanningError
+from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
+from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
 from hierarl.planner.table import DifferenceTable, Effect, Tally
@@ -13,5 +16,6 @@ from hierarl.planner.table import DifferenceTable, Effect, Tally
 __all__ = [
     "MODES", "PlannerAgent", "Precondition", "DECLARED_TABLES", "declared_table",
     "gripper_effects", "gripper_table", "PlanningError", "MeansEnds", "Difference", "Plan",
-    "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally",
+    "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally", "Macro", "PlanLibrary", "Skeleton",
+    "HierarchicalPlan", "HierarchicalPlanner",
 ]

@@ -17,6 +17,11 @@ plan again whenever the table has changed (`table.version`), since the same tabl
 answer, and abandons the run as soon as there is a plan. Every exploration step is a primitive
 step of the trial, so it counts against efficiency like any other.
 
+**With a plan library** (`library=PlanLibrary()`, off by default) the agent asks it before
+planning, from the start and after every surprise, and keeps in it every plan of its own that
+it executed to the goal without a surprise (a library plan is kept already); `library_hits`
+counts the plans it reused.
+
 Modes (`for_world`): `declared` (the world's table from `domains.py`), `model` (derived from
 the world's model by probing its reachable states) and `learned` (an empty table, learned while
 acting).
@@ -29,9 +34,9 @@ from typing import Literal, Mapping, Sequence
 
 import numpy as np
 
-from hierarl.errors import SpecError
+from hierarl.errors import PlanningError, SpecError
 from hierarl.planner.domains import declared_table
-from hierarl.errors import PlanningError
+from hierarl.planner.library import PlanLibrary
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Plan
 from hierarl.planner.table import DifferenceTable
@@ -42,7 +47,8 @@ __all__ = ["PlannerAgent", "MODES"]
 MODES = ("declared", "model", "learned")
 """Where a `PlannerAgent`'s table comes from."""
 
-_COUNTERS = ("plans", "replans", "surprises", "failed_plans", "exploration_steps")
+_COUNTERS = ("plans", "replans", "surprises", "failed_plans", "exploration_steps",
+             "library_hits")
 
 
 class PlannerAgent:
@@ -60,21 +66,26 @@ class PlannerAgent:
         The planner's bound per plan (`MeansEnds`).
     explore_run : float
         Mean length of an exploration run (1: a fresh effector every step).
+    library : PlanLibrary, optional
+        Plans to reuse, and where to keep the agent's plans that reached the goal.
 
     Counters over the agent's life: `plans`, `replans` (plans made after a surprise),
-    `surprises`, `failed_plans`, `exploration_steps`, `planning_seconds`, `replanning_seconds`.
+    `surprises`, `failed_plans`, `exploration_steps`, `library_hits` (plans taken from the
+    library, counted in `plans` too), `planning_seconds`, `replanning_seconds` (both include
+    library lookups).
     """
 
     def __init__(self, table: DifferenceTable, rng: np.random.Generator, *,
                  mode: str = "declared", max_expansions: int = 20_000,
-                 explore_run: float = 10.0):
+                 explore_run: float = 10.0, library: PlanLibrary | None = None):
         if not explore_run >= 1:
             raise SpecError(f"explore_run is a mean run length and must be >= 1, got {explore_run!r}")
         self.table, self.rng, self.mode = table, rng, mode
         self.explore_run = float(explore_run)
         self._run: tuple[int, int] = (0, 0)  # (effector index, steps left in the run)
         self.planner = MeansEnds(table, max_expansions=max_expansions)
-        self.plans = self.replans = self.surprises = self.failed_plans = 0
+        self.library = library
+        self.plans = self.replans = self.surprises = self.failed_plans = self.library_hits = 0
         self.exploration_steps = 0
         self.planning_seconds = self.replanning_seconds = 0.0
         self.last_error: PlanningError | None = None
@@ -83,7 +94,8 @@ class PlannerAgent:
     def for_world(cls, world: World, mode: Literal["declared", "model", "learned"],
                   rng: np.random.Generator, *,
                   preconditions: Literal["intersection", "tree"] = "intersection",
-                  max_expansions: int = 20_000, explore_run: float = 10.0) -> "PlannerAgent":
+                  max_expansions: int = 20_000, explore_run: float = 10.0,
+                  library: PlanLibrary | None = None) -> "PlannerAgent":
         """An agent for `world` whose table is declared, derived from the model, or empty."""
         if mode == "declared":
             table = declared_table(world)
@@ -94,22 +106,28 @@ class PlannerAgent:
                                     preconditions=preconditions)
         else:
             raise SpecError(f"planner mode {mode!r} is unknown; valid modes are {list(MODES)}")
-        return cls(table, rng, mode=mode, max_expansions=max_expansions, explore_run=explore_run)
+        return cls(table, rng, mode=mode, max_expansions=max_expansions, explore_run=explore_run,
+                   library=library)
 
     def __repr__(self) -> str:
         return (f"PlannerAgent({self.table!r}, rng, mode={self.mode!r}, "
-                f"max_expansions={self.planner.max_expansions}, explore_run={self.explore_run:g})")
+                f"max_expansions={self.planner.max_expansions}, explore_run={self.explore_run:g}"
+                + (f", library={self.library!r})" if self.library is not None else ")"))
 
     def plan(self, state: Sequence[float], goal: Mapping[str, float], *,
              replan: bool = False) -> Plan | None:
-        """A plan from `state`, timed and counted; None (and `last_error`) if there is none."""
+        """A plan from `state`, from the library if it has one, else from the planner; timed
+        and counted; None (and `last_error`) if there is none."""
         t0 = time.perf_counter()
-        try:
-            plan = self.planner.plan(state, goal)
-        except PlanningError as error:
-            self.failed_plans += 1
-            self.last_error = error
-            plan = None
+        plan = self.library.lookup(state, goal, self.table) if self.library is not None else None
+        if plan is not None:
+            self.library_hits += 1
+        else:
+            try:
+                plan = self.planner.plan(state, goal)
+            except PlanningError as error:
+                self.failed_plans += 1
+                self.last_error = error
         elapsed = time.perf_counter() - t0
         self.planning_seconds += elapsed
         if plan is not None:
@@ -124,7 +142,8 @@ class PlannerAgent:
         """Reach `goal` from `start` in `world`: (primitive steps, success, info).
 
         `info` holds this trial's counts (`plans`, `replans`, `surprises`, `failed_plans`,
-        `exploration_steps`), its planning and replanning time, and the first plan's length.
+        `exploration_steps`, `library_hits`), its planning and replanning time, and the first
+        plan's length.
         """
         before = {name: getattr(self, name) for name in _COUNTERS}
         seconds = (self.planning_seconds, self.replanning_seconds)
@@ -162,6 +181,9 @@ class PlannerAgent:
                 self.surprises += 1
                 plan, surprised = None, True
             state = post
+        if (self.library is not None and plan is not None and cursor == len(plan)
+                and plan.method != "library" and world.goal_holds(state, goal)):
+            self.library.store(plan)
         info = {name: getattr(self, name) - before[name] for name in _COUNTERS}
         info.update(planning_seconds=self.planning_seconds - seconds[0],
                     replanning_seconds=self.replanning_seconds - seconds[1],

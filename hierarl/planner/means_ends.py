@@ -37,9 +37,8 @@ import itertools
 import math
 from typing import Mapping, Sequence
 
-from hierarl.errors import SpecError
+from hierarl.errors import PlanningError, SpecError
 from hierarl.planner.conditions import Precondition, _compile, _gap, _holds, _Test
-from hierarl.errors import PlanningError
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
 from hierarl.planner.table import DifferenceTable, Effect
 from hierarl.worlds.base import State
