@@ -128,7 +128,7 @@ class Activity:
         return Binding(self, values)
 
     def __repr__(self) -> str:
-        ops = ", ".join(_operator_name(o) for o in self.operators)
+        ops = ", ".join(o.name for o in self.operators)
         return f"Activity({self.name!r}, goal={self.goal!r}, operators=[{ops}])"
 
 
@@ -175,10 +175,6 @@ class Binding:
 
 Operator = Union[Effector, Activity, Binding]
 """What an activity may apply: a primitive effector or a (bound) sub-activity."""
-
-
-def _operator_name(op: Operator) -> str:
-    return op.name
 
 
 def bound_params(bindings: Iterable[tuple[str, Target]], params: Mapping[str, Target]) -> dict:

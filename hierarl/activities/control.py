@@ -15,7 +15,6 @@ every active activity then backs up what it has seen so far.
 
 from __future__ import annotations
 
-import time
 from collections import Counter
 from dataclasses import dataclass, field
 
