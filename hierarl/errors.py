@@ -29,14 +29,15 @@ class WorldError(HierarlError, ValueError):
 
 
 class DivergenceError(HierarlError, ArithmeticError):
-    """A Q value became non-finite; learning stopped instead of propagating it."""
+    """A Q value became non-finite (or left `QSpec.q_limit`); learning stopped instead of
+    propagating it."""
 
     def __init__(self, activity: str, operator: str, trial: int, value: float) -> None:
         self.activity, self.operator, self.trial, self.value = activity, operator, trial, value
         super().__init__(
-            f"Q value of activity {activity!r}, operator {operator!r} became {value!r} "
-            f"in trial {trial}; lower alpha or gamma, or scale the state features "
-            f"(QSpec(state='mapped-scaled'))"
+            f"Q value of activity {activity!r}, operator {operator!r} diverged to "
+            f"{float(value):.6g} in trial {trial}; lower gamma or alpha (Utgoff & Cohen found "
+            f"any gamma > 0 diverged), or scale the features (QSpec(state='mapped-scaled'))"
         )
 
 

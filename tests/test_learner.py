@@ -12,6 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import hierarl as hr
+from hierarl.examples import obtain
 from hierarl import (Activity, ActivityLearner, DivergenceError, EpsilonGreedy, LinearLMS,
                      ObliqueLinearTree, Param, QSpec, Softmax, SpecError, Table)
 
@@ -110,7 +111,7 @@ def test_describe_is_plain_and_json_serialisable():
         d = spec.describe()
         json.dumps(d)
         assert set(d) == {"state", "operators", "approximator", "reward", "terminal_reward",
-                          "alpha", "gamma", "exploration", "patience"}
+                          "alpha", "gamma", "exploration", "patience", "q_limit"}
     assert QSpec.utgoff_cohen_1998().describe()["approximator"] == "ObliqueLinearTree"
 
 
@@ -321,3 +322,18 @@ def test_divergence_in_a_real_run_names_activity_operator_and_trial(world, fast_
     assert math.isnan(err.value)
     msg = str(err)
     assert "'Lower'" in msg and "'Arm(height=0)'" in msg and f"trial {err.trial}" in msg
+
+
+def test_a_diverging_q_function_is_reported_before_it_overflows():
+    """The paper: "non-zero values [of gamma] produced divergence in the Q function values".
+    The run must stop with a DivergenceError naming where, not fail trial after trial."""
+    world = hr.GripperBlock()
+    with pytest.raises(DivergenceError) as e:
+        hr.run_trials(world, obtain(world), trials=400, seed=0, spec=QSpec(gamma=0.95))
+    assert abs(e.value.value) > QSpec().q_limit
+    assert f"trial {e.value.trial}" in str(e.value) and "gamma" in str(e.value)
+
+
+def test_q_limit_must_be_positive():
+    with pytest.raises(SpecError, match="QSpec.q_limit"):
+        QSpec(q_limit=0)

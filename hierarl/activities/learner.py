@@ -82,6 +82,11 @@ class QSpec:
     patience : int >= 1
         Persistence: an invoked sub-activity returns after this many consecutive applications
         of its operators that fail to reach a new minimum distance to its goal.
+    q_limit : float > 0
+        A Q value or target beyond +/- this is reported as divergence (`DivergenceError`),
+        like a non-finite one: a diverging Q function grows for thousands of updates before it
+        overflows, failing every trial meanwhile, and the paper's distance rewards are
+        bounded by the variables' spans.
     """
 
     state: Literal["mapped", "mapped-scaled"] = "mapped-scaled"
@@ -94,6 +99,7 @@ class QSpec:
     exploration: Exploration = field(
         default_factory=lambda: EpsilonGreedy(0.02, final_epsilon=0.002, decay_trials=1000))
     patience: int = 4
+    q_limit: float = 1e6
 
     def __post_init__(self) -> None:
         def bad(name: str, value: object, valid: str) -> SpecError:
@@ -122,6 +128,8 @@ class QSpec:
             raise bad("exploration", self.exploration, "an Exploration such as EpsilonGreedy(0.02)")
         if isinstance(self.patience, bool) or not isinstance(self.patience, int) or self.patience < 1:
             raise bad("patience", self.patience, "an integer >= 1")
+        if not (real(self.q_limit) and self.q_limit > 0):
+            raise bad("q_limit", self.q_limit, "a positive number")
 
     @classmethod
     def utgoff_cohen_1998(cls) -> "QSpec":
@@ -172,6 +180,7 @@ class ActivityLearner:
         self._select = spec.exploration.select
         self._gamma = spec.gamma
         self._terminal = spec.terminal_reward
+        self._limit = spec.q_limit
 
     def values(self, x: np.ndarray) -> list[float]:
         """Q(x, op) for every operator, in operator order."""
@@ -187,8 +196,8 @@ class ActivityLearner:
         that took `steps` primitive steps.
 
         The target is `reward + terminal_reward` when the goal was reached, else
-        `reward + gamma**max(steps, 1) * max Q(x_next)` (with gamma 0, just the reward). A non-finite
-        target or value raises `DivergenceError`.
+        `reward + gamma**max(steps, 1) * max Q(x_next)` (with gamma 0, just the reward). A
+        target or value that is non-finite or beyond `q_limit` raises `DivergenceError`.
         """
         if done:
             target = reward + self._terminal
@@ -198,9 +207,10 @@ class ActivityLearner:
             target = reward + self._gamma ** max(steps, 1) * max(self.values(x_next))
         else:
             target = reward
-        if not (math.isfinite(target) and math.isfinite(old)):
+        limit = self._limit
+        if not (-limit <= target <= limit and -limit <= old <= limit):  # False for nan too
             raise DivergenceError(self.activity, self.operator_names[op], trial,
-                                  old if math.isfinite(target) else target)
+                                  old if -limit <= target <= limit else target)
         self.approximators[op].learn_one(x, target)
 
 
