@@ -1,7 +1,12 @@
 """Running trials and experiments, and turning their records into curves and figures."""
 
 from hierarl.experiments.plots import plot_efficiency
+from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
+                                       probability_of_improvement, stratified_bootstrap_ci)
+from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, run_id
 from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block_means,
                                        run_trials)
 
-__all__ = ["EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency"]
+__all__ = [
+    "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
+    "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id","EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency"]

@@ -1,0 +1,414 @@
+"""The run store: one JSONL file per run, durable as it grows, so a killed sweep loses no
+finished run and can be resumed.
+
+A run file is a header line (schema version, run id, the full config, seed, package versions),
+one line per trial, and a footer line with the status. It is written as `<run_id>.jsonl.part`,
+each line flushed and fsynced as soon as it is made, and renamed only once its footer is on
+disk: the rename is the commit, so `<run_id>.jsonl` exists only for a complete run, and a
+`.part` file is at most partial however far it got. A run that raised is renamed to
+`<run_id>.failed.jsonl` with its error in the footer, so that `--resume` reruns it while
+`hierarl status` can still show why it failed.
+
+The run id is a hash of the config and the seed, so the same run in any sweep, on any backend,
+has the same file, and a resumed sweep finds the runs it already finished. A manifest per sweep
+(`manifest.json`, written before the first run starts) lists every run, so that runs not yet
+started show as pending rather than being silently absent.
+
+Readers never trust a file to be whole: a torn last line (the process was killed mid-write)
+reads as partial, anything else out of place (a garbled line, a missing header, a trial count
+that disagrees with the footer) as corrupt, and neither raises.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import os
+import platform
+import re
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Literal
+
+from hierarl.errors import HierarlError, SpecError
+
+__all__ = ["SCHEMA", "RunStatus", "StoreStatus", "RunRecord", "RunWriter", "RunStore",
+           "run_id", "read_run", "package_versions"]
+
+SCHEMA = 1
+"""Version of the run-file and manifest layout; readers reject any other as corrupt."""
+
+RunStatus = Literal["complete", "partial", "failed", "corrupt"]
+StoreStatus = Literal["complete", "partial", "failed", "corrupt", "pending"]
+
+_MANIFEST = "manifest.json"
+_COMPLETE, _PART, _FAILED = ".jsonl", ".jsonl.part", ".failed.jsonl"
+_RUN_ID = re.compile(r"[0-9A-Za-z_-]+")  # no dots: the id is everything before the first one
+_VERSIONED = ("hierarl", "numpy", "scipy", "scikit-learn", "networkx", "pymunk", "pydantic")
+
+
+# ------------------------------------------------------------------------------ serialisation
+
+def _plain(value: Any) -> Any:
+    """numpy scalars and arrays as Python values, so records built with numpy still serialise
+    (and hash like the equal Python values)."""
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} {value!r} is not JSON-serialisable")
+
+
+def _canonical(obj: Any) -> str:
+    """One spelling per value (sorted keys, no spaces), so hashes do not depend on dict order."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
+                      default=_plain)
+
+
+def _check_run_id(rid: str) -> str:
+    """Run ids become file names; refuse anything that could leave the store or be misparsed."""
+    if not isinstance(rid, str) or not _RUN_ID.fullmatch(rid):
+        raise SpecError(f"run id {rid!r} is invalid; a run id is letters, digits, '_' and '-'")
+    return rid
+
+
+def run_id(config: dict, seed: int) -> str:
+    """A short stable id for a run: the first 16 hex digits of the SHA-256 of the canonical JSON
+    of config and seed. Equal configs (in any key order) with equal seeds get equal ids."""
+    try:
+        text = _canonical({"config": config, "seed": seed})
+    except (TypeError, ValueError) as e:
+        raise SpecError(f"run config is not JSON-serialisable: {e}") from None
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@functools.cache
+def package_versions() -> dict[str, str]:
+    """Python's and the result-affecting packages' versions, recorded in every header so a
+    result can be traced to the software that made it (uninstalled packages are left out)."""
+    versions = {"python": platform.python_version()}
+    for name in _VERSIONED:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return versions
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Make a rename in `directory` durable: without this a crash can undo it."""
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _commit(src: Path, dst: Path) -> None:
+    """Atomically rename `src` (already fsynced) to `dst` and make the rename durable."""
+    os.replace(src, dst)
+    _fsync_dir(dst.parent)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    """Write `text` to `path` so that a reader sees the old file or the new one, never half."""
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as f:
+        f.write(text.encode())
+        f.flush()
+        os.fsync(f.fileno())
+    _commit(tmp, path)
+
+
+# ---------------------------------------------------------------------------------- reading
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What a run file holds, however much of it survived.
+
+    `trials` are the records as they were passed to `RunWriter.write_trial` (every whole trial
+    line before the first problem); `problem` says why the run is not complete — the failed
+    run's error, or what is wrong with the file — and is None for a complete run.
+    """
+
+    path: Path
+    run_id: str
+    status: RunStatus
+    header: dict | None
+    trials: list[dict]
+    footer: dict | None
+    problem: str | None = None
+
+    @property
+    def config(self) -> dict | None:
+        return self.header["config"] if self.header else None
+
+    @property
+    def summary(self) -> Any:
+        return self.footer.get("summary") if self.footer else None
+
+
+def _parse_line(raw: bytes) -> dict | None:
+    """A line as a dict with a `type`, or None when it is not one (garbled, torn, not UTF-8)."""
+    try:
+        obj = json.loads(raw)
+    except ValueError:  # JSONDecodeError and UnicodeDecodeError are both ValueErrors
+        return None
+    return obj if isinstance(obj, dict) and "type" in obj else None
+
+
+def _scan(lines: list[bytes], torn: bool) -> tuple[RunStatus, dict | None, list[dict],
+                                                    dict | None, str | None]:
+    """Status, header, trials, footer and problem of a run file's lines.
+
+    `torn` is whether the last line lacks its newline: only that line may fail to parse and
+    still mean "killed mid-write" (partial) rather than "damaged" (corrupt).
+    """
+    header: dict | None = None
+    trials: list[dict] = []
+    for n, raw in enumerate(lines, start=1):
+        obj = _parse_line(raw)
+        if obj is None:
+            if torn and n == len(lines):
+                return "partial", header, trials, None, f"line {n} was cut off mid-write"
+            return "corrupt", header, trials, None, f"line {n} is not a JSON record"
+        kind = obj.pop("type")
+        if n == 1:
+            if kind != "header":
+                return "corrupt", None, trials, None, f"line 1 is a {kind!r} line, not the header"
+            if obj.get("schema") != SCHEMA:
+                return ("corrupt", None, trials, None,
+                        f"schema {obj.get('schema')!r} is not supported (this hierarl reads "
+                        f"schema {SCHEMA})")
+            header = obj
+        elif kind == "trial":
+            trials.append(obj)
+        elif kind == "footer":
+            return _close(obj, n, len(lines), header, trials)
+        else:
+            return "corrupt", header, trials, None, f"line {n} has unknown type {kind!r}"
+    return "partial", header, trials, None, "the run has no footer (it was interrupted)"
+
+
+def _close(footer: dict, n: int, total: int, header: dict | None,
+           trials: list[dict]) -> tuple[RunStatus, dict | None, list[dict], dict | None,
+                                        str | None]:
+    """Judge a run by its footer (on line `n` of `total`): it must be last, count the trials
+    read, and carry a known status."""
+    if n != total:
+        return "corrupt", header, trials, footer, f"the footer on line {n} is not the last line"
+    if footer.get("trials") != len(trials):
+        return ("corrupt", header, trials, footer,
+                f"the footer counts {footer.get('trials')!r} trials, the file holds {len(trials)}")
+    status = footer.get("status")
+    if status == "complete":
+        return "complete", header, trials, footer, None
+    if status == "failed":
+        return "failed", header, trials, footer, str(footer.get("error"))
+    return "corrupt", header, trials, footer, f"the footer has unknown status {status!r}"
+
+
+def read_run(path: "str | Path") -> RunRecord:
+    """Read a run file without trusting it: never raises on truncated or garbled contents.
+
+    A `.part` file is at most partial even with a footer (the process died between writing the
+    footer and the rename, which is the commit), so that a resumed sweep reruns it.
+    """
+    path = Path(path)
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    torn = lines[-1] != b""
+    if not torn:
+        lines.pop()
+    status, header, trials, footer, problem = _scan(lines, torn)
+    if path.name.endswith(_PART) and status in ("complete", "failed"):
+        status, problem = "partial", "the run was not committed (its file is still .part)"
+    rid = header.get("run_id") if header else None
+    return RunRecord(path, rid if isinstance(rid, str) else path.name.split(".", 1)[0],
+                     status, header, trials, footer, problem)
+
+
+# ---------------------------------------------------------------------------------- writing
+
+class RunWriter:
+    """Writes one run's file line by line, each line durable before the next trial starts.
+
+    Use as a context manager; end with `finish(summary)` or `fail(error)`. An exception out of
+    the block records the run as failed; leaving it otherwise (or a KeyboardInterrupt) leaves
+    the `.part` file partial, exactly as a kill would. A new writer for the same run id starts
+    the file afresh, so a rerun never appends to a dead attempt.
+    """
+
+    def __init__(self, store_dir: "str | Path", run_id: str, config: dict, seed: int) -> None:
+        self.run_id = _check_run_id(run_id)
+        self.store_dir = Path(store_dir)
+        self.store_dir.mkdir(parents=True, exist_ok=True)
+        self.part = self.store_dir / (run_id + _PART)
+        self.trials = 0
+        self.status: Literal["writing", "complete", "failed", "abandoned"] = "writing"
+        self._file = open(self.part, "wb")  # "wb" truncates whatever a dead attempt left
+        try:
+            self._line({"type": "header", "schema": SCHEMA, "run_id": run_id, "config": config,
+                        "seed": seed, "versions": package_versions()})
+        except BaseException:  # an unwritable config must not leave a headerless run behind
+            self._file.close()
+            self.part.unlink()
+            raise
+
+    def __repr__(self) -> str:
+        return f"RunWriter({str(self.store_dir)!r}, {self.run_id!r})  # {self.status}"
+
+    def __enter__(self) -> "RunWriter":
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if self.status != "writing":
+            return
+        if isinstance(exc, Exception):
+            self.fail(exc)
+        else:
+            self._file.close()
+            self.status = "abandoned"
+
+    def _line(self, obj: dict) -> None:
+        """Append one record as one write, then flush and fsync, so a kill tears at most it."""
+        if self.status != "writing":
+            raise HierarlError(f"run {self.run_id!r} is {self.status}; nothing more can be "
+                               f"written to it (start a new RunWriter to rerun it)")
+        try:
+            line = _canonical(obj)
+        except (TypeError, ValueError) as e:
+            raise SpecError(f"run {self.run_id!r}: {obj['type']} is not JSON-serialisable: "
+                            f"{e}") from None
+        self._file.write(line.encode() + b"\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def write_trial(self, record: dict) -> None:
+        """Append one trial record (a `TrialRun.step` record, or any JSON-able dict)."""
+        if "type" in record:
+            raise SpecError(f"run {self.run_id!r}: a trial record may not have a 'type' key "
+                            f"(the store uses it to tell header, trials and footer apart)")
+        self._line({"type": "trial", **record})
+        self.trials += 1
+
+    def _end(self, footer: dict, suffix: str) -> Path:
+        self._line({"type": "footer", "trials": self.trials, **footer})
+        self._file.close()
+        self.status = footer["status"]
+        target = self.store_dir / (self.run_id + suffix)
+        _commit(self.part, target)
+        return target
+
+    def finish(self, summary: Any = None) -> Path:
+        """Write the complete footer and commit the run; a stale failed file of an earlier
+        attempt is removed, so the store holds one verdict per run."""
+        target = self._end({"status": "complete", "summary": summary}, _COMPLETE)
+        (self.store_dir / (self.run_id + _FAILED)).unlink(missing_ok=True)
+        return target
+
+    def fail(self, error: "BaseException | str") -> Path:
+        """Write a failed footer with the error text and move the run aside as failed."""
+        text = error if isinstance(error, str) else f"{type(error).__name__}: {error}"
+        return self._end({"status": "failed", "error": text}, _FAILED)
+
+
+# ------------------------------------------------------------------------------------ store
+
+class RunStore:
+    """A directory of run files and the manifest of the sweep that writes them."""
+
+    def __init__(self, directory: "str | Path") -> None:
+        self.directory = Path(directory)
+
+    def __repr__(self) -> str:
+        return f"RunStore({str(self.directory)!r})"
+
+    @property
+    def manifest_path(self) -> Path:
+        return self.directory / _MANIFEST
+
+    def write_manifest(self, sweep_name: str, run_ids: list[str], spec: dict) -> Path:
+        """Record the sweep's runs before the first starts (atomically). Writing the same
+        manifest again (a resume) is fine; a different one is refused, so that one store never
+        mixes two sweeps' runs."""
+        manifest = {"schema": SCHEMA, "sweep": sweep_name,
+                    "runs": [_check_run_id(r) for r in run_ids], "spec": spec}
+        text = json.dumps(manifest, indent=2, sort_keys=True, default=_plain) + "\n"
+        existing = self.read_manifest()
+        if existing is not None and existing != json.loads(text):
+            raise SpecError(f"{self.manifest_path} holds another sweep "
+                            f"({existing.get('sweep')!r}, {len(existing.get('runs', []))} runs); "
+                            f"write this one to another directory")
+        self.directory.mkdir(parents=True, exist_ok=True)
+        _write_atomic(self.manifest_path, text)
+        return self.manifest_path
+
+    def read_manifest(self) -> dict | None:
+        """The manifest, or None if no sweep has written one here."""
+        try:
+            manifest = json.loads(self.manifest_path.read_text())
+        except FileNotFoundError:
+            return None
+        except ValueError as e:
+            raise SpecError(f"{self.manifest_path} is not a hierarl manifest: {e}") from None
+        if not isinstance(manifest, dict) or manifest.get("schema") != SCHEMA:
+            raise SpecError(f"{self.manifest_path} is not a schema-{SCHEMA} hierarl manifest")
+        return manifest
+
+    def _latest(self, rid: str) -> Path | None:
+        """The file of the run's latest attempt: committed beats in progress beats failed (a
+        `.part` beside a failed file is a rerun of it)."""
+        for suffix in (_COMPLETE, _PART, _FAILED):
+            path = self.directory / (rid + suffix)
+            if path.exists():
+                return path
+        return None
+
+    def record(self, rid: str) -> RunRecord | None:
+        """The run's latest attempt, or None if it has not started."""
+        path = self._latest(_check_run_id(rid))
+        return read_run(path) if path is not None else None
+
+    def _run_ids(self) -> list[str]:
+        """The manifest's runs in sweep order, then any other run files found, sorted."""
+        manifest = self.read_manifest()
+        listed = list(manifest["runs"]) if manifest else []
+        found = {p.name.split(".", 1)[0] for p in self.directory.glob("*.jsonl*")
+                 if p.name.endswith((_COMPLETE, _PART))}
+        return listed + sorted(found - set(listed))
+
+    def _records(self) -> dict[str, RunRecord | None]:
+        return {rid: self.record(rid) for rid in self._run_ids()}
+
+    def status(self) -> dict[str, StoreStatus]:
+        """Every run's status; a run in the manifest with no file yet is "pending"."""
+        return {rid: rec.status if rec else "pending" for rid, rec in self._records().items()}
+
+    def complete(self, rid: str) -> bool:
+        """Whether the run is committed and whole, so a resumed sweep may skip it."""
+        rec = self.record(rid)
+        return rec is not None and rec.status == "complete"
+
+    def results(self) -> list[RunRecord]:
+        """The complete runs, in sweep order."""
+        return [rec for rec in self._records().values() if rec and rec.status == "complete"]
+
+    def digest(self) -> str:
+        """SHA-256 over every complete run's trial records, wall-clock fields (`*_seconds`)
+        left out and runs ordered by id: equal for equal results however and in whatever order
+        the runs were computed."""
+        runs = sorted((rec.run_id, [_without_wall(t) for t in rec.trials])
+                      for rec in self.results())
+        return hashlib.sha256(_canonical(runs).encode()).hexdigest()
+
+
+def _without_wall(obj: Any) -> Any:
+    """`obj` without any `*_seconds` key at any depth: timings differ between identical runs."""
+    if isinstance(obj, dict):
+        return {k: _without_wall(v) for k, v in obj.items() if not k.endswith("_seconds")}
+    if isinstance(obj, list):
+        return [_without_wall(v) for v in obj]
+    return obj
