@@ -9,4 +9,6 @@ from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block
 
 __all__ = [
     "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
-    "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id","EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency"]
+    "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id",
+    "EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",
+]
