@@ -281,6 +281,14 @@ def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json
     _emit(table, runs, [{"seed": r["seed"], "solved_at": r["solved_at"]} for r in runs], out, as_json)
 
 
+@app.command()
+def schema() -> None:
+    """Print the JSON schema of experiment specs (TOML files for `hierarl run`)."""
+    from hierarl.experiments.spec import json_schema
+
+    typer.echo(json.dumps(json_schema(), indent=2))
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="hierarl")

@@ -195,3 +195,10 @@ def test_plan_refuses_bad_goals_with_exit_2(goal, words):
 def test_show_refuses_a_planner():
     result = runner.invoke(app, ["show", "planner:declared"])
     assert result.exit_code == 2 and "plan" in result.output
+
+
+def test_schema_prints_the_experiment_spec_schema():
+    result = runner.invoke(app, ["schema"])
+    assert result.exit_code == 0
+    schema = json.loads(result.stdout)
+    assert {"name", "agents"} <= set(schema["required"])

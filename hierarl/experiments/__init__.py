@@ -3,6 +3,7 @@
 from hierarl.experiments.plots import plot_efficiency
 from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
                                        probability_of_improvement, stratified_bootstrap_ci)
+from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand, json_schema, load_spec
 from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, run_id
 from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block_means,
                                        run_trials)
@@ -10,5 +11,6 @@ from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block
 __all__ = [
     "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
     "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id",
+    "ExperimentSpec", "RunConfig", "expand", "json_schema", "load_spec",
     "EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",
 ]

@@ -7,6 +7,8 @@ from hierarl.errors import PlanningError
 from hierarl.planner.agent import MODES, PlannerAgent
 from hierarl.planner.conditions import Precondition
 from hierarl.planner.domains import DECLARED_TABLES, declared_table, gripper_effects, gripper_table
+from hierarl.planner.elements import (KINDS, OBSTRUCTION, ElementAwareAgent, ElementKind, Guard,
+                                      with_elements)
 from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
 from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
@@ -18,4 +20,5 @@ __all__ = [
     "gripper_effects", "gripper_table", "PlanningError", "MeansEnds", "Difference", "Plan",
     "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally", "Macro", "PlanLibrary", "Skeleton",
     "HierarchicalPlan", "HierarchicalPlanner",
+    "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
 ]

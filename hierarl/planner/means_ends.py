@@ -66,10 +66,14 @@ class MeansEnds:
     max_depth : int, optional
         Most levels of goal and nested subgoals (1: the goal alone; default: twice the
         number of state variables).
+    search_only : bool
+        Skip means-ends analysis and plan by the best-first backbone alone. Largest-difference
+        -first is optimal while the differences are independent (the plain gripper); where an
+        element couples them (an obstruction the arm must stay above) it may take a detour.
     """
 
     def __init__(self, table: DifferenceTable, *, max_expansions: int = 20_000,
-                 max_depth: int | None = None):
+                 max_depth: int | None = None, search_only: bool = False):
         for name, value in (("max_expansions", max_expansions), ("max_depth", max_depth)):
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)
                                       or value < 1):
@@ -77,13 +81,14 @@ class MeansEnds:
         self.table = table
         self.max_expansions = max_expansions
         self.max_depth = max_depth if max_depth is not None else 2 * len(table.space)
+        self.search_only = search_only
         self._version = -1
         self._routes: list[list[tuple[str, Effect, tuple[_Test, ...]]]] = []
         self._steps: list[tuple[float, float]] = []
 
     def __repr__(self) -> str:
         return (f"MeansEnds({self.table!r}, max_expansions={self.max_expansions}, "
-                f"max_depth={self.max_depth})")
+                f"max_depth={self.max_depth}, search_only={self.search_only})")
 
     # -- the public call ----------------------------------------------------------------
     def plan(self, state: Sequence[float], goal: Mapping[str, float]) -> Plan:
@@ -107,7 +112,8 @@ class MeansEnds:
         trail: list[PlanStep] = []
         budget = [self.max_expansions]
         try:
-            if self._achieve(state, targets, root, (), trail, {state}, budget) is not None:
+            if not self.search_only and self._achieve(state, targets, root, (), trail, {state},
+                                                      budget) is not None:
                 return Plan(space, state, goal, trail, method="means-ends",
                             expansions=self.max_expansions - budget[0])
         except _Exhausted:

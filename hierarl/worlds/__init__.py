@@ -1,9 +1,11 @@
 """Simulated worlds behind one small protocol (`worlds.base.World`)."""
 
-from hierarl.worlds.base import Effector, GoalValues, State, World
+from hierarl.worlds.base import Effector, Element, GoalValues, State, World
 from hierarl.worlds.gripper import GripperBlock
+from hierarl.worlds.obstructed import ObstructedGripper
 
-__all__ = ["Effector", "GoalValues", "State", "World", "GripperBlock", "WORLDS"]
+__all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
+           "ObstructedGripper", "WORLDS"]
 
 WORLDS = {"gripper": GripperBlock}
 """World classes by CLI name."""

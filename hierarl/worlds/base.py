@@ -19,7 +19,7 @@ import numpy as np
 from hierarl.errors import WorldError
 from hierarl.state import StateSpace
 
-__all__ = ["Effector", "World", "State", "GoalValues"]
+__all__ = ["Effector", "Element", "World", "State", "GoalValues"]
 
 State = tuple
 """A state: one float per variable of the world's `StateSpace`, in its order."""
@@ -38,6 +38,42 @@ class Effector:
 
     def __repr__(self) -> str:
         return f"Effector({self.name!r})"
+
+
+class Element:
+    """One thing present in a world now: `Element("obstruction", at=12, height=5)`.
+
+    Elements compare by kind and attributes, so an agent can tell that the list changed.
+    """
+
+    __slots__ = ("kind", "attrs")
+
+    def __init__(self, kind: str, **attrs: float) -> None:
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "attrs", dict(attrs))
+
+    def __getattr__(self, name: str) -> float:
+        try:
+            return self.attrs[name]
+        except KeyError:
+            raise AttributeError(f"{self.kind} element has no attribute {name!r}; it has "
+                                 f"{sorted(self.attrs)}") from None
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("elements are immutable")
+
+    def _key(self) -> tuple:
+        return (self.kind, tuple(sorted(self.attrs.items())))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Element) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def __repr__(self) -> str:
+        attrs = "".join(f", {k}={v!r}" for k, v in self.attrs.items())
+        return f"Element({self.kind!r}{attrs})"
 
 
 class World(ABC):
@@ -79,6 +115,14 @@ class World(ABC):
         """Apply effector number `effector` to the current state and return the new state."""
         self.state = self._transition(self.state, effector)
         return self.state
+
+    def elements(self) -> list[Element]:
+        """The things present now beyond the state vector (an obstruction, a second block).
+
+        The state vector is fixed for learners; a planner reads this list and reasons about
+        what appears and disappears (DESIGN §5). Most worlds have none.
+        """
+        return []
 
     def model(self, state: Sequence[float], effector: "int | str | Effector") -> State:
         """The state `effector` would lead to from `state`, without changing the world."""

@@ -1,0 +1,434 @@
+"""Experiment specifications: what to run, as frozen pydantic models loaded from TOML.
+
+Researchers "tinker in specification space" (Utgoff & Cohen 1998): the same hierarchy over many
+seeds and many `QSpec` variants. A spec file says it once -- the world, named agents, trials,
+block size, seeds and a grid of sweep axes over dotted fields -- and `expand` turns it into one
+`RunConfig` per sweep point x agent x seed, each with a stable `run_id`, so that a run store can
+recognise finished work and a sweep driver can run each config through the existing `TrialRun`.
+
+Names come from the package's registries (`WORLDS`, `AGENTS`, `PRESETS`, `EXECUTORS`, `MODES`,
+`REWARDS`, the `QSpec` field types), so a new entry there is valid in a spec without an edit
+here. An invalid spec raises one `SpecError` listing every problem -- file, dotted field, what
+was given, what is allowed, and a did-you-mean -- because fixing a long spec one error per run
+is slow.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import json
+import typing
+from pathlib import Path
+from typing import Annotated, Any, Literal, Sequence, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from hierarl.activities import Activity, QSpec
+from hierarl.activities.exploration import EpsilonGreedy
+from hierarl.activities.learner import PRESETS, REWARDS
+from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
+from hierarl.errors import SpecError
+from hierarl.examples import AGENTS
+from hierarl.experiments.agents import PlannerFactory, load_agent
+from hierarl.experiments.store import run_id
+from hierarl.experiments.trials import EXECUTORS
+from hierarl.planner import MODES
+from hierarl.worlds import WORLDS
+from hierarl.worlds.base import World
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the same parser as a package
+    import tomli as tomllib  # type: ignore[no-redef]
+
+__all__ = ["SPEC_VERSION", "GripperSpec", "WorldSpec", "EpsilonGreedySpec", "QSpecFields",
+           "HierarchySpec", "PlannerSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
+           "load_spec", "parse_overrides", "expand", "json_schema"]
+
+SPEC_VERSION = 1
+"""Bumped when a change to these models would change what an existing spec file means."""
+
+APPROXIMATORS = {cls.__name__: cls for cls in (ObliqueLinearTree, LinearLMS, Table)}
+"""Approximator factories a spec may name (their class names)."""
+
+_QSPEC_TYPES = typing.get_type_hints(QSpec)
+
+
+class _Spec(BaseModel):
+    """Base of every spec model: immutable (a config must not change after its run id is
+    taken) and strict about keys (a misspelt key would otherwise be silently ignored)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+# --- worlds ---------------------------------------------------------------------------------
+
+class GripperSpec(_Spec):
+    """`GripperBlock`'s constructor arguments; defaults are the paper's world."""
+
+    kind: Literal["gripper"] = "gripper"
+    block_width: int = 4
+    solid: bool = False
+    start_distance: tuple[int, int] = (1, 25)
+    start_aperture: tuple[int, int] | None = None
+    start_arm: tuple[int, int] = (0, 20)
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "GripperSpec":
+        # the world checks its own ranges; its WorldError is a ValueError, which pydantic
+        # reports at this model's path alongside every other problem
+        self.build()
+        return self
+
+    def build(self) -> World:
+        return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
+
+
+# one variant for now; a new world adds its spec here and its class to WORLDS
+WorldSpec = Annotated[Union[GripperSpec], Field(discriminator="kind")]
+
+
+# --- agents ---------------------------------------------------------------------------------
+
+class EpsilonGreedySpec(_Spec):
+    """`EpsilonGreedy`'s fields; replaces the preset's exploration as a whole."""
+
+    epsilon: float = 0.02
+    final_epsilon: float | None = None
+    decay_trials: int | None = None
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "EpsilonGreedySpec":
+        self.build()  # EpsilonGreedy's SpecError is a ValueError: reported here
+        return self
+
+    def build(self) -> EpsilonGreedy:
+        return EpsilonGreedy(self.epsilon, self.final_epsilon, self.decay_trials)
+
+
+def _optional(name: str) -> Any:
+    """`QSpec`'s own annotation of field `name`, or None (meaning "keep the preset's")."""
+    return Union[_QSPEC_TYPES[name], None]
+
+
+class QSpecFields(_Spec):
+    """Overrides of a preset's `QSpec`: a field left out (None) keeps the preset's value."""
+
+    state: _optional("state") = None
+    operators: _optional("operators") = None
+    approximator: Literal[tuple(APPROXIMATORS)] | None = None
+    reward: Literal[tuple(REWARDS)] | None = None
+    terminal_reward: float | None = None
+    alpha: float | None = None
+    gamma: float | None = None
+    exploration: EpsilonGreedySpec | None = None
+    patience: int | None = None
+    q_limit: float | None = None
+
+    @field_validator("*")
+    @classmethod
+    def _valid_for_qspec(cls, value: Any, info: Any) -> Any:
+        # QSpec validates its fields independently, so one field can be checked on a default
+        # QSpec, and its error lands at this field's dotted path
+        if value is not None:
+            QSpec().replace(**{info.field_name: _qspec_value(info.field_name, value)})
+        return value
+
+    def changes(self) -> dict[str, Any]:
+        """The given fields as `QSpec.replace` arguments."""
+        return {name: _qspec_value(name, getattr(self, name))
+                for name in self.model_fields_set if getattr(self, name) is not None}
+
+
+def _qspec_value(name: str, value: Any) -> Any:
+    if name == "approximator":
+        return APPROXIMATORS[value]
+    if name == "exploration":
+        return value.build()
+    return value
+
+
+class HierarchySpec(_Spec):
+    """A learning hierarchy: a builder from `AGENTS` (or `module:function`, `file.py:function`),
+    run by an executor under a preset `QSpec` with some fields overridden."""
+
+    kind: Literal["hierarchy"] = "hierarchy"
+    name: str = "obtain"
+    preset: Literal[tuple(PRESETS)] = "default"
+    executor: Literal[tuple(EXECUTORS)] = "persistent"
+    spec: QSpecFields = QSpecFields()
+
+    @field_validator("name")
+    @classmethod
+    def _known_hierarchy(cls, name: str) -> str:
+        if name in AGENTS or (":" in name and not name.startswith("planner:")):
+            return name
+        raise ValueError(f"unknown hierarchy {name!r}; allowed are {sorted(AGENTS)}, "
+                         f"'package.module:function' or 'file.py:function'"
+                         f"{_did_you_mean(name, AGENTS)}")
+
+    def qspec(self) -> QSpec:
+        return PRESETS[self.preset]().replace(**self.spec.changes())
+
+    def load(self, world: World) -> Activity:
+        return load_agent(self.name, world)
+
+    def trial_kwargs(self) -> dict[str, Any]:
+        return {"spec": self.qspec(), "executor": self.executor}
+
+
+class PlannerSpec(_Spec):
+    """The planner agent in one of its modes (`planner:MODE`)."""
+
+    kind: Literal["planner"] = "planner"
+    mode: Literal[MODES] = "learned"
+
+    def load(self, world: World) -> PlannerFactory:
+        return load_agent(f"planner:{self.mode}", world)
+
+    def trial_kwargs(self) -> dict[str, Any]:
+        return {}
+
+
+AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec], Field(discriminator="kind")]
+
+
+# --- experiments ----------------------------------------------------------------------------
+
+class ExperimentSpec(_Spec):
+    """A whole experiment: every agent runs `trials` trials on `world` for each of `seeds`
+    seeds (0 .. seeds-1) at every point of the `sweep` grid.
+
+    `sweep` maps a dotted field of this spec (e.g. "agents.q.spec.alpha") to the values it
+    takes; the grid is their product.
+    """
+
+    name: str
+    world: WorldSpec = GripperSpec()
+    agents: dict[str, AgentSpec] = Field(min_length=1)
+    trials: int = Field(2000, ge=1)
+    block: int = Field(50, ge=1)
+    max_steps: int = Field(1000, ge=1)
+    seeds: int = Field(1, ge=1)
+    sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = {}
+
+    def points(self) -> list[dict[str, Any]]:
+        """Every sweep point, as {dotted field: value}; one empty point without a sweep."""
+        keys = sorted(self.sweep)
+        return [dict(zip(keys, values))
+                for values in itertools.product(*(self.sweep[k] for k in keys))]
+
+
+class RunConfig(_Spec):
+    """One run: one agent at one sweep point with one seed, ready to build for `TrialRun`."""
+
+    experiment: str
+    label: str
+    agent: AgentSpec
+    world: WorldSpec
+    trials: int
+    block: int
+    max_steps: int
+    seed: int
+    point: dict[str, Any] = {}
+
+    def config(self) -> dict[str, Any]:
+        """The canonical plain config of the run. The experiment name and block size are left
+        out: renaming an experiment or re-blocking its curves must not make finished runs look
+        new. The sweep point is kept even where it does not touch this agent, so that every
+        point has a run of every agent to compare."""
+        return self.model_dump(mode="json", exclude_none=True,
+                               include={"label", "agent", "world", "trials", "max_steps", "point"})
+
+    @property
+    def run_id(self) -> str:
+        """The run store's id of this config (with the spec version) and seed."""
+        return run_id({**self.config(), "spec_version": SPEC_VERSION}, self.seed)
+
+    def build(self) -> tuple[World, Any, dict[str, Any]]:
+        """`(world, agent, kwargs)` for `TrialRun(world, agent, **kwargs)`."""
+        world = self.world.build()
+        kwargs = {"trials": self.trials, "seed": self.seed, "max_steps": self.max_steps,
+                  "config": {"label": self.label, "run_id": self.run_id,
+                             "experiment": self.experiment, "point": dict(self.point)},
+                  **self.agent.trial_kwargs()}
+        return world, self.agent.load(world), kwargs
+
+
+def expand(spec: ExperimentSpec) -> list[RunConfig]:
+    """One `RunConfig` per sweep point x agent x seed, in that nesting order."""
+    base = spec.model_dump(exclude_none=True, exclude={"sweep"})
+    runs = []
+    for point in spec.points():
+        at = _validate(_apply(base, point), f"sweep point {point}")
+        for label, agent in at.agents.items():
+            runs.extend(RunConfig(experiment=at.name, label=label, agent=agent, world=at.world,
+                                  trials=at.trials, block=at.block, max_steps=at.max_steps,
+                                  seed=seed, point=point)
+                        for seed in range(at.seeds))
+    return runs
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON schema of a spec file (`hierarl schema`), for editors and validators."""
+    return ExperimentSpec.model_json_schema()
+
+
+# --- loading --------------------------------------------------------------------------------
+
+def parse_overrides(overrides: Sequence[str]) -> dict[str, Any]:
+    """`["a.b=v", ...]` as {dotted field: value}; v is a TOML value (`0.1`, `true`, `[1, 2]`,
+    `"x"`), or a bare string when it does not parse as one (`world.kind=gripper`)."""
+    parsed = {}
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise SpecError(f"override {item!r} is not of the form field.path=value")
+        try:
+            parsed[key] = tomllib.loads(f"v = {text.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            parsed[key] = text.strip()
+    return parsed
+
+
+def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentSpec:
+    """The experiment in TOML file `path`, with `overrides` (`a.b=v`) applied before
+    validation. Raises one `SpecError` listing every problem, including those of each value
+    of each sweep axis."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read spec ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML ({exc})") from None
+    data = _apply(data, parse_overrides(overrides))
+    problems = _problems(data, path.name)
+    sweep = data.get("sweep")
+    if isinstance(sweep, dict):
+        base = {k: v for k, v in data.items() if k != "sweep"}
+        for key, values in sweep.items():
+            for value in values if isinstance(values, list) else ():
+                problems += [f"{line} (in sweep {key!r} = {value!r})"
+                             for line in _problems(_apply(base, {key: value}), path.name, key)]
+    if problems:
+        raise SpecError(f"{len(problems)} problem(s) in spec {path}:\n  " + "\n  ".join(problems))
+    return ExperimentSpec.model_validate(data)
+
+
+def _validate(data: dict[str, Any], source: str) -> ExperimentSpec:
+    """`data` as a spec, or one `SpecError` with every problem."""
+    problems = _problems(data, source)
+    if problems:
+        raise SpecError(f"{len(problems)} problem(s) in {source}:\n  " + "\n  ".join(problems))
+    return ExperimentSpec.model_validate(data)
+
+
+def _apply(data: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """A copy of `data` with each dotted field set, creating tables on the way (an unknown
+    one is then reported as an unknown field, with its did-you-mean)."""
+    data = json.loads(json.dumps(data))  # deep copy of plain TOML/JSON data
+    for dotted, value in changes.items():
+        *parents, last = dotted.split(".")
+        node = data
+        for part in parents:
+            if not isinstance(node.get(part), dict):
+                node[part] = {}
+            node = node[part]
+        node[last] = value
+    return data
+
+
+def _problems(data: dict[str, Any], source: str, under: str = "") -> list[str]:
+    """One line per validation error of `data`, only those at or under dotted field `under`."""
+    try:
+        ExperimentSpec.model_validate(data)
+    except ValidationError as exc:
+        lines = []
+        for error in exc.errors():
+            path, line = _describe(error, data)
+            # under a sweep axis: its own errors, and an unknown table on its way
+            if (not under or path == under or path.startswith(under + ".")
+                    or (error["type"] == "extra_forbidden" and under.startswith(path + "."))):
+                lines.append(f"{source}: {line}")
+        return lines
+    return []
+
+
+def _describe(error: dict[str, Any], data: Any) -> tuple[str, str]:
+    """The dotted path of a pydantic error and a line: given, allowed, did you mean."""
+    path, owner, annotation = _locate(error["loc"], data)
+    kind, given = error["type"], error.get("input")
+    if kind == "extra_forbidden":
+        key = str(error["loc"][-1])
+        allowed = list(owner.model_fields) if isinstance(owner, type) else []
+        return path, (f"{path}: unknown field (given {given!r}); allowed fields are {allowed}"
+                      f"{_did_you_mean(key, allowed)}")
+    if kind in ("literal_error", "union_tag_invalid"):
+        choices = _choices(annotation)
+        word = error.get("ctx", {}).get("tag", given)
+        return path, (f"{path}: given {word!r}; allowed values are {choices}"
+                      f"{_did_you_mean(word, choices)}")
+    if kind == "missing":
+        return path, f"{path}: required field is missing"
+    message = error["msg"].removeprefix("Value error, ")
+    return path, f"{path}: given {given!r}; {message}"
+
+
+def _locate(loc: tuple, data: Any) -> tuple[str, Any, Any]:
+    """Walk a pydantic error location through the data and the models together: the dotted
+    path (without the discriminator tags pydantic inserts), the model owning the last element,
+    and that element's annotation (for its allowed values)."""
+    parts: list[str] = []
+    owner: Any = None
+    annotation: Any = ExperimentSpec
+    for element in loc:
+        if isinstance(data, dict) and element not in data and data.get("kind") == element:
+            continue  # the tag of a discriminated union, not a field
+        owner = _resolve(annotation, data)
+        parts.append(str(element))
+        if isinstance(owner, type) and issubclass(owner, BaseModel):
+            field = owner.model_fields.get(str(element))
+            annotation = field.annotation if field else None
+        elif typing.get_origin(owner) is dict:
+            annotation = typing.get_args(owner)[1]
+        else:
+            annotation = None
+        data = data.get(element) if isinstance(data, dict) else None
+    return ".".join(parts), owner, annotation
+
+
+def _members(annotation: Any) -> list[Any]:
+    """The non-None alternatives of an (Annotated, optional) union, or the type itself."""
+    while typing.get_origin(annotation) is Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if typing.get_origin(annotation) is Union:
+        return [a for a in typing.get_args(annotation) if a is not type(None)]
+    return [annotation]
+
+
+def _resolve(annotation: Any, data: Any) -> Any:
+    """The model (or dict type) that `data` is validated as under `annotation`."""
+    members = _members(annotation)
+    if len(members) > 1:  # a discriminated union: the member whose kind the data names
+        kind = data.get("kind") if isinstance(data, dict) else None
+        return next((m for m in members if m.model_fields["kind"].default == kind), None)
+    return members[0] if members else None
+
+
+def _choices(annotation: Any) -> list[Any]:
+    """The allowed values of a Literal field, or the kinds of a discriminated union."""
+    values: list[Any] = []
+    for member in _members(annotation):
+        if typing.get_origin(member) is Literal:
+            values += typing.get_args(member)
+        elif isinstance(member, type) and issubclass(member, BaseModel) and "kind" in member.model_fields:
+            values.append(member.model_fields["kind"].default)
+    return values
+
+
+def _did_you_mean(word: Any, choices: Any) -> str:
+    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
