@@ -102,7 +102,8 @@ class TrialsResult:
                 f.write(json.dumps(r, sort_keys=True) + "\n")
         summary = self.summary(block)
         (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-        title = f"{self.config.get('agent', 'agent')} on {self.config.get('world', 'world')}"
+        who = self.config.get("label") or self.config.get("agent", "agent")
+        title = f"{who} on {self.config.get('world', 'world')}"
         plot_efficiency({self.config.get("label", "run"): summary["blocks"]}, block,
                         out / "efficiency", title=title)
         return out
