@@ -1,0 +1,194 @@
+"""`FlatQ`: tabular one-step Q-learning over the primitive effectors, with no hierarchy.
+
+The baseline that separates what the hierarchy buys from what learning costs: Watkins'
+Q-learning (Sutton & Barto 2018, section 6.5) on the world's raw discrete state tuple, one
+action per primitive effector, toward the world's default goal. It sees the same world, the
+same start states and the same step cap as a hierarchy in a `TrialRun`, and nothing else: no
+mapped state, no sub-goals, no function approximation.
+
+    run = TrialRun(GripperBlock(), FlatQ(), trials=2000, seed=0)
+
+The table is dense, one float32 row per state of the world's `StateSpace` (every variable must
+be discrete), indexed through the variables' bounds: on the gripper's 11 x 3 x 21 x 26 x 21 =
+378,378 states x 6 effectors that is 9 MB (only 6,026 of the states are reachable, but a row
+lookup measured faster than a dict keyed by the state tuple).
+
+What to expect: from optimistic zeros the learner tries every (state, effector) pair it can
+reach, and drives each value down to the truth, before its greedy path is a shortest one. That
+cost is the same whatever the start distribution, because the reachable space is; it is what
+the hierarchy's sub-goals avoid paying.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import MISSING, dataclass, field, fields
+from operator import mul
+from typing import Literal
+
+import numpy as np
+
+from hierarl.activities.control import TrialOutcome
+from hierarl.activities.exploration import EpsilonGreedy, Exploration
+from hierarl.errors import DivergenceError, SpecError
+from hierarl.worlds.base import State, World
+
+__all__ = ["FlatQ", "FlatQTrials"]
+
+MAX_TABLE_ENTRIES = 100_000_000
+"""Largest dense table (states x effectors) `FlatQ` builds: 400 MB of float32."""
+
+STEP_REWARDS: dict[str, float] = {"step-cost": -1.0}
+"""Reward per primitive step, by name. Reaching the goal ends the trial, so the goal's own value
+is 0 and the return of a trial is minus its steps (discounted)."""
+
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class FlatQ:
+    """Builds `FlatQTrials` for a run: `TrialRun(world, FlatQ(), trials, seed)`.
+
+    Fields
+    ------
+    alpha : float in (0, 1]
+        Step size of the update `Q(s, a) += alpha * (r + gamma * max Q(s', .) - Q(s, a))`;
+        0.1 is the textbook value.
+    gamma : float in [0, 1]
+        Discount per step. 0.99 puts the horizon 1 / (1 - gamma) = 100 beyond the longest
+        optimal path of the gripper world (71 steps), so discounting hardly reshapes the
+        values, while it keeps them bounded (>= -100) where a trial is cut at the step cap
+        instead of ending. In a deterministic world with a constant step cost any gamma in
+        (0, 1] has the same optimal policy, the shortest path.
+    exploration : Exploration
+        Action selection from the state's Q row, drawing only from the run's generator; ties
+        among greedy actions are broken at random, which matters here: at the start every row
+        is a tie. Default: the hierarchy's default, `EpsilonGreedy(0.02, final_epsilon=0.002,
+        decay_trials=1000)`, so both learners explore by the same rule (the paper's: with
+        probability epsilon a *different* action than the greedy one, where the textbook draws
+        from all actions; the difference is a factor (n - 1) / n on epsilon).
+    initial_value : float
+        Q of every (state, effector) before its first update. With the step-cost reward every
+        true value is negative, so 0 is optimistic: an untried action looks better than any
+        tried one, which drives systematic exploration without relying on epsilon.
+    reward : "step-cost"
+        -1 per primitive step, 0 at the goal (the goal ends the trial, no bootstrap from it);
+        the undiscounted return is minus the trial's steps, the quantity efficiency measures.
+    """
+
+    alpha: float = 0.1
+    gamma: float = 0.99
+    exploration: Exploration = field(
+        default_factory=lambda: EpsilonGreedy(0.02, final_epsilon=0.002, decay_trials=1000))
+    initial_value: float = 0.0
+    reward: Literal["step-cost"] = "step-cost"
+
+    def __post_init__(self) -> None:
+        def bad(name: str, valid: str) -> SpecError:
+            return SpecError(f"FlatQ.{name}: got {getattr(self, name)!r}; valid values are {valid}")
+
+        if not (_real(self.alpha) and 0.0 < self.alpha <= 1.0):
+            raise bad("alpha", "a number in (0, 1]")
+        if not (_real(self.gamma) and 0.0 <= self.gamma <= 1.0):
+            raise bad("gamma", "a number in [0, 1]")
+        if not isinstance(self.exploration, Exploration):
+            raise bad("exploration", "an Exploration such as EpsilonGreedy(0.02)")
+        if not (_real(self.initial_value) and abs(self.initial_value) <= _FLOAT32_MAX):
+            raise bad("initial_value", f"a number in [-{_FLOAT32_MAX:.4g}, {_FLOAT32_MAX:.4g}] "
+                                       f"(the table is float32)")
+        if self.reward not in STEP_REWARDS:
+            raise bad("reward", f"one of {sorted(STEP_REWARDS)}")
+
+    @property
+    def name(self) -> str:
+        """`flat`, followed by the fields that differ from their defaults, for run configs."""
+        changed = []
+        for f in fields(self):
+            default = f.default if f.default is not MISSING else f.default_factory()
+            value = getattr(self, f.name)
+            if value != default:
+                changed.append(f"{f.name}={value!r}")
+        return f"flat({', '.join(changed)})" if changed else "flat"
+
+    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "FlatQTrials":
+        return FlatQTrials(world, self, rng, max_steps)
+
+
+class FlatQTrials:
+    """The trial agent of `FlatQ`: one Q table over the world's states, kept across trials.
+
+    A trial starts at `start`, takes one effector per step chosen from the current state's Q
+    row, backs up Q(s, a) after every step, and ends when the world's own goal test holds for
+    its `default_goal` (success) or after `max_steps` steps (failure). A capped trial is cut,
+    not ended: its last update bootstrapped from the state it reached, as if it went on.
+    """
+
+    def __init__(self, world: World, spec: FlatQ, rng: np.random.Generator, max_steps: int):
+        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+            raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+        goal = getattr(world, "default_goal", None)
+        if goal is None:
+            raise SpecError(f"{world.name} has no default_goal for FlatQ to reach")
+        continuous = [v.name for v in world.space if not v.discrete]
+        if continuous:
+            raise SpecError(f"FlatQ needs a discrete state space; {world.name} has continuous "
+                            f"variables {continuous}")
+        sizes = [int(v.high - v.low) + 1 for v in world.space]
+        n_states, n_actions = math.prod(sizes), len(world.effectors)
+        if n_states * n_actions > MAX_TABLE_ENTRIES:
+            raise SpecError(f"FlatQ on {world.name} needs a table of {n_states:,} states x "
+                            f"{n_actions} effectors, more than {MAX_TABLE_ENTRIES:,} entries")
+        self.world, self.spec, self.rng, self.max_steps = world, spec, rng, max_steps
+        self.goal = dict(goal)
+        # row of state s = sum(s_i * stride_i) + offset, with the last variable fastest
+        self._strides = tuple(math.prod(sizes[i + 1:]) for i in range(len(sizes)))
+        self._offset = -sum(int(v.low) * st for v, st in zip(world.space, self._strides))
+        self.q = np.full((n_states, n_actions), spec.initial_value, dtype=np.float32)
+        self.seen = bytearray(n_states)  # 1 for every state some trial has been in
+
+    def _row(self, state: State) -> int:
+        return int(sum(map(mul, state, self._strides))) + self._offset
+
+    def values(self, state: State) -> np.ndarray:
+        """A copy of Q(state, .), one value per effector in effector order."""
+        return self.q[self._row(state)].copy()
+
+    def root_goal(self, state: State) -> dict[str, float]:
+        return dict(self.goal)
+
+    def run_trial(self, start: State, trial: int) -> TrialOutcome:
+        """One trial from `start`, learning after every step; `info` counts the states seen."""
+        # the innermost loop of a run: locals instead of attribute lookups
+        world, goal, table, seen = self.world, self.goal, self.q, self.seen
+        step, holds, rng = world.step, world.goal_holds, self.rng
+        select, strides, offset = self.spec.exploration.select, self._strides, self._offset
+        alpha, gamma, reward = self.spec.alpha, self.spec.gamma, STEP_REWARDS[self.spec.reward]
+        state = world.set_state(start)
+        s = int(sum(map(mul, state, strides))) + offset  # self._row, inlined
+        seen[s] = 1
+        q = table[s].tolist()
+        steps = 0
+        done = holds(state, goal)
+        while not done and steps < self.max_steps:
+            a = select(q, rng, trial)
+            after = step(a)
+            steps += 1
+            done = holds(after, goal)
+            s_next = int(sum(map(mul, after, strides))) + offset
+            seen[s_next] = 1
+            q_next = table[s_next].tolist()
+            target = reward if done else reward + gamma * max(q_next)
+            value = q[a] + alpha * (target - q[a])
+            if not math.isfinite(value):  # only from a non-finite value already in the table
+                raise DivergenceError(f"{self.spec.name} at state {world.space.as_dict(state)}",
+                                      world.effectors[a].name, trial, value)
+            table[s, a] = value
+            if s_next == s:  # a no-op step: the row just updated is also the next state's
+                q_next[a] = value
+            state, s, q = after, s_next, q_next
+        return TrialOutcome(steps, steps, done, info={"states_seen": seen.count(1)})
