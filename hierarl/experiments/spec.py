@@ -200,6 +200,12 @@ class ExperimentSpec(_Spec):
     """A whole experiment: every agent runs `trials` trials on `world` for each of `seeds`
     seeds (0 .. seeds-1) at every point of the `sweep` grid.
 
+    Seed k of the experiment draws from `SeedSequence([seed, k])`: every agent and every sweep
+    point sees the same start states at seed k (common random numbers, so differences between
+    agents are not luck of the draw), and a run's numbers depend only on its own config, never
+    on its position in the sweep, the backend or the order of completion. Change `seed` for an
+    independent replicate of the whole experiment.
+
     `sweep` maps a dotted field of this spec (e.g. "agents.q.spec.alpha") to the values it
     takes; the grid is their product.
     """
@@ -211,6 +217,7 @@ class ExperimentSpec(_Spec):
     block: int = Field(50, ge=1)
     max_steps: int = Field(1000, ge=1)
     seeds: int = Field(1, ge=1)
+    seed: int = Field(0, ge=0)
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = {}
 
     def points(self) -> list[dict[str, Any]]:
@@ -231,6 +238,7 @@ class RunConfig(_Spec):
     block: int
     max_steps: int
     seed: int
+    base_seed: int = 0
     point: dict[str, Any] = {}
 
     def config(self) -> dict[str, Any]:
@@ -239,7 +247,8 @@ class RunConfig(_Spec):
         new. The sweep point is kept even where it does not touch this agent, so that every
         point has a run of every agent to compare."""
         return self.model_dump(mode="json", exclude_none=True,
-                               include={"label", "agent", "world", "trials", "max_steps", "point"})
+                               include={"label", "agent", "world", "trials", "max_steps", "base_seed",
+                                        "point"})
 
     @property
     def run_id(self) -> str:
@@ -249,7 +258,7 @@ class RunConfig(_Spec):
     def build(self) -> tuple[World, Any, dict[str, Any]]:
         """`(world, agent, kwargs)` for `TrialRun(world, agent, **kwargs)`."""
         world = self.world.build()
-        kwargs = {"trials": self.trials, "seed": self.seed, "max_steps": self.max_steps,
+        kwargs = {"trials": self.trials, "seed": [self.base_seed, self.seed], "max_steps": self.max_steps,
                   "config": {"label": self.label, "run_id": self.run_id,
                              "experiment": self.experiment, "point": dict(self.point)},
                   **self.agent.trial_kwargs()}
@@ -265,7 +274,7 @@ def expand(spec: ExperimentSpec) -> list[RunConfig]:
         for label, agent in at.agents.items():
             runs.extend(RunConfig(experiment=at.name, label=label, agent=agent, world=at.world,
                                   trials=at.trials, block=at.block, max_steps=at.max_steps,
-                                  seed=seed, point=point)
+                                  seed=seed, base_seed=at.seed, point=point)
                         for seed in range(at.seeds))
     return runs
 

@@ -273,26 +273,40 @@ class RunWriter:
             self.status = "abandoned"
 
     def _line(self, obj: dict) -> None:
-        """Append one record as one write, then flush and fsync, so a kill tears at most it."""
+        self._lines([obj])
+
+    def _lines(self, objs: list[dict]) -> None:
+        """Append records, one line each, then flush and fsync once, so a kill tears at most
+        the last line written."""
         if self.status != "writing":
             raise HierarlError(f"run {self.run_id!r} is {self.status}; nothing more can be "
                                f"written to it (start a new RunWriter to rerun it)")
-        try:
-            line = _canonical(obj)
-        except (TypeError, ValueError) as e:
-            raise SpecError(f"run {self.run_id!r}: {obj['type']} is not JSON-serialisable: "
-                            f"{e}") from None
-        self._file.write(line.encode() + b"\n")
+        data = []
+        for obj in objs:
+            try:
+                data.append(_canonical(obj).encode() + b"\n")
+            except (TypeError, ValueError) as e:
+                raise SpecError(f"run {self.run_id!r}: {obj['type']} is not JSON-serialisable: "
+                                f"{e}") from None
+        self._file.write(b"".join(data))
         self._file.flush()
         os.fsync(self._file.fileno())
 
     def write_trial(self, record: dict) -> None:
-        """Append one trial record (a `TrialRun.step` record, or any JSON-able dict)."""
-        if "type" in record:
-            raise SpecError(f"run {self.run_id!r}: a trial record may not have a 'type' key "
-                            f"(the store uses it to tell header, trials and footer apart)")
-        self._line({"type": "trial", **record})
-        self.trials += 1
+        """Append one trial record (a `TrialRun.step` record, or any JSON-able dict), durable
+        before this returns: for a run written as it is computed."""
+        self.write_trials([record])
+
+    def write_trials(self, records: list[dict]) -> None:
+        """Append trial records with one fsync: for a run computed elsewhere (a sweep worker)
+        whose records arrive together, where only the commit needs to be durable."""
+        for record in records:
+            if "type" in record:
+                raise SpecError(f"run {self.run_id!r}: a trial record may not have a 'type' "
+                                f"key (the store uses it to tell header, trials and footer "
+                                f"apart)")
+        self._lines([{"type": "trial", **record} for record in records])
+        self.trials += len(records)
 
     def _end(self, footer: dict, suffix: str) -> Path:
         self._line({"type": "footer", "trials": self.trials, **footer})

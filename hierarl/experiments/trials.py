@@ -5,7 +5,8 @@ the root goal; 1.0 is optimal. A trial that fails (step or decision cap) counts 
 the whole step cap, so a policy that stalls without stepping cannot look efficient. A run is a sequence of trials by one learner that keeps learning
 across them, so the curve of block means shows learning.
 
-Randomness: one `SeedSequence(seed)` spawns two generators, one for start states and one for
+Randomness: one `SeedSequence(seed)` (`seed` an int, or a list of ints such as a sweep's
+`[seed, index]`) spawns two generators, one for start states and one for
 exploration, so the start states of a run do not depend on what the learner does, and two runs
 with one seed produce identical records.
 """
@@ -19,7 +20,7 @@ import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal, Protocol
+from typing import Callable, Literal, Protocol, Sequence
 
 import numpy as np
 
@@ -137,13 +138,15 @@ class TrialRun:
     """
 
     def __init__(self, world: World, agent: "Activity | AgentFactory", trials: int,
-                 seed: int = 0, *, spec: QSpec | None = None,
+                 seed: "int | Sequence[int]" = 0, *, spec: QSpec | None = None,
                  executor: Literal["persistent", "stepwise"] = "persistent",
                  max_steps: int = 1000, config: dict | None = None):
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
             raise SpecError(f"trials must be an integer >= 1, got {trials!r}")
         if executor not in EXECUTORS:
             raise SpecError(f"executor {executor!r} is unknown; valid executors are {sorted(EXECUTORS)}")
+        if isinstance(seed, Sequence):
+            seed = [int(s) for s in seed]  # entropy words, e.g. [sweep seed, seed index]
         self.world, self.trials, self.seed = world, trials, seed
         starts_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
         self._starts = np.random.default_rng(starts_ss)
@@ -218,7 +221,7 @@ class TrialRun:
 
 
 def run_trials(world: World, root: "Activity | AgentFactory", trials: int = 2000,
-               seed: int = 0, *,
+               seed: "int | Sequence[int]" = 0, *,
                spec: QSpec | None = None,
                executor: Literal["persistent", "stepwise"] = "persistent",
                max_steps: int = 1000, config: dict | None = None,

@@ -1,0 +1,234 @@
+"""Sweeps: every run of an experiment spec, in parallel, into a run store that loses nothing.
+
+`run_sweep` expands a spec into its runs (`spec.expand`), writes the store's manifest before the
+first run starts, and hands the runs that are not yet complete to joblib:
+`Parallel(return_as="generator_unordered")` under `parallel_config(backend=...)`, so the same
+code runs serially, on local processes (loky), on a Dask cluster or on Ray. Each worker computes
+one whole run and returns its records; the driver writes each run to the store the moment it
+arrives. Workers never touch the store, so a remote worker needs no shared filesystem, and one
+process owns every file.
+
+Why results do not depend on the backend: a run's numbers depend only on its `RunConfig`, whose
+seed words are `[spec seed, seed index]` (see `ExperimentSpec`), never on which worker ran it or
+in what order it finished.
+
+Why a killed sweep loses no finished run: a run is committed by the store's rename once its
+footer is on disk; `resume=True` skips every committed run and reruns the rest (partial, failed,
+pending). A run that raises is recorded as failed, with its error and the trials it finished,
+and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterator, Literal, Sequence
+
+from hierarl.errors import SpecError
+from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
+from hierarl.experiments.store import RunStore, RunWriter
+from hierarl.experiments.trials import TrialRun
+
+__all__ = ["BACKENDS", "Backend", "RunOutcome", "SweepResult", "execute_run", "run_sweep"]
+
+Backend = Literal["loky", "sequential", "dask", "ray"]
+BACKENDS: tuple[str, ...] = ("loky", "sequential", "dask", "ray")
+
+# Ray's joblib backend cannot yield results as they come (joblib accepts only
+# return_as="list" for it), so Ray runs go in waves of one run per worker, each wave written
+# when it ends: the same results, a finished run waits at most for its wave before it is saved.
+_WAVES = {"ray"}
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a worker sends back for one run: its records, and its summary or its error."""
+
+    run_id: str
+    label: str
+    records: list[dict]
+    summary: dict | None
+    error: str | None = None
+    wall_seconds: float = 0.0
+
+    @property
+    def failed(self) -> bool:
+        return self.error is not None
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: which runs it computed, skipped (already complete) and saw fail."""
+
+    out: Path
+    runs: list[RunConfig]
+    computed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    wall_seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+def execute_run(config: RunConfig) -> RunOutcome:
+    """Run one config to the end (in a worker); any exception becomes a failed outcome that
+    keeps the trials finished before it, so one bad run never stops a sweep."""
+    t0 = time.perf_counter()
+    run = None
+    try:
+        world, agent, kwargs = config.build()
+        run = TrialRun(world, agent, **kwargs)
+        while not run.done:
+            run.step()
+        summary = run.result().summary(config.block)
+        return RunOutcome(config.run_id, config.label, run.records, summary,
+                          wall_seconds=time.perf_counter() - t0)
+    except Exception as exc:  # noqa: BLE001 -- recorded with its traceback, never swallowed
+        tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
+        error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
+        return RunOutcome(config.run_id, config.label, run.records if run else [], None,
+                          error=error, wall_seconds=time.perf_counter() - t0)
+
+
+def _write(store: RunStore, config: RunConfig, outcome: RunOutcome) -> None:
+    """Commit one outcome to the store (complete or failed)."""
+    with RunWriter(store.directory, config.run_id, config.config(), config.seed) as writer:
+        writer.write_trials(outcome.records)
+        if outcome.failed:
+            writer.fail(outcome.error)
+        else:
+            writer.finish(outcome.summary)
+
+
+@contextlib.contextmanager
+def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
+    """Set up the named joblib backend (and its cluster, for Dask and Ray) for the block; yield
+    the `parallel_config` arguments."""
+    if backend == "sequential":
+        yield {"backend": "sequential", "n_jobs": 1}
+    elif backend == "loky":
+        if address:
+            raise SpecError("--address is for the dask and ray backends; loky runs on this "
+                            "machine")
+        yield {"backend": "loky", "n_jobs": n_jobs}
+    elif backend == "dask":
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise SpecError("backend 'dask' needs the dask extra: pip install "
+                            "'hierarl[dask]'") from None
+        with contextlib.ExitStack() as stack:
+            if address:
+                stack.enter_context(Client(address))
+            else:  # a local cluster of single-threaded worker processes, like loky's
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=n_jobs, threads_per_worker=1, processes=True,
+                    dashboard_address=None))
+                stack.enter_context(Client(cluster))
+            yield {"backend": "dask", "n_jobs": -1}  # joblib finds the current client
+    elif backend == "ray":
+        try:
+            import ray
+            from ray.util.joblib import register_ray
+        except ImportError:
+            raise SpecError("backend 'ray' needs the ray extra: pip install "
+                            "'hierarl[ray]'") from None
+        register_ray()
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=address, num_cpus=None if address else n_jobs,
+                     include_dashboard=False, log_to_driver=False)
+        try:
+            yield {"backend": "ray", "n_jobs": n_jobs}
+        finally:
+            if started:
+                ray.shutdown()
+    else:
+        raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
+
+
+def run_sweep(spec: ExperimentSpec, out: "str | Path", *, backend: str = "loky",
+              n_jobs: int = 2, address: str | None = None, resume: bool = False,
+              on_start: Callable[[int, int], None] | None = None,
+              on_result: Callable[[RunOutcome], None] | None = None) -> SweepResult:
+    """Run every run of `spec` into the store at `out`.
+
+    Parameters
+    ----------
+    backend : "loky", "sequential", "dask" or "ray"
+        Where runs execute; results are identical on each.
+    n_jobs : int
+        Worker processes (loky; a local Dask cluster; a local Ray instance).
+    address : str, optional
+        A running Dask scheduler (`tcp://host:8786`) or Ray cluster (`ray://host:10001`).
+    resume : bool
+        Continue a sweep already in `out`: complete runs are kept and skipped, every other run
+        (partial, failed, never started) is computed. Without it a store that holds finished
+        runs is refused, so nothing finished is overwritten by accident.
+    on_start, on_result : callables, optional
+        `on_start(total, already_complete)` once before running; `on_result(outcome)` as each
+        run arrives (after it is committed): progress bars.
+    """
+    from joblib import parallel_config
+
+    if backend not in BACKENDS:
+        raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+        raise SpecError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    t0 = time.perf_counter()
+    runs = expand(spec)
+    _check_unique(runs)
+    store = RunStore(out)
+    done = {c.run_id for c in runs if store.complete(c.run_id)}
+    if done and not resume:
+        raise SpecError(f"{store.directory} already holds {len(done)} finished run(s) of this "
+                        f"sweep; pass --resume to keep them and run the rest, or choose "
+                        f"another --out")
+    store.write_manifest(spec.name, [c.run_id for c in runs], spec.model_dump(mode="json"))
+    result = SweepResult(Path(out), runs, skipped=[c.run_id for c in runs if c.run_id in done])
+    todo = [c for c in runs if c.run_id not in done]
+    by_id = {c.run_id: c for c in todo}
+    if on_start is not None:
+        on_start(len(runs), len(done))
+    if todo:
+        with _backend(backend, n_jobs, address) as config:
+            with parallel_config(**config):
+                for outcome in _outcomes(todo, backend, n_jobs):
+                    _write(store, by_id[outcome.run_id], outcome)
+                    result.computed.append(outcome.run_id)
+                    if outcome.failed:
+                        result.failed[outcome.run_id] = outcome.error
+                    if on_result is not None:
+                        on_result(outcome)
+    result.wall_seconds = time.perf_counter() - t0
+    return result
+
+
+def _outcomes(todo: list[RunConfig], backend: str, n_jobs: int) -> Iterator[RunOutcome]:
+    """Outcomes in completion order under the current `parallel_config`."""
+    from joblib import Parallel, delayed
+
+    if backend not in _WAVES:
+        yield from Parallel(return_as="generator_unordered")(delayed(execute_run)(c)
+                                                             for c in todo)
+        return
+    for i in range(0, len(todo), n_jobs):
+        yield from Parallel(return_as="list")(delayed(execute_run)(c)
+                                              for c in todo[i:i + n_jobs])
+
+
+def _check_unique(runs: Sequence[RunConfig]) -> None:
+    """Two runs with one id would share one file: refuse (two agents with one label cannot
+    happen; two sweep values that validate to the same config can)."""
+    seen: dict[str, RunConfig] = {}
+    for c in runs:
+        if c.run_id in seen:
+            raise SpecError(f"runs {seen[c.run_id].label!r} at {seen[c.run_id].point} and "
+                            f"{c.label!r} at {c.point} are the same run (seed {c.seed}); make "
+                            f"their sweep values differ")
+        seen[c.run_id] = c
