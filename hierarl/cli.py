@@ -190,6 +190,11 @@ class Reproduction(str, Enum):
     learned_table = "learned-table"
 
 
+class NewGoal(str, Enum):
+    lift = "lift"
+    fetch = "fetch"
+
+
 @app.command()
 def reproduce(
     name: Reproduction = typer.Argument(..., help="The published result to reproduce."),
@@ -198,17 +203,20 @@ def reproduce(
     jobs: int = typer.Option(2, min=1, help="Parallel worker processes."),
     out: Optional[Path] = typer.Option(None, help="Write every run's record as JSON here."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary rows as JSON."),
+    goal: NewGoal = typer.Option("lift", help="goal-change only: the new goal, lift (to 10) or "
+                                 "fetch (bring the block back to the start)."),
 ) -> None:
     """Measure a published result (or claim) beside the improved default, over several seeds.
 
     utgoff-cohen-1998: Figure 3 (faithful, default and stepwise configurations).
     goal-change: the paper's claim that a planner adapts to a new goal at once where a policy
-    must relearn (train on lifting as high as possible, test on lifting to 10).
+    must relearn (train on lifting as high as possible, test on lifting to 10, or with
+    --goal fetch on bringing the block back to the start).
     learned-table: exploration steps a planner with an initially empty difference table needs
     before it plans optimally on 100 held-out start states.
     """
     if name is Reproduction.goal_change:
-        _reproduce_goal_change(seeds, trials, jobs, out, as_json)
+        _reproduce_goal_change(seeds, trials, jobs, out, as_json, goal.value)
         return
     if name is Reproduction.learned_table:
         _reproduce_learned_table(seeds, jobs, out, as_json)
@@ -245,20 +253,26 @@ def _emit(table: RichTable, runs: list, rows: list, out: Optional[Path], as_json
 
 
 def _reproduce_goal_change(seeds: int, trials: int, jobs: int, out: Optional[Path],
-                           as_json: bool) -> None:
+                           as_json: bool, goal: str) -> None:
     from joblib import Parallel, delayed
 
     from hierarl.experiments.adaptation import goal_change
 
-    with _err.status(f"running goal-change: {seeds} seeds, {trials} training trials"):
-        runs = Parallel(n_jobs=jobs)(delayed(goal_change)(s, trials) for s in range(seeds))
-    table = _table("goal changed after training: lift to 10 instead of as high as possible",
-                   ("agent", "trained (last 200)", "new goal: first 50", "new goal: 200", "worst"))
+    with _err.status(f"running goal-change ({goal}): {seeds} seeds, {trials} training trials"):
+        runs = Parallel(n_jobs=jobs)(delayed(goal_change)(s, trials, goal=goal)
+                                     for s in range(seeds))
+    new = {"lift": "lift to 10 instead of as high as possible",
+           "fetch": "bring the block back to the start instead of holding it high"}[goal]
+    table = _table(f"goal changed after training: {new}",
+                   ("agent", "trained (last 200)", "new goal: first 50", "new goal: 200", "worst",
+                    "exploration steps on it"))
     for agent in runs[0]["agents"]:
         rows = [r["agents"][agent] for r in runs]
+        explored = [r["test_exploration_steps"] for r in rows if "test_exploration_steps" in r]
         table.add_row(agent, *(f"{sum(r[k] for r in rows) / len(rows):.3f}" for k in
                                ("train_last_200", "test_first_50", "test_mean")),
-                      f"{max(r['test_worst'] for r in rows):.2f}")
+                      f"{max(r['test_worst'] for r in rows):.2f}",
+                      " ".join(map(str, explored)) or "-")
     _emit(table, runs, runs, out, as_json)
 
 

@@ -1,6 +1,7 @@
 """A changed goal: the planner adapts at once, the hierarchy carries its Q functions over."""
 
 import numpy as np
+import pytest
 
 import hierarl as hr
 from hierarl.examples import obtain
@@ -15,6 +16,33 @@ def test_the_learned_planner_meets_a_new_goal_without_exploring():
     assert planner["test_exploration_steps"] == 0
     q = result["agents"]["q-hierarchy"]
     assert q["test_mean"] >= 1.0 and q["test_worst"] >= 1.0
+
+
+def test_the_learned_planner_fetches_optimally_once_it_has_seen_a_block_carried():
+    # seed 1: the table learned on Obtain has never seen a gripped block move
+    result = goal_change(seed=1, train_trials=300, test_trials=20, goal="fetch",
+                         spec=hr.QSpec(approximator=hr.LinearLMS))
+    assert result["goal"] == "fetch" and result["new_goal"] == {"gripping": 1, "block_position": 0}
+    planner = result["agents"]["planner:learned"]
+    assert planner["train_last_200"] == 1.0
+    assert planner["test_exploration_steps"] > 0 and 0 < planner["test_explored_until"] < 20
+    assert planner["test_after_exploration"] == 1.0
+    q = result["agents"]["q-hierarchy"]
+    assert set(q) == {"train_last_200", "test_first_50", "test_mean", "test_worst"}
+    assert q["test_mean"] >= 1.0 and q["test_worst"] >= q["test_mean"]
+
+
+def test_an_unknown_new_goal_names_the_valid_ones():
+    with pytest.raises(hr.SpecError, match=r"goal='carry'.*\['lift', 'fetch'\]"):
+        goal_change(goal="carry")
+
+
+@pytest.mark.slow
+def test_fetch_goal_change_at_full_length():
+    result = goal_change(seed=1, goal="fetch")
+    planner, q = result["agents"]["planner:learned"], result["agents"]["q-hierarchy"]
+    assert planner["test_explored_until"] <= 10 and planner["test_after_exploration"] == 1.0
+    assert q["test_mean"] > 1.0
 
 
 def test_adopted_learners_are_the_trained_ones_for_every_activity():

@@ -177,3 +177,19 @@ def test_json_schema_is_json_with_the_top_level_fields() -> None:
                                          "max_steps", "seeds", "seed", "sweep"}
     assert schema["required"] == ["name", "agents"]
     assert schema["additionalProperties"] is False
+
+
+def test_a_flat_baseline_agent_is_declared_like_any_other(tmp_path) -> None:
+    from hierarl.activities import FlatQ
+
+    path = tmp_path / "flat.toml"
+    path.write_text('name = "flat"\ntrials = 3\n[agents.flat]\nkind = "flat"\nalpha = 1.0\n'
+                    '[agents.flat.exploration]\nepsilon = 0.1\n')
+    (run,) = expand(load_spec(path))
+    world, agent, kwargs = run.build()
+    assert agent == FlatQ(alpha=1.0, exploration=agent.exploration)
+    assert agent.exploration.epsilon == 0.1
+    assert len(TrialRun(world, agent, **kwargs).step()) > 0
+    path.write_text('name = "flat"\n[agents.flat]\nkind = "flat"\nalpha = 0\n')
+    with pytest.raises(SpecError, match=r"agents\.flat: .*alpha"):
+        load_spec(path)

@@ -3,66 +3,101 @@
 Utgoff & Cohen's argument is that "to have a planner construct a plan to achieve the goal of [a
 new] activity, we need only change the goal", whereas a learned policy has to be re-tinkered or
 relearned. `goal_change` measures it: a Q hierarchy and a learned-table planner are trained on
-the paper's goal (grip, lift as high as possible), then both are measured on a new goal (by
-default: lift only to 10) from the same start states -- the planner with the table it learned,
-the hierarchy with the Q functions it learned (goal-parameterized, so they answer for the new
-goal; they go on learning, as they would in use).
+the paper's goal (grip, lift as high as possible), then both are measured on a new goal from
+the same start states, the planner with the table it learned. The issue names two new goals:
+
+* "lift": lift only to 10 (in `GripperBlock`). The hierarchy keeps the Q functions it learned
+  (goal-parameterized, so they answer for the new goal; they go on learning, as in use).
+* "fetch": bring the block back to the start (in `FetchGripper`, where Obtain is the
+  gripper's task unchanged). No Obtain activity is about the block's place, so the hierarchy
+  gets a new root (`examples.fetch`) over the trained children and new carry activities,
+  learned from scratch; the planner gets the new goal and learns how a gripped block moves
+  while acting (its exploration on the test is reported).
 """
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 
 from hierarl.activities import PersistentExecutor, QSpec
 from hierarl.activities.hierarchy import Hierarchy
+from hierarl.errors import SpecError
 from hierarl.examples import obtain
+from hierarl.examples.fetch import fetch
 from hierarl.experiments.agents import PlannerFactory
 from hierarl.experiments.trials import TrialRun
-from hierarl.worlds import GripperBlock
+from hierarl.worlds import FetchGripper, GripperBlock
 
-__all__ = ["goal_change"]
+__all__ = ["goal_change", "GOALS"]
 
 
-def _measure(world, trained, trials: int, seed: int) -> list[float]:
-    """Efficiencies of `trained` (a TrialAgent) over `trials` test trials from fresh starts."""
+def _measure(world, trained, trials: int, seed: int) -> list[dict]:
+    """The records of `trained` (a TrialAgent) over `trials` test trials from fresh starts."""
     test = TrialRun(world, lambda w, rng, max_steps: trained, trials, seed + 10_000)
     while not test.done:
         test.step()
-    return [r["efficiency"] for r in test.records]
+    return test.records
+
+
+def _exploration(records: list[dict]) -> dict:
+    """A planner's exploration over test `records`: its steps, the number of trials up to the
+    last that explored, and the mean efficiency of the trials after it (None: there are none)."""
+    explored = [r["info"]["exploration_steps"] for r in records]
+    until = max((i + 1 for i, steps in enumerate(explored) if steps), default=0)
+    after = [r["efficiency"] for r in records[until:]]
+    return {"test_exploration_steps": sum(explored), "test_explored_until": until,
+            "test_after_exploration": float(np.mean(after)) if after else None}
+
+
+GOALS = ("lift", "fetch")
+"""The new goals `goal_change` can test on."""
 
 
 def goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
-                elevation: float = 10, spec: QSpec | None = None) -> dict:
-    """Train on {gripping: 1, block_elevation: Maximize}, test on elevation `elevation`.
+                elevation: float = 10, spec: QSpec | None = None,
+                goal: Literal["lift", "fetch"] = "lift") -> dict:
+    """Train on {gripping: 1, block_elevation: Maximize}, test on the new `goal`: "lift" to
+    `elevation`, or "fetch" the block back to the start (`FetchGripper.default_goal`).
 
     Returns per agent the mean efficiency over the last 200 training trials and over the
-    first 50 and all test trials, and the planner's exploration and replanning on the test.
+    first 50 and all test trials, and the planner's exploration on the test: its steps, and
+    the test trials after the last that explored, with their mean efficiency.
     """
-    world = GripperBlock()
+    if goal not in GOALS:
+        raise SpecError(f"goal_change goal={goal!r} is unknown; valid goals are {list(GOALS)}")
+    world = GripperBlock() if goal == "lift" else FetchGripper()
     spec = spec or QSpec()
     results = {}
 
+    # the planner plans toward Obtain's goal, Maximize resolved, in either world
+    trained_goal = {"gripping": 1, "block_elevation": world.space.block_elevation.high}
     q_train = TrialRun(world, obtain(world), train_trials, seed, spec=spec)
-    planner_train = TrialRun(world, PlannerFactory("learned"), train_trials, seed)
+    planner_train = TrialRun(world, PlannerFactory("learned", trained_goal), train_trials, seed)
     for run in (q_train, planner_train):
         while not run.done:
             run.step()
 
-    new_goal = {"gripping": 1, "block_elevation": float(elevation)}
-    q_test = PersistentExecutor(Hierarchy(obtain(world, elevation=elevation), world), spec,
-                                np.random.default_rng([seed, 1]))
+    if goal == "lift":
+        new_goal = {"gripping": 1, "block_elevation": float(elevation)}
+        new_root = obtain(world, elevation=elevation)
+    else:
+        new_goal = dict(world.default_goal)
+        new_root = fetch(world)
+    q_test = PersistentExecutor(Hierarchy(new_root, world), spec, np.random.default_rng([seed, 1]))
     q_test.adopt_learners(q_train.executor)
     planner = planner_train.executor
     planner.goal = new_goal
-    explored_before = planner.agent.exploration_steps
 
     for name, train, agent in (("q-hierarchy", q_train, q_test), ("planner:learned", planner_train, planner)):
         train_eff = [r["efficiency"] for r in train.records]
-        test_eff = _measure(world, agent, test_trials, seed)
+        test = _measure(world, agent, test_trials, seed)
+        test_eff = [r["efficiency"] for r in test]
         results[name] = {"train_last_200": float(np.mean(train_eff[-200:])),
                          "test_first_50": float(np.mean(test_eff[:50])),
                          "test_mean": float(np.mean(test_eff)),
                          "test_worst": float(np.max(test_eff))}
-    results["planner:learned"]["test_exploration_steps"] = (
-        planner.agent.exploration_steps - explored_before)
-    return {"seed": seed, "new_goal": new_goal, "agents": results}
+        if agent is planner:
+            results[name].update(_exploration(test))
+    return {"seed": seed, "goal": goal, "new_goal": new_goal, "agents": results}

@@ -12,7 +12,7 @@ import importlib
 import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -27,12 +27,15 @@ __all__ = ["PlannerFactory", "PlannerTrials", "load_agent", "agent_names"]
 
 class PlannerTrials:
     """A `PlannerAgent` as a trial agent: every trial plans (and explores, and replans) toward
-    the world's default goal; its table persists across trials, as a Q function does."""
+    `goal` (default: the world's default goal); its table persists across trials, as a Q
+    function does. Changing the goal is assigning `goal`: nothing else needs to change."""
 
-    def __init__(self, world: World, mode: str, rng: np.random.Generator, max_steps: int):
-        goal = getattr(world, "default_goal", None)
+    def __init__(self, world: World, mode: str, rng: np.random.Generator, max_steps: int,
+                 goal: Mapping[str, float] | None = None):
+        goal = goal if goal is not None else getattr(world, "default_goal", None)
         if goal is None:
-            raise SpecError(f"{world.name} has no default_goal for the planner to reach")
+            raise SpecError(f"{world.name} has no default_goal for the planner to reach; "
+                            f"give the planner a goal")
         self.world, self.max_steps, self.goal = world, max_steps, dict(goal)
         self.agent = PlannerAgent.for_world(world, mode, rng)
 
@@ -46,9 +49,11 @@ class PlannerTrials:
 
 @dataclass(frozen=True)
 class PlannerFactory:
-    """Builds `PlannerTrials` for a run: `TrialRun(world, PlannerFactory("learned"), ...)`."""
+    """Builds `PlannerTrials` for a run: `TrialRun(world, PlannerFactory("learned"), ...)`;
+    `goal` (default: the world's default goal) is what every trial plans toward."""
 
     mode: str
+    goal: Mapping[str, float] | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -59,7 +64,7 @@ class PlannerFactory:
         return f"planner:{self.mode}"
 
     def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> PlannerTrials:
-        return PlannerTrials(world, self.mode, rng, max_steps)
+        return PlannerTrials(world, self.mode, rng, max_steps, self.goal)
 
 
 def agent_names() -> list[str]:

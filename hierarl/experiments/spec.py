@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal, Sequence, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from hierarl.activities import Activity, QSpec
+from hierarl.activities import Activity, FlatQ, QSpec
 from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
@@ -43,7 +43,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser as a package
     import tomli as tomllib  # type: ignore[no-redef]
 
 __all__ = ["SPEC_VERSION", "GripperSpec", "WorldSpec", "EpsilonGreedySpec", "QSpecFields",
-           "HierarchySpec", "PlannerSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
+           "HierarchySpec", "PlannerSpec", "FlatSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
 SPEC_VERSION = 1
@@ -191,7 +191,33 @@ class PlannerSpec(_Spec):
         return {}
 
 
-AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec], Field(discriminator="kind")]
+class FlatSpec(_Spec):
+    """The flat tabular Q-learning baseline (`FlatQ`): no hierarchy, primitive effectors."""
+
+    kind: Literal["flat"] = "flat"
+    alpha: float = 0.1
+    gamma: float = 0.99
+    exploration: EpsilonGreedySpec | None = None
+    initial_value: float = 0.0
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "FlatSpec":
+        self.build()  # FlatQ's SpecError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> FlatQ:
+        given = {"exploration": self.exploration.build()} if self.exploration else {}
+        return FlatQ(alpha=self.alpha, gamma=self.gamma, initial_value=self.initial_value,
+                     **given)
+
+    def load(self, world: World) -> FlatQ:
+        return self.build()
+
+    def trial_kwargs(self) -> dict[str, Any]:
+        return {}
+
+
+AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec], Field(discriminator="kind")]
 
 
 # --- experiments ----------------------------------------------------------------------------

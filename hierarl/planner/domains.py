@@ -13,9 +13,11 @@ from typing import Callable
 from hierarl.errors import SpecError
 from hierarl.planner.table import DifferenceTable, Effect
 from hierarl.worlds.base import World
+from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
 
-__all__ = ["gripper_effects", "gripper_table", "DECLARED_TABLES", "declared_table"]
+__all__ = ["gripper_effects", "gripper_table", "fetch_effects", "fetch_table", "DECLARED_TABLES",
+           "declared_table"]
 
 
 def gripper_effects(world: GripperBlock) -> dict[str, list[Effect]]:
@@ -76,7 +78,25 @@ def gripper_table(world: GripperBlock) -> DifferenceTable:
     return DifferenceTable(world.space, [e.name for e in world.effectors], gripper_effects(world))
 
 
-DECLARED_TABLES: dict[str, Callable[[World], DifferenceTable]] = {"gripper": gripper_table}
+def fetch_effects(world: FetchGripper) -> dict[str, list[Effect]]:
+    """The physics of `FetchGripper` (its docstring): the gripper's effects, and the moves
+    carrying a gripped block."""
+    effects = gripper_effects(world)
+    held = "gripping == 1"
+    effects["loc+1"].append(Effect("block_position", delta=+1,
+                                   conditions=(held, "block_position <= 24")))
+    effects["loc-1"].append(Effect("block_position", delta=-1,
+                                   conditions=(held, "block_position >= 1")))
+    return effects
+
+
+def fetch_table(world: FetchGripper) -> DifferenceTable:
+    """The declared difference table of `world` (any block width, solid or not)."""
+    return DifferenceTable(world.space, [e.name for e in world.effectors], fetch_effects(world))
+
+
+DECLARED_TABLES: dict[str, Callable[[World], DifferenceTable]] = {"gripper": gripper_table,
+                                                                  "fetch": fetch_table}
 """Declared tables by world name (`World.name`)."""
 
 

@@ -1,11 +1,12 @@
 """Simulated worlds behind one small protocol (`worlds.base.World`)."""
 
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
+from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
 from hierarl.worlds.obstructed import ObstructedGripper
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
-           "ObstructedGripper", "WORLDS"]
+           "ObstructedGripper", "FetchGripper", "WORLDS"]
 
-WORLDS = {"gripper": GripperBlock}
+WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper}
 """World classes by CLI name."""
