@@ -29,7 +29,8 @@ __all__ = ["app", "main"]
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Hierarchical activity learning and planning (after Utgoff & Cohen 1998).")
-_err = Console(stderr=True)
+# on a terminal, its width; in a log or a pipe, wide enough that tables do not fold
+_err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 SpecName = Enum("SpecName", {name.replace("-", "_"): name for name in PRESETS}, type=str)
 WorldName = Enum("WorldName", {name: name for name in WORLDS}, type=str)
@@ -244,7 +245,7 @@ def _table(title: str, columns: tuple[str, ...]) -> RichTable:
 
 def _emit(table: RichTable, runs: list, rows: list, out: Optional[Path], as_json: bool) -> None:
     """Print the table (wide enough not to fold), write every run to `out`, rows as JSON."""
-    _err.print(table, width=max(_err.width, 120))
+    _err.print(table)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(runs, indent=1) + "\n")
@@ -293,6 +294,121 @@ def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json
     median = solved[len(solved) // 2] if len(solved) == len(runs) else None
     table.caption = f"median exploration steps to efficiency 1.0: {median}"
     _emit(table, runs, [{"seed": r["seed"], "solved_at": r["solved_at"]} for r in runs], out, as_json)
+
+
+class BackendName(str, Enum):
+    loky = "loky"
+    sequential = "sequential"
+    dask = "dask"
+    ray = "ray"
+
+
+@app.command()
+def run(
+    spec: Path = typer.Argument(..., help="An experiment spec (TOML); `hierarl schema` "
+                                "prints its fields."),
+    seeds: Optional[int] = typer.Option(None, min=1, help="Seeds per configuration "
+                                        "(overrides the spec's `seeds`)."),
+    backend: BackendName = typer.Option("loky", help="Where runs execute: loky (local "
+                                        "processes), sequential, dask or ray."),
+    address: Optional[str] = typer.Option(None, help="A running Dask scheduler or Ray "
+                                          "cluster; without it dask and ray start a local one."),
+    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
+    resume: bool = typer.Option(False, help="Keep the finished runs in OUT and run the rest."),
+    out: Optional[Path] = typer.Option(None, help="The run store (default runs/<spec name>)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a field: --set "
+                                   "agents.q.spec.alpha=0.1 (repeatable)."),
+    block: Optional[int] = typer.Option(None, min=1, help="Trials per block in the table "
+                                        "(default: the spec's `block`)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the results table as JSON on "
+                                 "stdout."),
+) -> None:
+    """Run every configuration x seed of a spec into a resumable run store; print efficiency
+    with confidence intervals per configuration. Exits 1 if any run failed."""
+    from hierarl.experiments.results import group_results, results_table
+    from hierarl.experiments.spec import load_spec
+    from hierarl.experiments.store import RunStore
+    from hierarl.experiments.sweep import run_sweep
+
+    try:
+        overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
+        experiment = load_spec(spec, overrides)
+        out = out or Path("runs") / _slug(experiment.name)
+        columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("{task.fields[failed]} failed"), TimeRemainingColumn())
+        with Progress(*columns, console=_err) as progress:
+            task = progress.add_task("runs", total=None, failed=0)
+
+            def started(total: int, done: int) -> None:
+                progress.update(task, total=total, completed=done)
+                if done:
+                    _err.print(f"resuming {out}: {done} of {total} runs already complete")
+
+            def arrived(outcome) -> None:
+                failed = progress.tasks[0].fields["failed"] + outcome.failed
+                progress.update(task, advance=1, failed=failed)
+                if outcome.failed:
+                    progress.console.print(f"[red]run {outcome.run_id} ({outcome.label}) "
+                                           f"failed:[/] {outcome.error.splitlines()[0]}")
+
+            result = run_sweep(experiment, out, backend=backend.value, n_jobs=jobs,
+                               address=address, resume=resume, on_start=started,
+                               on_result=arrived)
+        rows = results_table(group_results(RunStore(out), block or experiment.block))
+    except HierarlError as exc:
+        _fail(str(exc))
+    table = _table(f"{experiment.name}: efficiency over the last 10 blocks ({out})",
+                   ("configuration", "seeds", "mean", "IQM [95% CI]", "first block",
+                    "failed trials", "steps/s"))
+    for r in rows:
+        table.add_row(r["configuration"], str(r["seeds"]), f"{r['final_mean']:.3f}",
+                      f"{r['final_iqm']:.3f} [{r['final_low']:.3f}, {r['final_high']:.3f}]",
+                      f"{r['first_block_mean']:.2f}", str(r["failures"]),
+                      f"{r['steps_per_second']:,.0f}" if r["steps_per_second"] else "-")
+    table.caption = (f"{len(result.computed)} run(s) computed, {len(result.skipped)} kept, "
+                     f"{len(result.failed)} failed, in {result.wall_seconds:.1f} s "
+                     f"({backend.value}, {jobs} job(s))")
+    _err.print(table)
+    if as_json:
+        typer.echo(json.dumps({"out": str(out), "computed": len(result.computed),
+                               "skipped": len(result.skipped), "failed": result.failed,
+                               "wall_seconds": result.wall_seconds, "results": rows}))
+    if not result.ok:
+        raise typer.Exit(1)
+
+
+def _slug(name: str) -> str:
+    """A spec name as a directory name."""
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in name.strip()) or "sweep"
+
+
+@app.command()
+def status(
+    store: Path = typer.Argument(..., help="A run store written by `hierarl run`."),
+    as_json: bool = typer.Option(False, "--json", help="Print the table as JSON on stdout."),
+) -> None:
+    """Complete, partial, failed and pending runs per configuration, with each failed
+    configuration's last error."""
+    from hierarl.experiments.results import store_status
+    from hierarl.experiments.store import RunStore
+
+    if not store.is_dir():
+        _fail(f"{store} is not a directory; give the --out directory of `hierarl run`")
+    try:
+        rows = store_status(RunStore(store))
+    except HierarlError as exc:
+        _fail(str(exc))
+    if not rows:
+        _fail(f"{store} holds no runs and no manifest")
+    table = _table(f"runs in {store}", ("configuration", "complete", "partial", "failed",
+                                        "corrupt", "pending", "last error"))
+    for r in rows:
+        table.add_row(r["configuration"], *(str(r[k]) for k in ("complete", "partial", "failed",
+                                                               "corrupt", "pending")),
+                      r["last_error"] or "")
+    _err.print(table)
+    if as_json:
+        typer.echo(json.dumps(rows))
 
 
 @app.command()

@@ -1,0 +1,257 @@
+"""Sweeps: identical results on every backend, failures recorded without stopping the sweep,
+resuming after SIGKILL without recomputing finished runs, and `hierarl run` / `hierarl status`."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from hierarl.cli import app
+from hierarl.errors import SpecError
+from hierarl.experiments.results import group_results, results_table, store_status
+from hierarl.experiments.spec import ExperimentSpec, expand, load_spec
+from hierarl.experiments.store import RunStore, read_run
+from hierarl.experiments.sweep import run_sweep
+
+runner = CliRunner()
+
+SMALL = """
+name = "small"
+trials = 30
+block = 10
+seeds = 2
+
+[world]
+kind = "gripper"
+start_distance = [1, 6]
+start_arm = [0, 4]
+
+[agents.q]
+kind = "hierarchy"
+spec = { approximator = "LinearLMS" }
+
+[agents.plan]
+kind = "planner"
+mode = "declared"
+
+[sweep]
+"agents.q.spec.alpha" = [0.1, 0.3]
+"""
+
+
+def _spec(tmp_path: Path, text: str = SMALL, name: str = "spec.toml", **overrides) -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _timeless(obj):
+    """`obj` without wall-clock fields (`*_seconds`, at any depth): they differ between runs."""
+    if isinstance(obj, dict):
+        return {k: _timeless(v) for k, v in obj.items() if not k.endswith("_seconds")}
+    if isinstance(obj, list):
+        return [_timeless(v) for v in obj]
+    return obj
+
+
+def _trials_without_wall(store: Path) -> dict[str, list[dict]]:
+    return {r.run_id: _timeless(r.trials) for r in RunStore(store).results()}
+
+
+def test_sequential_and_loky_give_identical_stores(tmp_path):
+    spec = load_spec(_spec(tmp_path))
+    seq = run_sweep(spec, tmp_path / "seq", backend="sequential")
+    par = run_sweep(spec, tmp_path / "loky", backend="loky", n_jobs=2)
+    assert len(seq.computed) == len(par.computed) == 8 and seq.ok and par.ok
+    assert RunStore(tmp_path / "seq").digest() == RunStore(tmp_path / "loky").digest()
+    assert _trials_without_wall(tmp_path / "seq") == _trials_without_wall(tmp_path / "loky")
+
+
+def test_a_dask_local_cluster_gives_the_same_store_as_sequential(tmp_path):
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    spec = load_spec(_spec(tmp_path), ["sweep={}"])
+    run_sweep(spec, tmp_path / "seq", backend="sequential")
+    dask = run_sweep(spec, tmp_path / "dask", backend="dask", n_jobs=2)
+    assert dask.ok and len(dask.computed) == 4
+    assert RunStore(tmp_path / "dask").digest() == RunStore(tmp_path / "seq").digest()
+
+
+@pytest.mark.ray
+def test_ray_gives_the_same_store_as_sequential(tmp_path):
+    pytest.importorskip("ray", reason="the ray extra is not installed")
+    spec = load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"])
+    run_sweep(spec, tmp_path / "seq", backend="sequential")
+    ray = run_sweep(spec, tmp_path / "ray", backend="ray", n_jobs=2)
+    assert ray.ok and RunStore(tmp_path / "ray").digest() == RunStore(tmp_path / "seq").digest()
+
+
+def test_a_runs_numbers_depend_on_its_config_not_its_place_in_the_sweep(tmp_path):
+    alone = load_spec(_spec(tmp_path), ["sweep={}",
+                                           'agents={q={kind="hierarchy", spec={approximator="LinearLMS"}}}'])
+    beside = load_spec(_spec(tmp_path), ["sweep={}"])
+    run_sweep(alone, tmp_path / "alone", backend="sequential")
+    run_sweep(beside, tmp_path / "beside", backend="sequential")
+    a, b = _trials_without_wall(tmp_path / "alone"), _trials_without_wall(tmp_path / "beside")
+    # the q runs (same config, same seeds) sit at other indices in the two sweeps
+    q_ids = [c.run_id for c in expand(alone)]
+    assert set(q_ids) <= set(b) and all(a[r] == b[r] for r in q_ids)
+
+
+def test_every_agent_sees_the_same_start_states_at_a_seed(tmp_path):
+    spec = load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"])
+    run_sweep(spec, tmp_path / "s", backend="sequential")
+    starts = [[t["start"] for t in r.trials] for r in RunStore(tmp_path / "s").results()]
+    assert len(starts) == 2 and starts[0] == starts[1]
+
+
+def test_a_diverging_run_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path):
+    text = SMALL.replace('[sweep]\n"agents.q.spec.alpha" = [0.1, 0.3]',
+                         '[sweep]\n"agents.q.spec.gamma" = [0.0, 0.99]')
+    spec = load_spec(_spec(tmp_path, text), ["trials=400", "seeds=1", "world.start_distance=[1, 25]",
+                                             "world.start_arm=[0, 20]", "agents.q.spec={}"])
+    result = run_sweep(spec, tmp_path / "s", backend="sequential")
+    assert len(result.computed) == 4 and len(result.failed) == 1
+    (rid, error), = result.failed.items()
+    assert error.startswith("DivergenceError")
+    failed = RunStore(tmp_path / "s").record(rid)
+    assert failed.status == "failed" and failed.config["point"] == {"agents.q.spec.gamma": 0.99}
+    assert 0 < len(failed.trials) < 400  # the trials before the divergence are kept
+    rows = {r["configuration"]: r for r in store_status(RunStore(tmp_path / "s"))}
+    diverged = rows['q @ agents.q.spec.gamma=0.99']
+    assert diverged["failed"] == 1 and diverged["last_error"].startswith("DivergenceError")
+    assert sum(r["complete"] for r in rows.values()) == 3
+
+
+def test_a_store_with_finished_runs_is_refused_without_resume(tmp_path):
+    spec = load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"])
+    run_sweep(spec, tmp_path / "s", backend="sequential")
+    with pytest.raises(SpecError, match="--resume"):
+        run_sweep(spec, tmp_path / "s", backend="sequential")
+    again = run_sweep(spec, tmp_path / "s", backend="sequential", resume=True)
+    assert again.computed == [] and len(again.skipped) == 2
+
+
+def test_another_sweep_is_refused_in_the_same_store(tmp_path):
+    run_sweep(load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"]), tmp_path / "s",
+              backend="sequential")
+    with pytest.raises(SpecError, match="another sweep"):
+        run_sweep(load_spec(_spec(tmp_path), ["sweep={}", "seeds=2"]), tmp_path / "s",
+                  backend="sequential", resume=True)
+
+
+def test_bad_backend_and_jobs_are_refused(tmp_path):
+    spec = load_spec(_spec(tmp_path))
+    with pytest.raises(SpecError, match="valid backends are"):
+        run_sweep(spec, tmp_path / "s", backend="spark")
+    with pytest.raises(SpecError, match="n_jobs"):
+        run_sweep(spec, tmp_path / "s", n_jobs=0)
+    with pytest.raises(SpecError, match="--address is for the dask and ray"):
+        run_sweep(spec, tmp_path / "s", backend="loky", address="tcp://x:1")
+
+
+def test_results_table_numbers_are_the_run_files_numbers(tmp_path):
+    spec = load_spec(_spec(tmp_path), ["seeds=3"])
+    run_sweep(spec, tmp_path / "s", backend="sequential")
+    results = group_results(RunStore(tmp_path / "s"), block=10, last_blocks=2)
+    assert len(results) == 4 and all(len(r.seeds) == 3 for r in results)
+    rows = {r["configuration"]: r for r in results_table(results)}
+    row = rows["q @ agents.q.spec.alpha=0.3"]
+    # recompute from the files: the mean over seeds of each seed's last two blocks of ten
+    finals = []
+    for path in sorted((tmp_path / "s").glob("*.jsonl")):
+        record = read_run(path)
+        if record.config["label"] == "q" and record.config["point"]["agents.q.spec.alpha"] == 0.3:
+            eff = [t["efficiency"] for t in record.trials]
+            finals.append(np.mean([np.mean(eff[10:20]), np.mean(eff[20:30])]))
+    assert len(finals) == 3 and row["final_mean"] == pytest.approx(np.mean(finals))
+    assert row["final_low"] <= row["final_iqm"] <= row["final_high"]
+
+
+def test_hierarl_run_and_status_from_the_command_line(tmp_path):
+    spec = _spec(tmp_path)
+    out = tmp_path / "store"
+    result = runner.invoke(app, ["run", str(spec), "--out", str(out), "--backend", "sequential",
+                                 "--seeds", "1", "--set", "trials=20", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout.strip().splitlines()[-1])
+    assert report["computed"] == 4 and report["failed"] == {}
+    assert {r["configuration"] for r in report["results"]} == {
+        "q @ agents.q.spec.alpha=0.1", "q @ agents.q.spec.alpha=0.3",
+        "plan @ agents.q.spec.alpha=0.1", "plan @ agents.q.spec.alpha=0.3"}
+    status = runner.invoke(app, ["status", str(out), "--json"])
+    assert status.exit_code == 0, status.output
+    rows = json.loads(status.stdout.strip().splitlines()[-1])
+    assert sum(r["complete"] for r in rows) == 4 and sum(r["pending"] for r in rows) == 0
+
+
+def test_hierarl_run_exits_1_when_a_run_failed(tmp_path):
+    spec = _spec(tmp_path)
+    result = runner.invoke(app, ["run", str(spec), "--out", str(tmp_path / "s"), "--backend",
+                                 "sequential", "--set", "sweep={}", "--set", "seeds=1",
+                                 "--set", "trials=400", "--set", "agents.q.spec={gamma=0.99}",
+                                 "--set", "world.start_distance=[1, 25]",
+                                 "--set", "world.start_arm=[0, 20]"])
+    assert result.exit_code == 1, result.output
+    assert "DivergenceError" in result.output
+
+
+def test_hierarl_run_reports_every_problem_of_a_bad_spec_with_exit_2(tmp_path):
+    bad = SMALL.replace('kind = "gripper"', 'kind = "gripper"\nblok_width = 3').replace(
+        'mode = "declared"', 'mode = "declard"')
+    result = runner.invoke(app, ["run", str(_spec(tmp_path, bad)), "--out", str(tmp_path / "s"),
+                                 "--set", "trials=-1"])
+    assert result.exit_code == 2
+    for words in ("3 problem(s)", "world.blok_width", "did you mean 'block_width'",
+                  "agents.plan.mode", "'declard'", "trials"):
+        assert words in result.output
+    assert not (tmp_path / "s").exists()  # nothing written for a spec that does not validate
+
+
+def test_status_refuses_a_directory_that_is_not_a_store(tmp_path):
+    result = runner.invoke(app, ["status", str(tmp_path / "nowhere")])
+    assert result.exit_code == 2 and "not a directory" in result.output
+
+
+def _complete_files(store: Path) -> dict[str, tuple[int, int]]:
+    return {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in store.glob("*.jsonl")
+            if not p.name.endswith(".failed.jsonl")}
+
+
+def test_a_sweep_killed_with_sigkill_resumes_to_identical_results(tmp_path):
+    spec = _spec(tmp_path, SMALL.replace("trials = 30", "trials = 150"))
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "hierarl.cli", "run", str(spec), "--out", str(out), "-j", "2",
+           "--set", "seeds=3"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(_complete_files(out)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the driver and its loky workers, mid-sweep
+    proc.wait()
+    kept = _complete_files(out)
+    assert 2 <= len(kept) < 12, "the sweep should have been killed part-way"
+    status = {s for s in RunStore(out).status().values()}
+    assert status <= {"complete", "partial", "pending"} and "complete" in status
+
+    resumed = runner.invoke(app, ["run", str(spec), "--out", str(out), "-j", "2",
+                                  "--set", "seeds=3", "--resume", "--json"])
+    assert resumed.exit_code == 0, resumed.output
+    report = json.loads(resumed.stdout.strip().splitlines()[-1])
+    assert report["skipped"] == len(kept) and report["computed"] == 12 - len(kept)
+    after = _complete_files(out)
+    assert all(after[name] == stamp for name, stamp in kept.items())  # not computed again
+
+    fresh = tmp_path / "fresh"
+    run_sweep(load_spec(spec, ["seeds=3"]), fresh, backend="sequential")
+    assert RunStore(out).digest() == RunStore(fresh).digest()
+    assert not list(out.glob("*.part"))
