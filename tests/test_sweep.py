@@ -255,3 +255,37 @@ def test_a_sweep_killed_with_sigkill_resumes_to_identical_results(tmp_path):
     run_sweep(load_spec(spec, ["seeds=3"]), fresh, backend="sequential")
     assert RunStore(out).digest() == RunStore(fresh).digest()
     assert not list(out.glob("*.part"))
+
+
+def test_a_change_retargets_every_agent_and_tags_the_phase(tmp_path):
+    from hierarl.experiments.sweep import execute_run
+
+    spec = ExperimentSpec.model_validate({
+        "name": "change", "trials": 12, "world": {"kind": "gripper", "start_distance": [1, 6]},
+        "agents": {"q": {"kind": "hierarchy"}, "plan": {"kind": "planner", "mode": "declared"},
+                   "flat": {"kind": "flat"}},
+        "change": {"name": "lift only to 3", "at": 8,
+                   "goal": {"gripping": 1, "block_elevation": 3}}})
+    for config in expand(spec):
+        outcome = execute_run(config)
+        assert outcome.error is None, outcome.error
+        assert [r["phase"] for r in outcome.records] == ["before"] * 8 + ["after"] * 4
+        # the oracle measures the new goal after the change: lift to 3, not to the top
+        for r in outcome.records:
+            s = r["start"]
+            lift = 20 if r["phase"] == "before" else 3
+            assert r["min_steps"] == s["distance"] + abs(s["aperture"] - 4) + s["arm_height"] + lift
+        kept = outcome.summary["config"]["retargeted"][0]["kept"]
+        if config.label == "q":
+            assert {"Obtain", "Reach", "Grasp", "Arm"} <= set(kept)
+        else:
+            assert kept == ["everything"]
+        if config.label == "plan":
+            assert all(r["efficiency"] == 1.0 for r in outcome.records)
+
+
+def test_a_change_at_or_after_the_last_trial_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="change.at = 5 must be below trials = 5"):
+        ExperimentSpec.model_validate({"name": "x", "trials": 5,
+                                       "agents": {"q": {"kind": "hierarchy"}},
+                                       "change": {"name": "late", "at": 5}})

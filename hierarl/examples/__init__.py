@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import Callable
 
 from hierarl.activities import Activity
+from hierarl.examples.fetch import fetch
 from hierarl.examples.gripper import obtain
 
-__all__ = ["obtain", "AGENTS"]
+__all__ = ["obtain", "fetch", "AGENTS"]
 
 AgentBuilder = Callable[..., Activity]
 
-AGENTS: dict[str, AgentBuilder] = {"obtain": obtain}
+AGENTS: dict[str, AgentBuilder] = {"obtain": obtain, "fetch": fetch}
 """Agent builders by CLI name: each is `builder(world, spec=None) -> Activity`."""

@@ -42,7 +42,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10: the same parser as a package
     import tomli as tomllib  # type: ignore[no-redef]
 
-__all__ = ["SPEC_VERSION", "GripperSpec", "WorldSpec", "EpsilonGreedySpec", "QSpecFields",
+__all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldSpec",
+           "ChangeSpec", "EpsilonGreedySpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "FlatSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
@@ -85,8 +86,32 @@ class GripperSpec(_Spec):
         return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
 
 
-# one variant for now; a new world adds its spec here and its class to WORLDS
-WorldSpec = Annotated[Union[GripperSpec], Field(discriminator="kind")]
+class FetchSpec(GripperSpec):
+    """`FetchGripper`: the gripper world where a gripped block is carried along the line."""
+
+    kind: Literal["fetch"] = "fetch"
+
+
+class ObstructedSpec(GripperSpec):
+    """`ObstructedGripper`: the gripper world with a barrier on the track at `at`, of
+    `height`, present from step `appears` of each trial (None: never) to `disappears`."""
+
+    kind: Literal["obstructed"] = "obstructed"
+    at: int = 12
+    height: int = 5
+    appears: int | None = 0
+    disappears: int | None = None
+
+    def build(self) -> World:
+        # appears/disappears = None are meaningful (never), so they are passed as given
+        given = self.model_dump(exclude={"kind", "start_aperture"})
+        if self.start_aperture is not None:
+            given["start_aperture"] = self.start_aperture
+        return WORLDS[self.kind](**given)
+
+
+# a new world adds its spec here and its class to WORLDS
+WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec], Field(discriminator="kind")]
 
 
 # --- agents ---------------------------------------------------------------------------------
@@ -149,6 +174,15 @@ def _qspec_value(name: str, value: Any) -> Any:
     return value
 
 
+def _hierarchy_name(name: str) -> str:
+    """`name` if it names a hierarchy builder, else a ValueError listing the valid ones."""
+    if name in AGENTS or (":" in name and not name.startswith("planner:")):
+        return name
+    raise ValueError(f"unknown hierarchy {name!r}; allowed are {sorted(AGENTS)}, "
+                     f"'package.module:function' or 'file.py:function'"
+                     f"{_did_you_mean(name, AGENTS)}")
+
+
 class HierarchySpec(_Spec):
     """A learning hierarchy: a builder from `AGENTS` (or `module:function`, `file.py:function`),
     run by an executor under a preset `QSpec` with some fields overridden."""
@@ -162,11 +196,7 @@ class HierarchySpec(_Spec):
     @field_validator("name")
     @classmethod
     def _known_hierarchy(cls, name: str) -> str:
-        if name in AGENTS or (":" in name and not name.startswith("planner:")):
-            return name
-        raise ValueError(f"unknown hierarchy {name!r}; allowed are {sorted(AGENTS)}, "
-                         f"'package.module:function' or 'file.py:function'"
-                         f"{_did_you_mean(name, AGENTS)}")
+        return _hierarchy_name(name)
 
     def qspec(self) -> QSpec:
         return PRESETS[self.preset]().replace(**self.spec.changes())
@@ -222,6 +252,33 @@ AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec], Field(discrim
 
 # --- experiments ----------------------------------------------------------------------------
 
+class ChangeSpec(_Spec):
+    """A change of task during a run, at trial `at` (the adaptation experiments): from then on
+    trials run on `world` (default: unchanged) toward `goal` (default: the hierarchy's own
+    root goal, or the world's default goal for planners and flat learners).
+
+    What each agent keeps is the point of the experiment (see `TrialRun.retarget`): a
+    hierarchy is rebuilt over the new world -- by `hierarchy`, another builder, when the new
+    goal needs activities the old one lacks -- and takes over every learned Q function whose
+    activity it still has; a planner or a flat learner keeps everything it learned.
+    `goal` values are numbers or "max"/"min" (the variable's bound).
+    """
+
+    name: str
+    at: int = Field(ge=1)
+    kind: Literal["goal", "world", "obstruction"] = "goal"
+    world: WorldSpec | None = None
+    goal: dict[str, Union[float, Literal["max", "min"]]] | None = None
+    hierarchy: str | None = None
+    description: str = ""
+
+    @field_validator("hierarchy")
+    @classmethod
+    def _known_hierarchy(cls, name: str | None) -> str | None:
+        return name if name is None else _hierarchy_name(name)
+
+
+
 class ExperimentSpec(_Spec):
     """A whole experiment: every agent runs `trials` trials on `world` for each of `seeds`
     seeds (0 .. seeds-1) at every point of the `sweep` grid.
@@ -244,7 +301,15 @@ class ExperimentSpec(_Spec):
     max_steps: int = Field(1000, ge=1)
     seeds: int = Field(1, ge=1)
     seed: int = Field(0, ge=0)
+    change: ChangeSpec | None = None
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = {}
+
+    @model_validator(mode="after")
+    def _change_within_trials(self) -> "ExperimentSpec":
+        if self.change is not None and self.change.at >= self.trials:
+            raise ValueError(f"change.at = {self.change.at} must be below trials = "
+                             f"{self.trials}, or nothing runs after the change")
+        return self
 
     def points(self) -> list[dict[str, Any]]:
         """Every sweep point, as {dotted field: value}; one empty point without a sweep."""
@@ -265,6 +330,7 @@ class RunConfig(_Spec):
     max_steps: int
     seed: int
     base_seed: int = 0
+    change: ChangeSpec | None = None
     point: dict[str, Any] = {}
 
     def config(self) -> dict[str, Any]:
@@ -274,7 +340,7 @@ class RunConfig(_Spec):
         point has a run of every agent to compare."""
         return self.model_dump(mode="json", exclude_none=True,
                                include={"label", "agent", "world", "trials", "max_steps", "base_seed",
-                                        "point"})
+                                        "change", "point"})
 
     @property
     def run_id(self) -> str:
@@ -300,7 +366,8 @@ def expand(spec: ExperimentSpec) -> list[RunConfig]:
         for label, agent in at.agents.items():
             runs.extend(RunConfig(experiment=at.name, label=label, agent=agent, world=at.world,
                                   trials=at.trials, block=at.block, max_steps=at.max_steps,
-                                  seed=seed, base_seed=at.seed, point=point)
+                                  seed=seed, base_seed=at.seed, change=at.change,
+                                  point=point)
                         for seed in range(at.seeds))
     return runs
 

@@ -27,8 +27,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterator, Literal, Sequence
 
+from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
-from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
+from hierarl.experiments.agents import load_agent
+from hierarl.experiments.spec import ExperimentSpec, HierarchySpec, RunConfig, expand
 from hierarl.experiments.store import RunStore, RunWriter
 from hierarl.experiments.trials import TrialRun
 
@@ -83,8 +85,13 @@ def execute_run(config: RunConfig) -> RunOutcome:
     try:
         world, agent, kwargs = config.build()
         run = TrialRun(world, agent, **kwargs)
+        change = config.change
         while not run.done:
-            run.step()
+            if change is not None and len(run.records) == change.at:
+                _apply_change(run, config)
+            record = run.step()
+            if change is not None:
+                record["phase"] = "before" if record["trial"] < change.at else "after"
         summary = run.result().summary(config.block)
         return RunOutcome(config.run_id, config.label, run.records, summary,
                           wall_seconds=time.perf_counter() - t0)
@@ -93,6 +100,19 @@ def execute_run(config: RunConfig) -> RunOutcome:
         error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
         return RunOutcome(config.run_id, config.label, run.records if run else [], None,
                           error=error, wall_seconds=time.perf_counter() - t0)
+
+
+def _apply_change(run: TrialRun, config: RunConfig) -> None:
+    """Retarget `run` to the config's changed task (see `ChangeSpec`)."""
+    change = config.change
+    world = change.world.build() if change.world is not None else run.world
+    goal = None
+    if change.goal is not None:
+        goal = {k: {"max": Maximize, "min": Minimize}.get(v, v) for k, v in change.goal.items()}
+    agent = None
+    if isinstance(config.agent, HierarchySpec):
+        agent = load_agent(change.hierarchy or config.agent.name, world)
+    run.retarget(world, agent, goal)
 
 
 def _write(store: RunStore, config: RunConfig, outcome: RunOutcome) -> None:

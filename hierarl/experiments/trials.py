@@ -20,12 +20,13 @@ import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal, Protocol, Sequence
+from typing import Callable, Literal, Mapping, Protocol, Sequence
 
 import numpy as np
 
-from hierarl.activities import (Activity, Hierarchy, PersistentExecutor, QSpec,
-                                StepwiseExecutor, TrialOutcome)
+from hierarl.activities import (Activity, Executor, Hierarchy, Maximize, Minimize,
+                                PersistentExecutor, QSpec, StepwiseExecutor, Target,
+                                TrialOutcome)
 from hierarl.errors import SpecError
 from hierarl.worlds.base import World
 
@@ -151,8 +152,9 @@ class TrialRun:
         starts_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
         self._starts = np.random.default_rng(starts_ss)
         agent_rng = np.random.default_rng(agent_ss)
+        self._spec = spec or QSpec()
         if isinstance(agent, Activity):
-            spec = spec or QSpec()
+            spec = self._spec
             self.executor: TrialAgent = EXECUTORS[executor](Hierarchy(agent, world), spec,
                                                             agent_rng, max_steps=max_steps)
             described = {"agent": agent.name, "executor": executor, "spec": spec.describe()}
@@ -197,6 +199,42 @@ class TrialRun:
         self.records.append(record)
         return record
 
+    def retarget(self, world: World, agent: "Activity | AgentFactory | None" = None,
+                 goal: "Mapping[str, Target] | None" = None) -> list[str]:
+        """Change the task from the next trial on (the adaptation experiments): trials run on
+        `world` toward `goal`; returns what carried over.
+
+        What an agent keeps is what the experiment measures. A hierarchy is rebuilt over the
+        new world from `agent` (a root Activity: the same builder's, or another one when the
+        new goal needs activities the old hierarchy lacks), with its root's goal replaced by
+        `goal` if given, and takes over every learned Q function of an activity it still has
+        (`Executor.adopt_learners`); the names taken over are returned. A planner or a flat
+        learner keeps everything it learned and is only given the new world and goal (default:
+        the new world's default goal); ["everything"] is returned.
+        """
+        old = self.executor
+        if isinstance(old, Executor):
+            if not isinstance(agent, Activity):
+                raise SpecError(f"a hierarchy run is retargeted with a root Activity, got "
+                                f"{agent!r}")
+            root = agent if goal is None else Activity(agent.name, goal=dict(goal),
+                                                       operators=agent.operators,
+                                                       spec=agent.spec, doc=agent.doc)
+            self.executor = type(old)(Hierarchy(root, world), self._spec, old.rng,
+                                      max_steps=old.max_steps, max_decisions=old.max_decisions)
+            taken = self.executor.adopt_learners(old)
+        else:
+            target = goal if goal is not None else getattr(world, "default_goal", None)
+            if target is None:
+                raise SpecError(f"{world.name} has no default_goal; give the new goal")
+            old.world, old.goal = world, _numbers(world, target)
+            taken = ["everything"]
+        self.world = world
+        self.config["retargeted"] = self.config.get("retargeted", []) + [
+            {"trial": len(self.records), "world": repr(world), "goal": {
+                k: repr(v) for k, v in (goal or {}).items()}, "kept": taken}]
+        return taken
+
     def result(self) -> TrialsResult:
         return TrialsResult(list(self.records), dict(self.config), self.wall_seconds,
                             executor=self.executor)
@@ -218,6 +256,16 @@ class TrialRun:
         if not isinstance(run, TrialRun):
             raise SpecError(f"{path} is not a hierarl trial-run checkpoint")
         return run
+
+
+def _numbers(world: World, goal: "Mapping[str, Target]") -> dict[str, float]:
+    """A goal as plain values for agents that take numbers: Maximize/Minimize as the bounds."""
+    values = {}
+    for name, target in goal.items():
+        var = world.space[name]
+        values[name] = (var.high if target is Maximize else var.low if target is Minimize
+                        else float(target))
+    return values
 
 
 def run_trials(world: World, root: "Activity | AgentFactory", trials: int = 2000,

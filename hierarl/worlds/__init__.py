@@ -8,5 +8,5 @@ from hierarl.worlds.obstructed import ObstructedGripper
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
            "ObstructedGripper", "FetchGripper", "WORLDS"]
 
-WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper}
+WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper}
 """World classes by CLI name."""
