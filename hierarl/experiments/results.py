@@ -17,10 +17,11 @@ import numpy as np
 from hierarl.errors import SpecError
 from hierarl.experiments.spec import ExperimentSpec, expand
 from hierarl.experiments.stats import BlockStats, Interval, block_statistics, iqm, stratified_bootstrap_ci
-from hierarl.experiments.store import RunRecord, RunStore
+from hierarl.experiments.store import RunRecord, RunStatus, RunStore
 from hierarl.experiments.trials import block_means
 
-__all__ = ["ConfigResult", "config_key", "group_results", "results_table", "store_status"]
+__all__ = ["ConfigResult", "config_key", "group_records", "group_results", "results_table",
+           "store_status"]
 
 
 def config_key(label: str, point: dict) -> str:
@@ -61,21 +62,34 @@ class ConfigResult:
                                        confidence, rng=rng)
 
 
-def group_results(store: RunStore, block: int = 50, last_blocks: int = 10) -> list[ConfigResult]:
-    """The store's complete runs by configuration, in sweep order; runs of one configuration
-    with different trial counts cannot share one curve and are refused."""
+def group_records(store: RunStore, status: RunStatus = "complete") -> dict[str, list[RunRecord]]:
+    """The store's runs of one `status` by configuration, in sweep order, each configuration's
+    runs ordered by seed (the order of `ConfigResult.seeds`), so that a per-run number computed
+    from the trials lines up with the curves; "failed" gives what diverged or raised."""
+    if status == "complete":
+        records = store.results()
+    else:
+        records = [r for r in (store.record(rid) for rid, s in store.status().items()
+                               if s == status) if r is not None and r.header is not None]
     groups: dict[str, list[RunRecord]] = {}
-    for record in store.results():
+    for record in records:
         config = record.config or {}
         key = config_key(config.get("label", record.run_id), config.get("point", {}))
         groups.setdefault(key, []).append(record)
+    for runs in groups.values():
+        runs.sort(key=lambda r: json.dumps(r.header.get("seed")))
+    return groups
+
+
+def group_results(store: RunStore, block: int = 50, last_blocks: int = 10) -> list[ConfigResult]:
+    """The store's complete runs by configuration, in sweep order; runs of one configuration
+    with different trial counts cannot share one curve and are refused."""
     results = []
-    for key, records in groups.items():
+    for key, records in group_records(store).items():
         lengths = {len(r.trials) for r in records}
         if len(lengths) > 1:
             raise SpecError(f"configuration {key!r} has runs of {sorted(lengths)} trials; "
                             f"a store should hold one experiment")
-        records.sort(key=lambda r: json.dumps(r.header.get("seed")))
         curves = np.array([block_means([t["efficiency"] for t in r.trials], block)
                            for r in records], dtype=float)
         if not np.all(np.isfinite(curves)):

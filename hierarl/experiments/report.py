@@ -1,0 +1,567 @@
+"""The comparison report: a self-contained HTML page and a Markdown summary, rebuilt at any time
+from a comparison directory (what `hierarl compare` writes) without rerunning anything.
+
+Every number comes from the run files (`main/`, `sensitivity/`, one store per adaptation) and
+the trained policies (`policies/*.pkl`); the directory's `comparison.json` says which is which.
+Figures are matplotlib SVG inlined in the page, with no CSS, script or font from anywhere else,
+so the page opens offline and can be mailed as one file.
+
+The metrics, and why they are defined as they are:
+
+* **final efficiency**: each seed's mean efficiency over its last 10 blocks (`group_results`);
+  per agent the mean, and the IQM with its 95% bootstrap CI over seeds.
+* **learning cost**: the primitive steps a run spent before the first block from which every
+  later block mean is <= 1.5 -- the cost of learning until efficiency *stays* near optimal.
+  "First block below 1.5" would reward one lucky block followed by a relapse; requiring every
+  later block keeps the number about learning that holds. A run whose last block is above 1.5
+  never settled ("never"). Per agent: the median over seeds, a never-settled seed counting as
+  infinitely costly, so the median is "never" when at least half never settled.
+* **compute time**: wall-clock seconds summed over a run's trials, divided by its decisions
+  (operator applications; a planner's decision is a primitive step) and by its trials.
+* **probability of improvement** P(A < B): that a run of A ends more efficient than a run of B
+  (`stats.probability_of_improvement` over the seeds' final efficiencies).
+* **adaptation** (the trials before and after a change of goal or world, one run per seed):
+  the *level before* is the mean efficiency of the last `block` trials before the change; the
+  *steps lost* are the steps used after the change beyond what the agent would have used at its
+  level before, sum over after-trials of (efficiency - level before) x minimum steps, so a
+  planner that was optimal and stays optimal loses 0 and an agent already wasting 20 % is not
+  charged for it again; *trials to recover* is the first trial k after the change (0 = the
+  change itself) from which the mean efficiency of k .. k+w-1 (w = block/5) is within 10 % of
+  the level before, "not within N" when no such window starts in the N trials observed.
+* **divergence**: a sensitivity run that failed with a `DivergenceError` (its Q function left
+  `QSpec.q_limit`), counted per configuration beside the other failures.
+"""
+
+from __future__ import annotations
+
+import html
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence, Union
+
+import numpy as np
+
+from hierarl.errors import HierarlError, SpecError
+from hierarl.experiments import report_figures as figures
+from hierarl.experiments.results import ConfigResult, group_records, group_results
+from hierarl.experiments.stats import block_statistics, probability_of_improvement
+from hierarl.experiments.store import RunRecord, RunStore
+from hierarl.experiments.trials import TrialRun, block_means
+
+__all__ = ["Adaptation", "Comparison", "AdaptationResult", "load_comparison", "learning_cost",
+           "compute_time", "adaptation_metrics", "write_report", "SETTLED", "RNG_SEED"]
+
+SETTLED = 1.5
+"""Efficiency a learner must stay at or under for its learning cost to end (issue #5)."""
+RNG_SEED = 20250101
+"""Seed of every bootstrap in the report, so the same runs give the same page."""
+_RECOVERED = 0.10  # trials to recover: back within 10 % of the level before the change
+_WRITER = ("`hierarl compare` writes comparison.json, main/ (a run store), sensitivity/, one "
+           "store per adaptation and policies/*.pkl")
+
+
+# ------------------------------------------------------------------------ the directory
+
+@dataclass(frozen=True)
+class Adaptation:
+    """One adaptation experiment: its store and the trial at which the change happened."""
+
+    name: str
+    store: RunStore
+    kind: str
+    at: int
+    description: str
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """What `comparison.json` says, with every path resolved and checked."""
+
+    directory: Path
+    name: str
+    world: str
+    block: int
+    main: RunStore
+    sensitivity: RunStore | None
+    adaptations: list[Adaptation]
+    policies: dict[str, Path]
+    plan_start: dict[str, float]
+    wall_seconds: float | None
+
+
+def _store(directory: Path, sub: Any, what: str) -> RunStore:
+    path = directory / str(sub)
+    if not isinstance(sub, str) or not path.is_dir():
+        raise SpecError(f"{directory} is not a complete comparison: {what} store {sub!r} (from "
+                        f"comparison.json) is not a directory there; {_WRITER}")
+    return RunStore(path)
+
+
+def load_comparison(directory: "str | Path") -> Comparison:
+    """Read and check `directory/comparison.json`; `SpecError` names the missing file or field
+    and what `hierarl compare` writes."""
+    directory = Path(directory)
+    path = directory / "comparison.json"
+    try:
+        meta = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SpecError(f"{directory} is not a comparison directory: it has no comparison.json; "
+                        f"{_WRITER} (run `hierarl compare --out ...` first)") from None
+    except ValueError as e:
+        raise SpecError(f"{path} is not JSON: {e}") from None
+    if not isinstance(meta, dict) or meta.get("schema") != 1:
+        raise SpecError(f"{path}: schema {meta.get('schema') if isinstance(meta, dict) else None!r}"
+                        f" is not supported (this hierarl reads comparison schema 1)")
+    missing = [k for k in ("name", "world", "block", "main", "adaptations", "policies",
+                           "plan_start") if k not in meta]
+    if missing:
+        raise SpecError(f"{path} lacks field(s) {missing}; {_WRITER}")
+    adaptations = []
+    for i, a in enumerate(meta["adaptations"]):
+        lacking = [k for k in ("name", "dir", "at") if k not in a]
+        if lacking:
+            raise SpecError(f"{path}: adaptations[{i}] lacks field(s) {lacking}")
+        adaptations.append(Adaptation(a["name"], _store(directory, a["dir"], "adaptation"),
+                                      a.get("kind", ""), int(a["at"]), a.get("description", "")))
+    policies = {label: directory / p for label, p in meta["policies"].items()}
+    for label, p in policies.items():
+        if not p.is_file():
+            raise SpecError(f"{path}: the policy of {label!r} is {p}, which does not exist; "
+                            f"{_WRITER}")
+    sensitivity = meta.get("sensitivity")
+    return Comparison(directory, meta["name"], meta["world"], int(meta["block"]),
+                      _store(directory, meta["main"], "main"),
+                      _store(directory, sensitivity, "sensitivity") if sensitivity else None,
+                      adaptations, policies, dict(meta["plan_start"]),
+                      (meta.get("timing") or {}).get("wall_seconds"))
+
+
+# ------------------------------------------------------------------------------ metrics
+
+def learning_cost(trials: Sequence[dict], block: int, threshold: float = SETTLED) -> int | None:
+    """Primitive steps before the first block from which every block mean is <= `threshold`;
+    None when the last block is above it (the run never settled). See the module docstring."""
+    means = block_means([t["efficiency"] for t in trials], block)
+    settled = len(means)
+    while settled > 0 and means[settled - 1] <= threshold:
+        settled -= 1
+    if settled == len(means):
+        return None
+    return int(sum(t["steps"] for t in trials[:settled * block]))
+
+
+def compute_time(records: Sequence[RunRecord]) -> tuple[float, float]:
+    """(seconds per decision, seconds per trial) over all trials of `records`."""
+    trials = [t for r in records for t in r.trials]
+    wall = sum(t.get("wall_seconds", 0.0) for t in trials)
+    decisions = sum(t["decisions"] for t in trials)
+    return (wall / decisions if decisions else math.nan), (wall / len(trials) if trials else math.nan)
+
+
+@dataclass(frozen=True)
+class AdaptationResult:
+    """One run's adaptation to a change (definitions in the module docstring)."""
+
+    before: float
+    after_first: float
+    steps_lost: float
+    recovery: int | None
+    after_trials: int
+
+
+def _split(trials: Sequence[dict], at: int) -> tuple[list[dict], list[dict]]:
+    """The trials before and after the change: by their `phase` tag, else by index."""
+    if any("phase" in t for t in trials):
+        return ([t for t in trials if t.get("phase") == "before"],
+                [t for t in trials if t.get("phase") == "after"])
+    return [t for t in trials if t["trial"] < at], [t for t in trials if t["trial"] >= at]
+
+
+def adaptation_metrics(trials: Sequence[dict], at: int, window: int,
+                       tolerance: float = _RECOVERED) -> AdaptationResult:
+    """Level before, steps lost and trials to recover of one run around the change at `at`,
+    the level measured over the last `window` trials before it and recovery in windows of
+    `max(1, window // 5)` trials."""
+    before, after = _split(trials, at)
+    if not before or not after:
+        raise SpecError(f"an adaptation run needs trials before and after the change at trial "
+                        f"{at}; it has {len(before)} before and {len(after)} after")
+    level = float(np.mean([t["efficiency"] for t in before[-window:]]))
+    eff = np.array([t["efficiency"] for t in after], dtype=float)
+    lost = float(sum((t["efficiency"] - level) * t["min_steps"] for t in after))
+    w = max(1, window // 5)
+    rolling = np.convolve(eff, np.ones(w) / w, mode="valid") if len(eff) >= w else np.array([])
+    back = np.flatnonzero(rolling <= level * (1 + tolerance))
+    return AdaptationResult(level, float(eff[:window].mean()), lost,
+                            int(back[0]) if back.size else None, len(after))
+
+
+# --------------------------------------------------------------------- document blocks
+
+@dataclass(frozen=True)
+class _Cell:
+    """A table cell; `key` tags it (`data-metric`) so a reader or a test can find the number."""
+
+    text: str
+    key: str | None = None
+
+
+@dataclass
+class _Table:
+    caption: str
+    columns: list[str]
+    rows: list[list[Union[str, _Cell]]] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class _Figure:
+    name: str
+    svg: str
+    caption: str
+
+
+@dataclass(frozen=True)
+class _Text:
+    kind: str  # "h1", "h2", "h3", "p" or "pre"
+    text: str
+
+
+_Block = Union[_Table, _Figure, _Text]
+
+
+def _f(x: float | None, digits: int = 3) -> str:
+    return "—" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _ci(estimate: float, low: float, high: float) -> str:
+    return f"{_f(estimate)} [{_f(low)}, {_f(high)}]"
+
+
+def _rng() -> np.random.Generator:
+    return np.random.default_rng(RNG_SEED)
+
+
+def _median_of(values: Sequence[int | None], never: str) -> str:
+    """Median over seeds with None as infinitely bad, and how many seeds were None."""
+    finite = [math.inf if v is None else v for v in values]
+    med = float(np.median(finite)) if finite else math.nan
+    text = never if math.isinf(med) else f"{med:,.0f}"
+    nones = sum(v is None for v in values)
+    return text + (f" ({nones} of {len(values)} seeds {never})" if nones else "")
+
+
+# ---------------------------------------------------------------------------- sections
+
+_HOW_TO_READ = (
+    "Efficiency is the primitive steps a trial took divided by the fewest steps that reach "
+    "the goal from its start state: 1.0 is optimal, 2.0 took twice as many steps, and a "
+    "failed trial counts as if it used the whole step cap. Lower is better everywhere. Each "
+    "agent ran on the same start states with the same seeds; curves show the interquartile "
+    "mean (IQM, the mean of the middle half of the seeds) per block of trials with a shaded "
+    "95 % bootstrap confidence band over seeds, so a band that excludes another curve is a "
+    "difference the seeds support. Final efficiency is each seed's mean over its last 10 "
+    "blocks. Learning cost is the primitive steps spent before efficiency stayed at or below "
+    f"{SETTLED} for good. Every number on this page is computed from the run files in the "
+    "comparison directory; `hierarl report DIR` rebuilds the page without rerunning anything.")
+
+
+def _main_section(c: Comparison, main: list[ConfigResult]) -> list[_Block]:
+    records = group_records(c.main)
+    curves = []
+    for r in main:
+        stats = r.block_stats(rng=_rng())
+        curves.append(figures.Curve(r.key, np.array([(s.trials.stop) for s in stats]),
+                                    np.array([s.iqm for s in stats]),
+                                    np.array([s.iqm_low for s in stats]),
+                                    np.array([s.iqm_high for s in stats])))
+    seeds = sorted({len(r.seeds) for r in main})
+    blocks: list[_Block] = [
+        _Text("h2", "Efficiency curves"),
+        _Figure("efficiency", figures.efficiency_figure(
+            curves, "efficiency", f"{c.name}: IQM efficiency per block of {c.block} trials over "
+            f"{'/'.join(map(str, seeds))} seeds", f"trial (end of each block of {c.block})"),
+            f"IQM of the block-mean efficiency over seeds, one point per block of {c.block} "
+            "trials, with its 95 % bootstrap band; the dashed line is optimal.")]
+    table = _Table("Final efficiency, learning cost and compute time (main runs)",
+                   ["agent", "seeds", "final mean", "final IQM [95% CI]", "first block mean",
+                    "failed trials", f"learning cost (steps until ≤ {SETTLED} for good)",
+                    "time per decision (µs)", "time per trial (ms)"])
+    for r in main:
+        ci = r.final_interval(rng=_rng())
+        per_decision, per_trial = compute_time(records[r.key])
+        costs = [learning_cost(rec.trials, c.block) for rec in records[r.key]]
+        table.rows.append([
+            r.key, str(len(r.seeds)), _Cell(_f(float(r.final.mean())), f"final_mean:{r.key}"),
+            _Cell(_ci(ci.estimate, ci.low, ci.high), f"final_iqm:{r.key}"),
+            _f(float(r.curves[:, 0].mean())), str(int(r.failures.sum())),
+            _Cell(_median_of(costs, "never"), f"learning_cost:{r.key}"),
+            _f(per_decision * 1e6, 1), _f(per_trial * 1e3, 2)])
+    blocks.append(table)
+    if len(main) > 1:
+        pairs = _Table("Probability of improvement: P(A ends more efficient than B), over "
+                       "seeds' final efficiencies (0.5 = no difference)",
+                       ["A", "B", "P(A better than B) [95% CI]"])
+        for a, b in itertools.combinations(main, 2):
+            p = probability_of_improvement(a.final, b.final, rng=_rng())
+            pairs.rows.append([a.key, b.key, _ci(p.estimate, p.low, p.high)])
+        blocks.append(pairs)
+    return blocks
+
+
+def _adaptation_section(c: Comparison) -> list[_Block]:
+    if not c.adaptations:
+        return []
+    w = max(1, c.block // 5)
+    blocks: list[_Block] = [_Text("h2", "Adaptation: the goal or the world changes"), _Text(
+        "p", f"Each agent was trained, then the change was made at the trial shown, and it went "
+        f"on. Level before: mean efficiency of the last {c.block} trials before the change. "
+        f"Steps lost: steps used after the change beyond the agent's own level before, summed "
+        f"over every trial after it (Σ (efficiency − level before) × minimum steps). Trials to "
+        f"recover: the first trial after the change from which a {w}-trial mean of efficiency "
+        f"is within {_RECOVERED:.0%} of the level before (0 = never lost anything). "
+        f"Per agent: means over seeds of level and loss, median of recovery.")]
+    for a in c.adaptations:
+        groups = group_records(a.store)
+        table = _Table(f"{a.name}: {a.description}".rstrip(": "),
+                       ["agent", "seeds", "level before", f"first {c.block} after (mean)",
+                        "steps lost (mean [min, max] over seeds)", "trials to recover"])
+        curves = []
+        for key, runs in groups.items():
+            at = (runs[0].config.get("change") or {}).get("at", a.at)
+            metrics = [adaptation_metrics(r.trials, at, c.block) for r in runs]
+            lost = [m.steps_lost for m in metrics]
+            table.rows.append([
+                key, str(len(runs)), _f(float(np.mean([m.before for m in metrics]))),
+                _f(float(np.mean([m.after_first for m in metrics]))),
+                _Cell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
+                      f"steps_lost:{a.name}:{key}"),
+                _median_of([m.recovery for m in metrics],
+                           f"not within {metrics[0].after_trials - w + 1}")])
+            curves.append(_around_change(key, runs, at, c.block))
+        blocks += [_Text("h3", a.name), table, _Figure(
+            f"adapt-{a.store.directory.name}", figures.efficiency_figure(
+                curves, f"adapt-{a.store.directory.name}",
+                f"{a.name}: efficiency around the change ({w}-trial trailing mean)", "trial",
+                change_at=a.at, band="95% bootstrap CI of the mean"),
+            f"Mean over seeds of a {w}-trial trailing mean of efficiency (computed within each "
+            f"phase, so no window mixes trials before and after the change); red line: the "
+            f"change.")]
+    return blocks
+
+
+def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int) -> figures.Curve:
+    """The seeds' smoothed efficiency from 3 blocks before the change to the end."""
+    w = max(1, block // 5)
+    smoothed, xs = [], None
+    for r in runs:
+        before, after = _split(r.trials, at)
+        before = before[-3 * block:]
+        xs = np.array([t["trial"] for t in before + after])
+        smoothed.append(np.concatenate([_trailing(before, w), _trailing(after, w)]))
+    stats = block_statistics(np.array(smoothed), rng=_rng(), block=1)
+    return figures.Curve(label, xs, np.array([s.mean for s in stats]),
+                         np.array([s.mean_low for s in stats]),
+                         np.array([s.mean_high for s in stats]))
+
+
+def _trailing(trials: Sequence[dict], w: int) -> np.ndarray:
+    """Trailing mean of efficiency over up to `w` trials (fewer at the start)."""
+    eff = np.cumsum([0.0] + [t["efficiency"] for t in trials])
+    n = np.arange(1, len(trials) + 1)
+    lo = np.maximum(n - w, 0)
+    return (eff[n] - eff[lo]) / (n - lo)
+
+
+def _sensitivity_section(c: Comparison) -> list[_Block]:
+    if c.sensitivity is None:
+        return []
+    done = {r.key: r for r in group_results(c.sensitivity, c.block)}
+    failed = group_records(c.sensitivity, "failed")
+    table = _Table("Specification sensitivity: final efficiency per sweep point",
+                   ["configuration", "complete seeds", "final IQM [95% CI]", "failed runs",
+                    "diverged (DivergenceError)", "first error"])
+    labels, est, low, high, notes = [], [], [], [], []
+    for key in list(done) + [k for k in failed if k not in done]:
+        bad = failed.get(key, [])
+        diverged = sum((r.problem or "").startswith("DivergenceError") for r in bad)
+        ci = done[key].final_interval(rng=_rng()) if key in done else None
+        table.rows.append([key, str(len(done[key].seeds)) if key in done else "0",
+                           _Cell(_ci(ci.estimate, ci.low, ci.high) if ci else "—",
+                                 f"sensitivity:{key}"),
+                           str(len(bad)), _Cell(str(diverged), f"diverged:{key}"),
+                           (bad[0].problem or "").splitlines()[0][:120] if bad else ""])
+        labels.append(key)
+        est.append(ci.estimate if ci else math.nan)
+        low.append(ci.low if ci else math.nan)
+        high.append(ci.high if ci else math.nan)
+        total = len(bad) + (len(done[key].seeds) if key in done else 0)
+        notes.append(f"{diverged} of {total} runs diverged" if diverged else "")
+    return [_Text("h2", "Specification sensitivity (tinkering)"), _Text(
+        "p", "Every sweep point of the sensitivity store: which specification choices "
+        "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
+        "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
+        _Figure("sensitivity", figures.interval_figure(
+            labels, est, low, high, notes, "sensitivity",
+            "final efficiency per sweep point (no point: every run failed)"),
+            "IQM of final efficiency over the complete seeds with its 95 % bootstrap CI; "
+            "the right edge names the points where runs diverged.")]
+
+
+def _policy_section(c: Comparison) -> list[_Block]:
+    blocks: list[_Block] = []
+    for label, path in c.policies.items():
+        run = TrialRun.load(path)
+        executor, world = run.executor, run.world
+        hierarchy = getattr(executor, "hierarchy", None)
+        if hierarchy is None:
+            continue
+        space = world.space
+        lacking = [n for n in space.names if n not in c.plan_start]
+        if lacking:
+            raise SpecError(f"comparison.json: plan_start lacks state variable(s) {lacking} of "
+                            f"{world.name}; it needs every one of {space.names}")
+        start = tuple(float(c.plan_start[n]) for n in space.names)
+        slug = "".join(ch if ch.isalnum() else "-" for ch in label)
+        blocks += [_Text("h2", f"The policy of {label}: its activity tree and what it learned"),
+                   _Figure(f"tree-{slug}", figures.tree_figure(
+                       hierarchy, f"tree-{slug}", f"activity tree of {label}"),
+                       "Each arrow is an operator of the activity above it; an activity "
+                       "persists until its goal holds or it stops making progress."),
+                   _Text("h3", "ϕ-machine view beside an explained plan"), _Text(
+                       "p", f"Left: for each activity, the operator its learned Q function "
+                       f"chooses greedily (no exploration) over two state variables, the "
+                       f"others fixed at the start state {c.plan_start} (★); white: the "
+                       f"activity's goal already holds there. Right: the means-ends plan "
+                       f"from the same start state to the same goal, with the difference "
+                       f"each step reduces."),
+                   _Text("pre", _explained_plan(executor, world, start))]
+        for k, (name, binding) in enumerate(_invocations(hierarchy)):
+            m = figures.greedy_map(executor, name, start, binding)
+            tag = f"phi-{slug}-{k}"
+            blocks.append(_Figure(tag, figures.greedy_figure(m, c.plan_start, tag),
+                                  f"{name}: greedy operator over {m.x_var} × {m.y_var}"))
+    return blocks
+
+
+def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
+    """Every activity with each binding its parents invoke it with (the root with none);
+    a binding to a parent's own parameter is left out, as it has no value on its own."""
+    from hierarl.activities.activity import Param
+
+    seen: list[tuple[str, dict]] = []
+    for name in hierarchy.activities:
+        bindings = [dict(d["binding"]) for _, _, d in hierarchy.graph.in_edges(
+            ("activity", name), data=True) if d.get("binding") is not None]
+        for b in [b for b in bindings if not any(isinstance(v, Param) for v in b.values())] or [{}]:
+            if (name, b) not in seen:
+                seen.append((name, b))
+    return seen
+
+
+def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
+    """The declared-table plan from `start` to the policy's root goal there, explained."""
+    from hierarl.planner import MeansEnds, declared_table
+
+    goal = executor.root_goal(start)
+    try:
+        plan = MeansEnds(declared_table(world)).plan(start, goal)
+    except HierarlError as e:
+        return f"no explained plan: {e}"
+    return (f"minimum steps {world.min_steps(start, goal)}; the plan takes {len(plan)}\n\n"
+            + plan.explain())
+
+
+# ---------------------------------------------------------------------------- rendering
+
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1100px;margin:2em auto;
+padding:0 1em;color:#222;line-height:1.45}
+h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
+table{border-collapse:collapse;margin:1em 0;font-size:.9em}
+caption{text-align:left;font-weight:600;padding:.3em 0}
+th,td{border:1px solid #ccc;padding:.3em .6em;text-align:right}
+th:first-child,td:first-child{text-align:left}th{background:#f2f2f2}
+figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
+figure svg{max-width:100%;height:auto}figcaption{font-size:.85em;color:#555;max-width:60em}
+pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-size:.8em}
+.meta{color:#555}
+"""
+
+
+def _cell_html(cell: Union[str, _Cell], tag: str = "td") -> str:
+    if isinstance(cell, _Cell):
+        key = f' data-metric="{html.escape(cell.key)}"' if cell.key else ""
+        return f"<{tag}{key}>{html.escape(cell.text)}</{tag}>"
+    return f"<{tag}>{html.escape(cell)}</{tag}>"
+
+
+def _html(title: str, blocks: Sequence[_Block]) -> str:
+    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+           f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"]
+    for b in blocks:
+        if isinstance(b, _Table):
+            out.append(f"<table><caption>{html.escape(b.caption)}</caption><tr>"
+                       + "".join(_cell_html(h, "th") for h in b.columns) + "</tr>")
+            out += ["<tr>" + "".join(map(_cell_html, row)) + "</tr>" for row in b.rows]
+            out.append("</table>")
+        elif isinstance(b, _Figure):
+            out.append(f'<figure id="{b.name}">{b.svg}<figcaption>{html.escape(b.caption)}'
+                       f"</figcaption></figure>")
+        elif b.kind == "pre":
+            out.append(f"<pre>{html.escape(b.text)}</pre>")
+        else:
+            cls = ' class="meta"' if b.kind == "p" and b.text.startswith("World:") else ""
+            out.append(f"<{b.kind}{cls}>{html.escape(b.text)}</{b.kind}>")
+    return "\n".join(out + ["</body></html>\n"])
+
+
+def _text(cell: Union[str, _Cell]) -> str:
+    return (cell.text if isinstance(cell, _Cell) else cell).replace("|", "\\|")
+
+
+def _markdown(blocks: Sequence[_Block], figure_dir: Path) -> str:
+    out = []
+    for b in blocks:
+        if isinstance(b, _Table):
+            out += [f"**{b.caption}**", "", "| " + " | ".join(map(_text, b.columns)) + " |",
+                    "|" + "---|" * len(b.columns)]
+            out += ["| " + " | ".join(map(_text, row)) + " |" for row in b.rows]
+        elif isinstance(b, _Figure):
+            (figure_dir / f"{b.name}.svg").write_text(b.svg)
+            out.append(f"![{b.caption}]({figure_dir.name}/{b.name}.svg)")
+        elif b.kind == "pre":
+            out += ["```", b.text, "```"]
+        else:
+            prefix = {"h1": "# ", "h2": "## ", "h3": "### "}.get(b.kind, "")
+            out.append(prefix + b.text)
+        out.append("")
+    return "\n".join(out)
+
+
+def write_report(directory: "str | Path", out_html: "str | Path | None" = None) -> tuple[Path, Path]:
+    """Write the comparison report of `directory` as `out_html` (default
+    `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
+    figures as SVG files in `<name>_figures/`); returns (HTML path, Markdown path)."""
+    c = load_comparison(directory)
+    main = group_results(c.main, c.block)
+    if not main:
+        raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
+    html_path = Path(out_html) if out_html is not None else c.directory / "report.html"
+    md_path = html_path.with_suffix(".md")
+    timing = f"; computing it took {c.wall_seconds:,.0f} s" if c.wall_seconds else ""
+    blocks: list[_Block] = [
+        _Text("h1", f"Planning versus policy learning: {c.name}"),
+        _Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
+                   f"in {c.directory.resolve()}."),
+        _Text("h2", "How to read this report"), _Text("p", _HOW_TO_READ),
+        *_main_section(c, main), *_adaptation_section(c), *_sensitivity_section(c),
+        *_policy_section(c)]
+    html_path.parent.mkdir(parents=True, exist_ok=True)
+    html_path.write_text(_html(f"hierarl report: {c.name}", blocks), encoding="utf-8")
+    figure_dir = md_path.with_name(md_path.stem + "_figures")
+    figure_dir.mkdir(exist_ok=True)
+    md_path.write_text(_markdown(blocks, figure_dir), encoding="utf-8")
+    return html_path, md_path

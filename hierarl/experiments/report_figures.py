@@ -1,0 +1,300 @@
+"""The report's figures as SVG text, and the two things they show that no run store holds: the
+layered layout of an activity tree and the greedy operator of a learned activity over a grid of
+states (the paper's phi-machine view).
+
+Every figure is drawn with matplotlib's Agg backend and returned as an SVG string (text as SVG
+text, no embedded date, ids salted by the figure's name so that two figures inlined in one page
+never share an id), so the same runs always give the same bytes.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+
+__all__ = ["Curve", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
+           "greedy_map", "greedy_figure", "tree_layers"]
+
+GOAL_HOLDS, NO_CANDIDATE = -1, -2
+"""Codes of a greedy map's cells where the activity would not choose: its goal already holds,
+or every sub-activity's goal holds (no candidate under `QSpec.operators = "unsatisfied"`)."""
+
+_EFFICIENCY = "efficiency (primitive steps / minimum steps)"
+
+
+def _svg(fig: Any, name: str) -> str:
+    """The figure as SVG text, closed afterwards."""
+    buf = io.StringIO()
+    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"hierarl-{name}"}):
+        fig.savefig(buf, format="svg", metadata={"Date": None})
+    plt.close(fig)
+    text = buf.getvalue()
+    return text[text.index("<svg"):]  # inline: no XML declaration or DOCTYPE
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One agent's line: x in trials, the statistic and its confidence band."""
+
+    label: str
+    x: np.ndarray
+    y: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+def _optimal_and_scale(ax: Any, values: Sequence[float]) -> None:
+    """The 1.0 line, and a log y axis when the curves span more than a factor of 5 (a learner
+    that starts at 40x optimal would otherwise flatten every other curve onto the floor)."""
+    ax.axhline(1.0, color="0.35", linewidth=0.9, linestyle="--", label="optimal (1.0)")
+    finite = [v for v in values if np.isfinite(v) and v > 0]
+    if finite and max(finite) / min(finite) > 5:
+        ax.set_yscale("log")
+        ax.set_ylabel(_EFFICIENCY + ", log scale")
+    else:
+        ax.set_ylabel(_EFFICIENCY)
+
+
+def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: str,
+                      change_at: int | None = None, band: str = "95% bootstrap CI") -> str:
+    """Efficiency against trials, one line per agent with its band shaded; a dashed line at
+    the optimum and, for an adaptation, a vertical line at the trial of the change."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    values: list[float] = []
+    for c in curves:
+        line, = ax.plot(c.x, c.y, linewidth=1.6, marker="o" if len(c.x) < 60 else None,
+                        markersize=3, label=c.label)
+        ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.18, linewidth=0)
+        values += list(c.low) + list(c.high)
+    if change_at is not None:
+        ax.axvline(change_at, color="firebrick", linewidth=1.2, label=f"change at trial {change_at}")
+    _optimal_and_scale(ax, values + [1.0])
+    ax.set_xlabel(xlabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.25)
+    ax.legend(title=f"agent (band: {band})", fontsize=8, title_fontsize=8, loc="upper right")
+    return _svg(fig, name)
+
+
+def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Sequence[float],
+                    high: Sequence[float], notes: Sequence[str], name: str, title: str) -> str:
+    """One row per configuration: its estimate with the interval as an error bar, and a note
+    at the right edge (e.g. "2 of 2 runs diverged") for rows that have one."""
+    n = len(labels)
+    fig, ax = plt.subplots(figsize=(7.5, 1.0 + 0.35 * n), layout="constrained")
+    y = np.arange(n)[::-1]
+    est = np.asarray(estimate, dtype=float)
+    ok = np.isfinite(est)
+    ax.errorbar(est[ok], y[ok], xerr=[est[ok] - np.asarray(low, float)[ok],
+                                      np.asarray(high, float)[ok] - est[ok]],
+                fmt="o", color="tab:blue", capsize=3, label="final IQM, 95% bootstrap CI")
+    for yi, note in zip(y, notes):
+        if note:
+            ax.annotate(note, (1.0, yi), xycoords=("axes fraction", "data"), ha="right",
+                        va="center", fontsize=8, color="firebrick",
+                        xytext=(-4, 0), textcoords="offset points")
+    ax.axvline(1.0, color="0.35", linewidth=0.9, linestyle="--", label="optimal (1.0)")
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.set_ylim(-0.7, n - 0.3)
+    ax.set_xlabel("final " + _EFFICIENCY)
+    ax.set_title(title, fontsize=10)
+    ax.grid(axis="x", alpha=0.25)
+    ax.legend(fontsize=8, loc="lower right" if n > 2 else "best")
+    return _svg(fig, name)
+
+
+# ------------------------------------------------------------------------------- the tree
+
+def tree_layers(graph: Any, root: Any) -> dict[Any, int]:
+    """Each node's layer: its longest path from the root, so that every edge points down and a
+    shared child (the moves under every middle activity) sits below all its parents."""
+    import networkx as nx
+
+    layer = {root: 0}
+    for node in nx.topological_sort(graph):
+        for child in graph.successors(node):
+            if node in layer:
+                layer[child] = max(layer.get(child, 0), layer[node] + 1)
+    return layer
+
+
+def _positions(graph: Any, layers: dict[Any, int]) -> dict[Any, tuple[float, float]]:
+    """Top-down positions: layers as rows, nodes in a row ordered by the mean position of their
+    parents (the barycentre heuristic, one sweep down) to keep edges from crossing."""
+    rows: dict[int, list[Any]] = {}
+    for node, depth in layers.items():
+        rows.setdefault(depth, []).append(node)
+    pos: dict[Any, tuple[float, float]] = {}
+    for depth in sorted(rows):
+        nodes = rows[depth]
+        nodes.sort(key=lambda v: (np.mean([pos[p][0] for p in graph.predecessors(v) if p in pos])
+                                  if depth else 0.0, v[1]))
+        width = len(nodes)
+        for i, v in enumerate(nodes):
+            pos[v] = ((i - (width - 1) / 2) / max(width, 1), -float(depth))
+    return pos
+
+
+def _assignments(values: Any) -> str:
+    """`{name: value}` as "name=value, ...": numbers with %g, goal markers by their repr."""
+    return ", ".join(f"{k}={v:g}" if isinstance(v, (int, float)) else f"{k}={v!r}"
+                     for k, v in (values or {}).items())
+
+
+def tree_figure(hierarchy: Any, name: str, title: str) -> str:
+    """The activity tree drawn top-down: activities as blue boxes with their goals, effectors
+    as grey boxes, an arrow per operator labelled with its binding where it has one."""
+    graph, root = hierarchy.graph, ("activity", hierarchy.root.name)
+    layers = tree_layers(graph, root)
+    pos = _positions(graph, layers)
+    widest = max(list(layers.values()).count(d) for d in set(layers.values()))
+    fig, ax = plt.subplots(figsize=(max(7.5, 1.15 * widest), 1.2 + 1.25 * (max(layers.values()) + 1)),
+                           layout="constrained")
+    labels: dict[tuple[Any, Any], list[str]] = {}
+    for parent, child, data in graph.edges(data=True):
+        labels.setdefault((parent, child), []).append(_assignments(data.get("binding")))
+    for (parent, child), texts in labels.items():
+        (x0, y0), (x1, y1) = pos[parent], pos[child]
+        ax.annotate("", (x1, y1 + 0.18), (x0, y0 - 0.18),
+                    arrowprops={"arrowstyle": "->", "color": "0.55", "linewidth": 0.7})
+        text = " | ".join(t for t in texts if t)
+        if text:
+            ax.text((x0 + x1) / 2, (y0 + y1) / 2, text, fontsize=7, ha="center", va="center",
+                    color="darkgreen", bbox={"boxstyle": "round,pad=0.15", "fc": "white",
+                                             "ec": "none", "alpha": 0.9})
+    for (kind, label), (x, y) in pos.items():
+        text = label
+        if kind == "activity":
+            text += "\n" + _assignments(hierarchy.activities[label].goal)
+        ax.text(x, y, text, ha="center", va="center", fontsize=7.5,
+                bbox={"boxstyle": "round,pad=0.3",
+                      "fc": "#dbe8f6" if kind == "activity" else "#eeeeee",
+                      "ec": "#3b6ea5" if kind == "activity" else "0.5"})
+    ax.set_xlim(-0.62, 0.62)
+    ax.set_ylim(-max(layers.values()) - 0.5, 0.5)
+    ax.axis("off")
+    ax.legend(handles=[Patch(fc="#dbe8f6", ec="#3b6ea5", label="activity {its goal}"),
+                       Patch(fc="#eeeeee", ec="0.5", label="primitive effector"),
+                       Patch(fc="white", ec="darkgreen", label="goal parameter binding")],
+              fontsize=7, loc="upper left", bbox_to_anchor=(0, 1), frameon=False)
+    ax.set_title(title, fontsize=10)
+    return _svg(fig, name)
+
+
+# ---------------------------------------------------------------------- the phi-machine view
+
+@dataclass(frozen=True)
+class GreedyMap:
+    """The greedy operator of one activity at every (x, y) of a grid, the other state variables
+    held fixed: `ops[j, i]` is an index into `operators` at (xs[i], ys[j]), or GOAL_HOLDS /
+    NO_CANDIDATE."""
+
+    activity: str
+    binding: dict
+    x_var: str
+    y_var: str
+    xs: np.ndarray
+    ys: np.ndarray
+    ops: np.ndarray
+    operators: list[str]
+
+
+def _greedy(node: Any, state: tuple, params: dict) -> int:
+    """The operator `node` would choose at `state` with no exploration: the highest Q among its
+    candidates, the same candidates the executor's `_choose` offers."""
+    goal = node.goal(state, params)
+    if node.mapped.achieved(state, goal):
+        return GOAL_HOLDS
+    q = node.learner.values(node.mapped.map(state, goal))
+    candidates = [k for k, op in enumerate(node.ops) if node.spec.operators == "all"
+                  or op.effector is not None or not op.child.holds(state, op.child_params(params))]
+    return max(candidates, key=lambda k: q[k]) if candidates else NO_CANDIDATE
+
+
+def _grid(var: Any) -> np.ndarray:
+    """The values of a state variable to evaluate: every integer of a discrete one (at most
+    41 of them), 41 evenly spaced values of a continuous one."""
+    if var.discrete and var.span <= 40:
+        return np.arange(var.low, var.high + 1)
+    return np.linspace(var.low, var.high, 41)
+
+
+def _changes(space: Any, node: Any, start: Sequence[float], params: dict, i: int) -> int:
+    """How often the greedy choice changes along variable `i` alone, the rest at `start`."""
+    choices = []
+    for v in _grid(space.variables[i]):
+        s = list(start)
+        s[i] = float(v)
+        choices.append(_greedy(node, tuple(s), params))
+    return sum(a != b for a, b in zip(choices, choices[1:]))
+
+
+def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: dict,
+               axes: tuple[str, str] | None = None) -> GreedyMap:
+    """The greedy operator of `activity` (invoked with `binding`) over two state variables,
+    the others fixed at `start`.
+
+    Without `axes` the two variables along which the greedy choice changes most often from
+    `start` are shown (ties to the wider variable; flags of at most 3 values last, as a map over
+    one has two or three rows and some of them are not states): a fixed pair would show most
+    activities as one flat colour, since each attends to its own goal variables.
+    """
+    space, node = executor.world.space, executor.nodes[activity]
+    if axes is None:
+        ranked = sorted(range(len(space)), key=lambda i: (
+            len(_grid(space.variables[i])) <= 3, -_changes(space, node, start, binding, i),
+            -space.variables[i].span, i))
+        axes = (space.variables[ranked[0]].name, space.variables[ranked[1]].name)
+    ix, iy = space.index(axes[0]), space.index(axes[1])
+    xs, ys = _grid(space.variables[ix]), _grid(space.variables[iy])
+    ops = np.empty((len(ys), len(xs)), dtype=int)
+    for j, y in enumerate(ys):
+        for i, x in enumerate(xs):
+            s = list(start)
+            s[ix], s[iy] = float(x), float(y)
+            ops[j, i] = _greedy(node, tuple(s), binding)
+    return GreedyMap(activity, dict(binding), axes[0], axes[1], xs, ys, ops,
+                     [o.name for o in node.ops])
+
+
+def greedy_figure(m: GreedyMap, start: dict[str, float], name: str) -> str:
+    """A greedy map as a heat map coloured by operator, with a legend of operator names and
+    the start state marked."""
+    names = m.operators + ["goal already holds", "no candidate left"]
+    codes = np.where(m.ops >= 0, m.ops, np.where(m.ops == GOAL_HOLDS, len(m.operators),
+                                                 len(m.operators) + 1))
+    palette = list(plt.get_cmap("tab10").colors)
+    colors = [palette[k % 10] for k in range(len(m.operators))] + ["#ffffff", "#bbbbbb"]
+    present = sorted(set(codes.ravel().tolist()))
+    fig, ax = plt.subplots(figsize=(5.6, 3.6), layout="constrained")
+    (x0, x1), (y0, y1) = _extent(m.xs), _extent(m.ys)
+    ax.imshow(codes, cmap=ListedColormap(colors), vmin=-0.5, vmax=len(colors) - 0.5,
+              origin="lower", extent=(x0, x1, y0, y1), aspect="auto", interpolation="nearest")
+    ax.plot([start[m.x_var]], [start[m.y_var]], marker="*", markersize=12, color="black",
+            markeredgecolor="white", linestyle="none", label="plan start")
+    ax.set_xlabel(f"{m.x_var} (state units)")
+    ax.set_ylabel(f"{m.y_var} (state units)")
+    bound = f" ({_assignments(m.binding)})" if m.binding else ""
+    ax.set_title(f"{m.activity}{bound}: greedy operator", fontsize=9)
+    handles = [Patch(fc=colors[k], ec="0.4", label=names[k]) for k in present]
+    handles.append(plt.Line2D([], [], marker="*", color="black", linestyle="none",
+                              markersize=9, label="plan start"))
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1),
+              borderaxespad=0, title="operator", title_fontsize=7)
+    return _svg(fig, name)
+
+
+def _extent(centres: np.ndarray) -> tuple[float, float]:
+    """The outer edges of a row of equally spaced cell centres, for imshow's extent."""
+    c = np.asarray(centres, dtype=float)
+    half = (c[1] - c[0]) / 2 if len(c) > 1 else 0.5
+    return float(c[0] - half), float(c[-1] + half)
