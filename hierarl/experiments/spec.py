@@ -54,6 +54,7 @@ APPROXIMATORS = {cls.__name__: cls for cls in (ObliqueLinearTree, LinearLMS, Tab
 """Approximator factories a spec may name (their class names)."""
 
 _QSPEC_TYPES = typing.get_type_hints(QSpec)
+_M = typing.TypeVar("_M", bound=BaseModel)
 
 
 class _Spec(BaseModel):
@@ -395,10 +396,11 @@ def parse_overrides(overrides: Sequence[str]) -> dict[str, Any]:
     return parsed
 
 
-def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentSpec:
-    """The experiment in TOML file `path`, with `overrides` (`a.b=v`) applied before
-    validation. Raises one `SpecError` listing every problem, including those of each value
-    of each sweep axis."""
+def load_spec(path: str | Path, overrides: Sequence[str] = (),
+              model: type[_M] = ExperimentSpec) -> _M:  # type: ignore[assignment]
+    """The experiment in TOML file `path` (an `ExperimentSpec`, or another spec `model` such
+    as a comparison's), with `overrides` (`a.b=v`) applied before validation. Raises one
+    `SpecError` listing every problem, including those of each value of each sweep axis."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -407,8 +409,8 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentSpec
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"{path}: not valid TOML ({exc})") from None
     data = _apply(data, parse_overrides(overrides))
-    problems = _problems(data, path.name)
-    sweep = data.get("sweep")
+    problems = _problems(data, path.name, model=model)
+    sweep = data.get("sweep") if model is ExperimentSpec else None
     if isinstance(sweep, dict):
         base = {k: v for k, v in data.items() if k != "sweep"}
         for key, values in sweep.items():
@@ -417,7 +419,7 @@ def load_spec(path: str | Path, overrides: Sequence[str] = ()) -> ExperimentSpec
                              for line in _problems(_apply(base, {key: value}), path.name, key)]
     if problems:
         raise SpecError(f"{len(problems)} problem(s) in spec {path}:\n  " + "\n  ".join(problems))
-    return ExperimentSpec.model_validate(data)
+    return model.model_validate(data)
 
 
 def _validate(data: dict[str, Any], source: str) -> ExperimentSpec:
@@ -443,14 +445,17 @@ def _apply(data: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
     return data
 
 
-def _problems(data: dict[str, Any], source: str, under: str = "") -> list[str]:
-    """One line per validation error of `data`, only those at or under dotted field `under`."""
+def _problems(data: dict[str, Any], source: str, under: str = "",
+              model: type[BaseModel] | None = None) -> list[str]:
+    """One line per validation error of `data` as a `model` (default `ExperimentSpec`), only
+    those at or under dotted field `under`."""
+    model = model or ExperimentSpec
     try:
-        ExperimentSpec.model_validate(data)
+        model.model_validate(data)
     except ValidationError as exc:
         lines = []
         for error in exc.errors():
-            path, line = _describe(error, data)
+            path, line = _describe(error, data, model)
             # under a sweep axis: its own errors, and an unknown table on its way
             if (not under or path == under or path.startswith(under + ".")
                     or (error["type"] == "extra_forbidden" and under.startswith(path + "."))):
@@ -459,9 +464,9 @@ def _problems(data: dict[str, Any], source: str, under: str = "") -> list[str]:
     return []
 
 
-def _describe(error: dict[str, Any], data: Any) -> tuple[str, str]:
+def _describe(error: dict[str, Any], data: Any, model: type[BaseModel]) -> tuple[str, str]:
     """The dotted path of a pydantic error and a line: given, allowed, did you mean."""
-    path, owner, annotation = _locate(error["loc"], data)
+    path, owner, annotation = _locate(error["loc"], data, model)
     kind, given = error["type"], error.get("input")
     if kind == "extra_forbidden":
         key = str(error["loc"][-1])
@@ -479,13 +484,13 @@ def _describe(error: dict[str, Any], data: Any) -> tuple[str, str]:
     return path, f"{path}: given {given!r}; {message}"
 
 
-def _locate(loc: tuple, data: Any) -> tuple[str, Any, Any]:
+def _locate(loc: tuple, data: Any, model: type[BaseModel]) -> tuple[str, Any, Any]:
     """Walk a pydantic error location through the data and the models together: the dotted
     path (without the discriminator tags pydantic inserts), the model owning the last element,
     and that element's annotation (for its allowed values)."""
     parts: list[str] = []
     owner: Any = None
-    annotation: Any = ExperimentSpec
+    annotation: Any = model
     for element in loc:
         if isinstance(data, dict) and element not in data and data.get("kind") == element:
             continue  # the tag of a discriminated union, not a field

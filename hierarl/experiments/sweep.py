@@ -21,11 +21,12 @@ and the sweep goes on.
 from __future__ import annotations
 
 import contextlib
+import pickle
 import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator, Literal, Sequence
+from typing import Callable, Iterator, Literal, Mapping, Sequence
 
 from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
@@ -34,7 +35,8 @@ from hierarl.experiments.spec import ExperimentSpec, HierarchySpec, RunConfig, e
 from hierarl.experiments.store import RunStore, RunWriter
 from hierarl.experiments.trials import TrialRun
 
-__all__ = ["BACKENDS", "Backend", "RunOutcome", "SweepResult", "execute_run", "run_sweep"]
+__all__ = ["BACKENDS", "Backend", "RunOutcome", "SweepResult", "execute_run", "run_sweep",
+           "run_sweeps"]
 
 Backend = Literal["loky", "sequential", "dask", "ray"]
 BACKENDS: tuple[str, ...] = ("loky", "sequential", "dask", "ray")
@@ -55,6 +57,7 @@ class RunOutcome:
     summary: dict | None
     error: str | None = None
     wall_seconds: float = 0.0
+    trained: bytes | None = field(default=None, repr=False)
 
     @property
     def failed(self) -> bool:
@@ -77,9 +80,11 @@ class SweepResult:
         return not self.failed
 
 
-def execute_run(config: RunConfig) -> RunOutcome:
+def execute_run(config: RunConfig, keep: bool = False) -> RunOutcome:
     """Run one config to the end (in a worker); any exception becomes a failed outcome that
-    keeps the trials finished before it, so one bad run never stops a sweep."""
+    keeps the trials finished before it, so one bad run never stops a sweep. With `keep`, the
+    trained run comes back too (pickled), for what only a trained agent can show (its
+    policy, its tree)."""
     t0 = time.perf_counter()
     run = None
     try:
@@ -94,7 +99,8 @@ def execute_run(config: RunConfig) -> RunOutcome:
                 record["phase"] = "before" if record["trial"] < change.at else "after"
         summary = run.result().summary(config.block)
         return RunOutcome(config.run_id, config.label, run.records, summary,
-                          wall_seconds=time.perf_counter() - t0)
+                          wall_seconds=time.perf_counter() - t0,
+                          trained=pickle.dumps(run, pickle.HIGHEST_PROTOCOL) if keep else None)
     except Exception as exc:  # noqa: BLE001 -- recorded with its traceback, never swallowed
         tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
         error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
@@ -194,6 +200,18 @@ def run_sweep(spec: ExperimentSpec, out: "str | Path", *, backend: str = "loky",
         `on_start(total, already_complete)` once before running; `on_result(outcome)` as each
         run arrives (after it is committed): progress bars.
     """
+    return run_sweeps({Path(out): spec}, backend=backend, n_jobs=n_jobs, address=address,
+                      resume=resume, on_start=on_start, on_result=on_result)[Path(out)]
+
+
+def run_sweeps(sweeps: "Mapping[Path, ExperimentSpec]", *, backend: str = "loky",
+               n_jobs: int = 2, address: str | None = None, resume: bool = False,
+               keep: Callable[[RunConfig], bool] | None = None,
+               on_start: Callable[[int, int], None] | None = None,
+               on_result: Callable[[RunOutcome], None] | None = None) -> dict[Path, SweepResult]:
+    """`run_sweep` for several specs, each into its own store, on one pool of workers (so no
+    worker idles at the end of one sweep while the next waits). Runs for which `keep(config)`
+    is true come back with their trained agent (`RunOutcome.trained`, a pickled `TrialRun`)."""
     from joblib import parallel_config
 
     if backend not in BACKENDS:
@@ -201,45 +219,59 @@ def run_sweep(spec: ExperimentSpec, out: "str | Path", *, backend: str = "loky",
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
         raise SpecError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
     t0 = time.perf_counter()
-    runs = expand(spec)
-    _check_unique(runs)
-    store = RunStore(out)
-    done = {c.run_id for c in runs if store.complete(c.run_id)}
-    if done and not resume:
-        raise SpecError(f"{store.directory} already holds {len(done)} finished run(s) of this "
-                        f"sweep; pass --resume to keep them and run the rest, or choose "
-                        f"another --out")
-    store.write_manifest(spec.name, [c.run_id for c in runs], spec.model_dump(mode="json"))
-    result = SweepResult(Path(out), runs, skipped=[c.run_id for c in runs if c.run_id in done])
-    todo = [c for c in runs if c.run_id not in done]
-    by_id = {c.run_id: c for c in todo}
+    results: dict[Path, SweepResult] = {}
+    todo: list[tuple[RunStore, RunConfig]] = []
+    for out, spec in sweeps.items():
+        runs = expand(spec)
+        _check_unique(runs)
+        store = RunStore(out)
+        done = {c.run_id for c in runs if store.complete(c.run_id)}
+        if done and not resume:
+            raise SpecError(f"{store.directory} already holds {len(done)} finished run(s) of "
+                            f"this sweep; pass --resume to keep them and run the rest, or "
+                            f"choose another --out")
+        results[Path(out)] = SweepResult(Path(out), runs,
+                                         skipped=[c.run_id for c in runs if c.run_id in done])
+        todo += [(store, c) for c in runs if c.run_id not in done]
+    for out, spec in sweeps.items():  # every manifest before the first run starts
+        RunStore(out).write_manifest(spec.name, [c.run_id for c in results[Path(out)].runs],
+                                     spec.model_dump(mode="json"))
     if on_start is not None:
-        on_start(len(runs), len(done))
+        on_start(sum(len(r.runs) for r in results.values()),
+                 sum(len(r.skipped) for r in results.values()))
     if todo:
+        jobs = [(c, keep is not None and keep(c)) for _, c in todo]
         with _backend(backend, n_jobs, address) as config:
             with parallel_config(**config):
-                for outcome in _outcomes(todo, backend, n_jobs):
-                    _write(store, by_id[outcome.run_id], outcome)
+                for i, outcome in _outcomes(jobs, backend, n_jobs):
+                    store, run = todo[i]
+                    _write(store, run, outcome)
+                    result = results[store.directory]
                     result.computed.append(outcome.run_id)
                     if outcome.failed:
                         result.failed[outcome.run_id] = outcome.error
                     if on_result is not None:
                         on_result(outcome)
-    result.wall_seconds = time.perf_counter() - t0
-    return result
+    for result in results.values():
+        result.wall_seconds = time.perf_counter() - t0
+    return results
 
 
-def _outcomes(todo: list[RunConfig], backend: str, n_jobs: int) -> Iterator[RunOutcome]:
-    """Outcomes in completion order under the current `parallel_config`."""
+def _task(i: int, config: RunConfig, keep: bool) -> tuple[int, RunOutcome]:
+    return i, execute_run(config, keep)
+
+
+def _outcomes(jobs: list[tuple[RunConfig, bool]], backend: str,
+              n_jobs: int) -> Iterator[tuple[int, RunOutcome]]:
+    """(index into `jobs`, outcome) in completion order under the current `parallel_config`."""
     from joblib import Parallel, delayed
 
+    tasks = [delayed(_task)(i, c, k) for i, (c, k) in enumerate(jobs)]
     if backend not in _WAVES:
-        yield from Parallel(return_as="generator_unordered")(delayed(execute_run)(c)
-                                                             for c in todo)
+        yield from Parallel(return_as="generator_unordered")(tasks)
         return
-    for i in range(0, len(todo), n_jobs):
-        yield from Parallel(return_as="list")(delayed(execute_run)(c)
-                                              for c in todo[i:i + n_jobs])
+    for i in range(0, len(tasks), n_jobs):
+        yield from Parallel(return_as="list")(tasks[i:i + n_jobs])
 
 
 def _check_unique(runs: Sequence[RunConfig]) -> None:
