@@ -104,3 +104,101 @@ def comparison(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def report(comparison) -> tuple[Path, Path]:
     return write_report(comparison, comparison / "report.html")
+
+
+def _metric(html: str, key: str) -> str:
+    """The text of the cell tagged `data-metric="key"`."""
+    match = re.search(rf'data-metric="{re.escape(key)}"[^>]*>([^<]*)<', html)
+    assert match, f"no cell {key!r} in the report"
+    return match.group(1)
+
+
+def test_report_is_one_self_contained_file(report):
+    html_path, md_path = report
+    html = html_path.read_text()
+    assert html.count("<svg") >= 5  # curves, adaptation, sensitivity, tree, phi maps
+    assert not re.search(r"""(src|href)\s*=\s*["'](?!data:|#)""", html)  # nothing to load
+    assert "url(http" not in html and "@import" not in html and "<script" not in html
+    # the only URLs are XML namespace names (identifiers, never fetched)
+    assert not re.search(r"https?://", re.sub(r'xmlns(:\w+)?="[^"]*"', "", html))
+    assert "How to read this report" in html
+    for axis in ("efficiency (primitive steps / minimum steps)", "trial", "(state units)"):
+        assert axis in html
+
+
+def test_final_iqm_shown_equals_the_run_files(report, comparison):
+    """Recomputed from the JSONL lines themselves, not through the report's code path."""
+    html = report[0].read_text()
+    finals = []
+    for path in sorted((comparison / "main").glob("*.jsonl")):
+        lines = [json.loads(line) for line in path.read_text().splitlines()]
+        if lines[0]["config"]["label"] != "q":
+            continue
+        eff = [t["efficiency"] for t in lines if t["type"] == "trial"]
+        finals.append(np.mean([np.mean(eff[i:i + BLOCK]) for i in range(0, len(eff), BLOCK)]))
+    assert len(finals) == 2
+    shown = _metric(html, "final_iqm:q").split(" ")[0]
+    assert shown == f"{np.mean(finals):.3f}"  # with 2 seeds the IQM is the mean
+    assert _metric(html, "final_mean:plan") == "1.000"
+
+
+def test_learning_cost_and_adaptation_numbers(report, comparison):
+    from hierarl.experiments.report import adaptation_metrics, learning_cost
+
+    html = report[0].read_text()
+    assert _metric(html, "learning_cost:plan") == "0"  # optimal from the first block
+    trials = [{"efficiency": e, "steps": 10} for e in [3, 1.2, 2, 1.4, 1.1, 1.0]]
+    assert learning_cost(trials, 2) == 40  # blocks 2.1, 1.7, 1.05: 4 trials before it settled
+    assert learning_cost(trials[:4], 2) is None  # last block 1.7: never settled
+    store = RunStore(comparison / "adapt-lift")
+    plan = [r for r in store.results() if r.config["label"] == "plan"]
+    assert all(adaptation_metrics(r.trials, AT, BLOCK).steps_lost == 0 for r in plan)
+    assert _metric(html, "steps_lost:goal: lift only to 10:plan").startswith("0 ")
+
+
+def test_divergence_is_counted(report):
+    html = report[0].read_text()
+    assert _metric(html, "diverged:q @ agents.q.spec.alpha=0.1, agents.q.spec.q_limit=0.5") == "2"
+    assert _metric(html, "diverged:q @ agents.q.spec.alpha=0.1, agents.q.spec.q_limit=1000000.0") == "0"
+
+
+def test_markdown_has_the_tables(report):
+    md = report[1].read_text()
+    for caption in ("Final efficiency, learning cost and compute time", "Probability of improvement",
+                    "goal: lift only to 10", "Specification sensitivity", "plan of "):
+        assert caption in md
+    assert md.count("\n| ") >= 8
+    for link in re.findall(r"\]\(([^)]+\.svg)\)", md):
+        assert (report[1].parent / link).is_file()
+
+
+def test_report_is_deterministic(report, comparison, tmp_path):
+    again, _ = write_report(comparison, tmp_path / "again.html")
+    strip = lambda t: re.sub(r"(Built from the runs in )\S+", r"\1", t)  # noqa: E731
+    # wall-clock numbers come from the files too, so even they agree
+    assert strip(again.read_text()) == strip(report[0].read_text())
+
+
+def test_group_records_keeps_seed_order(comparison):
+    store = RunStore(comparison / "main")
+    from hierarl.experiments.results import group_records
+
+    records = group_records(store)
+    for result in group_results(store, BLOCK):
+        assert [r.header["seed"] for r in records[result.key]] == result.seeds
+    assert sum(map(len, group_records(RunStore(comparison / "sensitivity"), "failed").values())) == 4
+
+
+def test_not_a_comparison_names_what_is_missing(tmp_path, comparison):
+    with pytest.raises(SpecError, match="no comparison.json.*hierarl compare"):
+        write_report(tmp_path)
+    meta = json.loads((comparison / "comparison.json").read_text())
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "comparison.json").write_text(json.dumps({k: v for k, v in meta.items()
+                                                     if k != "plan_start"}))
+    with pytest.raises(SpecError, match=r"lacks field\(s\) \['plan_start'\]"):
+        write_report(bad)
+    (bad / "comparison.json").write_text(json.dumps(meta))
+    with pytest.raises(SpecError, match="main store 'main'.*not a directory.*hierarl compare"):
+        write_report(bad)

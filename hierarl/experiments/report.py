@@ -38,6 +38,7 @@ import html
 import itertools
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence, Union
@@ -59,6 +60,7 @@ SETTLED = 1.5
 RNG_SEED = 20250101
 """Seed of every bootstrap in the report, so the same runs give the same page."""
 _RECOVERED = 0.10  # trials to recover: back within 10 % of the level before the change
+_NUMERIC = re.compile(r"^(—|-?[\d,]+(\.\d+)?)( \[.*\])?$")
 _WRITER = ("`hierarl compare` writes comparison.json, main/ (a run store), sensitivity/, one "
            "store per adaptation and policies/*.pkl")
 
@@ -119,6 +121,7 @@ def load_comparison(directory: "str | Path") -> Comparison:
                            "plan_start") if k not in meta]
     if missing:
         raise SpecError(f"{path} lacks field(s) {missing}; {_WRITER}")
+    main = _store(directory, meta["main"], "main")
     adaptations = []
     for i, a in enumerate(meta["adaptations"]):
         lacking = [k for k in ("name", "dir", "at") if k not in a]
@@ -133,7 +136,7 @@ def load_comparison(directory: "str | Path") -> Comparison:
                             f"{_WRITER}")
     sensitivity = meta.get("sensitivity")
     return Comparison(directory, meta["name"], meta["world"], int(meta["block"]),
-                      _store(directory, meta["main"], "main"),
+                      main,
                       _store(directory, sensitivity, "sensitivity") if sensitivity else None,
                       adaptations, policies, dict(meta["plan_start"]),
                       (meta.get("timing") or {}).get("wall_seconds"))
@@ -229,7 +232,14 @@ class _Text:
     text: str
 
 
-_Block = Union[_Table, _Figure, _Text]
+@dataclass(frozen=True)
+class _Row:
+    """Blocks side by side in the page (one after the other in the Markdown)."""
+
+    blocks: list
+
+
+_Block = Union[_Table, _Figure, _Text, _Row]
 
 
 def _f(x: float | None, digits: int = 3) -> str:
@@ -268,15 +278,16 @@ _HOW_TO_READ = (
     "comparison directory; `hierarl report DIR` rebuilds the page without rerunning anything.")
 
 
-def _main_section(c: Comparison, main: list[ConfigResult]) -> list[_Block]:
+def _main_section(c: Comparison, main: list[ConfigResult],
+                  colors: dict[str, str]) -> list[_Block]:
     records = group_records(c.main)
     curves = []
     for r in main:
         stats = r.block_stats(rng=_rng())
-        curves.append(figures.Curve(r.key, np.array([(s.trials.stop) for s in stats]),
+        curves.append(figures.Curve(r.key, np.array([s.trials.stop for s in stats]),
                                     np.array([s.iqm for s in stats]),
                                     np.array([s.iqm_low for s in stats]),
-                                    np.array([s.iqm_high for s in stats])))
+                                    np.array([s.iqm_high for s in stats]), colors.get(r.key)))
     seeds = sorted({len(r.seeds) for r in main})
     blocks: list[_Block] = [
         _Text("h2", "Efficiency curves"),
@@ -311,7 +322,7 @@ def _main_section(c: Comparison, main: list[ConfigResult]) -> list[_Block]:
     return blocks
 
 
-def _adaptation_section(c: Comparison) -> list[_Block]:
+def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
     if not c.adaptations:
         return []
     w = max(1, c.block // 5)
@@ -322,7 +333,9 @@ def _adaptation_section(c: Comparison) -> list[_Block]:
         f"over every trial after it (Σ (efficiency − level before) × minimum steps). Trials to "
         f"recover: the first trial after the change from which a {w}-trial mean of efficiency "
         f"is within {_RECOVERED:.0%} of the level before (0 = never lost anything). "
-        f"Per agent: means over seeds of level and loss, median of recovery.")]
+        f"Per agent: means over seeds of level and loss, median of recovery. A negative loss "
+        f"means the agent did better after the change than before it (it was still learning, "
+        f"or the new task suits what it learned).")]
     for a in c.adaptations:
         groups = group_records(a.store)
         table = _Table(f"{a.name}: {a.description}".rstrip(": "),
@@ -340,7 +353,7 @@ def _adaptation_section(c: Comparison) -> list[_Block]:
                       f"steps_lost:{a.name}:{key}"),
                 _median_of([m.recovery for m in metrics],
                            f"not within {metrics[0].after_trials - w + 1}")])
-            curves.append(_around_change(key, runs, at, c.block))
+            curves.append(_around_change(key, runs, at, c.block, colors.get(key)))
         blocks += [_Text("h3", a.name), table, _Figure(
             f"adapt-{a.store.directory.name}", figures.efficiency_figure(
                 curves, f"adapt-{a.store.directory.name}",
@@ -352,7 +365,8 @@ def _adaptation_section(c: Comparison) -> list[_Block]:
     return blocks
 
 
-def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int) -> figures.Curve:
+def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int,
+                   color: str | None) -> figures.Curve:
     """The seeds' smoothed efficiency from 3 blocks before the change to the end."""
     w = max(1, block // 5)
     smoothed, xs = [], None
@@ -364,7 +378,7 @@ def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int) -
     stats = block_statistics(np.array(smoothed), rng=_rng(), block=1)
     return figures.Curve(label, xs, np.array([s.mean for s in stats]),
                          np.array([s.mean_low for s in stats]),
-                         np.array([s.mean_high for s in stats]))
+                         np.array([s.mean_high for s in stats]), color)
 
 
 def _trailing(trials: Sequence[dict], w: int) -> np.ndarray:
@@ -386,14 +400,17 @@ def _sensitivity_section(c: Comparison) -> list[_Block]:
     labels, est, low, high, notes = [], [], [], [], []
     for key in list(done) + [k for k in failed if k not in done]:
         bad = failed.get(key, [])
+        config = done[key] if key in done else None
+        point = config.point if config else bad[0].config.get("point", {})
+        label = config.label if config else bad[0].config.get("label", key)
         diverged = sum((r.problem or "").startswith("DivergenceError") for r in bad)
         ci = done[key].final_interval(rng=_rng()) if key in done else None
-        table.rows.append([key, str(len(done[key].seeds)) if key in done else "0",
+        table.rows.append([_short(label, point), str(len(done[key].seeds)) if key in done else "0",
                            _Cell(_ci(ci.estimate, ci.low, ci.high) if ci else "—",
                                  f"sensitivity:{key}"),
                            str(len(bad)), _Cell(str(diverged), f"diverged:{key}"),
                            (bad[0].problem or "").splitlines()[0][:120] if bad else ""])
-        labels.append(key)
+        labels.append(_short(label, point))
         est.append(ci.estimate if ci else math.nan)
         low.append(ci.low if ci else math.nan)
         high.append(ci.high if ci else math.nan)
@@ -408,6 +425,15 @@ def _sensitivity_section(c: Comparison) -> list[_Block]:
             "final efficiency per sweep point (no point: every run failed)"),
             "IQM of final efficiency over the complete seeds with its 95 % bootstrap CI; "
             "the right edge names the points where runs diverged.")]
+
+
+def _short(label: str, point: dict) -> str:
+    """A configuration as a reader names it: `q: alpha=0.1, gamma=0.9`, each sweep field by
+    its last dotted part (the whole field where two parts would read alike)."""
+    last = [k.rsplit(".", 1)[-1] for k in point]
+    names = last if len(set(last)) == len(last) else list(point)
+    values = [f"{v:g}" if isinstance(v, float) else json.dumps(v) for v in point.values()]
+    return label + (": " + ", ".join(f"{n}={v}" for n, v in zip(names, values)) if point else "")
 
 
 def _policy_section(c: Comparison) -> list[_Block]:
@@ -433,16 +459,21 @@ def _policy_section(c: Comparison) -> list[_Block]:
                    _Text("h3", "ϕ-machine view beside an explained plan"), _Text(
                        "p", f"Left: for each activity, the operator its learned Q function "
                        f"chooses greedily (no exploration) over two state variables, the "
-                       f"others fixed at the start state {c.plan_start} (★); white: the "
-                       f"activity's goal already holds there. Right: the means-ends plan "
+                       f"others fixed at the start state {figures.assignments(c.plan_start)} "
+                       f"(★); white: the activity's goal already holds there. Beside the "
+                       f"root activity's map: the means-ends plan "
                        f"from the same start state to the same goal, with the difference "
                        f"each step reduces."),
-                   _Text("pre", _explained_plan(executor, world, start))]
+                   ]
+        panels: list[_Block] = []
         for k, (name, binding) in enumerate(_invocations(hierarchy)):
             m = figures.greedy_map(executor, name, start, binding)
             tag = f"phi-{slug}-{k}"
-            blocks.append(_Figure(tag, figures.greedy_figure(m, c.plan_start, tag),
-                                  f"{name}: greedy operator over {m.x_var} × {m.y_var}"))
+            bound = f" ({figures.assignments(binding)})" if binding else ""
+            panels.append(_Figure(tag, figures.greedy_figure(m, c.plan_start, tag),
+                                  f"{name}{bound}: greedy operator over {m.x_var} × {m.y_var}"))
+        blocks += [_Row([panels[0], _Text("pre", _explained_plan(executor, world, start))]),
+                   *panels[1:]]
     return blocks
 
 
@@ -482,8 +513,9 @@ padding:0 1em;color:#222;line-height:1.45}
 h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
 table{border-collapse:collapse;margin:1em 0;font-size:.9em}
 caption{text-align:left;font-weight:600;padding:.3em 0}
-th,td{border:1px solid #ccc;padding:.3em .6em;text-align:right}
-th:first-child,td:first-child{text-align:left}th{background:#f2f2f2}
+th,td{border:1px solid #ccc;padding:.3em .6em;text-align:left;vertical-align:top}
+td.num{text-align:right;white-space:nowrap}th{background:#f2f2f2}
+.row{display:flex;gap:1.5em;align-items:flex-start;flex-wrap:wrap}.row pre{flex:1;min-width:28em;white-space:pre-wrap}
 figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
 figure svg{max-width:100%;height:auto}figcaption{font-size:.85em;color:#555;max-width:60em}
 pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-size:.8em}
@@ -492,17 +524,19 @@ pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-s
 
 
 def _cell_html(cell: Union[str, _Cell], tag: str = "td") -> str:
-    if isinstance(cell, _Cell):
-        key = f' data-metric="{html.escape(cell.key)}"' if cell.key else ""
-        return f"<{tag}{key}>{html.escape(cell.text)}</{tag}>"
-    return f"<{tag}>{html.escape(cell)}</{tag}>"
+    """A cell; numbers (and "—") right-aligned, text left-aligned."""
+    text = cell.text if isinstance(cell, _Cell) else cell
+    key = f' data-metric="{html.escape(cell.key)}"' if isinstance(cell, _Cell) and cell.key else ""
+    num = ' class="num"' if tag == "td" and _NUMERIC.match(text) else ""
+    return f"<{tag}{key}{num}>{html.escape(text)}</{tag}>"
 
 
-def _html(title: str, blocks: Sequence[_Block]) -> str:
-    out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-           f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"]
+def _html_blocks(blocks: Sequence[_Block]) -> list[str]:
+    out = []
     for b in blocks:
-        if isinstance(b, _Table):
+        if isinstance(b, _Row):
+            out += ['<div class="row">', *_html_blocks(b.blocks), "</div>"]
+        elif isinstance(b, _Table):
             out.append(f"<table><caption>{html.escape(b.caption)}</caption><tr>"
                        + "".join(_cell_html(h, "th") for h in b.columns) + "</tr>")
             out += ["<tr>" + "".join(map(_cell_html, row)) + "</tr>" for row in b.rows]
@@ -515,7 +549,13 @@ def _html(title: str, blocks: Sequence[_Block]) -> str:
         else:
             cls = ' class="meta"' if b.kind == "p" and b.text.startswith("World:") else ""
             out.append(f"<{b.kind}{cls}>{html.escape(b.text)}</{b.kind}>")
-    return "\n".join(out + ["</body></html>\n"])
+    return out
+
+
+def _html(title: str, blocks: Sequence[_Block]) -> str:
+    return "\n".join(["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+                      f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
+                      *_html_blocks(blocks), "</body></html>\n"])
 
 
 def _text(cell: Union[str, _Cell]) -> str:
@@ -525,7 +565,9 @@ def _text(cell: Union[str, _Cell]) -> str:
 def _markdown(blocks: Sequence[_Block], figure_dir: Path) -> str:
     out = []
     for b in blocks:
-        if isinstance(b, _Table):
+        if isinstance(b, _Row):
+            out.append(_markdown(b.blocks, figure_dir))
+        elif isinstance(b, _Table):
             out += [f"**{b.caption}**", "", "| " + " | ".join(map(_text, b.columns)) + " |",
                     "|" + "---|" * len(b.columns)]
             out += ["| " + " | ".join(map(_text, row)) + " |" for row in b.rows]
@@ -549,6 +591,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     main = group_results(c.main, c.block)
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
+    colors = figures.agent_colors([r.key for r in main])
     html_path = Path(out_html) if out_html is not None else c.directory / "report.html"
     md_path = html_path.with_suffix(".md")
     timing = f"; computing it took {c.wall_seconds:,.0f} s" if c.wall_seconds else ""
@@ -557,7 +600,8 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         _Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
                    f"in {c.directory.resolve()}."),
         _Text("h2", "How to read this report"), _Text("p", _HOW_TO_READ),
-        *_main_section(c, main), *_adaptation_section(c), *_sensitivity_section(c),
+        *_main_section(c, main, colors), *_adaptation_section(c, colors),
+        *_sensitivity_section(c),
         *_policy_section(c)]
     html_path.parent.mkdir(parents=True, exist_ok=True)
     html_path.write_text(_html(f"hierarl report: {c.name}", blocks), encoding="utf-8")

@@ -10,6 +10,7 @@ never share an id), so the same runs always give the same bytes.
 from __future__ import annotations
 
 import io
+import re
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -20,8 +21,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-__all__ = ["Curve", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
+__all__ = ["Curve", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
            "greedy_map", "greedy_figure", "tree_layers"]
 
 GOAL_HOLDS, NO_CANDIDATE = -1, -2
@@ -38,7 +40,8 @@ def _svg(fig: Any, name: str) -> str:
         fig.savefig(buf, format="svg", metadata={"Date": None})
     plt.close(fig)
     text = buf.getvalue()
-    return text[text.index("<svg"):]  # inline: no XML declaration or DOCTYPE
+    # inline: no XML declaration or DOCTYPE, and no RDF metadata block (nothing a reader needs)
+    return re.sub(r"\s*<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,13 @@ class Curve:
     y: np.ndarray
     low: np.ndarray
     high: np.ndarray
+    color: str | None = None
+
+
+def agent_colors(labels: Sequence[str]) -> dict[str, str]:
+    """One colour per agent, the same in every figure of a report (in the order given)."""
+    palette = [matplotlib.colors.to_hex(c) for c in plt.get_cmap("tab10").colors]
+    return {label: palette[i % len(palette)] for i, label in enumerate(labels)}
 
 
 def _optimal_and_scale(ax: Any, values: Sequence[float]) -> None:
@@ -68,11 +78,11 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
                       change_at: int | None = None, band: str = "95% bootstrap CI") -> str:
     """Efficiency against trials, one line per agent with its band shaded; a dashed line at
     the optimum and, for an adaptation, a vertical line at the trial of the change."""
-    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(9.0, 4.2), layout="constrained")
     values: list[float] = []
     for c in curves:
         line, = ax.plot(c.x, c.y, linewidth=1.6, marker="o" if len(c.x) < 60 else None,
-                        markersize=3, label=c.label)
+                        markersize=3, label=c.label, color=c.color)
         ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.18, linewidth=0)
         values += list(c.low) + list(c.high)
     if change_at is not None:
@@ -81,7 +91,8 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     ax.set_xlabel(xlabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
-    ax.legend(title=f"agent (band: {band})", fontsize=8, title_fontsize=8, loc="upper right")
+    ax.legend(title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
+              bbox_to_anchor=(1.01, 1), borderaxespad=0)
     return _svg(fig, name)
 
 
@@ -90,7 +101,7 @@ def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Seque
     """One row per configuration: its estimate with the interval as an error bar, and a note
     at the right edge (e.g. "2 of 2 runs diverged") for rows that have one."""
     n = len(labels)
-    fig, ax = plt.subplots(figsize=(7.5, 1.0 + 0.35 * n), layout="constrained")
+    fig, ax = plt.subplots(figsize=(9.0, 1.6 + 0.35 * n), layout="constrained")
     y = np.arange(n)[::-1]
     est = np.asarray(estimate, dtype=float)
     ok = np.isfinite(est)
@@ -108,7 +119,8 @@ def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Seque
     ax.set_xlabel("final " + _EFFICIENCY)
     ax.set_title(title, fontsize=10)
     ax.grid(axis="x", alpha=0.25)
-    ax.legend(fontsize=8, loc="lower right" if n > 2 else "best")
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",
+               ncols=2, frameon=False)
     return _svg(fig, name)
 
 
@@ -144,10 +156,22 @@ def _positions(graph: Any, layers: dict[Any, int]) -> dict[Any, tuple[float, flo
     return pos
 
 
-def _assignments(values: Any) -> str:
-    """`{name: value}` as "name=value, ...": numbers with %g, goal markers by their repr."""
-    return ", ".join(f"{k}={v:g}" if isinstance(v, (int, float)) else f"{k}={v!r}"
-                     for k, v in (values or {}).items())
+def _target(v: Any) -> str:
+    """A goal target as a reader writes it: 4, +1 (a change from invocation), max, <height>."""
+    from hierarl.activities.activity import Delta, Param, _Bound
+
+    if isinstance(v, Delta):
+        return f"{v.k:+g}"
+    if isinstance(v, Param):
+        return f"<{v.name}>"
+    if isinstance(v, _Bound):
+        return "max" if v.upper else "min"
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
+
+
+def assignments(values: Any) -> str:
+    """`{name: target}` as "name=target, ..." (see `_target`)."""
+    return ", ".join(f"{k}={_target(v)}" for k, v in (values or {}).items())
 
 
 def tree_figure(hierarchy: Any, name: str, title: str) -> str:
@@ -157,15 +181,15 @@ def tree_figure(hierarchy: Any, name: str, title: str) -> str:
     layers = tree_layers(graph, root)
     pos = _positions(graph, layers)
     widest = max(list(layers.values()).count(d) for d in set(layers.values()))
-    fig, ax = plt.subplots(figsize=(max(7.5, 1.15 * widest), 1.2 + 1.25 * (max(layers.values()) + 1)),
+    fig, ax = plt.subplots(figsize=(max(9.0, 1.7 * widest), 1.2 + 1.25 * (max(layers.values()) + 1)),
                            layout="constrained")
     labels: dict[tuple[Any, Any], list[str]] = {}
     for parent, child, data in graph.edges(data=True):
-        labels.setdefault((parent, child), []).append(_assignments(data.get("binding")))
+        labels.setdefault((parent, child), []).append(assignments(data.get("binding")))
     for (parent, child), texts in labels.items():
         (x0, y0), (x1, y1) = pos[parent], pos[child]
         ax.annotate("", (x1, y1 + 0.18), (x0, y0 - 0.18),
-                    arrowprops={"arrowstyle": "->", "color": "0.55", "linewidth": 0.7})
+                    arrowprops={"arrowstyle": "->", "color": "0.65", "linewidth": 0.6})
         text = " | ".join(t for t in texts if t)
         if text:
             ax.text((x0 + x1) / 2, (y0 + y1) / 2, text, fontsize=7, ha="center", va="center",
@@ -174,7 +198,7 @@ def tree_figure(hierarchy: Any, name: str, title: str) -> str:
     for (kind, label), (x, y) in pos.items():
         text = label
         if kind == "activity":
-            text += "\n" + _assignments(hierarchy.activities[label].goal)
+            text += "\n" + assignments(hierarchy.activities[label].goal)
         ax.text(x, y, text, ha="center", va="center", fontsize=7.5,
                 bbox={"boxstyle": "round,pad=0.3",
                       "fc": "#dbe8f6" if kind == "activity" else "#eeeeee",
@@ -182,7 +206,9 @@ def tree_figure(hierarchy: Any, name: str, title: str) -> str:
     ax.set_xlim(-0.62, 0.62)
     ax.set_ylim(-max(layers.values()) - 0.5, 0.5)
     ax.axis("off")
-    ax.legend(handles=[Patch(fc="#dbe8f6", ec="#3b6ea5", label="activity {its goal}"),
+    ax.legend(handles=[Patch(fc="#dbe8f6", ec="#3b6ea5",
+                             label="activity and its goal (+1: change by one from invocation; "
+                                   "<p>: goal parameter)"),
                        Patch(fc="#eeeeee", ec="0.5", label="primitive effector"),
                        Patch(fc="white", ec="darkgreen", label="goal parameter binding")],
               fontsize=7, loc="upper left", bbox_to_anchor=(0, 1), frameon=False)
@@ -283,7 +309,9 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str) -> str:
             markeredgecolor="white", linestyle="none", label="plan start")
     ax.set_xlabel(f"{m.x_var} (state units)")
     ax.set_ylabel(f"{m.y_var} (state units)")
-    bound = f" ({_assignments(m.binding)})" if m.binding else ""
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    bound = f" ({assignments(m.binding)})" if m.binding else ""
     ax.set_title(f"{m.activity}{bound}: greedy operator", fontsize=9)
     handles = [Patch(fc=colors[k], ec="0.4", label=names[k]) for k in present]
     handles.append(plt.Line2D([], [], marker="*", color="black", linestyle="none",
