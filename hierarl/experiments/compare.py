@@ -1,0 +1,202 @@
+"""Comparisons: policy learning and planning on the same world, goals, start states and seeds.
+
+Utgoff & Cohen's question is when policy learning is the right tool and when planning is. A
+`ComparisonSpec` says what to measure, and `run_comparison` measures it through the
+experiments engine, into one directory of run stores from which `hierarl report` builds the
+report without rerunning anything:
+
+- `main/`: every agent learning the world's task from scratch (curves, final efficiency,
+  learning cost, compute time);
+- `adapt-<case>/`: each adaptation case -- the goal, the world or an obstruction changed at a
+  trial -- where planning and policy learning differ most (steps lost, trials to recover);
+- `sensitivity/`: variants of one hierarchy's `QSpec` (the paper's "tinkering in
+  specification space"), one field changed at a time, including gamma > 0;
+- `policies/`: the trained seed-0 run of each hierarchy of `main/` (a pickled `TrialRun`),
+  for what only a trained agent can show: its tree and which operator it prefers where;
+- `comparison.json`: what was compared and where each part lies.
+
+All runs go to one pool of workers (`run_sweeps`), and the whole comparison resumes like a
+sweep: `resume=True` keeps every finished run.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from importlib import resources
+from pathlib import Path
+from typing import Any, Callable
+
+from pydantic import Field, model_validator
+
+from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, GripperSpec,
+                                      HierarchySpec, QSpecFields, RunConfig, WorldSpec, _Spec,
+                                      expand, load_spec)
+from hierarl.experiments.sweep import RunOutcome, run_sweeps
+
+__all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "ComparisonSpec",
+           "builtin_spec", "load_comparison", "run_comparison", "COMPARISON_FILE"]
+
+COMPARISON_FILE = "comparison.json"
+_SCHEMA = 1
+
+
+class AdaptationCase(_Spec):
+    """One adaptation experiment: agents learn on `world` (default: the comparison's world),
+    then the task changes as `change` says at trial `change.at`."""
+
+    world: WorldSpec | None = None
+    change: ChangeSpec
+
+
+class AdaptationSpec(_Spec):
+    """The adaptation experiments: which agents (labels of the comparison's agents; default
+    all), how many trials and seeds, and the cases."""
+
+    agents: list[str] | None = None
+    trials: int = Field(1500, ge=2)
+    seeds: int = Field(2, ge=1)
+    cases: list[AdaptationCase] = []
+
+
+class SensitivitySpec(_Spec):
+    """Variants of the hierarchy agent `base`, each overriding some `QSpec` fields (one at a
+    time reads best: "gamma 0.95" = {gamma = 0.95})."""
+
+    base: str | None = None
+    trials: int = Field(1000, ge=1)
+    seeds: int = Field(2, ge=1)
+    variants: dict[str, QSpecFields] = {}
+
+
+class ComparisonSpec(_Spec):
+    """A whole comparison (see the module docstring); loaded from TOML by `load_comparison`."""
+
+    name: str
+    description: str = ""
+    world: WorldSpec = GripperSpec()
+    agents: dict[str, AgentSpec] = Field(min_length=1)
+    trials: int = Field(2000, ge=1)
+    block: int = Field(50, ge=1)
+    max_steps: int = Field(1000, ge=1)
+    seeds: int = Field(3, ge=1)
+    seed: int = Field(0, ge=0)
+    adaptation: AdaptationSpec = AdaptationSpec()
+    sensitivity: SensitivitySpec = SensitivitySpec()
+    plan_start: dict[str, float] | None = None
+
+    @model_validator(mode="after")
+    def _references(self) -> "ComparisonSpec":
+        unknown = sorted(set(self.adaptation.agents or ()) - set(self.agents))
+        if unknown:
+            raise ValueError(f"adaptation.agents {unknown} are not among the agents "
+                             f"{sorted(self.agents)}")
+        for case in self.adaptation.cases:
+            if case.change.at >= self.adaptation.trials:
+                raise ValueError(f"adaptation case {case.change.name!r}: change.at = "
+                                 f"{case.change.at} must be below adaptation.trials = "
+                                 f"{self.adaptation.trials}")
+        base = self.sensitivity.base
+        if self.sensitivity.variants:
+            if base is None or not isinstance(self.agents.get(base), HierarchySpec):
+                hierarchies = sorted(k for k, a in self.agents.items()
+                                     if isinstance(a, HierarchySpec))
+                raise ValueError(f"sensitivity.base = {base!r} must name a hierarchy agent; "
+                                 f"the hierarchy agents are {hierarchies}")
+        return self
+
+    def experiments(self) -> dict[str, ExperimentSpec]:
+        """Each part as an `ExperimentSpec`, by its directory name in the comparison."""
+        common = {"block": self.block, "max_steps": self.max_steps, "seed": self.seed}
+        parts = {"main": ExperimentSpec(name=f"{self.name}: main", world=self.world,
+                                        agents=self.agents, trials=self.trials,
+                                        seeds=self.seeds, **common)}
+        a = self.adaptation
+        agents = {k: v for k, v in self.agents.items() if a.agents is None or k in a.agents}
+        for case in a.cases:
+            parts[f"adapt-{_slug(case.change.name)}"] = ExperimentSpec(
+                name=f"{self.name}: {case.change.name}", world=case.world or self.world,
+                agents=agents, trials=a.trials, seeds=a.seeds, change=case.change, **common)
+        s = self.sensitivity
+        if s.variants:
+            base = self.agents[s.base]
+            variants = {label: base.model_copy(update={"spec": QSpecFields(
+                **{**base.spec.model_dump(exclude_none=True),
+                   **fields.model_dump(exclude_none=True)})})
+                for label, fields in s.variants.items()}
+            parts["sensitivity"] = ExperimentSpec(
+                name=f"{self.name}: sensitivity", world=self.world,
+                agents={f"{s.base} (as given)": base, **variants}, trials=s.trials,
+                seeds=s.seeds, **common)
+        return parts
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^0-9A-Za-z]+", "-", name).strip("-").lower() or "case"
+
+
+def builtin_spec() -> ComparisonSpec:
+    """The built-in gripper comparison (`hierarl compare` with no SPEC)."""
+    text = resources.files("hierarl.experiments").joinpath("compare_gripper.toml")
+    with resources.as_file(text) as path:
+        return load_comparison(path)
+
+
+def load_comparison(path: "str | Path", overrides: list[str] | tuple[str, ...] = ()) -> ComparisonSpec:
+    """A comparison spec from TOML, every problem reported at once (see `load_spec`)."""
+    return load_spec(path, overrides, model=ComparisonSpec)
+
+
+def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: str = "loky",
+                   n_jobs: int = 2, address: str | None = None, resume: bool = False,
+                   on_start: Callable[[int, int], None] | None = None,
+                   on_result: Callable[[RunOutcome], None] | None = None) -> dict[str, Any]:
+    """Run every part of `spec` into `directory` and write its `comparison.json`; returns
+    that description. Failed runs (a diverging gamma > 0 variant) are recorded in their
+    stores and reported, not raised: they are results."""
+    directory = Path(directory)
+    t0 = time.perf_counter()
+    parts = spec.experiments()
+    policies: dict[str, str] = {}
+    (directory / "policies").mkdir(parents=True, exist_ok=True)
+
+    def keep(config: RunConfig) -> bool:  # seed 0 of each hierarchy of the main part
+        return (config.experiment == parts["main"].name and config.seed == 0
+                and isinstance(config.agent, HierarchySpec))
+
+    labels = {c.run_id: c.label for c in expand(parts["main"]) if keep(c)}
+
+    def arrived(outcome: RunOutcome) -> None:
+        if outcome.trained is not None and outcome.run_id in labels:
+            path = directory / "policies" / f"{_slug(labels[outcome.run_id])}.pkl"
+            path.write_bytes(outcome.trained)
+        if on_result is not None:
+            on_result(outcome)
+
+    results = run_sweeps({directory / name: part for name, part in parts.items()},
+                         backend=backend, n_jobs=n_jobs, address=address, resume=resume,
+                         keep=keep, on_start=on_start, on_result=arrived)
+    for label in labels.values():
+        path = directory / "policies" / f"{_slug(label)}.pkl"
+        if path.exists():
+            policies[label] = str(path.relative_to(directory))
+    description = {
+        "schema": _SCHEMA, "name": spec.name, "description": spec.description,
+        "world": repr(spec.world.build()), "block": spec.block, "main": "main",
+        "sensitivity": "sensitivity" if "sensitivity" in parts else None,
+        "adaptations": [{"name": case.change.name, "dir": f"adapt-{_slug(case.change.name)}",
+                         "kind": case.change.kind, "at": case.change.at,
+                         "description": case.change.description}
+                        for case in spec.adaptation.cases],
+        "policies": policies, "plan_start": spec.plan_start,
+        "failed": {str(d.relative_to(directory)): r.failed for d, r in results.items()
+                   if r.failed},
+        "timing": {"wall_seconds": time.perf_counter() - t0, "backend": backend,
+                   "n_jobs": n_jobs,
+                   "computed": sum(len(r.computed) for r in results.values()),
+                   "kept": sum(len(r.skipped) for r in results.values())},
+        "spec": spec.model_dump(mode="json"),
+    }
+    (directory / COMPARISON_FILE).write_text(json.dumps(description, indent=2) + "\n")
+    return description

@@ -1,0 +1,104 @@
+"""Comparisons: the spec, its parts as experiments, the comparison directory, resuming."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from hierarl.errors import SpecError
+from hierarl.experiments.compare import (ComparisonSpec, builtin_spec, load_comparison,
+                                         run_comparison)
+from hierarl.experiments.spec import HierarchySpec, expand
+from hierarl.experiments.store import RunStore
+from hierarl.experiments.trials import TrialRun
+
+TINY = {
+    "name": "tiny", "trials": 20, "block": 10, "seeds": 1,
+    "world": {"kind": "gripper", "start_distance": [1, 5], "start_arm": [0, 3]},
+    "agents": {"q": {"kind": "hierarchy", "spec": {"approximator": "LinearLMS"}},
+               "plan": {"kind": "planner", "mode": "declared"}},
+    "adaptation": {"trials": 16, "seeds": 1, "cases": [
+        {"change": {"name": "lift only to 3", "at": 10,
+                    "goal": {"gripping": 1, "block_elevation": 3}}}]},
+    "sensitivity": {"base": "q", "trials": 10, "seeds": 1,
+                    "variants": {"alpha 0.1": {"alpha": 0.1}, "gamma 0.5": {"gamma": 0.5}}},
+    "plan_start": {"aperture": 6, "gripping": -1, "arm_height": 2, "distance": 4,
+                   "block_elevation": 0},
+}
+
+
+def test_the_builtin_comparison_has_every_part_the_report_needs():
+    spec = builtin_spec()
+    parts = spec.experiments()
+    assert set(parts) >= {"main", "sensitivity"} and len(parts) == 2 + len(spec.adaptation.cases)
+    kinds = {a.kind for a in spec.agents.values()}
+    assert kinds == {"hierarchy", "planner", "flat"}
+    assert {c.change.kind for c in spec.adaptation.cases} == {"goal", "world", "obstruction"}
+    assert any(v.gamma and v.gamma > 0 for v in spec.sensitivity.variants.values())
+    for name, part in parts.items():
+        if name.startswith("adapt-"):
+            assert part.change is not None and part.change.at < part.trials
+
+
+def test_sensitivity_variants_override_the_base_agents_fields():
+    parts = ComparisonSpec.model_validate(TINY).experiments()
+    agents = parts["sensitivity"].agents
+    assert set(agents) == {"q (as given)", "alpha 0.1", "gamma 0.5"}
+    assert agents["gamma 0.5"].spec.gamma == 0.5
+    assert agents["gamma 0.5"].spec.approximator == "LinearLMS"  # the base's own override kept
+    assert agents["q (as given)"] == TINY_SPEC().agents["q"]
+
+
+def TINY_SPEC() -> ComparisonSpec:
+    return ComparisonSpec.model_validate(TINY)
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"adaptation": {**TINY["adaptation"], "agents": ["nobody"]}}, "adaptation.agents ['nobody']"),
+    ({"sensitivity": {**TINY["sensitivity"], "base": "plan"}}, "must name a hierarchy agent"),
+    ({"adaptation": {**TINY["adaptation"], "trials": 5}}, "change.at = 10 must be below"),
+])
+def test_inconsistent_comparisons_are_refused_naming_the_field(change, words):
+    with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("]", r"\]")):
+        ComparisonSpec.model_validate({**TINY, **change})
+
+
+def test_a_comparison_file_reports_every_problem_at_once(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('name = "x"\ntrails = 3\n[agents.q]\nkind = "hierachy"\n')
+    with pytest.raises(SpecError) as err:
+        load_comparison(path)
+    text = str(err.value)
+    assert "2 problem(s)" in text and "did you mean 'trials'" in text and "'hierachy'" in text
+
+
+def test_run_comparison_writes_the_directory_the_report_reads(tmp_path):
+    spec = TINY_SPEC()
+    description = run_comparison(spec, tmp_path / "c", backend="sequential")
+    on_disk = json.loads((tmp_path / "c" / "comparison.json").read_text())
+    assert on_disk == json.loads(json.dumps(description))
+    assert description["adaptations"][0]["dir"] == "adapt-lift-only-to-3"
+    assert description["adaptations"][0]["at"] == 10
+    for part, runs in (("main", 2), ("adapt-lift-only-to-3", 2), ("sensitivity", 3)):
+        store = RunStore(tmp_path / "c" / part)
+        assert len(store.status()) == runs
+    adapted = RunStore(tmp_path / "c" / "adapt-lift-only-to-3").results()
+    assert {t["phase"] for r in adapted for t in r.trials} == {"before", "after"}
+    # the policy of the hierarchy is the trained seed-0 run of main, record for record
+    (label, path), = description["policies"].items()
+    policy = TrialRun.load(tmp_path / "c" / path)
+    main_q = next(r for r in RunStore(tmp_path / "c" / "main").results()
+                  if r.config["label"] == label)
+    assert [t["steps"] for t in policy.records] == [t["steps"] for t in main_q.trials]
+    assert label == "q" and isinstance(TINY_SPEC().agents[label], HierarchySpec)
+
+
+def test_a_comparison_resumes_without_recomputing(tmp_path):
+    spec = TINY_SPEC()
+    run_comparison(spec, tmp_path / "c", backend="sequential")
+    with pytest.raises(SpecError, match="--resume"):
+        run_comparison(spec, tmp_path / "c", backend="sequential")
+    again = run_comparison(spec, tmp_path / "c", backend="sequential", resume=True)
+    total = sum(len(expand(p)) for p in spec.experiments().values())
+    assert again["timing"]["computed"] == 0 and again["timing"]["kept"] == total
