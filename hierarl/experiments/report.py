@@ -460,17 +460,20 @@ def _policy_section(c: Comparison) -> list[_Block]:
                        "p", f"Left: for each activity, the operator its learned Q function "
                        f"chooses greedily (no exploration) over two state variables, the "
                        f"others fixed at the start state {figures.assignments(c.plan_start)} "
-                       f"(★); white: the activity's goal already holds there. Beside the "
+                       f"(★); one colour per operator in every map; white: the activity's "
+                       f"goal already holds there. Beside the "
                        f"root activity's map: the means-ends plan "
                        f"from the same start state to the same goal, with the difference "
                        f"each step reduces."),
                    ]
         panels: list[_Block] = []
+        op_colors = figures.agent_colors([op.name for node in executor.nodes.values()
+                                          for op in node.ops], palette="tab20")
         for k, (name, binding) in enumerate(_invocations(hierarchy)):
             m = figures.greedy_map(executor, name, start, binding)
             tag = f"phi-{slug}-{k}"
             bound = f" ({figures.assignments(binding)})" if binding else ""
-            panels.append(_Figure(tag, figures.greedy_figure(m, c.plan_start, tag),
+            panels.append(_Figure(tag, figures.greedy_figure(m, c.plan_start, tag, op_colors),
                                   f"{name}{bound}: greedy operator over {m.x_var} × {m.y_var}"))
         blocks += [_Row([panels[0], _Text("pre", _explained_plan(executor, world, start))]),
                    *panels[1:]]

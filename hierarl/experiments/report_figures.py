@@ -56,10 +56,10 @@ class Curve:
     color: str | None = None
 
 
-def agent_colors(labels: Sequence[str]) -> dict[str, str]:
-    """One colour per agent, the same in every figure of a report (in the order given)."""
-    palette = [matplotlib.colors.to_hex(c) for c in plt.get_cmap("tab10").colors]
-    return {label: palette[i % len(palette)] for i, label in enumerate(labels)}
+def agent_colors(labels: Sequence[str], palette: str = "tab10") -> dict[str, str]:
+    """One colour per name (agent, or operator), the same in every figure of a report."""
+    colors = [matplotlib.colors.to_hex(c) for c in plt.get_cmap(palette).colors]
+    return {label: colors[i % len(colors)] for i, label in enumerate(dict.fromkeys(labels))}
 
 
 def _optimal_and_scale(ax: Any, values: Sequence[float]) -> None:
@@ -292,14 +292,15 @@ def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: di
                      [o.name for o in node.ops])
 
 
-def greedy_figure(m: GreedyMap, start: dict[str, float], name: str) -> str:
-    """A greedy map as a heat map coloured by operator, with a legend of operator names and
-    the start state marked."""
+def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
+                  operator_colors: dict[str, str]) -> str:
+    """A greedy map as a heat map coloured by operator (`operator_colors`, shared by every
+    panel so one operator has one colour), with a legend of operator names and the start
+    state marked."""
     names = m.operators + ["goal already holds", "no candidate left"]
     codes = np.where(m.ops >= 0, m.ops, np.where(m.ops == GOAL_HOLDS, len(m.operators),
                                                  len(m.operators) + 1))
-    palette = list(plt.get_cmap("tab10").colors)
-    colors = [palette[k % 10] for k in range(len(m.operators))] + ["#ffffff", "#bbbbbb"]
+    colors = [operator_colors[op] for op in m.operators] + ["#ffffff", "#bbbbbb"]
     present = sorted(set(codes.ravel().tolist()))
     fig, ax = plt.subplots(figsize=(5.6, 3.6), layout="constrained")
     (x0, x1), (y0, y1) = _extent(m.xs), _extent(m.ys)
