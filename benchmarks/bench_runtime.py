@@ -7,8 +7,8 @@ PASS / MISS and never fail the script: speed depends on the machine.
 
 (a) Primitive steps per second of the paper's configuration (`QSpec.utgoff_cohen_1998()`, the
     Obtain hierarchy, `run_trials` with its step cap of 1000) against the barest learner that
-    solves the same task: a flat tabular one-step Q-learner over raw state tuples, on the same
-    world, goal and start states. Ratio = the run's rate over the flat learner's, i.e. how much
+    solves the same task: the flat tabular one-step Q-learner `FlatQ` (alpha 0.3, gamma 0.95,
+    epsilon 0.02) through the same `run_trials`, on the same world, goal and start states. Ratio = the run's rate over the flat learner's, i.e. how much
     of the per-step budget the hierarchy, mapped states and ATIs cost. Targets for 2000 trials
     on one core: <= 10 s wall and >= 30,000 steps/s.
 (b) `GripperBlock.step` over a pre-drawn random effector sequence against a bare Python loop
@@ -23,14 +23,12 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import dataclass
-from operator import itemgetter
 
 import numpy as np
 
 import hierarl
 from hierarl.examples import obtain
-from hierarl.worlds import GripperBlock, World
-from hierarl.worlds.base import GoalValues, State
+from hierarl.worlds import GripperBlock
 
 SEED = 0
 MAX_STEPS = 1000  # run_trials' default cap, shared by the flat baseline
@@ -39,50 +37,6 @@ TARGET_RUN_RATE = 30_000
 TARGET_WORLD_RATE = 1_000_000
 N_WORLD_STEPS = 1_000_000
 REPEATS = 5  # best of, for (b), interleaving the two loops against other load on the machine
-
-
-class _FlatQ:
-    """One-step tabular Q-learning over raw state tuples: the cheapest learner of the task.
-
-    Reward -1 per step, epsilon-greedy 0.02 (greedy ties to the first operator), alpha 0.3,
-    gamma 0.95, Q initialised to 0 in a dict filled as states are met. It calls `world.step`,
-    as the hierarchy does, so both pay for the same world.
-    """
-
-    def __init__(self, world: World, goal: GoalValues, rng: np.random.Generator, *,
-                 alpha: float = 0.3, gamma: float = 0.95, epsilon: float = 0.02):
-        self.world, self.rng = world, rng
-        self.alpha, self.gamma, self.epsilon = alpha, gamma, epsilon
-        self.q: dict[State, list[float]] = {}
-        names = list(goal)
-        # one comparison per step instead of a loop over the goal variables
-        self._goal_of = itemgetter(*(world.space.index(n) for n in names))
-        self._goal = itemgetter(*names)(goal)
-
-    def run(self, starts: list[State], max_steps: int) -> int:
-        """Learn over one trial per start state; the total number of primitive steps."""
-        world, rng, q_table = self.world, self.rng, self.q
-        step, goal_of, goal = world.step, self._goal_of, self._goal
-        alpha, gamma, epsilon = self.alpha, self.gamma, self.epsilon
-        n = len(world.effectors)
-        total = 0
-        for start in starts:
-            state = world.set_state(start)
-            q = q_table.setdefault(state, [0.0] * n)
-            for _ in range(max_steps):
-                if rng.random() < epsilon:
-                    a = int(rng.integers(n))
-                else:
-                    a = q.index(max(q))
-                state = step(a)
-                total += 1
-                if goal_of(state) == goal:
-                    q[a] += alpha * (-1.0 - q[a])
-                    break
-                q_next = q_table.setdefault(state, [0.0] * n)
-                q[a] += alpha * (-1.0 + gamma * max(q_next) - q[a])
-                q = q_next
-        return total
 
 
 @dataclass(frozen=True)
@@ -126,17 +80,16 @@ def _header(title: str) -> None:
 
 
 def bench_flat(faithful: _Timed) -> None:
-    """(a): the faithful run against the flat learner on the same start states."""
-    world = GripperBlock()
+    """(a): the faithful run against the flat learner on the same start states (the same
+    seed draws the same starts whatever the agent does)."""
     records = faithful.result.records
-    # the faithful run's own start states, read back from its records (as floats, which the
-    # world steps and hashes as it does ints)
-    starts = [tuple(r["start"][n] for n in world.space.names) for r in records]
-    flat = _FlatQ(world, faithful.result.executor.root_goal(starts[0]),
-                  np.random.default_rng(SEED))
+    world = GripperBlock()
+    flat_q = hierarl.FlatQ(alpha=0.3, gamma=0.95, exploration=hierarl.EpsilonGreedy(0.02))
     t0 = time.perf_counter()
-    flat_steps = flat.run(starts, MAX_STEPS)
+    flat = hierarl.run_trials(world, flat_q, trials=len(records), seed=SEED, max_steps=MAX_STEPS)
     flat_seconds = time.perf_counter() - t0
+    assert [r["start"] for r in flat.records] == [r["start"] for r in records]
+    flat_steps = flat.primitive_steps
 
     _header(f"(a) {len(records)} trials on GripperBlock, seed {SEED}, the same start states; "
             f"ratio = steps/s over the flat learner's")

@@ -4,7 +4,7 @@ Declare a hierarchy of goal-parameterized Q-learners over a simulated world, run
 and measure efficiency (primitive steps used / minimum steps needed), after Utgoff & Cohen (1998).
 """
 
-from hierarl.activities import (Activity, ActivityLearner, Binding, Delta, EpsilonGreedy,
+from hierarl.activities import (Activity, ActivityLearner, Binding, Delta, EpsilonGreedy, FlatQ,
                                 Executor, Exploration, Hierarchy, Maximize, Minimize, Param,
                                 PersistentExecutor, QSpec, Softmax, StepwiseExecutor,
                                 TrialOutcome)
@@ -22,7 +22,7 @@ from hierarl.worlds import Effector, GripperBlock, World
 __version__ = "0.1.0"
 
 __all__ = [
-    "Activity", "ActivityLearner", "Binding", "Delta", "EpsilonGreedy", "Executor",
+    "Activity", "ActivityLearner", "Binding", "Delta", "EpsilonGreedy", "Executor", "FlatQ",
     "Exploration", "Hierarchy", "Maximize", "Minimize", "Param", "PersistentExecutor", "QSpec",
     "Softmax", "StepwiseExecutor", "TrialOutcome",
     "LinearLMS", "ObliqueLinearTree", "Table",
