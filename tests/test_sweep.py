@@ -289,3 +289,23 @@ def test_a_change_at_or_after_the_last_trial_is_refused(tmp_path):
         ExperimentSpec.model_validate({"name": "x", "trials": 5,
                                        "agents": {"q": {"kind": "hierarchy"}},
                                        "change": {"name": "late", "at": 5}})
+
+
+def test_a_learned_planner_survives_a_world_change_that_refutes_what_it_learned():
+    from hierarl.experiments.sweep import execute_run
+
+    # at width 3 the grip happens at aperture 3, not 4: the learned grip effect loses every
+    # pre-state that supported it, and must be dropped and relearned, not crash the run
+    spec = ExperimentSpec.model_validate({
+        "name": "narrower", "trials": 60, "world": {"kind": "gripper", "start_distance": [1, 4],
+                                                    "start_arm": [0, 2]},
+        "agents": {"plan": {"kind": "planner", "mode": "learned"}},
+        "change": {"name": "width 3", "kind": "world", "at": 30,
+                   "world": {"kind": "gripper", "block_width": 3, "start_distance": [1, 4],
+                             "start_arm": [0, 2]}}})
+    (config,) = expand(spec)
+    outcome = execute_run(config)
+    assert outcome.error is None, outcome.error
+    after = [r for r in outcome.records if r["phase"] == "after"]
+    assert all(r["success"] for r in after[-10:])
+    assert [r["efficiency"] for r in after[-5:]] == [1.0] * 5

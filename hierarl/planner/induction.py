@@ -52,9 +52,18 @@ def _box(space: StateSpace, low: np.ndarray, high: np.ndarray) -> tuple[Precondi
     return tuple(conditions)
 
 
+def _no_evidence() -> tuple[Conjunctions, np.ndarray]:
+    """No conjunction for an effect that no remembered pre-state supports any more (the world
+    changed and every state where it occurred has since shown another outcome): the effect is
+    dropped until it is seen again."""
+    return [], np.arange(0)
+
+
 def intersection(successes: np.ndarray, failures: np.ndarray,
                  space: StateSpace) -> tuple[Conjunctions, np.ndarray]:
     """The successes' bounding box, cut down to the faces that exclude failures (greedy)."""
+    if not len(successes):
+        return _no_evidence()
     width = len(space)
     low, high = successes.min(axis=0), successes.max(axis=0)
     remaining = np.arange(len(failures))
@@ -83,6 +92,8 @@ def decision_tree(successes: np.ndarray, failures: np.ndarray,
     """One conjunction per leaf of a pure decision tree that predicts the effect."""
     from sklearn.tree import DecisionTreeClassifier
 
+    if not len(successes):
+        return _no_evidence()
     if not len(failures):
         return [()], np.arange(0)
     x = np.vstack([successes, failures])
