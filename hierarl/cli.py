@@ -8,6 +8,7 @@ exit code 2 and no traceback.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from enum import Enum
@@ -334,23 +335,7 @@ def run(
         overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
         experiment = load_spec(spec, overrides)
         out = out or Path("runs") / _slug(experiment.name)
-        columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
-                   TextColumn("{task.fields[failed]} failed"), TimeRemainingColumn())
-        with Progress(*columns, console=_err) as progress:
-            task = progress.add_task("runs", total=None, failed=0)
-
-            def started(total: int, done: int) -> None:
-                progress.update(task, total=total, completed=done)
-                if done:
-                    _err.print(f"resuming {out}: {done} of {total} runs already complete")
-
-            def arrived(outcome) -> None:
-                failed = progress.tasks[0].fields["failed"] + outcome.failed
-                progress.update(task, advance=1, failed=failed)
-                if outcome.failed:
-                    progress.console.print(f"[red]run {outcome.run_id} ({outcome.label}) "
-                                           f"failed:[/] {outcome.error.splitlines()[0]}")
-
+        with _run_progress() as (started, arrived):
             result = run_sweep(experiment, out, backend=backend.value, n_jobs=jobs,
                                address=address, resume=resume, on_start=started,
                                on_result=arrived)
@@ -375,6 +360,30 @@ def run(
                                "wall_seconds": result.wall_seconds, "results": rows}))
     if not result.ok:
         raise typer.Exit(1)
+
+
+@contextlib.contextmanager
+def _run_progress():
+    """A progress bar of runs (done / total, failed, time left); yields the `on_start` and
+    `on_result` callbacks of the sweep driver."""
+    columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("{task.fields[failed]} failed"), TimeRemainingColumn())
+    with Progress(*columns, console=_err) as progress:
+        task = progress.add_task("runs", total=None, failed=0)
+
+        def started(total: int, done: int) -> None:
+            progress.update(task, total=total, completed=done)
+            if done:
+                progress.console.print(f"resuming: {done} of {total} runs already complete")
+
+        def arrived(outcome) -> None:
+            failed = progress.tasks[0].fields["failed"] + outcome.failed
+            progress.update(task, advance=1, failed=failed)
+            if outcome.failed:
+                progress.console.print(f"[red]run {outcome.run_id} ({outcome.label}) "
+                                       f"failed:[/] {outcome.error.splitlines()[0]}")
+
+        yield started, arrived
 
 
 def _slug(name: str) -> str:
@@ -409,6 +418,76 @@ def status(
     _err.print(table)
     if as_json:
         typer.echo(json.dumps(rows))
+
+
+@app.command()
+def compare(
+    spec: Optional[Path] = typer.Argument(None, help="A comparison spec (TOML); without it "
+                                          "the built-in gripper comparison."),
+    out: Path = typer.Option(Path("reports/gripper.html"), help="The HTML report; the "
+                             "Markdown summary is written beside it."),
+    runs: Optional[Path] = typer.Option(None, help="The comparison's run directory "
+                                        "(default: OUT without .html, plus _runs)."),
+    backend: BackendName = typer.Option("loky", help="Where runs execute."),
+    address: Optional[str] = typer.Option(None, help="A running Dask scheduler or Ray cluster."),
+    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
+    resume: bool = typer.Option(False, help="Keep the finished runs in RUNS and run the rest."),
+    set_: list[str] = typer.Option([], "--set", help="Override a field: --set seeds=5 "
+                                   "(repeatable)."),
+) -> None:
+    """Run learners and planners on the same world, goals, start states and seeds, then
+    write a self-contained HTML report and a Markdown summary (rebuild it with `hierarl
+    report RUNS`)."""
+    from hierarl.experiments.compare import builtin_spec, load_comparison, run_comparison
+    from hierarl.experiments.report import write_report
+
+    try:
+        if spec is None:
+            comparison = builtin_spec()
+            if set_:
+                comparison = type(comparison).model_validate(
+                    _overridden(comparison.model_dump(mode="json"), set_))
+        else:
+            comparison = load_comparison(spec, set_)
+        runs = runs or out.with_name(out.stem + "_runs")
+        with _run_progress() as (started, arrived):
+            description = run_comparison(comparison, runs, backend=backend.value, n_jobs=jobs,
+                                         address=address, resume=resume, on_start=started,
+                                         on_result=arrived)
+        html, md = write_report(runs, out)
+    except HierarlError as exc:
+        _fail(str(exc))
+    timing = description["timing"]
+    failed = sum(len(f) for f in description["failed"].values())
+    _err.print(f"{timing['computed']} run(s) computed, {timing['kept']} kept, {failed} failed "
+               f"(recorded in their stores) in {timing['wall_seconds']:.0f} s")
+    _err.print(f"wrote {html} and {md}; runs in {runs}")
+
+
+def _overridden(data: dict, overrides: list[str]) -> dict:
+    from hierarl.experiments.spec import _apply, parse_overrides
+
+    return _apply(data, parse_overrides(overrides))
+
+
+@app.command()
+def report(
+    runs: Path = typer.Argument(..., help="A comparison's run directory (`hierarl compare "
+                                "--runs`)."),
+    out: Optional[Path] = typer.Option(None, help="The HTML report (default: RUNS without "
+                                       "_runs, plus .html)."),
+) -> None:
+    """Rebuild a comparison's HTML report and Markdown summary from its saved runs."""
+    from hierarl.experiments.report import write_report
+
+    if not runs.is_dir():
+        _fail(f"{runs} is not a directory; give the run directory of `hierarl compare`")
+    out = out or runs.with_name(runs.name.removesuffix("_runs") + ".html")
+    try:
+        html, md = write_report(runs, out)
+    except HierarlError as exc:
+        _fail(str(exc))
+    _err.print(f"wrote {html} and {md}")
 
 
 @app.command()

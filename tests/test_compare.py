@@ -102,3 +102,49 @@ def test_a_comparison_resumes_without_recomputing(tmp_path):
     again = run_comparison(spec, tmp_path / "c", backend="sequential", resume=True)
     total = sum(len(expand(p)) for p in spec.experiments().values())
     assert again["timing"]["computed"] == 0 and again["timing"]["kept"] == total
+
+
+def test_hierarl_compare_and_report_from_the_command_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from hierarl.cli import app
+
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(_toml(TINY))
+    out = tmp_path / "reports" / "tiny.html"
+    runner = CliRunner()
+    result = runner.invoke(app, ["compare", str(spec), "--out", str(out), "--backend",
+                                 "sequential"])
+    assert result.exit_code == 0, result.output
+    runs = tmp_path / "reports" / "tiny_runs"
+    assert (runs / "comparison.json").exists() and out.exists()
+    assert out.with_suffix(".md").exists()
+    first = out.read_text()
+    assert "<svg" in first and "tiny" in first
+    out.unlink()
+    rebuilt = runner.invoke(app, ["report", str(runs)])
+    assert rebuilt.exit_code == 0, rebuilt.output
+    assert out.read_text() == first  # rebuilt from the store alone, nothing rerun
+    bad = runner.invoke(app, ["compare", str(spec), "--out", str(out), "--set", "seeds=0"])
+    assert bad.exit_code == 2 and "seeds" in bad.output
+
+
+def _toml(data: dict, prefix: str = "") -> str:
+    """A small TOML writer for the test's nested dicts (tables after plain keys)."""
+    plain = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    lines = [f"{json.dumps(k)} = {_value(v)}" for k, v in plain.items()]
+    text = (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n"
+    for k, v in data.items():
+        if isinstance(v, dict):
+            text += "\n" + _toml(v, f"{prefix}.{json.dumps(k)}" if prefix else json.dumps(k))
+    return text
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, list):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{json.dumps(k)} = {_value(x)}" for k, x in v.items()) + "}"
+    return json.dumps(v)
