@@ -338,10 +338,14 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
         f"or the new task suits what it learned).")]
     for a in c.adaptations:
         groups = group_records(a.store)
+        failed = group_records(a.store, "failed")
         table = _Table(f"{a.name}: {a.description}".rstrip(": "),
                        ["agent", "seeds", "level before", f"first {c.block} after (mean)",
-                        "steps lost (mean [min, max] over seeds)", "trials to recover"])
+                        "steps lost (mean [min, max] over seeds)", "trials to recover",
+                        "failed runs (first error)"])
         curves = []
+        for key in [k for k in failed if k not in groups]:  # every seed failed
+            table.rows.append([key, "0", "—", "—", "—", "—", _failures(failed[key])])
         for key, runs in groups.items():
             at = (runs[0].config.get("change") or {}).get("at", a.at)
             metrics = [adaptation_metrics(r.trials, at, c.block) for r in runs]
@@ -352,7 +356,8 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
                 _Cell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
                       f"steps_lost:{a.name}:{key}"),
                 _median_of([m.recovery for m in metrics],
-                           f"not within {metrics[0].after_trials - w + 1}")])
+                           f"not within {metrics[0].after_trials - w + 1}"),
+                _failures(failed.get(key, []))])
             curves.append(_around_change(key, runs, at, c.block, colors.get(key)))
         blocks += [_Text("h3", a.name), table, _Figure(
             f"adapt-{a.store.directory.name}", figures.efficiency_figure(
@@ -363,6 +368,16 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
             f"phase, so no window mixes trials before and after the change); red line: the "
             f"change.")]
     return blocks
+
+
+def _failures(runs: Sequence[RunRecord]) -> str:
+    """How many runs failed, and the first line of the first one's error (a diverged learner
+    is a result: it must show, not vanish from the seed count)."""
+    if not runs:
+        return "0"
+    first = (runs[0].problem or "").splitlines()[0][:100]
+    trial = len(runs[0].trials)
+    return f"{len(runs)} ({first}; after {trial} trials)"
 
 
 def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int,
