@@ -3,10 +3,12 @@
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
 from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
+from hierarl.worlds.navigation import Navigation
 from hierarl.worlds.obstructed import ObstructedGripper
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
-           "ObstructedGripper", "FetchGripper", "WORLDS"]
+           "ObstructedGripper", "FetchGripper", "Navigation", "WORLDS"]
 
-WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper}
+WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
+          "navigation": Navigation}
 """World classes by CLI name."""

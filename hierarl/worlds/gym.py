@@ -32,10 +32,13 @@ from hierarl.errors import WorldError
 from hierarl.worlds.base import GoalValues, World
 from hierarl.worlds.gripper import GripperBlock
 
-__all__ = ["WorldEnv", "register_envs", "GRIPPER_ID"]
+__all__ = ["WorldEnv", "register_envs", "GRIPPER_ID", "NAVIGATION_ID"]
 
 GRIPPER_ID = "hierarl/GripperBlock-v0"
 """Gymnasium id of `GripperBlock` with its default (the paper's) goal."""
+
+NAVIGATION_ID = "hierarl/Navigation-v0"
+"""Gymnasium id of `Navigation` (go to its goal point; keyword arguments configure the arena)."""
 
 
 class WorldEnv(gymnasium.Env):
@@ -149,10 +152,19 @@ def _gripper_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
     return WorldEnv(GripperBlock(**world_kwargs), render_mode=render_mode)
 
 
+def _navigation_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
+    """Entry point of `hierarl/Navigation-v0`, as `_gripper_env` for `GripperBlock`."""
+    from hierarl.worlds.navigation import Navigation
+
+    return WorldEnv(Navigation(**world_kwargs), render_mode=render_mode)
+
+
 def register_envs() -> None:
     """Register the hierarl ids with Gymnasium; a second call is a no-op, not an override."""
     if GRIPPER_ID not in gymnasium.registry:
         gymnasium.register(id=GRIPPER_ID, entry_point=f"{__name__}:_gripper_env")
+    if NAVIGATION_ID not in gymnasium.registry:
+        gymnasium.register(id=NAVIGATION_ID, entry_point=f"{__name__}:_navigation_env")
 
 
 register_envs()
