@@ -442,13 +442,7 @@ def compare(
     from hierarl.experiments.report import write_report
 
     try:
-        if spec is None:
-            comparison = builtin_spec()
-            if set_:
-                comparison = type(comparison).model_validate(
-                    _overridden(comparison.model_dump(mode="json"), set_))
-        else:
-            comparison = load_comparison(spec, set_)
+        comparison = builtin_spec(set_) if spec is None else load_comparison(spec, set_)
         runs = runs or out.with_name(out.stem + "_runs")
         with _run_progress() as (started, arrived):
             description = run_comparison(comparison, runs, backend=backend.value, n_jobs=jobs,
@@ -462,12 +456,6 @@ def compare(
     _err.print(f"{timing['computed']} run(s) computed, {timing['kept']} kept, {failed} failed "
                f"(recorded in their stores) in {timing['wall_seconds']:.0f} s")
     _err.print(f"wrote {html} and {md}; runs in {runs}")
-
-
-def _overridden(data: dict, overrides: list[str]) -> dict:
-    from hierarl.experiments.spec import _apply, parse_overrides
-
-    return _apply(data, parse_overrides(overrides))
 
 
 @app.command()

@@ -1,10 +1,14 @@
 """Running trials and experiments, and turning their records into curves and figures."""
 
+from hierarl.experiments.compare import ComparisonSpec, builtin_spec, load_comparison, run_comparison
 from hierarl.experiments.plots import plot_efficiency
+from hierarl.experiments.report import write_report
+from hierarl.experiments.results import ConfigResult, group_results, results_table, store_status
 from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
                                        probability_of_improvement, stratified_bootstrap_ci)
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand, json_schema, load_spec
 from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, run_id
+from hierarl.experiments.sweep import RunOutcome, SweepResult, run_sweep, run_sweeps
 from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block_means,
                                        run_trials)
 
@@ -13,4 +17,7 @@ __all__ = [
     "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id",
     "ExperimentSpec", "RunConfig", "expand", "json_schema", "load_spec",
     "EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",
+    "ComparisonSpec", "builtin_spec", "load_comparison", "run_comparison", "write_report",
+    "ConfigResult", "group_results", "results_table", "store_status",
+    "RunOutcome", "SweepResult", "run_sweep", "run_sweeps",
 ]

@@ -136,11 +136,12 @@ def _slug(name: str) -> str:
     return re.sub(r"[^0-9A-Za-z]+", "-", name).strip("-").lower() or "case"
 
 
-def builtin_spec() -> ComparisonSpec:
-    """The built-in gripper comparison (`hierarl compare` with no SPEC)."""
+def builtin_spec(overrides: list[str] | tuple[str, ...] = ()) -> ComparisonSpec:
+    """The built-in gripper comparison (`hierarl compare` with no SPEC), with `overrides`
+    (`a.b=v`) applied as for a spec file."""
     text = resources.files("hierarl.experiments").joinpath("compare_gripper.toml")
     with resources.as_file(text) as path:
-        return load_comparison(path)
+        return load_comparison(path, overrides)
 
 
 def load_comparison(path: "str | Path", overrides: list[str] | tuple[str, ...] = ()) -> ComparisonSpec:

@@ -52,7 +52,7 @@ from hierarl.experiments.stats import block_statistics, probability_of_improveme
 from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
 
-__all__ = ["Adaptation", "Comparison", "AdaptationResult", "load_comparison", "learning_cost",
+__all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "compute_time", "adaptation_metrics", "write_report", "SETTLED", "RNG_SEED"]
 
 SETTLED = 1.5
@@ -102,7 +102,7 @@ def _store(directory: Path, sub: Any, what: str) -> RunStore:
     return RunStore(path)
 
 
-def load_comparison(directory: "str | Path") -> Comparison:
+def read_comparison(directory: "str | Path") -> Comparison:
     """Read and check `directory/comparison.json`; `SpecError` names the missing file or field
     and what `hierarl compare` writes."""
     directory = Path(directory)
@@ -605,7 +605,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     """Write the comparison report of `directory` as `out_html` (default
     `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
     figures as SVG files in `<name>_figures/`); returns (HTML path, Markdown path)."""
-    c = load_comparison(directory)
+    c = read_comparison(directory)
     main = group_results(c.main, c.block)
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
