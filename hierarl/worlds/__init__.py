@@ -5,10 +5,12 @@ from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
 from hierarl.worlds.navigation import Navigation
 from hierarl.worlds.obstructed import ObstructedGripper
+from hierarl.worlds.rod import RodPositioning, generate_rod_task
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
-           "ObstructedGripper", "FetchGripper", "Navigation", "WORLDS"]
+           "ObstructedGripper", "FetchGripper", "Navigation", "RodPositioning", "generate_rod_task",
+           "WORLDS"]
 
 WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
-          "navigation": Navigation}
+          "navigation": Navigation, "rod": RodPositioning}
 """World classes by CLI name."""
