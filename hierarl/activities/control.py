@@ -71,6 +71,8 @@ class _Node:
         self.ops: list[_Op] = []
         self.learner: ActivityLearner | None = None
         self.reward = spec.reward_fn
+        # a reward that declares `sees_states` (hierarl.shaping) is also given (state, next_state)
+        self.reward_states = bool(getattr(self.reward, "sees_states", False))
         self.patience = spec.patience
 
     def goal(self, state: State, params: dict) -> tuple[float, ...]:
@@ -198,6 +200,7 @@ class PersistentExecutor(Executor):
         values, select, update = node.learner.values, node.learner.select, node.learner.update
         every_operator = node.spec.operators == "all"
         ops, reward, patience = node.ops, node.reward, node.patience
+        reward_states = node.reward_states
         gamma_on = node.spec.gamma > 0.0
         state = world.state
         dist = distance(state, goal)
@@ -211,7 +214,7 @@ class PersistentExecutor(Executor):
                 return
             op = ops[i]
             self._decisions += 1
-            steps_before = self._steps
+            steps_before, state_before = self._steps, state
             if op.effector is not None:
                 state = step(op.effector)
                 self._steps += 1
@@ -223,7 +226,9 @@ class PersistentExecutor(Executor):
             steps = self._steps - steps_before
             new = distance(state, goal)
             reached = new <= tol
-            update(x, i, q[i], reward(dist, new, steps),
+            r = (reward(dist, new, steps, state_before, state) if reward_states
+                 else reward(dist, new, steps))
+            update(x, i, q[i], r,
                    features(state, goal) if gamma_on and not reached else None,
                    steps, reached, trial)
             dist = new
@@ -241,7 +246,7 @@ class StepwiseExecutor(Executor):
     def _run_root(self) -> None:
         root, world = self.root, self.world
         while not self._done and not self._exhausted():
-            state = world.state
+            state = path_start = world.state
             path = []
             node, goal, params = root, self._root_goal, _NO_PARAMS
             self._decisions += 1  # one decision: one path selected from the root
@@ -269,5 +274,6 @@ class StepwiseExecutor(Executor):
                 new = node.mapped.distance(state, goal)
                 reached = new <= node.mapped.tolerance
                 x_next = node.mapped.map(state, goal) if node.spec.gamma > 0 and not reached else None
-                node.learner.update(x, i, old, node.reward(dist, new, steps), x_next, steps,
-                                    reached, self._trial)
+                r = (node.reward(dist, new, steps, path_start, state) if node.reward_states
+                     else node.reward(dist, new, steps))
+                node.learner.update(x, i, old, r, x_next, steps, reached, self._trial)

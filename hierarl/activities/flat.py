@@ -25,7 +25,7 @@ import math
 import numbers
 from dataclasses import MISSING, dataclass, field, fields
 from operator import mul
-from typing import Literal
+from typing import Callable, Literal, Union
 
 import numpy as np
 
@@ -76,9 +76,14 @@ class FlatQ:
         Q of every (state, effector) before its first update. With the step-cost reward every
         true value is negative, so 0 is optimistic: an untried action looks better than any
         tried one, which drives systematic exploration without relying on epsilon.
-    reward : "step-cost"
-        -1 per primitive step, 0 at the goal (the goal ends the trial, no bootstrap from it);
-        the undiscounted return is minus the trial's steps, the quantity efficiency measures.
+    reward : "step-cost" or a reward function
+        "step-cost": -1 per primitive step, 0 at the goal (the goal ends the trial, no
+        bootstrap from it); the undiscounted return is minus the trial's steps, the quantity
+        efficiency measures. Or a `RewardFn` such as a `hierarl.shaping` shape, called per step
+        with the world's `min_steps` to the goal before and after as the distances (and the
+        states, for a shape that `sees_states`): e.g. `PotentialShaping("step-cost",
+        DeclaredPotential(phi), gamma=0.99)`. The oracle is called twice per step, cheap for
+        a closed-form world, a search elsewhere.
     """
 
     alpha: float = 0.1
@@ -86,7 +91,7 @@ class FlatQ:
     exploration: Exploration = field(
         default_factory=lambda: EpsilonGreedy(0.02, final_epsilon=0.002, decay_trials=1000))
     initial_value: float = 0.0
-    reward: Literal["step-cost"] = "step-cost"
+    reward: Union[Literal["step-cost"], Callable[..., float]] = "step-cost"
 
     def __post_init__(self) -> None:
         def bad(name: str, valid: str) -> SpecError:
@@ -101,8 +106,8 @@ class FlatQ:
         if not (_real(self.initial_value) and abs(self.initial_value) <= _FLOAT32_MAX):
             raise bad("initial_value", f"a number in [-{_FLOAT32_MAX:.4g}, {_FLOAT32_MAX:.4g}] "
                                        f"(the table is float32)")
-        if self.reward not in STEP_REWARDS:
-            raise bad("reward", f"one of {sorted(STEP_REWARDS)}")
+        if not callable(self.reward) and self.reward not in STEP_REWARDS:
+            raise bad("reward", f"one of {sorted(STEP_REWARDS)} or a reward function")
 
     @property
     def name(self) -> str:
@@ -167,7 +172,11 @@ class FlatQTrials:
         world, goal, table, seen = self.world, self.goal, self.q, self.seen
         step, holds, rng = world.step, world.goal_holds, self.rng
         select, strides, offset = self.spec.exploration.select, self._strides, self._offset
-        alpha, gamma, reward = self.spec.alpha, self.spec.gamma, STEP_REWARDS[self.spec.reward]
+        alpha, gamma = self.spec.alpha, self.spec.gamma
+        shaped = callable(self.spec.reward)
+        reward = self.spec.reward if shaped else STEP_REWARDS[self.spec.reward]
+        with_states = shaped and bool(getattr(reward, "sees_states", False))
+        distance = world.min_steps
         state = world.set_state(start)
         s = int(sum(map(mul, state, strides))) + offset  # self._row, inlined
         seen[s] = 1
@@ -179,10 +188,16 @@ class FlatQTrials:
             after = step(a)
             steps += 1
             done = holds(after, goal)
+            if shaped:
+                d, d_next = distance(state, goal), distance(after, goal)
+                r = (reward(d, d_next, 1, state, after) if with_states
+                     else reward(d, d_next, 1))
+            else:
+                r = reward
             s_next = int(sum(map(mul, after, strides))) + offset
             seen[s_next] = 1
             q_next = table[s_next].tolist()
-            target = reward if done else reward + gamma * max(q_next)
+            target = r if done else r + gamma * max(q_next)
             value = q[a] + alpha * (target - q[a])
             if not math.isfinite(value):  # only from a non-finite value already in the table
                 raise DivergenceError(f"{self.spec.name} at state {world.space.as_dict(state)}",

@@ -25,7 +25,10 @@ from hierarl.errors import DivergenceError, SpecError
 __all__ = ["QSpec", "ActivityLearner", "RewardFn", "REWARDS", "PRESETS"]
 
 RewardFn = Callable[[float, float, int], float]
-"""Immediate reward of one operator application: `(distance_before, distance_after, steps)`."""
+"""Immediate reward of one operator application: `(distance_before, distance_after, steps)`.
+A reward whose attribute `sees_states` is True is called with the application's start and end
+states too, `(distance_before, distance_after, steps, state, next_state)` (the shapes of
+`hierarl.shaping` that need them: potentials over states, continuity, belief critics)."""
 
 
 def _distance_reduction(before: float, after: float, steps: int) -> float:
