@@ -1,0 +1,65 @@
+"""`TileCoder` hot-path speed, one sample at a time, as ratios to `LinearLMS` in the same run.
+
+Run from the repository root: `python benchmarks/bench_tile.py [--samples N]`.
+
+(a) `learn_one` per second with the paper's layout (10 layers x 3 bins, 8 inputs: the sonar
+readings, dense table of 655,360 weights) on a stream of fresh random inputs, each one new (no
+cached tiles), as a ratio to `LinearLMS.learn_one` on the same stream. Target >= 80,000/s.
+(b) The same with hashed tiles (`memory_size=2**16`). (c) A Q-learning step's pair,
+`predict_one(x)` then `learn_one(x, y)` on the same `x`, where the second reuses the tiles.
+Targets print PASS / MISS and never fail the script: speed depends on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hierarl.approximators import LinearLMS, TileCoder
+
+TARGET = 80_000
+
+
+def _learn_rate(model, X, y) -> float:
+    learn = model.learn_one
+    t0 = time.perf_counter()
+    for x, t in zip(X, y):
+        learn(x, t)
+    return len(X) / (time.perf_counter() - t0)
+
+
+def _pair_rate(model, X, y) -> float:
+    learn, predict = model.learn_one, model.predict_one
+    t0 = time.perf_counter()
+    for x, t in zip(X, y):
+        predict(x)
+        learn(x, t)
+    return len(X) / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=100_000)
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+    X = list(rng.random((args.samples, 8)))
+    y = [float(v) for v in rng.standard_normal(args.samples)]
+    paper = TileCoder.layout("peterson-2001")
+    base = _learn_rate(LinearLMS(learning_rate=0.1, n_features=8), X, y)
+    print(f"baseline LinearLMS.learn_one: {base:,.0f}/s")
+    for label, model, rate_of in [
+        ("(a) learn_one, dense", paper(learning_rate=0.1, n_features=8), _learn_rate),
+        ("(b) learn_one, hashed 2**16", paper(learning_rate=0.1, n_features=8,
+                                              memory_size=1 << 16), _learn_rate),
+        ("(c) predict_one + learn_one", paper(learning_rate=0.1, n_features=8), _pair_rate),
+    ]:
+        rate = rate_of(model, X, y)
+        verdict = "" if label.startswith("(c)") else \
+            f" target >= {TARGET:,}: {'PASS' if rate >= TARGET else 'MISS'}"
+        print(f"{label}: {rate:,.0f}/s ({rate / base:.2f} x LinearLMS){verdict}")
+
+
+if __name__ == "__main__":
+    main()
