@@ -31,7 +31,10 @@ TINY = {
 def test_the_builtin_comparison_has_every_part_the_report_needs():
     spec = builtin_spec()
     parts = spec.experiments()
-    assert set(parts) >= {"main", "sensitivity"} and len(parts) == 2 + len(spec.adaptation.cases)
+    baselines = not spec.left_out()  # the SB3 baselines run only with their extra installed
+    assert ("baselines" in parts) == baselines
+    assert set(parts) >= {"main", "sensitivity"}
+    assert len(parts) == 2 + len(spec.adaptation.cases) + baselines
     kinds = {a.kind for a in spec.agents.values()}
     assert kinds == {"hierarchy", "planner", "flat"}
     assert {c.change.kind for c in spec.adaptation.cases} == {"goal", "world", "obstruction"}

@@ -11,6 +11,9 @@ report without rerunning anything:
   trial -- where planning and policy learning differ most (steps lost, trials to recover);
 - `sensitivity/`: variants of one hierarchy's `QSpec` (the paper's "tinkering in
   specification space"), one field changed at a time, including gamma > 0;
+- `baselines/`: agents too slow for the main part's trial count (the Stable-Baselines3 DQN
+  and PPO of the `baselines` extra), on the same world, start states and seeds for fewer
+  trials; an agent whose extra is not installed is left out, and `comparison.json` says so;
 - `policies/`: the trained seed-0 run of each hierarchy of `main/` (a pickled `TrialRun`),
   for what only a trained agent can show: its tree and which operator it prefers where;
 - `comparison.json`: what was compared and where each part lies.
@@ -35,7 +38,7 @@ from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, Gri
                                       expand, load_spec)
 from hierarl.experiments.sweep import RunOutcome, run_sweeps
 
-__all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "ComparisonSpec",
+__all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "BaselinesSpec", "ComparisonSpec",
            "builtin_spec", "load_comparison", "run_comparison", "COMPARISON_FILE"]
 
 COMPARISON_FILE = "comparison.json"
@@ -70,6 +73,23 @@ class SensitivitySpec(_Spec):
     variants: dict[str, QSpecFields] = {}
 
 
+class BaselinesSpec(_Spec):
+    """Agents run for `trials` trials and `seeds` seeds instead of the comparison's (the
+    deep-RL baselines: a failed trial costs them the whole step cap at about a millisecond a
+    step). Seed k is the same `SeedSequence([seed, k])` as in the main part, so trial i of
+    seed k starts where every main agent's trial i of seed k starts."""
+
+    trials: int = Field(50, ge=1)
+    seeds: int = Field(2, ge=1)
+    agents: dict[str, AgentSpec] = {}
+
+
+def _missing(agent: AgentSpec) -> str | None:
+    """What to install for `agent` (its spec's `missing()`), None if it can run here."""
+    missing = getattr(agent, "missing", None)
+    return missing() if missing is not None else None
+
+
 class ComparisonSpec(_Spec):
     """A whole comparison (see the module docstring); loaded from TOML by `load_comparison`."""
 
@@ -84,6 +104,7 @@ class ComparisonSpec(_Spec):
     seed: int = Field(0, ge=0)
     adaptation: AdaptationSpec = AdaptationSpec()
     sensitivity: SensitivitySpec = SensitivitySpec()
+    baselines: BaselinesSpec = BaselinesSpec()
     plan_start: dict[str, float] | None = None
 
     @model_validator(mode="after")
@@ -97,6 +118,10 @@ class ComparisonSpec(_Spec):
                 raise ValueError(f"adaptation case {case.change.name!r}: change.at = "
                                  f"{case.change.at} must be below adaptation.trials = "
                                  f"{self.adaptation.trials}")
+        shared = sorted(set(self.baselines.agents) & set(self.agents))
+        if shared:
+            raise ValueError(f"baselines.agents {shared} are also agents of the main part; "
+                             f"the report shows both under one label, so give them other names")
         base = self.sensitivity.base
         if self.sensitivity.variants:
             if base is None or not isinstance(self.agents.get(base), HierarchySpec):
@@ -106,14 +131,28 @@ class ComparisonSpec(_Spec):
                                  f"the hierarchy agents are {hierarchies}")
         return self
 
+    def left_out(self) -> dict[str, str]:
+        """Agents that cannot run here, by label, with what would install them."""
+        return {label: hint for label, agent in {**self.agents, **self.baselines.agents}.items()
+                if (hint := _missing(agent)) is not None}
+
     def experiments(self) -> dict[str, ExperimentSpec]:
-        """Each part as an `ExperimentSpec`, by its directory name in the comparison."""
+        """Each part as an `ExperimentSpec`, by its directory name in the comparison; agents
+        in `left_out()` are dropped from every part."""
         common = {"block": self.block, "max_steps": self.max_steps, "seed": self.seed}
+        dropped = self.left_out()
+        runnable = {k: v for k, v in self.agents.items() if k not in dropped}
         parts = {"main": ExperimentSpec(name=f"{self.name}: main", world=self.world,
-                                        agents=self.agents, trials=self.trials,
+                                        agents=runnable, trials=self.trials,
                                         seeds=self.seeds, **common)}
+        b = self.baselines
+        extra = {k: v for k, v in b.agents.items() if k not in dropped}
+        if extra:
+            parts["baselines"] = ExperimentSpec(
+                name=f"{self.name}: baselines", world=self.world, agents=extra,
+                trials=b.trials, seeds=b.seeds, **common)
         a = self.adaptation
-        agents = {k: v for k, v in self.agents.items() if a.agents is None or k in a.agents}
+        agents = {k: v for k, v in runnable.items() if a.agents is None or k in a.agents}
         for case in a.cases:
             parts[f"adapt-{_slug(case.change.name)}"] = ExperimentSpec(
                 name=f"{self.name}: {case.change.name}", world=case.world or self.world,
@@ -186,6 +225,8 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
         "schema": _SCHEMA, "name": spec.name, "description": spec.description,
         "world": repr(spec.world.build()), "block": spec.block, "main": "main",
         "sensitivity": "sensitivity" if "sensitivity" in parts else None,
+        "baselines": "baselines" if "baselines" in parts else None,
+        "left_out": spec.left_out(),
         "adaptations": [{"name": case.change.name, "dir": f"adapt-{_slug(case.change.name)}",
                          "kind": case.change.kind, "at": case.change.at,
                          "description": case.change.description}

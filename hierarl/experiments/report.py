@@ -92,6 +92,8 @@ class Comparison:
     policies: dict[str, Path]
     plan_start: dict[str, float]
     wall_seconds: float | None
+    baselines: RunStore | None = None  # agents run for fewer trials (the SB3 baselines)
+    left_out: dict[str, str] = field(default_factory=dict)  # label: what would install it
 
 
 def _store(directory: Path, sub: Any, what: str) -> RunStore:
@@ -134,12 +136,14 @@ def read_comparison(directory: "str | Path") -> Comparison:
         if not p.is_file():
             raise SpecError(f"{path}: the policy of {label!r} is {p}, which does not exist; "
                             f"{_WRITER}")
-    sensitivity = meta.get("sensitivity")
+    sensitivity, baselines = meta.get("sensitivity"), meta.get("baselines")
     return Comparison(directory, meta["name"], meta["world"], int(meta["block"]),
                       main,
                       _store(directory, sensitivity, "sensitivity") if sensitivity else None,
                       adaptations, policies, dict(meta["plan_start"]),
-                      (meta.get("timing") or {}).get("wall_seconds"))
+                      (meta.get("timing") or {}).get("wall_seconds"),
+                      _store(directory, baselines, "baselines") if baselines else None,
+                      dict(meta.get("left_out") or {}))
 
 
 # ------------------------------------------------------------------------------ metrics
@@ -280,7 +284,7 @@ _HOW_TO_READ = (
 
 def _main_section(c: Comparison, main: list[ConfigResult],
                   colors: dict[str, str]) -> list[_Block]:
-    records = group_records(c.main)
+    records = {**group_records(c.main), **(group_records(c.baselines) if c.baselines else {})}
     curves = []
     for r in main:
         stats = r.block_stats(rng=_rng())
@@ -311,6 +315,7 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             _Cell(_median_of(costs, "never"), f"learning_cost:{r.key}"),
             _f(per_decision * 1e6, 1), _f(per_trial * 1e3, 2)])
     blocks.append(table)
+    blocks.extend(_baselines_note(c))
     if len(main) > 1:
         pairs = _Table("Probability of improvement: P(A ends more efficient than B), over "
                        "seeds' final efficiencies (0.5 = no difference)",
@@ -320,6 +325,21 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             pairs.rows.append([a.key, b.key, _ci(p.estimate, p.low, p.high)])
         blocks.append(pairs)
     return blocks
+
+
+def _baselines_note(c: Comparison) -> list[_Block]:
+    """Which agents ran fewer trials (the baselines part) and which were left out."""
+    notes = []
+    if c.baselines is not None:
+        ran = group_records(c.baselines)
+        notes.append("Fewer trials, same start states and seeds: " + "; ".join(
+            f"{label} ran {len(runs[0].trials)} trials x {len(runs)} seeds"
+            for label, runs in ran.items() if runs) + ", so their final efficiency is an "
+            "earlier point of learning than the other agents'.")
+    if c.left_out:
+        notes.append("Left out (not installed here): " + "; ".join(
+            f"{label} (`{hint}`)" for label, hint in c.left_out.items()) + ".")
+    return [_Text("p", " ".join(notes))] if notes else []
 
 
 def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
@@ -606,7 +626,8 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
     figures as SVG files in `<name>_figures/`); returns (HTML path, Markdown path)."""
     c = read_comparison(directory)
-    main = group_results(c.main, c.block)
+    main = group_results(c.main, c.block) + (group_results(c.baselines, c.block)
+                                              if c.baselines else [])
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
     colors = figures.agent_colors([r.key for r in main])

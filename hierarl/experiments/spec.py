@@ -28,6 +28,7 @@ from hierarl.activities import Activity, FlatQ, QSpec
 from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
+from hierarl.baselines.sb3 import INSTALL_HINT, SB3Agent, sb3_available
 from hierarl.errors import SpecError
 from hierarl.examples import AGENTS
 from hierarl.experiments.agents import PlannerFactory, load_agent
@@ -44,7 +45,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser as a package
 
 __all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "QSpecFields",
-           "HierarchySpec", "PlannerSpec", "FlatSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
+           "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
 SPEC_VERSION = 1
@@ -248,7 +249,42 @@ class FlatSpec(_Spec):
         return {}
 
 
-AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec], Field(discriminator="kind")]
+class BaselineSpec(_Spec):
+    """A Stable-Baselines3 agent (`SB3Agent`, the `baselines` extra): DQN or PPO through the
+    Gymnasium adapter. `missing()` says what to install where the extra is absent, so that a
+    comparison can leave the agent out instead of failing."""
+
+    kind: Literal["sb3"] = "sb3"
+    algorithm: Literal["DQN", "PPO"] = "DQN"
+    learning_rate: float | None = None
+    gamma: float = 0.99
+    hidden: tuple[int, ...] = (64, 64)
+    exploration_steps: int = 20_000
+    final_epsilon: float = 0.05
+    n_steps: int = 512
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "BaselineSpec":
+        self.build()  # SB3Agent's SpecError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> SB3Agent:
+        return SB3Agent(**self.model_dump(exclude={"kind"}))
+
+    def load(self, world: World) -> SB3Agent:
+        return self.build()
+
+    def trial_kwargs(self) -> dict[str, Any]:
+        return {}
+
+    @staticmethod
+    def missing() -> str | None:
+        """None where Stable-Baselines3 imports, else the command that installs it."""
+        return None if sb3_available() else INSTALL_HINT
+
+
+AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, BaselineSpec],
+                      Field(discriminator="kind")]
 
 
 # --- experiments ----------------------------------------------------------------------------

@@ -1,0 +1,403 @@
+"""`SB3Agent`: Stable-Baselines3 DQN and PPO as trial agents, on the same start states as
+every other agent.
+
+Deep RL off the shelf, beside the flat table and the hierarchy: a neural Q function (DQN) or
+policy and value (PPO) over the world's raw state, one discrete action per effector, learning
+through the Gymnasium adapter (`hierarl.worlds.gym.WorldEnv`). Needs the `baselines` extra
+(`pip install 'hierarl[baselines]'`); this module imports Stable-Baselines3 and torch only
+when an agent is built, so the rest of hierarl works without them.
+
+    run = TrialRun(GripperBlock(), SB3Agent("PPO"), trials=300, seed=0)
+
+The task is the one `WorldEnv` defines: observation the world's state, scaled by the
+variables' bounds to [-1, 1] (an MLP learns badly from raw values between 0 and 25 beside
+values in {-1, 1}); reward -1 per primitive step, so the undiscounted return is minus the
+trial's steps and the best policy is the shortest path, the quantity efficiency measures
+(the step cost `FlatQ` and the hierarchy use too); terminated when the world's default goal
+holds; truncated at the run's step cap, where both algorithms bootstrap from the value of the
+last state instead of treating the cap as a real end.
+
+How one trial is one episode of SB3's `learn()`
+-----------------------------------------------
+`TrialRun` owns the loop: it draws a trial's start state, hands it to `run_trial`, and wants
+the trial over when that returns. SB3's `learn()` owns its loop too, and resets the env itself
+the moment an episode ends, before the next start is known. The two meet in `_TrialEnv`:
+
+1. `run_trial(start)` makes `start` the env's pending start and resets SB3's vectorised env,
+   which places the world there (nothing is drawn), as SB3's own `learn()` set-up does.
+2. `learn(max_steps + 1, reset_num_timesteps=False)` runs SB3's unchanged collection and
+   training. When the episode ends (goal or cap), SB3's automatic reset finds no pending
+   start: the env *pauses* (the world is not touched), and the step SB3 takes next is
+   refused by `_StopWhenPaused`, a callback that returns False on it. SB3 checks the callback
+   before it stores a transition, so the pause step is never learned from; the episode's
+   last real step was stored and learned from as usual. SB3's step counter is set back by
+   that one step, so `learning_starts` and the exploration schedule count primitive steps.
+3. Learning state carries over between calls: the replay buffer (DQN) and the networks;
+   for PPO also the rollout, which spans trials as it spans episodes in any SB3 run: a
+   rollout cut at a trial's end is continued by the next trial (`_ResumedRollouts`), instead
+   of SB3's reset discarding it, so PPO's batches are whole `n_steps` rollouts.
+
+DQN's epsilon follows primitive steps (`exploration_steps`), not SB3's progress fraction,
+which assumes one `learn()` call for the whole budget.
+
+Randomness: the run's generator draws one seed for SB3 (network initialisation; the action
+space; and, through SB3's `set_random_seed`, the global `random`, NumPy and torch
+generators, which SB3 samples from: epsilon-greedy choices, replay and minibatch indices,
+PPO's action samples). Those global states belong to the agent: they are swapped in for each
+trial and out again after it, so a run's records do not depend on what else ran in the
+process, and the caller's global generators are left as they were. torch runs on one CPU
+thread (set process-wide: `torch.set_num_threads(1)`), since a parallel reduction may sum in
+another order; on these small networks one thread is also the fastest.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import numbers
+import random
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from hierarl.activities.control import TrialOutcome
+from hierarl.errors import SpecError, WorldError
+from hierarl.worlds.base import State, World
+
+__all__ = ["SB3Agent", "SB3Trials", "ALGORITHMS", "INSTALL_HINT", "sb3_available"]
+
+ALGORITHMS = ("DQN", "PPO")
+"""The Stable-Baselines3 algorithms an `SB3Agent` may name: the ones for discrete actions."""
+
+INSTALL_HINT = "pip install 'hierarl[baselines]'"
+"""What installs Stable-Baselines3 and torch for these agents."""
+
+
+def sb3_available() -> bool:
+    """Whether Stable-Baselines3 (and so torch) can be imported."""
+    try:
+        importlib.import_module("stable_baselines3")
+    except ImportError:
+        return False
+    return True
+
+
+def _sb3() -> Any:
+    """The `stable_baselines3` module, or a SpecError saying how to install it."""
+    try:
+        return importlib.import_module("stable_baselines3")
+    except ImportError as exc:
+        raise SpecError(f"the SB3 baselines need Stable-Baselines3 and torch, which are not "
+                        f"installed ({exc}); install them with {INSTALL_HINT}") from None
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _count(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+@dataclass(frozen=True)
+class SB3Agent:
+    """Builds `SB3Trials` for a run: `TrialRun(world, SB3Agent("DQN"), trials, seed)`.
+
+    Fields
+    ------
+    algorithm : "DQN" or "PPO"
+    learning_rate : float in (0, 1)
+        Adam's step size, constant (SB3's default for both: 1e-4 DQN, 3e-4 PPO).
+    gamma : float in (0, 1]
+        Discount per step; 0.99 puts the horizon (100 steps) beyond the gripper's longest
+        optimal path (71 steps), as `FlatQ`'s default does.
+    hidden : tuple of ints >= 1
+        Widths of the MLP's hidden layers (SB3's default 64, 64).
+    exploration_steps : int >= 1
+        DQN only: primitive steps over which epsilon falls linearly from 1 to
+        `final_epsilon`, counted across trials.
+    final_epsilon : float in [0, 1]
+        DQN only: epsilon after `exploration_steps`.
+    n_steps : int >= 2
+        PPO only: steps per rollout (SB3's default 2048; shorter rollouts update more often
+        in a run of a few hundred trials).
+    """
+
+    algorithm: Literal["DQN", "PPO"] = "DQN"
+    learning_rate: float | None = None
+    gamma: float = 0.99
+    hidden: tuple[int, ...] = (64, 64)
+    exploration_steps: int = 20_000
+    final_epsilon: float = 0.05
+    n_steps: int = 512
+
+    def __post_init__(self) -> None:
+        def bad(name: str, valid: str) -> SpecError:
+            return SpecError(f"SB3Agent.{name}: got {getattr(self, name)!r}; valid values are "
+                             f"{valid}")
+
+        if self.algorithm not in ALGORITHMS:
+            raise bad("algorithm", f"one of {list(ALGORITHMS)}")
+        if self.learning_rate is not None and not (_real(self.learning_rate)
+                                                   and 0.0 < self.learning_rate < 1.0):
+            raise bad("learning_rate", "a number in (0, 1), or None for SB3's default")
+        if not (_real(self.gamma) and 0.0 < self.gamma <= 1.0):
+            raise bad("gamma", "a number in (0, 1]")
+        if not (isinstance(self.hidden, tuple) and self.hidden
+                and all(_count(h) and h >= 1 for h in self.hidden)):
+            raise bad("hidden", "a non-empty tuple of layer widths >= 1, such as (64, 64)")
+        if not (_count(self.exploration_steps) and self.exploration_steps >= 1):
+            raise bad("exploration_steps", "an integer >= 1")
+        if not (_real(self.final_epsilon) and 0.0 <= self.final_epsilon <= 1.0):
+            raise bad("final_epsilon", "a number in [0, 1]")
+        if not (_count(self.n_steps) and self.n_steps >= 2):
+            raise bad("n_steps", "an integer >= 2 (PPO's advantage needs two steps)")
+
+    @property
+    def name(self) -> str:
+        return f"sb3:{self.algorithm}"
+
+    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "SB3Trials":
+        return SB3Trials(world, self, rng, max_steps)
+
+
+class SB3Trials:
+    """The trial agent of `SB3Agent`: one SB3 model that learns across the run's trials.
+
+    `world` and `goal` may be replaced between trials (`TrialRun.retarget`): the model keeps
+    everything it learned; the new world must have the same state variables.
+    """
+
+    def __init__(self, world: World, spec: SB3Agent, rng: np.random.Generator, max_steps: int):
+        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+            raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+        sb3 = _sb3()
+        import torch
+
+        torch.set_num_threads(1)
+        self.spec, self.max_steps = spec, max_steps
+        self._env = _trial_env(world, max_steps)
+        seed = int(rng.integers(2**31 - 1))
+        caller = _global_random_state()
+        try:
+            self.model = _build_model(sb3, spec, self._env, seed)
+            self._random = _global_random_state()
+        finally:
+            _set_global_random_state(caller)
+
+    @property
+    def world(self) -> World:
+        return self._env.world
+
+    @world.setter
+    def world(self, world: World) -> None:
+        if world.space.names != self._env.world.space.names:
+            raise SpecError(f"{self.spec.name} learned on the variables "
+                            f"{self._env.world.space.names}; {world.name} has "
+                            f"{world.space.names}")
+        self._env.world = world
+
+    @property
+    def goal(self) -> dict[str, float]:
+        return dict(self._env.goal)
+
+    @goal.setter
+    def goal(self, goal: dict[str, float]) -> None:
+        from hierarl.worlds.gym import WorldEnv
+
+        try:
+            WorldEnv(self._env.world, goal, max_episode_steps=self.max_steps)  # validates
+        except WorldError as exc:
+            raise SpecError(f"{self.spec.name}: {exc}") from None
+        self._env.goal = dict(goal)
+
+    def root_goal(self, state: State) -> dict[str, float]:
+        return dict(self._env.goal)
+
+    def run_trial(self, start: State, trial: int) -> TrialOutcome:
+        """One episode of SB3's `learn()` from `start` (see the module docstring)."""
+        env, model = self._env, self.model
+        caller = _global_random_state()
+        _set_global_random_state(self._random)
+        try:
+            env.begin(start)
+            model._last_obs = model.get_env().reset()  # as SB3's learn() set-up does
+            model._last_episode_starts = np.ones((1,), dtype=bool)
+            model.learn(total_timesteps=self.max_steps + 1, reset_num_timesteps=False,
+                        callback=_stop_when_paused(env))
+            model.num_timesteps -= 1  # the refused pause step was counted, not taken
+            self._random = _global_random_state()
+        finally:
+            _set_global_random_state(caller)
+        steps, success = env.finished
+        return TrialOutcome(steps, steps, success,
+                            info={"learned_steps": int(model.num_timesteps)})
+
+
+# --- the env ----------------------------------------------------------------------------
+
+def _trial_env(world: World, max_steps: int) -> Any:
+    """A `_TrialEnv` over `world`; the class is made on first use, since it subclasses
+    `WorldEnv` and so needs Gymnasium (always installed) but is only used with SB3."""
+    return _trial_env_class()(world, max_episode_steps=max_steps)
+
+
+_TRIAL_ENV: type | None = None
+
+
+def _trial_env_class() -> type:
+    global _TRIAL_ENV
+    if _TRIAL_ENV is None:
+        from gymnasium import spaces
+
+        from hierarl.worlds.gym import WorldEnv
+
+        class _TrialEnv(WorldEnv):
+            """`WorldEnv` whose episodes start where the trial run says, and which pauses
+            when an episode has ended until the next trial's start is given."""
+
+            def __init__(self, world: World, *, max_episode_steps: int):
+                super().__init__(world, max_episode_steps=max_episode_steps)
+                space = world.space
+                unbounded = [v.name for v in space if not (math.isfinite(v.low)
+                                                           and math.isfinite(v.high))]
+                if unbounded:
+                    raise SpecError(f"the SB3 baselines scale the state by its bounds; "
+                                    f"{world.name} has unbounded variables {unbounded}")
+                self._low = space.low.astype(np.float64)
+                self._span = np.maximum(space.high - space.low, 1e-12).astype(np.float64)
+                self.observation_space = spaces.Box(-1.0, 1.0, shape=(len(space.names),),
+                                                    dtype=np.float32)
+                self._pending: State | None = None
+                self.paused = True  # an episode has ended; no start given yet
+                self.stepped_while_paused = False  # SB3 went on: time to stop learn()
+                self.finished: tuple[int, bool] = (0, False)  # (steps, success) of the last
+
+            def begin(self, start: State) -> None:
+                """Make `start` the state the next reset places the world in."""
+                self._pending = tuple(start)
+                self.stepped_while_paused = False
+
+            def reset(self, *, seed: int | None = None,
+                      options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+                if self._pending is None:  # SB3's automatic reset after an episode
+                    self.paused = True
+                    return self._observe(self.world.state), {}
+                state = self.world.set_state(self._pending)
+                self._pending, self.paused, self._steps = None, False, 0
+                return self._observe(state), {"state": self.world.space.as_dict(state)}
+
+            def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
+                if self.paused:  # refused by _StopWhenPaused before SB3 stores it
+                    self.stepped_while_paused = True
+                    return self._observe(self.world.state), 0.0, False, False, {}
+                obs, reward, terminated, truncated, info = super().step(action)
+                if terminated or truncated:
+                    self.finished = (self._steps, bool(terminated))
+                return obs, reward, terminated, truncated, info
+
+            def _observe(self, state: tuple) -> np.ndarray:
+                scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0
+                return scaled.astype(np.float32)
+
+        _TRIAL_ENV = _TrialEnv
+    return _TRIAL_ENV
+
+
+def _stop_when_paused(env: Any) -> Any:
+    """An SB3 callback that stops `learn()` on the first step taken while `env` is paused
+    (not on the episode's last step: SB3 resets, so pauses, the env before the callback runs)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _StopWhenPaused(BaseCallback):
+        def _on_step(self) -> bool:
+            return not env.stepped_while_paused
+
+    return _StopWhenPaused()
+
+
+# --- the model --------------------------------------------------------------------------
+
+def _build_model(sb3: Any, spec: SB3Agent, env: Any, seed: int) -> Any:
+    """The SB3 model of `spec` on `env`, seeded, with a silent logger set once."""
+    from stable_baselines3.common.logger import configure
+
+    policy_kwargs = {"net_arch": list(spec.hidden)}
+    common = {"gamma": spec.gamma, "seed": seed, "verbose": 0, "device": "cpu",
+              "policy_kwargs": policy_kwargs}
+    if spec.learning_rate is not None:
+        common["learning_rate"] = spec.learning_rate
+    if spec.algorithm == "DQN":
+        model = sb3.DQN("MlpPolicy", env, **common)
+        model.exploration_schedule = _StepEpsilon(model, spec.exploration_steps,
+                                                  spec.final_epsilon)
+    else:
+        model = _resumable_ppo(sb3)("MlpPolicy", env, n_steps=spec.n_steps,
+                                    batch_size=min(64, spec.n_steps),
+                                    rollout_buffer_class=_resumed_rollouts_class(), **common)
+    model.set_logger(configure(folder=None, format_strings=[]))
+    return model
+
+
+class _StepEpsilon:
+    """DQN's epsilon as a function of primitive steps taken (SB3 passes its progress
+    fraction, which is ignored: it assumes one `learn()` call for the whole budget)."""
+
+    def __init__(self, model: Any, steps: int, final: float):
+        self.model, self.steps, self.final = model, steps, final
+
+    def __call__(self, _progress_remaining: float) -> float:
+        done = min(1.0, self.model.num_timesteps / self.steps)
+        return 1.0 + done * (self.final - 1.0)
+
+
+_PPO: type | None = None
+_ROLLOUTS: type | None = None
+
+
+def _resumed_rollouts_class() -> type:
+    """`RolloutBuffer` whose reset keeps a rollout cut at a trial's end (SB3 resets the buffer
+    at the start of every collection), and empties it only once it has been used."""
+    global _ROLLOUTS
+    if _ROLLOUTS is None:
+        from stable_baselines3.common.buffers import RolloutBuffer
+
+        class _ResumedRollouts(RolloutBuffer):
+            def reset(self) -> None:
+                if self.full or self.pos == 0:
+                    super().reset()
+
+        _ROLLOUTS = _ResumedRollouts
+    return _ROLLOUTS
+
+
+def _resumable_ppo(sb3: Any) -> type:
+    """PPO that collects only what is missing from a resumed rollout."""
+    global _PPO
+    if _PPO is None:
+        class _ResumablePPO(sb3.PPO):
+            def collect_rollouts(self, env: Any, callback: Any, rollout_buffer: Any,
+                                 n_rollout_steps: int) -> bool:
+                missing = n_rollout_steps - (0 if rollout_buffer.full else rollout_buffer.pos)
+                return super().collect_rollouts(env, callback, rollout_buffer, missing)
+
+        _PPO = _ResumablePPO
+    return _PPO
+
+
+# --- the process-wide generators SB3 samples from ---------------------------------------
+
+def _global_random_state() -> tuple:
+    import torch
+
+    return random.getstate(), np.random.get_state(), torch.get_rng_state()
+
+
+def _set_global_random_state(state: tuple) -> None:
+    import torch
+
+    py, numpy_state, torch_state = state
+    random.setstate(py)
+    np.random.set_state(numpy_state)
+    torch.set_rng_state(torch_state)

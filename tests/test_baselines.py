@@ -1,0 +1,195 @@
+"""The Stable-Baselines3 baselines as trial agents: one episode per trial from the run's own
+start states, learning across trials, same seed same records, and a clear error without the
+extra."""
+
+from __future__ import annotations
+
+import builtins
+import json
+
+import numpy as np
+import pytest
+
+from hierarl.baselines import SB3Agent, sb3
+from hierarl.errors import SpecError
+from hierarl.experiments.agents import PlannerFactory
+from hierarl.experiments.compare import ComparisonSpec
+from hierarl.experiments.spec import BaselineSpec
+from hierarl.experiments.trials import TrialRun, run_trials
+from hierarl.worlds.gripper import GripperBlock
+
+TRIAL_FIELDS = {"trial", "seed", "start", "steps", "decisions", "min_steps", "efficiency",
+                "success", "invocations", "wall_seconds"}
+
+
+def _small() -> GripperBlock:
+    return GripperBlock(start_distance=(1, 3), start_arm=(0, 2))
+
+
+def _run(agent: SB3Agent, trials: int = 3, seed: int = 7, max_steps: int = 60):
+    return run_trials(_small(), agent, trials, seed, max_steps=max_steps)
+
+
+def _comparable(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
+
+
+def test_missing_extra_is_a_spec_error_naming_the_install(monkeypatch):
+    real_import = builtins.__import__
+
+    def no_sb3(name, *args, **kwargs):
+        if name.split(".")[0] == "stable_baselines3":
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_sb3)
+    monkeypatch.setattr(sb3.importlib, "import_module", lambda name: no_sb3(name))
+    assert not sb3.sb3_available()
+    with pytest.raises(SpecError, match=r"pip install 'hierarl\[baselines\]'"):
+        SB3Agent("DQN")(_small(), np.random.default_rng(0), 10)
+    assert BaselineSpec(algorithm="PPO").missing() == sb3.INSTALL_HINT
+
+
+def test_comparison_leaves_out_agents_whose_extra_is_missing(monkeypatch):
+    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: sb3.INSTALL_HINT))
+    spec = ComparisonSpec(name="c", agents={"planner": {"kind": "planner", "mode": "declared"},
+                                            "dqn main": {"kind": "sb3"}},
+                          baselines={"agents": {"ppo": {"kind": "sb3", "algorithm": "PPO"}}})
+    assert spec.left_out() == {"dqn main": sb3.INSTALL_HINT, "ppo": sb3.INSTALL_HINT}
+    parts = spec.experiments()
+    assert "baselines" not in parts
+    assert list(parts["main"].agents) == ["planner"]
+
+
+def test_baselines_part_has_its_own_trials_and_the_same_seeds():
+    spec = ComparisonSpec(name="c", trials=400, seeds=3,
+                          agents={"planner": {"kind": "planner", "mode": "declared"}},
+                          baselines={"trials": 20, "seeds": 2,
+                                     "agents": {"dqn": {"kind": "sb3"}}})
+    part = spec.experiments()["baselines"]
+    assert (part.trials, part.seeds, part.seed) == (20, 2, spec.seed)
+    with pytest.raises(ValueError, match="also agents of the main part"):
+        ComparisonSpec(name="c", agents={"dqn": {"kind": "sb3"}},
+                       baselines={"agents": {"dqn": {"kind": "sb3"}}})
+
+
+@pytest.mark.parametrize("field, value", [("algorithm", "A2C"), ("gamma", 0.0),
+                                          ("learning_rate", 1.5), ("hidden", ()),
+                                          ("exploration_steps", 0), ("final_epsilon", 2.0),
+                                          ("n_steps", 1)])
+def test_bad_fields_are_spec_errors_naming_the_field(field, value):
+    with pytest.raises(SpecError, match=f"SB3Agent.{field}"):
+        SB3Agent(**{field: value})
+    with pytest.raises(ValueError, match=field):
+        BaselineSpec(**{field: value})
+
+
+def test_baseline_spec_builds_the_agent():
+    agent = BaselineSpec(algorithm="PPO", n_steps=64, hidden=[32]).load(_small())
+    assert agent == SB3Agent("PPO", n_steps=64, hidden=(32,))
+
+
+@pytest.mark.parametrize("algorithm", ["DQN", "PPO"])
+def test_trials_are_episodes_from_the_runs_start_states(algorithm):
+    pytest.importorskip("stable_baselines3")
+    result = _run(SB3Agent(algorithm, n_steps=32, exploration_steps=100))
+    planner = run_trials(_small(), PlannerFactory("declared"), 3, 7, max_steps=60)
+    for record in result.records:
+        assert TRIAL_FIELDS <= set(record)
+        assert 1 <= record["steps"] <= 60
+        assert record["success"] or record["steps"] == 60  # a failure ran to the cap
+    assert [r["start"] for r in result.records] == [r["start"] for r in planner.records]
+    # learning goes on across trials: SB3's own step counter sums the trials' steps
+    assert result.records[-1]["info"]["learned_steps"] == result.primitive_steps
+
+
+@pytest.mark.parametrize("algorithm", ["DQN", "PPO"])
+def test_same_seed_same_records_whatever_ran_between(algorithm):
+    pytest.importorskip("stable_baselines3")
+    agent = SB3Agent(algorithm, n_steps=32, exploration_steps=100)
+    first = _run(agent)
+    np.random.seed(123)  # the caller's global generators must not matter ...
+    other = _run(agent, seed=8)
+    state = np.random.get_state()
+    second = _run(agent)
+    assert np.random.get_state()[1].tolist() == state[1].tolist()  # ... nor be changed
+    assert _comparable(first.records) == _comparable(second.records)
+    assert _comparable(other.records) != _comparable(first.records)
+
+
+def test_a_reached_goal_ends_the_trial_as_a_success():
+    pytest.importorskip("stable_baselines3")
+    # a start one step from the goal (arm+1): gripping, block and arm at elevation 19
+    world = GripperBlock()
+    start = (4, 1, 19, 0, 19)
+    assert world.min_steps(start, world.default_goal) == 1
+    agent = SB3Agent("PPO", n_steps=32)(world, np.random.default_rng(0), 200)
+    outcomes = []
+    for t in range(6):
+        outcomes.append(agent.run_trial(start, t))
+        # success is the goal holding where the trial ended, and ends it before the cap
+        assert outcomes[-1].success == world.goal_holds(world.state, world.default_goal)
+        assert outcomes[-1].success == (outcomes[-1].steps < 200)
+    assert any(o.success for o in outcomes)
+    assert agent.model.num_timesteps == sum(o.steps for o in outcomes)
+
+
+def test_ppo_rollouts_span_trials():
+    pytest.importorskip("stable_baselines3")
+    agent = SB3Agent("PPO", n_steps=50)(_small(), np.random.default_rng(0), 30)
+    world = _small()
+    rng = np.random.default_rng(1)
+    agent.run_trial(world.reset(rng), 0)  # 30 steps of a 50-step rollout: kept for trial 1
+    assert agent.model.rollout_buffer.pos == 30
+    agent.run_trial(world.reset(rng), 1)  # fills it (and trains), then 10 into the next
+    assert agent.model.rollout_buffer.pos == 10
+    assert agent.model._n_updates > 0
+
+
+def test_retarget_keeps_the_model_and_checks_the_goal():
+    pytest.importorskip("stable_baselines3")
+    run = TrialRun(_small(), SB3Agent("DQN", exploration_steps=100), 2, 0, max_steps=40)
+    run.step()
+    model = run.executor.model
+    run.retarget(_small(), goal={"gripping": 1, "block_elevation": 10})
+    assert run.executor.model is model
+    assert run.executor.root_goal(None) == {"gripping": 1, "block_elevation": 10}
+    run.step()
+    assert json.dumps(run.records)  # records stay plain JSON
+
+
+def _tiny_comparison(**baselines) -> ComparisonSpec:
+    return ComparisonSpec(
+        name="tiny", trials=10, block=5, seeds=1, max_steps=60,
+        world={"kind": "gripper", "start_distance": [1, 3], "start_arm": [0, 2]},
+        agents={"plan": {"kind": "planner", "mode": "declared"}},
+        plan_start={"aperture": 6, "gripping": -1, "arm_height": 2, "distance": 3,
+                    "block_elevation": 0},
+        baselines={"trials": 5, "seeds": 1, "agents": {
+            "DQN (SB3)": {"kind": "sb3", "exploration_steps": 100}}, **baselines})
+
+
+def test_the_report_shows_the_baselines_beside_the_main_agents(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from hierarl.experiments.compare import run_comparison
+    from hierarl.experiments.report import write_report
+
+    description = run_comparison(_tiny_comparison(), tmp_path / "c", backend="sequential")
+    assert description["baselines"] == "baselines" and description["left_out"] == {}
+    html, _ = write_report(tmp_path / "c")
+    page = html.read_text()
+    assert "final_mean:DQN (SB3)" in page and "final_mean:plan" in page
+    assert "DQN (SB3) ran 5 trials x 1 seeds" in page
+
+
+def test_the_report_says_which_agents_were_left_out(tmp_path, monkeypatch):
+    from hierarl.experiments.compare import run_comparison
+    from hierarl.experiments.report import write_report
+
+    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: sb3.INSTALL_HINT))
+    description = run_comparison(_tiny_comparison(), tmp_path / "c", backend="sequential")
+    assert description["baselines"] is None
+    assert description["left_out"] == {"DQN (SB3)": sb3.INSTALL_HINT}
+    page = write_report(tmp_path / "c")[0].read_text()
+    assert "Left out (not installed here): DQN (SB3)" in page
+    assert "final_mean:DQN (SB3)" not in page
