@@ -1,7 +1,8 @@
 """Running a sequence of learning trials and measuring efficiency.
 
 Efficiency of a trial = primitive steps used / the world's `min_steps` from its start state to
-the root goal; 1.0 is optimal. A trial that fails (step or decision cap) counts as if it had used
+the root goal; 1.0 is optimal. A world whose quality is not a step count (no `min_steps`, e.g.
+`Advection`) offers `trial_measure()` instead, recorded after each trial as `measure`. A trial that fails (step or decision cap) counts as if it had used
 the whole step cap, so a policy that stalls without stepping cannot look efficient. A run is a sequence of trials by one learner that keeps learning
 across them, so the curve of block means shows learning.
 
@@ -196,6 +197,9 @@ class TrialRun:
         }
         if outcome.info:
             record["info"] = outcome.info
+        measure = getattr(world, "trial_measure", None)
+        if measure is not None:  # a world whose quality is not steps (Advection's cost reduction)
+            record["measure"] = measure()
         self.records.append(record)
         return record
 
