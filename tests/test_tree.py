@@ -302,3 +302,17 @@ def test_structure_stays_within_limits_and_predictions_finite(seed, d, kind, max
     for normal, _ in tree.splits_:
         assert np.isclose(np.linalg.norm(normal), 1.0)
     assert np.all(np.isfinite(tree.predict(rng.uniform(-3, 3, (200, d)))))
+
+
+def test_a_feature_that_barely_varied_gets_no_slope_after_a_split():
+    # |x0| needs a split; x1 is constant up to round-off in every buffer, so nothing says how
+    # the target moves with it: a query that differs in x1 must not be extrapolated along a
+    # slope fitted to noise (this diverged a gamma-0 learner in the obstruction experiment)
+    rng = np.random.default_rng(0)
+    tree = ObliqueLinearTree()
+    for _ in range(4000):
+        x = np.array([rng.uniform(-1, 1), 1e-9 * rng.normal()])
+        tree.learn_one(x, abs(x[0]) + 0.01 * rng.normal())
+    assert tree.n_leaves_ >= 2
+    for x0 in (-0.5, 0.5):
+        assert abs(tree.predict_one(np.array([x0, 1.0])) - 0.5) < 0.5

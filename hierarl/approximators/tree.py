@@ -42,6 +42,11 @@ _N_PHD_DIRECTIONS = 2  # the residual-weighted principal directions with the lar
 _MAX_THRESHOLDS = 24  # thresholds scanned per direction; the EM refinement fixes the rest
 _MIN_SIDE_FRACTION = 0.1  # neither side of a split may hold less of the buffer than this
 _RIDGE = 1e-9  # relative ridge keeping normal equations solvable on duplicated inputs
+# Least-squares fits ignore input directions whose spread in the buffer is below this fraction
+# of the largest: a feature (or a combination) that barely varied carries no information about
+# its slope, and a fitted slope there (1e9 on a spread of 1e-9) turns into an unbounded
+# prediction as soon as a query varies along it.
+_RCOND = 1e-6
 _OUTLIER_FRACTION = 0.05  # worst-fitted share of a buffer the split test leaves out
 _VAR_FLOOR = 1e-12  # EM experts' noise variance floor, relative to the targets' (exact fits)
 _REFIT_MIN_GAIN = 0.05  # re-fitting a split (and resetting its children) must earn this much
@@ -493,9 +498,10 @@ class ObliqueLinearTree(IncrementalRegressor):
 
 
 def _lstsq(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Least squares `(coef, intercept, rss)`, centred for conditioning, min-norm if singular."""
+    """Least squares `(coef, intercept, rss)`, centred for conditioning; minimum-norm over the
+    directions the inputs span (`_RCOND`), so no slope is fitted along one they barely do."""
     mx, my = x.mean(axis=0), float(y.mean())
-    coef = np.linalg.lstsq(x - mx, y - my, rcond=None)[0]
+    coef = np.linalg.lstsq(x - mx, y - my, rcond=_RCOND)[0]
     err = y - my - (x - mx) @ coef
     return coef, my - float(coef @ mx), float(err @ err)
 
