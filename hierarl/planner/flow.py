@@ -58,8 +58,11 @@ class CancellingController:
 
     fit_steps : int >= 10
         Observations per least-squares delay fit.
-    max_lag : int >= 1
-        Largest lag (steps) searched between probe 0 and the farthest probe.
+    max_lag : int >= 1 or None
+        Largest lag (steps) searched between probe 0 and the farthest probe; default a quarter
+        of what an episode leaves beside the fit, (max_steps - fit_steps) // 4, which assumes
+        the wave crosses the probes within that (50 of 115 steps in the default world), so
+        that identification fits in one episode.
     samples : int >= 5
         Flushed-window observations per gain measurement.
     trial_gains : (float, float)
@@ -67,8 +70,8 @@ class CancellingController:
         largest probe reading seen; distinct, in (0, 1].
     """
 
-    fit_steps: int = 60
-    max_lag: int = 100
+    fit_steps: int = 40
+    max_lag: int | None = None
     samples: int = 30
     trial_gains: tuple[float, float] = (0.3, 0.7)
     name = "cancelling-controller"
@@ -80,7 +83,8 @@ class CancellingController:
                 raise SpecError(f"CancellingController.{field}: got {v!r}; valid values are "
                                 f"integers >= {low}")
         integer("fit_steps", 10)
-        integer("max_lag", 1)
+        if self.max_lag is not None:
+            integer("max_lag", 1)
         integer("samples", 5)
         g = self.trial_gains
         if not (len(g) == 2 and all(isinstance(x, numbers.Real) and 0 < x <= 1 for x in g)
@@ -101,6 +105,10 @@ class CancellingControllerTrials:
             raise SpecError(f"CancellingController needs a continuous-control flow world with "
                             f"probe positions (Advection), got {world.name}")
         self.world, self.spec, self.max_steps = world, spec, max_steps
+        self._max_lag = spec.max_lag or (max_steps - spec.fit_steps) // 4
+        if self._max_lag < 1:
+            raise SpecError(f"CancellingController: episodes of {max_steps} steps leave no lag "
+                            f"to search beside fit_steps={spec.fit_steps}; lower fit_steps")
         pos = world.positions
         self._probes = np.asarray(pos["probes"], dtype=float)
         if len(self._probes) < 2:
@@ -124,7 +132,7 @@ class CancellingControllerTrials:
         for j in range(1, probes.shape[1]):
             y = probes[n - fit:, j]
             best = None
-            for d in range(0, min(self.spec.max_lag, n - fit) + 1):
+            for d in range(0, min(self._max_lag, n - fit) + 1):
                 x = y0[n - fit - d:n - d]
                 xx = float(x @ x)
                 if xx <= 1e-300:
@@ -171,7 +179,7 @@ class CancellingControllerTrials:
         """Advance identification at observation k of this trial, if the data allow."""
         spec, last = self.spec, len(self._probes) - 1
         if self.model is None:
-            if k + 1 >= spec.max_lag + spec.fit_steps + 1:
+            if k + 1 >= self._max_lag + spec.fit_steps + 1:
                 self.model = self._fit_transport(np.asarray(history)[:, :last + 1])
                 self._geometry(self.model)
             return

@@ -1,0 +1,61 @@
+"""The flow-control runner and the energy-conservation belief."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hierarl import SpecError
+from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, load, run_flow_control, summarise
+from hierarl.shaping import BeliefCritic, ContinuityPenalty, CostReward, PotentialShaping
+from hierarl.shaping.flow import energy_belief
+from hierarl.worlds.advection import Advection
+
+
+def test_energy_belief_is_zero_for_the_extrapolated_cancelling_control():
+    world = Advection()
+    belief = energy_belief(world)
+    state = world.reset(np.random.default_rng(0))
+    control = world.space.index("control")
+    assert belief(state, world.apply(0.0)) > 0.0 or abs(state[5]) < 1e-9
+    # a wave linear in x over the three probes nearest the actuator: exact extrapolation
+    probes = world.positions["probes"]
+    fake = tuple(0.1 * x for x in probes) + (0.0, 0.0)
+    arriving = 0.1 * world.positions["actuator"]
+    after = list(fake)
+    after[control] = -world.speed * arriving
+    assert belief(fake, tuple(after)) == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(SpecError, match="Advection"):
+        energy_belief(object())
+
+
+def test_shape_specs_build_the_declared_rewards():
+    world = Advection(n_cells=100)
+    assert isinstance(ShapeSpec().build(world, 0.0), CostReward)
+    assert isinstance(ShapeSpec(continuity=1.0).build(world, 0.0), ContinuityPenalty)
+    both = ShapeSpec(continuity=1.0, belief=2.0).build(world, 0.0)
+    assert isinstance(both, BeliefCritic) and isinstance(both.base, ContinuityPenalty)
+    assert isinstance(ShapeSpec(potential=1.0).build(world, 0.9), PotentialShaping)
+
+
+def test_runner_measures_learners_and_controller(tmp_path):
+    spec = FlowControlSpec(name="tiny", world={"n_cells": 100}, trials=6, block=2,
+                           budgets=[2, 6], seeds=2,
+                           learners={"gaussian-negative": ShapeSpec()})
+    runs = run_flow_control(spec, tmp_path)
+    assert (tmp_path / "runs.jsonl").read_text().count("\n") == 4
+    again = run_flow_control(spec)
+    assert [r["cost_reduction"] for r in runs] == [r["cost_reduction"] for r in again]
+    controller = [r for r in runs if r["label"] == "controller"]
+    assert all(max(r["cost_reduction"]) >= 0.95 for r in controller)
+    table = summarise(spec, runs)
+    assert table.count("\n") == 4 and "controller" in table and "gaussian-negative" in table
+
+
+def test_spec_file_loads_and_errors_name_the_file(tmp_path):
+    spec = load("experiments/flow_control.toml")
+    assert "gaussian-negative-belief" in spec.learners and spec.controller
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[learners.a]\nshape = "cubic"\n')
+    with pytest.raises(SpecError, match="bad.toml"):
+        load(bad)
