@@ -7,3 +7,7 @@ from hierarl.shaping.rewards import (COST_SHAPES, BeliefCritic, ContinuityPenalt
 __all__ = ["COST_SHAPES", "BeliefCritic", "ContinuityPenalty", "CostReward", "DeclaredPotential",
            "DistancePotential", "LearnedPotential", "Potential", "PotentialShaping", "Reward",
            "reward_with_states"]
+
+from hierarl.shaping.flow import energy_belief  # noqa: E402
+
+__all__ += ["energy_belief"]
