@@ -185,9 +185,14 @@ class ActivityLearner:
         self._terminal = spec.terminal_reward
         self._limit = spec.q_limit
 
-    def values(self, x: np.ndarray) -> list[float]:
+    def q_values(self, x: np.ndarray) -> list[float]:
         """Q(x, op) for every operator, in operator order."""
         return [predict(x) for predict in self._predictors]
+
+    values = q_values
+    """The values operators are selected by (`select`): Q itself here; a learner that guides
+    its choices by other values (`hierarl.shaping.MemoryGuidedLearner`) overrides this, while
+    the backup in `update` always bootstraps from `q_values`."""
 
     def select(self, q: list[float], rng: np.random.Generator, trial: int) -> int:
         """The operator to apply given its values `q`, by the spec's exploration strategy."""
@@ -207,7 +212,7 @@ class ActivityLearner:
         elif self._gamma > 0.0 and x_next is not None:
             # at least one step of discount: an application that changed nothing must not be
             # worth as much as the best operator here, or it becomes a loop that pays
-            target = reward + self._gamma ** max(steps, 1) * max(self.values(x_next))
+            target = reward + self._gamma ** max(steps, 1) * max(self.q_values(x_next))
         else:
             target = reward
         limit = self._limit

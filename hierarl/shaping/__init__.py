@@ -1,6 +1,8 @@
 """Reward shaping and transfer: reward shapes as declared, swappable specifications."""
 
 from hierarl.shaping.flow import energy_belief
+from hierarl.shaping.learned import (SHAPING_FORMS, AgentSpaceWorld, LearnedShaping,
+                                     ShapingInitializer, sense_ahead)
 from hierarl.shaping.rewards import (COST_SHAPES, BeliefCritic, ContinuityPenalty, CostReward,
                                      DeclaredPotential, DistancePotential, LearnedPotential,
                                      Potential, PotentialShaping, Reward, reward_with_states)
@@ -8,3 +10,17 @@ from hierarl.shaping.rewards import (COST_SHAPES, BeliefCritic, ContinuityPenalt
 __all__ = ["COST_SHAPES", "BeliefCritic", "ContinuityPenalty", "CostReward", "DeclaredPotential",
            "DistancePotential", "LearnedPotential", "Potential", "PotentialShaping", "Reward",
            "reward_with_states", "energy_belief"]
+
+from hierarl.shaping.navigation_tasks import (TASKS, WALL_AVOIDANCE, WALL_FOLLOWING,
+                                              NavigationTask, TaskRecord, is_wall_following,
+                                              navigation_learner, navigation_spec, run_task)
+from hierarl.shaping.transfer import (TRANSFERS, MemoryGuided, MemoryGuidedLearner, Transfer,
+                                      transfer_executor, transfer_learner)
+from hierarl.shaping.tree_task import train_tree, tree_episode, tree_transfer
+
+__all__ += ["TASKS", "WALL_AVOIDANCE", "WALL_FOLLOWING", "NavigationTask", "TaskRecord",
+            "is_wall_following", "navigation_learner", "navigation_spec", "run_task",
+            "TRANSFERS", "MemoryGuided", "MemoryGuidedLearner", "Transfer", "transfer_executor",
+            "transfer_learner", "train_tree", "tree_episode", "tree_transfer",
+           "SHAPING_FORMS", "AgentSpaceWorld", "LearnedShaping", "ShapingInitializer",
+           "sense_ahead"]

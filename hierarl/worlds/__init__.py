@@ -1,6 +1,7 @@
 """Simulated worlds behind one small protocol (`worlds.base.World`)."""
 
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
+from hierarl.worlds.decision_tree import DecisionTree
 from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
 from hierarl.worlds.navigation import Navigation
@@ -9,8 +10,9 @@ from hierarl.worlds.rod import RodPositioning, generate_rod_task
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
            "ObstructedGripper", "FetchGripper", "Navigation", "RodPositioning", "generate_rod_task",
-           "WORLDS"]
+           "DecisionTree", "WORLDS"]
 
 WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
-          "navigation": Navigation, "rod": RodPositioning}
+          "navigation": Navigation, "rod": RodPositioning,
+          "decision-tree": DecisionTree}
 """World classes by CLI name."""
