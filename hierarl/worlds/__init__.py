@@ -1,5 +1,6 @@
 """Simulated worlds behind one small protocol (`worlds.base.World`)."""
 
+from hierarl.worlds.advection import Advection
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
 from hierarl.worlds.decision_tree import DecisionTree
 from hierarl.worlds.fetch import FetchGripper
@@ -10,9 +11,9 @@ from hierarl.worlds.rod import RodPositioning, generate_rod_task
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
            "ObstructedGripper", "FetchGripper", "Navigation", "RodPositioning", "generate_rod_task",
-           "DecisionTree", "WORLDS"]
+           "DecisionTree", "Advection", "WORLDS"]
 
 WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
           "navigation": Navigation, "rod": RodPositioning,
-          "decision-tree": DecisionTree}
+          "decision-tree": DecisionTree, "advection": Advection}
 """World classes by CLI name."""
