@@ -1,8 +1,6 @@
 """Reward shaping and transfer: reward shapes as declared, swappable specifications."""
 
 from hierarl.shaping.flow import energy_belief
-from hierarl.shaping.learned import (SHAPING_FORMS, AgentSpaceWorld, LearnedShaping,
-                                     ShapingInitializer, sense_ahead)
 from hierarl.shaping.rewards import (COST_SHAPES, BeliefCritic, ContinuityPenalty, CostReward,
                                      DeclaredPotential, DistancePotential, LearnedPotential,
                                      Potential, PotentialShaping, Reward, reward_with_states)
@@ -21,6 +19,10 @@ from hierarl.shaping.tree_task import train_tree, tree_episode, tree_transfer
 __all__ += ["TASKS", "WALL_AVOIDANCE", "WALL_FOLLOWING", "NavigationTask", "TaskRecord",
             "is_wall_following", "navigation_learner", "navigation_spec", "run_task",
             "TRANSFERS", "MemoryGuided", "MemoryGuidedLearner", "Transfer", "transfer_executor",
-            "transfer_learner", "train_tree", "tree_episode", "tree_transfer",
-           "SHAPING_FORMS", "AgentSpaceWorld", "LearnedShaping", "ShapingInitializer",
-           "sense_ahead"]
+            "transfer_learner", "train_tree", "tree_episode", "tree_transfer"]
+
+from hierarl.shaping.learned import (SHAPING_FORMS, AgentSpaceWorld, LearnedShaping,
+                                     ShapingInitializer, sense_ahead)
+
+__all__ += ["SHAPING_FORMS", "AgentSpaceWorld", "LearnedShaping", "ShapingInitializer",
+            "sense_ahead"]
