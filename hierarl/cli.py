@@ -479,6 +479,33 @@ def report(
 
 
 @app.command()
+def shaping(
+    spec: Path = typer.Argument(..., help="A learned-shaping transfer spec (TOML), e.g. "
+                                "experiments/konidaris_barto_2006.toml."),
+    out: Optional[Path] = typer.Option(None, help="The run store (default runs/<spec name>)."),
+    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
+    fresh: bool = typer.Option(False, help="Rerun runs already complete in OUT."),
+    set_: list[str] = typer.Option([], "--set", help="Override a field: --set runs=5 "
+                                   "(repeatable)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+) -> None:
+    """Learned shaping transfer (Konidaris & Barto 2006): steps to first reach the goal in the
+    test task after k training tasks, against uniform initial values; writes summary.md."""
+    from hierarl.experiments.shaping_transfer import ShapingTransferSpec, run_shaping_transfer
+    from hierarl.experiments.spec import load_spec
+
+    try:
+        experiment = load_spec(spec, list(set_), model=ShapingTransferSpec)
+        out = out or Path("runs") / _slug(experiment.name)
+        summary = run_shaping_transfer(experiment, out, n_jobs=jobs, resume=not fresh)
+    except HierarlError as exc:
+        _fail(str(exc))
+    _err.print((out / "summary.md").read_text(), highlight=False)
+    if as_json:
+        typer.echo(json.dumps(summary))
+
+
+@app.command()
 def schema() -> None:
     """Print the JSON schema of experiment specs (TOML files for `hierarl run`)."""
     from hierarl.experiments.spec import json_schema
