@@ -120,3 +120,20 @@ def test_runner_is_resumable_and_deterministic(tmp_path):
 def test_spec_rejects_unordered_counts():
     with pytest.raises(ValueError, match="evaluate_after"):
         ShapingTransferSpec(evaluate_after=[3, 1])
+
+
+def test_cli_runs_a_spec(tmp_path):
+    from typer.testing import CliRunner
+
+    from hierarl.cli import app
+
+    spec = tmp_path / "tiny.toml"
+    spec.write_text('name = "tiny"\nruns = 1\nevaluate_after = [1]\ntest_episodes = 1\n'
+                    'test_size = 8\ntrain_size = 5\ntrain_episodes = 5\nepochs = 2\n'
+                    'uniform_values = [0.0]\n')
+    result = CliRunner().invoke(app, ["shaping", str(spec), "--out", str(tmp_path / "o"),
+                                      "-j", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    assert "learned linear" in result.stdout
+    bad = CliRunner().invoke(app, ["shaping", str(spec), "--set", "layouts=['square']"])
+    assert bad.exit_code == 2 and "layouts" in bad.output
