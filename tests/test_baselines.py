@@ -4,8 +4,9 @@ extra."""
 
 from __future__ import annotations
 
-import builtins
 import json
+import pickle
+import sys
 
 import numpy as np
 import pytest
@@ -35,15 +36,8 @@ def _comparable(records: list[dict]) -> list[dict]:
 
 
 def test_missing_extra_is_a_spec_error_naming_the_install(monkeypatch):
-    real_import = builtins.__import__
-
-    def no_sb3(name, *args, **kwargs):
-        if name.split(".")[0] == "stable_baselines3":
-            raise ImportError(f"No module named {name!r}")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_sb3)
-    monkeypatch.setattr(sb3.importlib, "import_module", lambda name: no_sb3(name))
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import fails, find_spec too
+    monkeypatch.delitem(sys.modules, "hierarl.baselines._sb3_parts", raising=False)
     assert not sb3.sb3_available()
     with pytest.raises(SpecError, match=r"pip install 'hierarl\[baselines\]'"):
         SB3Agent("DQN")(_small(), np.random.default_rng(0), 10)
@@ -193,3 +187,17 @@ def test_the_report_says_which_agents_were_left_out(tmp_path, monkeypatch):
     page = write_report(tmp_path / "c")[0].read_text()
     assert "Left out (not installed here): DQN (SB3)" in page
     assert "final_mean:DQN (SB3)" not in page
+
+
+def test_a_checkpointed_run_resumes_to_the_same_records(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    agent = SB3Agent("PPO", n_steps=40)
+    whole = run_trials(_small(), agent, 4, 3, max_steps=30)
+    run = TrialRun(_small(), agent, 4, 3, max_steps=30)
+    run.step(), run.step()
+    run.save(tmp_path / "run.pkl")
+    resumed = TrialRun.load(tmp_path / "run.pkl")
+    while not resumed.done:
+        resumed.step()
+    assert _comparable(resumed.records) == _comparable(whole.records)
+    assert pickle.loads(pickle.dumps(agent)) == agent

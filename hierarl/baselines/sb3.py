@@ -28,13 +28,13 @@ the moment an episode ends, before the next start is known. The two meet in `_Tr
 2. `learn(max_steps + 1, reset_num_timesteps=False)` runs SB3's unchanged collection and
    training. When the episode ends (goal or cap), SB3's automatic reset finds no pending
    start: the env *pauses* (the world is not touched), and the step SB3 takes next is
-   refused by `_StopWhenPaused`, a callback that returns False on it. SB3 checks the callback
+   refused by `StopWhenPaused`, a callback that returns False on it. SB3 checks the callback
    before it stores a transition, so the pause step is never learned from; the episode's
    last real step was stored and learned from as usual. SB3's step counter is set back by
    that one step, so `learning_starts` and the exploration schedule count primitive steps.
 3. Learning state carries over between calls: the replay buffer (DQN) and the networks;
    for PPO also the rollout, which spans trials as it spans episodes in any SB3 run: a
-   rollout cut at a trial's end is continued by the next trial (`_ResumedRollouts`), instead
+   rollout cut at a trial's end is continued by the next trial (`ResumedRollouts`), instead
    of SB3's reset discarding it, so PPO's batches are whole `n_steps` rollouts.
 
 DQN's epsilon follows primitive steps (`exploration_steps`), not SB3's progress fraction,
@@ -53,6 +53,7 @@ another order; on these small networks one thread is also the fastest.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 import numbers
 import random
@@ -60,10 +61,12 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
+from gymnasium import spaces
 
 from hierarl.activities.control import TrialOutcome
 from hierarl.errors import SpecError, WorldError
 from hierarl.worlds.base import State, World
+from hierarl.worlds.gym import WorldEnv
 
 __all__ = ["SB3Agent", "SB3Trials", "ALGORITHMS", "INSTALL_HINT", "sb3_available"]
 
@@ -75,18 +78,17 @@ INSTALL_HINT = "pip install 'hierarl[baselines]'"
 
 
 def sb3_available() -> bool:
-    """Whether Stable-Baselines3 (and so torch) can be imported."""
-    try:
-        importlib.import_module("stable_baselines3")
-    except ImportError:
-        return False
-    return True
+    """Whether Stable-Baselines3 and torch are installed (found, not imported: importing
+    torch takes seconds, and a comparison asks before it starts)."""
+    return all(importlib.util.find_spec(name) is not None
+               for name in ("stable_baselines3", "torch"))
 
 
 def _sb3() -> Any:
-    """The `stable_baselines3` module, or a SpecError saying how to install it."""
+    """`hierarl.baselines._sb3_parts` (which imports Stable-Baselines3), or a SpecError
+    saying how to install it."""
     try:
-        return importlib.import_module("stable_baselines3")
+        return importlib.import_module("hierarl.baselines._sb3_parts")
     except ImportError as exc:
         raise SpecError(f"the SB3 baselines need Stable-Baselines3 and torch, which are not "
                         f"installed ({exc}); install them with {INSTALL_HINT}") from None
@@ -172,16 +174,16 @@ class SB3Trials:
     def __init__(self, world: World, spec: SB3Agent, rng: np.random.Generator, max_steps: int):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-        sb3 = _sb3()
+        parts = _sb3()
         import torch
 
         torch.set_num_threads(1)
         self.spec, self.max_steps = spec, max_steps
-        self._env = _trial_env(world, max_steps)
+        self._env = _TrialEnv(world, max_episode_steps=max_steps)
         seed = int(rng.integers(2**31 - 1))
         caller = _global_random_state()
         try:
-            self.model = _build_model(sb3, spec, self._env, seed)
+            self.model = _build_model(parts, spec, self._env, seed)
             self._random = _global_random_state()
         finally:
             _set_global_random_state(caller)
@@ -204,8 +206,6 @@ class SB3Trials:
 
     @goal.setter
     def goal(self, goal: dict[str, float]) -> None:
-        from hierarl.worlds.gym import WorldEnv
-
         try:
             WorldEnv(self._env.world, goal, max_episode_steps=self.max_steps)  # validates
         except WorldError as exc:
@@ -214,6 +214,9 @@ class SB3Trials:
 
     def root_goal(self, state: State) -> dict[str, float]:
         return dict(self._env.goal)
+
+    def __repr__(self) -> str:
+        return f"SB3Trials({self._env.world!r}, {self.spec!r}, max_steps={self.max_steps})"
 
     def run_trial(self, start: State, trial: int) -> TrialOutcome:
         """One episode of SB3's `learn()` from `start` (see the module docstring)."""
@@ -225,7 +228,7 @@ class SB3Trials:
             model._last_obs = model.get_env().reset()  # as SB3's learn() set-up does
             model._last_episode_starts = np.ones((1,), dtype=bool)
             model.learn(total_timesteps=self.max_steps + 1, reset_num_timesteps=False,
-                        callback=_stop_when_paused(env))
+                        callback=_sb3().StopWhenPaused(env))
             model.num_timesteps -= 1  # the refused pause step was counted, not taken
             self._random = _global_random_state()
         finally:
@@ -237,106 +240,71 @@ class SB3Trials:
 
 # --- the env ----------------------------------------------------------------------------
 
-def _trial_env(world: World, max_steps: int) -> Any:
-    """A `_TrialEnv` over `world`; the class is made on first use, since it subclasses
-    `WorldEnv` and so needs Gymnasium (always installed) but is only used with SB3."""
-    return _trial_env_class()(world, max_episode_steps=max_steps)
+class _TrialEnv(WorldEnv):
+    """`WorldEnv` whose episodes start where the trial run says, observing the state scaled
+    to [-1, 1], and which pauses when an episode has ended until the next start is given."""
 
+    def __init__(self, world: World, *, max_episode_steps: int):
+        super().__init__(world, max_episode_steps=max_episode_steps)
+        space = world.space
+        unbounded = [v.name for v in space if not (math.isfinite(v.low) and math.isfinite(v.high))]
+        if unbounded:
+            raise SpecError(f"the SB3 baselines scale the state by its bounds; {world.name} "
+                            f"has unbounded variables {unbounded}")
+        self._low = space.low.astype(np.float64)
+        self._span = np.maximum(space.high - space.low, 1e-12).astype(np.float64)
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(len(space.names),),
+                                            dtype=np.float32)
+        self._pending: State | None = None
+        self.paused = True  # an episode has ended; no start given yet
+        self.stepped_while_paused = False  # SB3 went on: time to stop learn()
+        self.finished: tuple[int, bool] = (0, False)  # (steps, success) of the last episode
 
-_TRIAL_ENV: type | None = None
+    def begin(self, start: State) -> None:
+        """Make `start` the state the next reset places the world in."""
+        self._pending = tuple(start)
+        self.stepped_while_paused = False
 
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        if self._pending is None:  # SB3's automatic reset after an episode
+            self.paused = True
+            return self._observe(self.world.state), {}
+        state = self.world.set_state(self._pending)
+        self._pending, self.paused, self._steps = None, False, 0
+        return self._observe(state), {"state": self.world.space.as_dict(state)}
 
-def _trial_env_class() -> type:
-    global _TRIAL_ENV
-    if _TRIAL_ENV is None:
-        from gymnasium import spaces
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
+        if self.paused:  # refused by the callback before SB3 stores it
+            self.stepped_while_paused = True
+            return self._observe(self.world.state), 0.0, False, False, {}
+        obs, reward, terminated, truncated, info = super().step(action)
+        if terminated or truncated:
+            self.finished = (self._steps, bool(terminated))
+        return obs, reward, terminated, truncated, info
 
-        from hierarl.worlds.gym import WorldEnv
-
-        class _TrialEnv(WorldEnv):
-            """`WorldEnv` whose episodes start where the trial run says, and which pauses
-            when an episode has ended until the next trial's start is given."""
-
-            def __init__(self, world: World, *, max_episode_steps: int):
-                super().__init__(world, max_episode_steps=max_episode_steps)
-                space = world.space
-                unbounded = [v.name for v in space if not (math.isfinite(v.low)
-                                                           and math.isfinite(v.high))]
-                if unbounded:
-                    raise SpecError(f"the SB3 baselines scale the state by its bounds; "
-                                    f"{world.name} has unbounded variables {unbounded}")
-                self._low = space.low.astype(np.float64)
-                self._span = np.maximum(space.high - space.low, 1e-12).astype(np.float64)
-                self.observation_space = spaces.Box(-1.0, 1.0, shape=(len(space.names),),
-                                                    dtype=np.float32)
-                self._pending: State | None = None
-                self.paused = True  # an episode has ended; no start given yet
-                self.stepped_while_paused = False  # SB3 went on: time to stop learn()
-                self.finished: tuple[int, bool] = (0, False)  # (steps, success) of the last
-
-            def begin(self, start: State) -> None:
-                """Make `start` the state the next reset places the world in."""
-                self._pending = tuple(start)
-                self.stepped_while_paused = False
-
-            def reset(self, *, seed: int | None = None,
-                      options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
-                if self._pending is None:  # SB3's automatic reset after an episode
-                    self.paused = True
-                    return self._observe(self.world.state), {}
-                state = self.world.set_state(self._pending)
-                self._pending, self.paused, self._steps = None, False, 0
-                return self._observe(state), {"state": self.world.space.as_dict(state)}
-
-            def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
-                if self.paused:  # refused by _StopWhenPaused before SB3 stores it
-                    self.stepped_while_paused = True
-                    return self._observe(self.world.state), 0.0, False, False, {}
-                obs, reward, terminated, truncated, info = super().step(action)
-                if terminated or truncated:
-                    self.finished = (self._steps, bool(terminated))
-                return obs, reward, terminated, truncated, info
-
-            def _observe(self, state: tuple) -> np.ndarray:
-                scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0
-                return scaled.astype(np.float32)
-
-        _TRIAL_ENV = _TrialEnv
-    return _TRIAL_ENV
-
-
-def _stop_when_paused(env: Any) -> Any:
-    """An SB3 callback that stops `learn()` on the first step taken while `env` is paused
-    (not on the episode's last step: SB3 resets, so pauses, the env before the callback runs)."""
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class _StopWhenPaused(BaseCallback):
-        def _on_step(self) -> bool:
-            return not env.stepped_while_paused
-
-    return _StopWhenPaused()
+    def _observe(self, state: tuple) -> np.ndarray:
+        scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0
+        return scaled.astype(np.float32)
 
 
 # --- the model --------------------------------------------------------------------------
 
-def _build_model(sb3: Any, spec: SB3Agent, env: Any, seed: int) -> Any:
+def _build_model(parts: Any, spec: SB3Agent, env: _TrialEnv, seed: int) -> Any:
     """The SB3 model of `spec` on `env`, seeded, with a silent logger set once."""
-    from stable_baselines3.common.logger import configure
-
-    policy_kwargs = {"net_arch": list(spec.hidden)}
     common = {"gamma": spec.gamma, "seed": seed, "verbose": 0, "device": "cpu",
-              "policy_kwargs": policy_kwargs}
+              "policy_kwargs": {"net_arch": list(spec.hidden)}}
     if spec.learning_rate is not None:
         common["learning_rate"] = spec.learning_rate
     if spec.algorithm == "DQN":
-        model = sb3.DQN("MlpPolicy", env, **common)
+        model = parts.DQN("MlpPolicy", env, **common)
         model.exploration_schedule = _StepEpsilon(model, spec.exploration_steps,
                                                   spec.final_epsilon)
     else:
-        model = _resumable_ppo(sb3)("MlpPolicy", env, n_steps=spec.n_steps,
-                                    batch_size=min(64, spec.n_steps),
-                                    rollout_buffer_class=_resumed_rollouts_class(), **common)
-    model.set_logger(configure(folder=None, format_strings=[]))
+        model = parts.ResumablePPO("MlpPolicy", env, n_steps=spec.n_steps,
+                                   batch_size=min(64, spec.n_steps),
+                                   rollout_buffer_class=parts.ResumedRollouts, **common)
+    model.set_logger(parts.silent_logger())
     return model
 
 
@@ -350,40 +318,6 @@ class _StepEpsilon:
     def __call__(self, _progress_remaining: float) -> float:
         done = min(1.0, self.model.num_timesteps / self.steps)
         return 1.0 + done * (self.final - 1.0)
-
-
-_PPO: type | None = None
-_ROLLOUTS: type | None = None
-
-
-def _resumed_rollouts_class() -> type:
-    """`RolloutBuffer` whose reset keeps a rollout cut at a trial's end (SB3 resets the buffer
-    at the start of every collection), and empties it only once it has been used."""
-    global _ROLLOUTS
-    if _ROLLOUTS is None:
-        from stable_baselines3.common.buffers import RolloutBuffer
-
-        class _ResumedRollouts(RolloutBuffer):
-            def reset(self) -> None:
-                if self.full or self.pos == 0:
-                    super().reset()
-
-        _ROLLOUTS = _ResumedRollouts
-    return _ROLLOUTS
-
-
-def _resumable_ppo(sb3: Any) -> type:
-    """PPO that collects only what is missing from a resumed rollout."""
-    global _PPO
-    if _PPO is None:
-        class _ResumablePPO(sb3.PPO):
-            def collect_rollouts(self, env: Any, callback: Any, rollout_buffer: Any,
-                                 n_rollout_steps: int) -> bool:
-                missing = n_rollout_steps - (0 if rollout_buffer.full else rollout_buffer.pos)
-                return super().collect_rollouts(env, callback, rollout_buffer, missing)
-
-        _PPO = _ResumablePPO
-    return _PPO
 
 
 # --- the process-wide generators SB3 samples from ---------------------------------------
