@@ -59,3 +59,12 @@ def test_spec_file_loads_and_errors_name_the_file(tmp_path):
     bad.write_text('name = "x"\n[learners.a]\nshape = "cubic"\n')
     with pytest.raises(SpecError, match="bad.toml"):
         load(bad)
+
+
+def test_a_failing_learner_keeps_its_episodes_and_is_labelled():
+    spec = FlowControlSpec(name="diverge", world={"n_cells": 100}, trials=4, block=2,
+                           budgets=[4], seeds=1, controller=False,
+                           learners={"huge": ShapeSpec(shape="linear", scale=1e-9)})
+    runs = run_flow_control(spec, n_jobs=2)
+    assert runs[0]["error"] is not None and "diverged" in runs[0]["error"]
+    assert "1/1 runs diverged or failed" in summarise(spec, runs)

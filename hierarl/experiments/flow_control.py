@@ -33,7 +33,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hierarl.activities import Activity, EpsilonGreedy, QSpec
-from hierarl.errors import SpecError
+from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner.flow import CancellingController
@@ -112,6 +112,8 @@ def _learner(spec: FlowControlSpec, shape: ShapeSpec, world: Advection) -> tuple
 
 
 def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:
+    """One (agent, seed) run; a learner that fails (a diverging Q function, say) keeps the
+    episodes before the failure and records its error, as the sweeps do."""
     world = spec.build_world()
     if label == "controller":
         run = TrialRun(world, CancellingController(), spec.trials, [spec.seed, k],
@@ -120,11 +122,15 @@ def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:
         agent, qspec = _learner(spec, spec.learners[label], world)
         run = TrialRun(world, agent, spec.trials, [spec.seed, k], spec=qspec,
                        max_steps=world.episode_steps)
-    while not run.done:
-        run.step()
+    error = None
+    try:
+        while not run.done:
+            run.step()
+    except HierarlError as exc:
+        error = f"{type(exc).__name__} in episode {len(run.records)}: {exc}"
     return {"label": label, "seed_index": k, "episode_steps": world.episode_steps,
             "cost_reduction": [r["measure"]["cost_reduction"] for r in run.records],
-            "wall_seconds": run.wall_seconds}
+            "wall_seconds": run.wall_seconds, "error": error}
 
 
 def run_flow_control(spec: FlowControlSpec, out: "str | Path | None" = None,
@@ -168,7 +174,8 @@ def _first_at(blocks: list[float], level: float, block: int, steps: int) -> int 
 def summarise(spec: FlowControlSpec, runs: list[dict]) -> str:
     """The reward-shape table (Markdown): per agent, for each budget the best block mean of
     the cost reduction and the interactions to it, mean and 95 % bootstrap interval over
-    seeds; and interactions to a block at >= 50 % and >= 95 %."""
+    seeds; and interactions to a block at >= 50 % and >= 95 %. Runs that failed count with
+    the episodes they finished, and the agent's label says how many failed."""
     labels = list(dict.fromkeys(r["label"] for r in runs))
     head = ["agent"] + [f"best within {b} episodes" for b in spec.budgets] \
         + [f"interactions to it ({spec.budgets[-1]})", "interactions to 50 %",
@@ -176,7 +183,12 @@ def summarise(spec: FlowControlSpec, runs: list[dict]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for label in labels:
         mine = [r for r in runs if r["label"] == label]
-        cells = [label]
+        failed, total = sum(r.get("error") is not None for r in mine), len(mine)
+        mine = [r for r in mine if r["cost_reduction"]]  # a run that failed at once has none
+        cells = [label + (f" ({failed}/{total} runs diverged or failed)" if failed else "")]
+        if not mine:
+            lines.append("| " + " | ".join(cells + ["-"] * (len(head) - 1)) + " |")
+            continue
         for budget in spec.budgets:
             best = [max(_blocks(r["cost_reduction"][:budget], spec.block)) for r in mine]
             cells.append(_interval(best, spec.seed))
