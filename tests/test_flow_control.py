@@ -68,3 +68,19 @@ def test_a_failing_learner_keeps_its_episodes_and_is_labelled():
     runs = run_flow_control(spec, n_jobs=2)
     assert runs[0]["error"] is not None and "diverged" in runs[0]["error"]
     assert "1/1 runs diverged or failed" in summarise(spec, runs)
+
+
+@pytest.mark.slow
+def test_controller_reaches_95_percent_before_any_learner_reaches_50():
+    """The issue's claim on experiments/flow_control.toml, over 2 seeds (~2 min on 2 cores)."""
+    spec = load("experiments/flow_control.toml").model_copy(update={"seeds": 2})
+    runs = run_flow_control(spec, n_jobs=2)
+
+    def first(values, level):
+        blocks = [np.mean(values[i:i + spec.block]) for i in range(0, len(values), spec.block)]
+        return next(((b + 1) * spec.block for b, v in enumerate(blocks) if v >= level), None)
+
+    controller = [first(r["cost_reduction"], 0.95) for r in runs if r["label"] == "controller"]
+    learners = [first(r["cost_reduction"], 0.5) for r in runs if r["label"] != "controller"]
+    assert None not in controller
+    assert all(x is None or x > max(controller) for x in learners)
