@@ -120,6 +120,10 @@ def test_bad_obstacles_and_poses_are_clear_errors():
         world.add_obstacle(Element("box", x=1.0, y=1.0, width=1.0))
     with pytest.raises(WorldError, match="overlaps"):
         world.set_pose(0.1, 5.0, 0.0)
+    with pytest.raises(WorldError, match="finite"):
+        world.set_pose(5.0, float("nan"), 0.0)
+    with pytest.raises(WorldError, match="finite"):
+        world.add_obstacle(Element("disc", x=float("inf"), y=1.0, radius=1.0))
     with pytest.raises(WorldError, match="effectors"):
         world.step(7)
 

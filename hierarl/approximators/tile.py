@@ -110,7 +110,8 @@ class TileCoder(IncrementalRegressor):
         if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low < high)):
             raise SpecError(f"TileCoder.low/high: got low={self.low!r}, high={self.high!r}; "
                             f"valid are finite bounds with low < high for each input")
-        if not math.isfinite(self.initial):
+        if isinstance(self.initial, bool) or not isinstance(self.initial, (int, float)) \
+                or not math.isfinite(self.initial):
             raise SpecError(f"TileCoder.initial: got {self.initial!r}; valid is a finite number")
         positions = bins + 1
         dense = n_tilings * positions ** n_features

@@ -188,6 +188,10 @@ class Navigation(World):
         """
         body = self._space.static_body
         try:
+            for name in ("x", "y"):
+                value = getattr(obstacle, name)
+                if not (isinstance(value, (int, float)) and math.isfinite(value)):
+                    raise WorldError(f"obstacle {obstacle!r}: {name} must be a finite number")
             if obstacle.kind == "box":
                 w, h = _positive("box width", obstacle.width), _positive("box height", obstacle.height)
                 x0, y0 = obstacle.x - w / 2, obstacle.y - h / 2
@@ -273,6 +277,8 @@ class Navigation(World):
     def set_pose(self, x: float, y: float, heading: float) -> State:
         """Put the robot at (x, y) facing `heading` degrees; refused where it would overlap a
         shape."""
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y, heading)):
+            raise WorldError(f"pose (x={x!r}, y={y!r}, heading={heading!r}) must be finite numbers")
         if not self.clear_at(x, y):
             raise WorldError(f"pose ({x:g}, {y:g}) overlaps a wall or obstacle (radius "
                              f"{self.radius:g}) or leaves the room [0, {self.size:g}]^2")
