@@ -190,3 +190,15 @@ def test_learned_and_distance_potentials():
     assert not shaped.sees_states
     assert shaped(3.0, 1.0, 1) == pytest.approx(2.0 + (-2.0 * 1.0 + 2.0 * 3.0))
     assert PotentialShaping.preserves_optimal_policy and not CostReward.preserves_optimal_policy
+
+
+def test_reward_shapes_in_experiment_specs():
+    from hierarl.experiments.spec import HierarchySpec, QSpecFields
+
+    spec = HierarchySpec(spec={"reward": {"shape": "exponential", "sign": "positive"}})
+    assert spec.qspec().reward == CostReward("exponential", "positive")
+    shaped = QSpecFields(reward={"potential": 2.0, "gamma": 0.5}).changes()["reward"]
+    assert isinstance(shaped, PotentialShaping) and shaped.gamma == 0.5
+    assert HierarchySpec(spec={"reward": "step-cost"}).qspec().reward == "step-cost"
+    with pytest.raises(ValueError, match="CostReward.scale"):
+        QSpecFields(reward={"scale": -1.0})

@@ -35,6 +35,7 @@ from hierarl.experiments.agents import PlannerFactory, load_agent
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import EXECUTORS
 from hierarl.planner import MODES
+from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
 from hierarl.worlds import WORLDS
 from hierarl.worlds.base import World
 
@@ -44,7 +45,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser as a package
     import tomli as tomllib  # type: ignore[no-redef]
 
 __all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldSpec",
-           "ChangeSpec", "EpsilonGreedySpec", "QSpecFields",
+           "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
@@ -134,6 +135,32 @@ class EpsilonGreedySpec(_Spec):
         return EpsilonGreedy(self.epsilon, self.final_epsilon, self.decay_trials)
 
 
+class RewardShapeSpec(_Spec):
+    """A reward shape from `hierarl.shaping` as a `QSpec` reward: `CostReward(shape, sign,
+    scale, offset)` of the distance to the goal, with potential-based shaping by a
+    `DistancePotential(potential)` at discount `gamma` added when `potential` > 0 (set
+    `gamma` to the activity's own, or the optimal policies are not preserved)."""
+
+    kind: Literal["cost"] = "cost"
+    shape: Literal[COST_SHAPES] = "gaussian"
+    sign: Literal["negative", "positive"] = "negative"
+    scale: float = 1.0
+    offset: float = 5.0
+    potential: float = 0.0
+    gamma: float = 1.0
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "RewardShapeSpec":
+        self.build()  # the shapes' SpecError is a ValueError: reported at this field's path
+        return self
+
+    def build(self) -> Any:
+        reward = CostReward(self.shape, self.sign, scale=self.scale, offset=self.offset)
+        if self.potential > 0:
+            return PotentialShaping(reward, DistancePotential(self.potential), gamma=self.gamma)
+        return reward
+
+
 def _optional(name: str) -> Any:
     """`QSpec`'s own annotation of field `name`, or None (meaning "keep the preset's")."""
     return Union[_QSPEC_TYPES[name], None]
@@ -145,7 +172,7 @@ class QSpecFields(_Spec):
     state: _optional("state") = None
     operators: _optional("operators") = None
     approximator: Literal[tuple(APPROXIMATORS)] | None = None
-    reward: Literal[tuple(REWARDS)] | None = None
+    reward: Literal[tuple(REWARDS)] | RewardShapeSpec | None = None
     terminal_reward: float | None = None
     alpha: float | None = None
     gamma: float | None = None
@@ -171,7 +198,8 @@ class QSpecFields(_Spec):
 def _qspec_value(name: str, value: Any) -> Any:
     if name == "approximator":
         return APPROXIMATORS[value]
-    if name == "exploration":
+    if name in ("exploration", "reward") and isinstance(value, (EpsilonGreedySpec,
+                                                                RewardShapeSpec)):
         return value.build()
     return value
 
