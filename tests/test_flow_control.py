@@ -84,3 +84,12 @@ def test_controller_reaches_95_percent_before_any_learner_reaches_50():
     learners = [first(r["cost_reduction"], 0.5) for r in runs if r["label"] != "controller"]
     assert None not in controller
     assert all(x is None or x > max(controller) for x in learners)
+
+
+def test_command_line_overrides_are_validated(capsys):
+    from hierarl.experiments.flow_control import main
+
+    with pytest.raises(SpecError, match="gamma"):
+        main(["experiments/flow_control.toml", "--set", "gamma='high'"])
+    with pytest.raises(SpecError, match="not TOML"):
+        main(["experiments/flow_control.toml", "--set", "gamma=[1"])

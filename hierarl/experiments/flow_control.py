@@ -1,7 +1,8 @@
 """The flow-control experiment (thesis, chapter 3): which reward shape lets a learner cancel
 the advected wave fastest, against the model-based controller.
 
-    python -m hierarl.experiments.flow_control experiments/flow_control.toml --out runs/flow
+    python -m hierarl.experiments.flow_control experiments/flow_control.toml --out runs/flow -j 2
+    python -m hierarl.experiments.flow_control experiments/flow_control.toml --set gamma=0.9
 
 Why its own runner: `ExperimentSpec` measures step efficiency toward a goal, and its agents
 are hierarchies named in `AGENTS` with rewards named in `REWARDS`; here the quality of a trial
@@ -93,10 +94,10 @@ class FlowControlSpec(_Spec):
     """Episode budgets for the "best model" columns (the thesis's 6 and 10 million steps)."""
     seeds: int = Field(5, ge=1)
     seed: int = Field(0, ge=0)
-    alpha: float = 0.1
-    gamma: float = 0.0
-    epsilon: float = 0.1
-    final_epsilon: float = 0.01
+    alpha: float = Field(0.1, gt=0, le=1)
+    gamma: float = Field(0.0, ge=0, le=1)
+    epsilon: float = Field(0.1, ge=0, le=1)
+    final_epsilon: float = Field(0.01, ge=0, le=1)
 
     def build_world(self) -> Advection:
         return Advection(**self.world)
@@ -221,11 +222,24 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("spec", type=Path)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--seeds", type=int, default=None)
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="override a top-level field, the value in TOML syntax "
+                             "(e.g. --set gamma=0.9 --set 'budgets=[50, 500]')")
     parser.add_argument("-j", "--jobs", type=int, default=1)
     args = parser.parse_args(argv)
     spec = load(args.spec)
-    if args.seeds is not None:
-        spec = spec.model_copy(update={"seeds": args.seeds})
+    changes = {"seeds": args.seeds} if args.seeds is not None else {}
+    for item in args.set:
+        field, _, value = item.partition("=")
+        try:
+            changes[field.strip()] = tomllib.loads(f"v = {value}")["v"]
+        except tomllib.TOMLDecodeError as exc:
+            raise SpecError(f"--set {item!r}: the value is not TOML ({exc})") from None
+    if changes:
+        try:
+            spec = FlowControlSpec(**{**spec.model_dump(), **changes})
+        except ValueError as exc:
+            raise SpecError(f"{args.spec} with {changes}: {exc}") from None
     runs = run_flow_control(spec, args.out, n_jobs=args.jobs)
     table = summarise(spec, runs)
     print(table)
