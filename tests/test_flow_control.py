@@ -93,3 +93,11 @@ def test_command_line_overrides_are_validated(capsys):
         main(["experiments/flow_control.toml", "--set", "gamma='high'"])
     with pytest.raises(SpecError, match="not TOML"):
         main(["experiments/flow_control.toml", "--set", "gamma=[1"])
+
+
+def test_tile_coded_learner_runs_over_the_mapped_bounds():
+    spec = FlowControlSpec(name="tiles", world={"n_cells": 100}, trials=3, block=1,
+                           budgets=[3], seeds=1, controller=False, approximator="tiles",
+                           learners={"gaussian-negative-belief": ShapeSpec(belief=5.0)})
+    (run,) = run_flow_control(spec)
+    assert run["error"] is None and len(run["cost_reduction"]) == 3

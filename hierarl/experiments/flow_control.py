@@ -14,9 +14,9 @@ same forcing sequence for every agent: common random numbers), intervals are
 `stratified_bootstrap_ci` over seeds, and runs go through joblib like the sweeps.
 
 The learner is one activity, `Cancel` (goal `{cost: 0}`, operators the discrete actuator
-levels), a `QSpec` Q-learner with one `ObliqueLinearTree` per level over the raw mapped state
-(the 6 probe readings, the last control, the cost), so the cost l the shapes see is the L2
-norm itself. Measured per run, over the episodes of `budgets`: the best block mean of the
+levels), a `QSpec` Q-learner with one `ObliqueLinearTree` (or, with `approximator = "tiles"`,
+one CMAC `TileCoder`) per level over the raw mapped state (the 6 probe readings, the last
+control, the cost), so the cost l the shapes see is the L2 norm itself. Measured per run, over the episodes of `budgets`: the best block mean of the
 cost reduction (the thesis's "best model", here measured while learning, exploration included)
 and the interactions (world steps) until that block ended; and the interactions until the
 first block at >= 50 % (None: never within the run), which the controller's interactions to
@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -34,12 +35,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from hierarl.activities import Activity, EpsilonGreedy, QSpec
+from hierarl.approximators import ObliqueLinearTree, TileCoder
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner.flow import CancellingController
 from hierarl.shaping import BeliefCritic, ContinuityPenalty, CostReward, DistancePotential, PotentialShaping
 from hierarl.shaping.flow import energy_belief
+from hierarl.state import MappedState
 from hierarl.worlds.advection import Advection
 
 try:
@@ -94,6 +97,9 @@ class FlowControlSpec(_Spec):
     """Episode budgets for the "best model" columns (the thesis's 6 and 10 million steps)."""
     seeds: int = Field(5, ge=1)
     seed: int = Field(0, ge=0)
+    approximator: Literal["tree", "tiles"] = "tree"
+    """One `ObliqueLinearTree` per actuator level, or a hashed CMAC `TileCoder` (10 tilings x
+    4 bins over the mapped state's bounds, 2^18 weights)."""
     alpha: float = Field(0.1, gt=0, le=1)
     gamma: float = Field(0.0, ge=0, le=1)
     epsilon: float = Field(0.1, ge=0, le=1)
@@ -103,10 +109,23 @@ class FlowControlSpec(_Spec):
         return Advection(**self.world)
 
 
+def _tile_coder(world: Advection) -> Any:
+    """A `TileCoder` factory over the bounds of `Cancel`'s mapped state (the world's variables,
+    the cost as overshoot and undershoot of its goal 0)."""
+    mapped = MappedState(world.space, ["cost"])
+    bounds = {v.name: (v.low, v.high) for v in world.space}
+    cost = bounds["cost"]
+    bounds.update(cost_over=(0.0, cost[1]), cost_under=(0.0, cost[1]))
+    low, high = zip(*(bounds[n] for n in mapped.feature_names))
+    return partial(TileCoder, n_tilings=10, bins=4, low=list(low), high=list(high),
+                   memory_size=1 << 18)
+
+
 def _learner(spec: FlowControlSpec, shape: ShapeSpec, world: Advection) -> tuple[Activity, QSpec]:
     cancel = Activity("Cancel", goal={world.space.cost: 0.0}, operators=world.effectors)
-    qspec = QSpec(state="mapped", reward=shape.build(world, spec.gamma), gamma=spec.gamma,
-                  alpha=spec.alpha,
+    approximator = _tile_coder(world) if spec.approximator == "tiles" else ObliqueLinearTree
+    qspec = QSpec(state="mapped", approximator=approximator,
+                  reward=shape.build(world, spec.gamma), gamma=spec.gamma, alpha=spec.alpha,
                   exploration=EpsilonGreedy(spec.epsilon, final_epsilon=spec.final_epsilon,
                                             decay_trials=spec.trials))
     return cancel, qspec
