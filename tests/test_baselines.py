@@ -201,3 +201,23 @@ def test_a_checkpointed_run_resumes_to_the_same_records(tmp_path):
         resumed.step()
     assert _comparable(resumed.records) == _comparable(whole.records)
     assert pickle.loads(pickle.dumps(agent)) == agent
+
+
+def test_a_start_at_the_goal_is_a_trial_of_no_steps():
+    pytest.importorskip("stable_baselines3")
+    world = GripperBlock()
+    agent = SB3Agent("DQN")(world, np.random.default_rng(0), 50)
+    outcome = agent.run_trial((4, 1, 20, 0, 20), 0)
+    assert (outcome.steps, outcome.success) == (0, True)
+
+
+def test_non_finite_weights_are_a_divergence_error():
+    torch = pytest.importorskip("torch")
+    pytest.importorskip("stable_baselines3")
+    from hierarl.errors import DivergenceError
+
+    agent = SB3Agent("PPO", n_steps=16)(_small(), np.random.default_rng(0), 20)
+    with torch.no_grad():
+        next(agent.model.policy.parameters()).fill_(float("nan"))
+    with pytest.raises(DivergenceError, match="network parameter"):
+        agent.run_trial(_small().reset(np.random.default_rng(1)), 0)

@@ -64,7 +64,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hierarl.activities.control import TrialOutcome
-from hierarl.errors import SpecError, WorldError
+from hierarl.errors import DivergenceError, SpecError, WorldError
 from hierarl.worlds.base import State, World
 from hierarl.worlds.gym import WorldEnv
 
@@ -219,20 +219,31 @@ class SB3Trials:
         return f"SB3Trials({self._env.world!r}, {self.spec!r}, max_steps={self.max_steps})"
 
     def run_trial(self, start: State, trial: int) -> TrialOutcome:
-        """One episode of SB3's `learn()` from `start` (see the module docstring)."""
+        """One episode of SB3's `learn()` from `start` (see the module docstring); a start
+        where the goal already holds is a trial of 0 steps, as for `FlatQ`.
+
+        Raises `DivergenceError` when a network weight has become non-finite, which SB3
+        itself does not check: every later trial would act on NaNs."""
         env, model = self._env, self.model
+        if env.world.goal_holds(tuple(start), env.goal):
+            return TrialOutcome(0, 0, True, info={"learned_steps": int(model.num_timesteps)})
         caller = _global_random_state()
         _set_global_random_state(self._random)
         try:
             env.begin(start)
             model._last_obs = model.get_env().reset()  # as SB3's learn() set-up does
             model._last_episode_starts = np.ones((1,), dtype=bool)
-            model.learn(total_timesteps=self.max_steps + 1, reset_num_timesteps=False,
-                        callback=_sb3().StopWhenPaused(env))
+            try:
+                model.learn(total_timesteps=self.max_steps + 1, reset_num_timesteps=False,
+                            callback=_sb3().StopWhenPaused(env))
+            except ValueError:  # torch's distributions refuse NaN logits
+                _check_finite(model, self.spec.name, trial)
+                raise
             model.num_timesteps -= 1  # the refused pause step was counted, not taken
             self._random = _global_random_state()
         finally:
             _set_global_random_state(caller)
+        _check_finite(model, self.spec.name, trial)
         steps, success = env.finished
         return TrialOutcome(steps, steps, success,
                             info={"learned_steps": int(model.num_timesteps)})
@@ -306,6 +317,16 @@ def _build_model(parts: Any, spec: SB3Agent, env: _TrialEnv, seed: int) -> Any:
                                    rollout_buffer_class=parts.ResumedRollouts, **common)
     model.set_logger(parts.silent_logger())
     return model
+
+
+def _check_finite(model: Any, name: str, trial: int) -> None:
+    """`DivergenceError` naming the first non-finite parameter of the model's networks."""
+    import torch
+
+    for param_name, param in model.policy.named_parameters():
+        if not bool(torch.isfinite(param).all()):
+            bad = param[~torch.isfinite(param)].flatten()[0].item()
+            raise DivergenceError(name, f"network parameter {param_name}", trial, bad)
 
 
 class _StepEpsilon:
