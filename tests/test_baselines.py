@@ -10,6 +10,8 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hierarl.baselines import SB3Agent, sb3
 from hierarl.errors import SpecError
@@ -221,3 +223,18 @@ def test_non_finite_weights_are_a_divergence_error():
         next(agent.model.policy.parameters()).fill_(float("nan"))
     with pytest.raises(DivergenceError, match="network parameter"):
         agent.run_trial(_small().reset(np.random.default_rng(1)), 0)
+
+
+@given(st.data())
+@settings(max_examples=50, deadline=None)
+def test_observations_of_any_state_lie_in_the_scaled_box(data):
+    world = GripperBlock()
+    env = sb3._TrialEnv(world, max_episode_steps=10)
+    state = tuple(data.draw(st.integers(int(v.low), int(v.high))) for v in world.space)
+    env.begin(state)
+    obs, _ = env.reset()
+    assert env.observation_space.contains(obs)
+    # the scaling is invertible: the state is recovered from its observation
+    back = (obs.astype(np.float64) + 1.0) / 2.0 * (world.space.high - world.space.low) \
+        + world.space.low
+    assert np.allclose(back, state, atol=1e-4)
