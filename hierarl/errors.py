@@ -40,6 +40,10 @@ class DivergenceError(HierarlError, ArithmeticError):
             f"any gamma > 0 diverged), or scale the features (QSpec(state='mapped-scaled'))"
         )
 
+    def __reduce__(self) -> tuple:
+        # rebuilt from its fields, so it crosses process boundaries (joblib, Dask, Ray)
+        return type(self), (self.activity, self.operator, self.trial, self.value)
+
 
 class PlanningError(HierarlError, ValueError):
     """The planner found no plan: the goal is unreachable under its table or the bound ran out.
@@ -53,3 +57,10 @@ class PlanningError(HierarlError, ValueError):
         self.goal = dict(goal) if goal is not None else None
         self.difference = difference
         super().__init__(message)
+
+    def __reduce__(self) -> tuple:
+        return _planning_error, (str(self), self.goal, self.difference)
+
+
+def _planning_error(message: str, goal: Mapping[str, float] | None, difference: Any) -> "PlanningError":
+    return PlanningError(message, goal=goal, difference=difference)
