@@ -57,7 +57,9 @@ def test_comparison_leaves_out_agents_whose_extra_is_missing(monkeypatch):
     assert list(parts["main"].agents) == ["planner"]
 
 
-def test_baselines_part_has_its_own_trials_and_the_same_seeds():
+def test_baselines_part_has_its_own_trials_and_the_same_seeds(monkeypatch):
+    # the part's shape, whether or not the extra is installed here
+    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: None))
     spec = ComparisonSpec(name="c", trials=400, seeds=3,
                           agents={"planner": {"kind": "planner", "mode": "declared"}},
                           baselines={"trials": 20, "seeds": 2,
