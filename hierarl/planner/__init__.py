@@ -7,6 +7,7 @@ from hierarl.errors import PlanningError
 from hierarl.planner.agent import MODES, PlannerAgent
 from hierarl.planner.conditions import Precondition
 from hierarl.planner.domains import DECLARED_TABLES, declared_table, gripper_effects, gripper_table
+from hierarl.planner.flow import CancellingController, CancellingControllerTrials, TransportModel
 from hierarl.planner.elements import (KINDS, OBSTRUCTION, ElementAwareAgent, ElementKind, Guard,
                                       with_elements)
 from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
@@ -21,4 +22,5 @@ __all__ = [
     "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally", "Macro", "PlanLibrary", "Skeleton",
     "HierarchicalPlan", "HierarchicalPlanner",
     "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
+    "CancellingController", "CancellingControllerTrials", "TransportModel",
 ]
