@@ -420,7 +420,8 @@ def _slug(name: str) -> str:
 
 @app.command()
 def status(
-    store: Path = typer.Argument(..., help="A run store written by `hierarl run`."),
+    store: Path = typer.Argument(..., help="A run store written by `hierarl run`, or a "
+                                 "comparison's run directory (one table per part)."),
     as_json: bool = typer.Option(False, "--json", help="Print the table as JSON on stdout."),
 ) -> None:
     """Complete, partial, failed and pending runs per configuration, with each failed
@@ -430,21 +431,24 @@ def status(
 
     if not store.is_dir():
         _fail(f"{store} is not a directory; give the --out directory of `hierarl run`")
+    # a comparison directory holds one store per part, each with its manifest
+    parts = [store] if (store / "manifest.json").exists() else sorted(
+        p for p in store.iterdir() if (p / "manifest.json").exists())
     try:
-        rows = store_status(RunStore(store))
+        tables = {str(p): store_status(RunStore(p)) for p in parts or [store]}
     except HierarlError as exc:
         _fail(str(exc))
-    if not rows:
+    if not any(tables.values()):
         _fail(f"{store} holds no runs and no manifest")
-    table = _table(f"runs in {store}", ("configuration", "complete", "partial", "failed",
-                                        "corrupt", "pending", "last error"))
-    for r in rows:
-        table.add_row(r["configuration"], *(str(r[k]) for k in ("complete", "partial", "failed",
-                                                               "corrupt", "pending")),
-                      r["last_error"] or "")
-    _err.print(table)
+    for where, rows in tables.items():
+        table = _table(f"runs in {where}", ("configuration", "complete", "partial", "failed",
+                                            "corrupt", "pending", "last error"))
+        for r in rows:
+            table.add_row(r["configuration"], *(str(r[k]) for k in (
+                "complete", "partial", "failed", "corrupt", "pending")), r["last_error"] or "")
+        _err.print(table)
     if as_json:
-        typer.echo(json.dumps(rows))
+        typer.echo(json.dumps(tables[str(store)] if parts == [store] else tables))
 
 
 @app.command()

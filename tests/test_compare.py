@@ -151,3 +151,17 @@ def _value(v) -> str:
     if isinstance(v, dict):
         return "{" + ", ".join(f"{json.dumps(k)} = {_value(x)}" for k, x in v.items()) + "}"
     return json.dumps(v)
+
+
+def test_status_of_a_comparison_directory_has_one_table_per_part(tmp_path):
+    from typer.testing import CliRunner
+
+    from hierarl.cli import app
+
+    run_comparison(TINY_SPEC(), tmp_path / "c", backend="sequential")
+    result = CliRunner().invoke(app, ["status", str(tmp_path / "c"), "--json"])
+    assert result.exit_code == 0, result.output
+    tables = json.loads(result.stdout.strip().splitlines()[-1])
+    assert {p.rsplit("/", 1)[-1] for p in tables} == {"main", "adapt-lift-only-to-3",
+                                                       "sensitivity"}
+    assert sum(r["complete"] for r in tables[str(tmp_path / "c" / "main")]) == 2
