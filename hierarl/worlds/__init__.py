@@ -1,6 +1,7 @@
 """Simulated worlds behind one small protocol (`worlds.base.World`)."""
 
 from hierarl.worlds.advection import Advection
+from hierarl.worlds.arm import PlanarArm
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
 from hierarl.worlds.decision_tree import DecisionTree
 from hierarl.worlds.fetch import FetchGripper
@@ -11,9 +12,10 @@ from hierarl.worlds.rod import RodPositioning, generate_rod_task
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
            "ObstructedGripper", "FetchGripper", "Navigation", "RodPositioning", "generate_rod_task",
-           "DecisionTree", "Advection", "WORLDS"]
+           "DecisionTree", "Advection", "PlanarArm", "WORLDS"]
 
 WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
           "navigation": Navigation, "rod": RodPositioning,
-          "decision-tree": DecisionTree, "advection": Advection}
+          "decision-tree": DecisionTree, "advection": Advection,
+          "arm": PlanarArm}
 """World classes by CLI name."""

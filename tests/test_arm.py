@@ -1,0 +1,137 @@
+"""`PlanarArm`: the kinematics and per-joint actions of its docstring, and its exact oracle."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hierarl.errors import WorldError
+from hierarl.worlds import WORLDS, PlanarArm
+
+
+def _small(**kw) -> PlanarArm:
+    """Two joints of 9 angles at 20 degrees: small enough for a full BFS per state."""
+    kw.setdefault("target", (2, -1))
+    return PlanarArm((0.5, 0.4), resolution=20.0, limit=4, radius=0.12, **kw)
+
+
+def _reference_tip(world: PlanarArm, q) -> tuple[float, float]:
+    x = y = phi = 0.0
+    for length, angle in zip(world.links, q):
+        phi += math.radians(world.resolution * angle)
+        x += length * math.cos(phi)
+        y += length * math.sin(phi)
+    return x, y
+
+
+def test_registered_and_the_action_set_is_the_product_over_joints():
+    assert WORLDS["arm"] is PlanarArm
+    w = PlanarArm()
+    assert len(w.effectors) == 3 ** 3
+    assert w.effectors[0].name == "000"
+    assert sorted(e.name for e in w.effectors) == sorted(
+        a + b + c for a in "+-0" for b in "+-0" for c in "+-0")
+
+
+@given(st.lists(st.integers(-4, 4), min_size=2, max_size=2), st.integers(0, 8))
+def test_step_moves_every_joint_together_and_stops_at_limits(q, effector):
+    w = _small(speeds=(1, 2))
+    w.set_state(tuple(q))
+    name = w.effectors[effector].name
+    after = w.step(effector)
+    for i, symbol in enumerate(name):
+        d = {"+": 1, "-": -1, "0": 0}[symbol] * w.speeds[i]
+        expected = q[i] + d if -4 <= q[i] + d <= 4 else q[i]
+        assert after[i] == expected
+    assert after == w.model(tuple(q), effector)
+
+
+def test_end_effector_is_the_forward_kinematics():
+    w = PlanarArm()
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q = tuple(int(v) for v in rng.integers(-15, 16, 3))
+        assert w.end_effector(q) == pytest.approx(_reference_tip(w, q), abs=1e-12)
+    assert w.end_effector(w.target) == pytest.approx(w.target_point)
+
+
+def test_locked_joints_never_move_and_start_at_their_target_angle():
+    w = _small(locked=(0,))
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        s = w.reset(rng)
+        assert s[0] == w.target[0]
+        for e in range(len(w.effectors)):
+            assert w.model(s, e)[0] == s[0]
+
+
+@pytest.mark.parametrize("kw", [{}, {"speeds": (2, 1)}, {"speeds": (3, 2)}, {"locked": (1,)},
+                                {"start_range": 2}])
+def test_oracle_is_exact_against_bfs_over_the_transition(kw):
+    w = _small(**kw)
+    goals = [w.default_goal, w.joint_goal(), {"q1": -3}, {"target_x": 0.1, "target_y": 0.6}]
+    for q in [tuple(int(a) for a in p) for p in np.ndindex(9, 9)]:
+        q = (q[0] - 4, q[1] - 4)
+        for goal in goals:
+            assert w.min_steps(q, goal) == w.bfs_min_steps(q, goal), (q, goal)
+
+
+def test_every_start_can_reach_the_target_and_is_not_on_it():
+    for kw in ({"speeds": (2, 3)}, {"start_range": 1}, {"locked": (0,)}):
+        w = _small(**kw)
+        starts = list(w.start_states())
+        assert starts
+        for s in starts:
+            assert w.min_steps(s, w.joint_goal()) is not None
+            assert not w.goal_holds(s, w.default_goal)
+        rng = np.random.default_rng(3)
+        assert all(w.reset(rng) in set(starts) for _ in range(20))
+
+
+def test_closer_starts_are_within_start_range():
+    w = PlanarArm(start_range=3)
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        s = w.reset(rng)
+        assert max(abs(a - b) for a, b in zip(s, w.target)) <= 3
+
+
+def test_same_seed_same_starts():
+    a = [PlanarArm().reset(np.random.default_rng(7)) for _ in range(2)]
+    assert a[0] == a[1]
+
+
+@settings(max_examples=30)
+@given(st.lists(st.integers(-15, 15), min_size=3, max_size=3))
+def test_reach_oracle_is_at_most_the_joint_oracle(q):
+    """The target configuration is one of the configurations within the radius."""
+    w = PlanarArm()
+    q = tuple(q)
+    assert w.min_steps(q, w.default_goal) <= w.min_steps(q, w.joint_goal())
+
+
+@pytest.mark.parametrize("kw, field", [
+    ({"links": ()}, "links"), ({"links": (0.3, -1.0)}, "links"), ({"resolution": 0}, "resolution"),
+    ({"limit": 0}, "limit"), ({"target": (1, 2)}, "target"), ({"target": (99, 0, 0)}, "target"),
+    ({"radius": math.nan}, "radius"), ({"speeds": (1, 1)}, "speeds"),
+    ({"speeds": (1, 0, 1)}, "speeds[1]"), ({"locked": (3,)}, "locked"),
+    ({"locked": (0, 1, 2)}, "locked"), ({"start_range": 0}, "start_range"),
+    ({"links": (0.1,) * 6}, "configurations"),
+])
+def test_bad_parameters_name_the_field(kw, field):
+    with pytest.raises(WorldError, match=re.escape(field)):
+        PlanarArm(**kw)
+
+
+def test_bad_effector_and_goal_are_reported():
+    w = PlanarArm()
+    with pytest.raises(WorldError, match="effectors 0..26"):
+        w.step(27)
+    with pytest.raises(WorldError, match="arm goals"):
+        w.goal_holds(w.target, {"x": 1})
+
