@@ -150,7 +150,7 @@ def test_check_env_passes_on_the_registered_navigation_env():
     env = gymnasium.make(NAVIGATION_ID, arena="loop")
     check_env(env.unwrapped)
     obs, info = env.reset(seed=0)
-    assert obs.shape == (12,) and info["min_steps"] is None
+    assert obs.shape == (12,) and (info["min_steps"] is None or info["min_steps"] >= 0)
 
 
 def test_gym_episode_ends_at_the_goal():

@@ -37,7 +37,9 @@ corridor loop around it), `"random"` (the room with `n_obstacles` boxes and disc
 
 Go-to-goal: `goal_holds` treats `x` and `y` together as a disc of `goal_radius` around the goal
 point and any other variable within `goal_tolerance`. There is no exact oracle in a continuous
-world: `min_steps` is None here (the lattice shortest path of DESIGN §6 is not built yet).
+world: `min_steps` is the APPROXIMATE shortest path on a lattice of poses over the obstacles
+present now (`hierarl.worlds.navigation_lattice.PoseLattice`): a path the robot can execute in
+exactly that many steps, which can exceed the continuous optimum by lattice effects.
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ from typing import Literal, Sequence
 import numpy as np
 import pymunk
 
-from hierarl.errors import WorldError
+from hierarl.errors import PlanningError, WorldError
 from hierarl.state import StateSpace, StateVar
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
 
@@ -255,15 +257,21 @@ class Navigation(World):
         if not 0 <= effector < len(TURNS):
             raise WorldError(f"navigation has effectors 0..{len(TURNS) - 1} "
                              f"({[e.name for e in self.effectors]}), got {effector!r}")
-        x, y, heading = state[_X], state[_Y], state[_HEADING]
+        return self._observe(*self.move(state[_X], state[_Y], state[_HEADING], effector))
+
+    def move(self, x: float, y: float, heading: float, effector: int
+             ) -> tuple[float, float, float, int]:
+        """The pose (x, y, heading, bumped) effector number `effector` leads to from a pose,
+        against the shapes present now -- a step's motion without its sonar readings (the
+        pose lattice searches with it, so its paths are exactly the world's)."""
         heading = (heading + TURNS[effector]) % 360.0
         h = math.radians(heading)
         nx, ny = x + self.step_length * math.cos(h), y + self.step_length * math.sin(h)
         space = self._space
         if (space.segment_query_first((x, y), (nx, ny), self.radius, _FILTER) is None
                 and space.point_query_nearest((nx, ny), self.radius, _FILTER) is None):
-            return self._observe(nx, ny, heading, 0)
-        return self._observe(x, y, heading, 1)
+            return nx, ny, heading, 0
+        return x, y, heading, 1
 
     def _sample_start(self, rng: np.random.Generator) -> State:
         r = self.radius
@@ -311,8 +319,17 @@ class Navigation(World):
         return all(abs(state[index(n)] - v) <= self.goal_tolerance for n, v in rest.items())
 
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
-        """None: a continuous world has no exact oracle here (see the module docstring)."""
-        return None
+        """APPROXIMATE: the pose-lattice shortest path (`PoseLattice`) over the obstacles
+        present now, for a goal on x and y; None for any other goal, where the goal cannot be
+        reached on the lattice, or where the search exceeds its bound."""
+        from hierarl.worlds.navigation_lattice import PoseLattice
+
+        if not goal or set(goal) - {"x", "y"}:
+            return None
+        try:
+            return PoseLattice(self).min_steps(state, goal)
+        except PlanningError:
+            return None
 
     # -- rendering ------------------------------------------------------------------------
     def figure(self, trajectory: Sequence[Sequence[float]] | None = None,
