@@ -135,3 +135,33 @@ def test_bad_effector_and_goal_are_reported():
     with pytest.raises(WorldError, match="arm goals"):
         w.goal_holds(w.target, {"x": 1})
 
+
+
+# ------------------------------------------------------ the hierarchy and the planner on it
+
+
+def test_reach_hierarchy_is_registered_and_learns_to_reach():
+    from hierarl.examples import AGENTS
+    from hierarl.experiments.trials import run_trials
+
+    w = _small()
+    root = AGENTS["reach"](w)
+    assert [op.name for op in root.operators] == ["Joint0(angle=2)", "Joint1(angle=-1)"]
+    result = run_trials(w, root, 300, seed=0, max_steps=500)
+    assert all(r["success"] for r in result.records[-50:])
+    assert all(r["min_steps"] == w.min_steps(r_start, w.joint_goal())
+               for r in result.records[:5]
+               for r_start in [tuple(r["start"].values())])
+
+
+@pytest.mark.parametrize("kw", [{}, {"speeds": (2, 1, 3)}, {"locked": (1,)}, {"start_range": 3}])
+def test_model_planner_is_optimal_on_joint_goals(kw):
+    """The oracle is exact (nothing obstructs), so efficiency 1.0 means shortest plans."""
+    from hierarl.experiments.agents import PlannerFactory
+    from hierarl.experiments.trials import run_trials
+
+    w = PlanarArm(limit=6, target=(3, -4, 5), **kw)
+    result = run_trials(w, PlannerFactory("model", goal=w.joint_goal()), 30, seed=1,
+                        max_steps=200)
+    assert all(r["success"] for r in result.records)
+    assert result.efficiencies == [1.0] * 30

@@ -5,12 +5,13 @@ from __future__ import annotations
 from typing import Callable
 
 from hierarl.activities import Activity
+from hierarl.examples.arm import reach
 from hierarl.examples.fetch import fetch
 from hierarl.examples.gripper import obtain
 
-__all__ = ["obtain", "fetch", "AGENTS"]
+__all__ = ["obtain", "fetch", "reach", "AGENTS"]
 
 AgentBuilder = Callable[..., Activity]
 
-AGENTS: dict[str, AgentBuilder] = {"obtain": obtain, "fetch": fetch}
+AGENTS: dict[str, AgentBuilder] = {"obtain": obtain, "fetch": fetch, "reach": reach}
 """Agent builders by CLI name: each is `builder(world, spec=None) -> Activity`."""

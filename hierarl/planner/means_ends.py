@@ -170,8 +170,12 @@ class MeansEnds:
         step = up if x < test.low else down if x > test.high else max(up, down)
         return math.ceil(gap / step - 1e-9) if step > 0 else math.inf
 
-    def _routes_for(self, state: State, test: _Test) -> list[_Route]:
-        """The operators whose effects reduce the difference of `test`, cheapest first."""
+    def _routes_for(self, state: State, test: _Test,
+                    others: Sequence[_Test] = ()) -> list[_Route]:
+        """The operators whose effects reduce the difference of `test`, cheapest first; among
+        equally cheap ones, first those whose predicted step also reduces most of the `others`
+        (GPS's preference for an operator that removes several differences at once: on an arm
+        whose actions move every joint together it is what makes a plan the shortest)."""
         x = state[test.index]
         gap = _gap(x, test)
         var = self.table.space.variables[test.index]
@@ -183,8 +187,17 @@ class MeansEnds:
             cost = repeats + sum(self._steps_for(state, p) for p in tests)
             if cost < math.inf:
                 routes.append((cost, order, repeats, op, effect, tests))
+        if others and len(routes) > 1:
+            return sorted(routes, key=lambda r: (r[0], -self._also_reduced(state, r[3], others),
+                                                 r[1]))
         routes.sort(key=lambda r: r[:2])
         return routes
+
+    def _also_reduced(self, state: State, op: str, others: Sequence[_Test]) -> int:
+        """How many of `others` one step of `op` brings closer, less how many it sets back."""
+        nxt = self.table.predict(state, op)
+        return sum((_gap(nxt[t.index], t) < g) - (_gap(nxt[t.index], t) > g)
+                   for t in others for g in (_gap(state[t.index], t),))
 
     def _estimate(self, state: State, targets: Sequence[_Test]
                   ) -> tuple[float, "tuple[_Test, _Test] | None", list[tuple[_Test, str, _Test]]]:
@@ -243,7 +256,8 @@ class MeansEnds:
                 budget: list[int]) -> State | None:
         """Reduce the difference of `test` by the first route that works; None if none does."""
         difference = self._difference(state, test)
-        for _, _, _, op, _, tests in self._routes_for(state, test):
+        others = [t for t in targets if t is not test]
+        for _, _, _, op, _, tests in self._routes_for(state, test, others):
             mark = len(trail)
             s: State | None = state
             if not _holds(s, tests):
@@ -252,9 +266,11 @@ class MeansEnds:
                 s = self._achieve(s, tests, needs, stack, trail, visited, budget)
                 if s is None:
                     continue
-            protected = [p for p in targets if p is not test and _gap(s[p.index], p) == 0]
             applied = False
             while _gap(s[test.index], test) > 0 and _holds(s, tests):
+                # the clobber check, at every step: a condition met on the way (by an operator
+                # that moves several variables) is protected from then on, too
+                protected = [p for p in others if _gap(s[p.index], p) == 0]
                 if budget[0] <= 0:
                     raise _Exhausted
                 budget[0] -= 1
