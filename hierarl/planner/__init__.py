@@ -11,6 +11,7 @@ from hierarl.planner.flow import CancellingController, CancellingControllerTrial
 from hierarl.planner.elements import (KINDS, OBSTRUCTION, ElementAwareAgent, ElementKind, Guard,
                                       with_elements)
 from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
+from hierarl.planner.lattice import LatticePlanner, LatticePlannerFactory
 from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
@@ -23,4 +24,5 @@ __all__ = [
     "HierarchicalPlan", "HierarchicalPlanner",
     "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
     "CancellingController", "CancellingControllerTrials", "TransportModel",
+    "LatticePlanner", "LatticePlannerFactory",
 ]

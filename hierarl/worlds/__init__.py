@@ -7,12 +7,15 @@ from hierarl.worlds.decision_tree import DecisionTree
 from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
 from hierarl.worlds.navigation import Navigation
+from hierarl.worlds.navigation_lattice import LatticePath, PoseLattice
+from hierarl.worlds.navigation_obstacles import AppearingObstacles
 from hierarl.worlds.obstructed import ObstructedGripper
 from hierarl.worlds.rod import RodPositioning, generate_rod_task
 
 __all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
            "ObstructedGripper", "FetchGripper", "Navigation", "RodPositioning", "generate_rod_task",
            "DecisionTree", "Advection", "PlanarArm", "WORLDS"]
+__all__ += ["PoseLattice", "LatticePath", "AppearingObstacles"]
 
 WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
           "navigation": Navigation, "rod": RodPositioning,

@@ -57,14 +57,14 @@ class PoseLattice:
     world : Navigation
         Searched as it is at each call: the obstacles present then are the ones avoided.
     cell : float, optional
-        Lattice spacing in x and y (default: half the world's `step_length`).
+        Lattice spacing in x and y (default: the world's `step_length`).
     max_expanded : int
         Bound on expanded nodes per search; beyond it `PlanningError`.
     """
 
     def __init__(self, world: Navigation, cell: float | None = None,
                  max_expanded: int = 200_000) -> None:
-        cell = world.step_length / 2 if cell is None else cell
+        cell = world.step_length if cell is None else cell
         if isinstance(cell, bool) or not isinstance(cell, (int, float)) or not (
                 math.isfinite(cell) and cell > 0):
             raise WorldError(f"PoseLattice cell must be a positive finite number, got {cell!r}")
@@ -107,13 +107,15 @@ class PoseLattice:
         def key(x: float, y: float, heading: float) -> tuple[int, int, int]:
             return (round(x / cell), round(y / cell), round(heading / _BIN) % 18)
 
-        # node: (x, y, heading, parent index, effector); the heap holds (f, g, tie, index)
+        # node: (x, y, heading, parent index, effector); the heap holds (f, -g, tie, index): ties
+        # in f go deepest first, which on open ground follows one path instead of them all
         nodes: list[tuple[float, float, float, int, int]] = [(x0, y0, h0, -1, -1)]
         seen = {key(x0, y0, h0)}
         heap = [(h(x0, y0), 0, 0, 0)]
         expanded = 0
         while heap:
             _, g, _, index = heapq.heappop(heap)
+            g = -g
             expanded += 1
             if expanded > self.max_expanded:
                 raise PlanningError(f"pose lattice search from ({x0:g}, {y0:g}) to {dict(goal)} "
@@ -128,7 +130,7 @@ class PoseLattice:
                 nodes.append((nx, ny, nh, index, effector))
                 if holds(nx, ny):
                     return self._unwind(nodes, len(nodes) - 1, expanded)
-                heapq.heappush(heap, (g + 1 + h(nx, ny), g + 1, len(nodes), len(nodes) - 1))
+                heapq.heappush(heap, (g + 1 + h(nx, ny), -(g + 1), len(nodes), len(nodes) - 1))
         return None
 
     def min_steps(self, state: Sequence[float], goal: Mapping[str, float]) -> int | None:

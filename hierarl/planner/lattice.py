@@ -1,0 +1,110 @@
+"""`LatticePlanner`: the go-to-goal planner for `Navigation`, replanning when an obstacle appears.
+
+The means-ends planner's difference table describes discrete operators; a round robot among
+boxes and discs is geometry, so this planner searches the geometry instead: shortest paths on
+the pose lattice (`PoseLattice`, the same search as the world's approximate oracle) over the
+obstacles present now. Like `ElementAwareAgent` it reads the world's element list
+(`world.elements()`) after every step and, when the list has changed, replans from where it is
+-- it reasons about the new obstacle instead of waiting to bump into it. Execution is
+monitored too: a pose other than the one the plan predicted is a surprise and also replans.
+
+Every trial starts with a plan (`plans`); `replans` counts the plans made mid-trial, and
+`replanning_seconds` their search time. With no path (the goal walled off) the agent applies
+effectors drawn from its generator until the element list changes or the trial ends.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from hierarl.activities import TrialOutcome
+from hierarl.errors import PlanningError, SpecError
+from hierarl.worlds.navigation import Navigation
+from hierarl.worlds.navigation_lattice import LatticePath, PoseLattice
+
+__all__ = ["LatticePlanner", "LatticePlannerFactory"]
+
+_COUNTERS = ("plans", "replans", "surprises", "failed_plans", "exploration_steps")
+
+
+class LatticePlanner:
+    """A trial agent (`TrialRun`'s protocol) that plans on the pose lattice toward `goal`
+    (default: the world's goal point), replanning when the element list changes."""
+
+    def __init__(self, world: Navigation, rng: np.random.Generator, max_steps: int,
+                 goal: Mapping[str, float] | None = None, cell: float | None = None):
+        if not isinstance(world, Navigation):
+            raise SpecError(f"the lattice planner plans for a Navigation world, got {world!r}")
+        self.world, self.rng, self.max_steps, self.cell = world, rng, max_steps, cell
+        self.goal = dict(goal if goal is not None else world.default_goal)
+        self.plans = self.replans = self.surprises = self.failed_plans = 0
+        self.exploration_steps = 0
+        self.planning_seconds = self.replanning_seconds = 0.0
+
+    def root_goal(self, state: tuple) -> dict[str, float]:
+        return dict(self.goal)
+
+    def plan(self, state: Sequence[float], *, replan: bool = False) -> LatticePath | None:
+        """A lattice path from `state` over the obstacles present now, timed and counted."""
+        t0 = time.perf_counter()
+        try:
+            path = PoseLattice(self.world, self.cell).search(state, self.goal)
+        except PlanningError:
+            path = None
+        elapsed = time.perf_counter() - t0
+        self.planning_seconds += elapsed
+        if path is None:
+            self.failed_plans += 1
+            return None
+        self.plans += 1
+        if replan:
+            self.replans += 1
+            self.replanning_seconds += elapsed
+        return path
+
+    def run_trial(self, start: tuple, trial: int) -> TrialOutcome:
+        before = {name: getattr(self, name) for name in _COUNTERS}
+        seconds = (self.planning_seconds, self.replanning_seconds)
+        world, goal = self.world, self.goal
+        state = world.set_state(start) if tuple(world.state) != tuple(start) else world.state
+        elements = world.elements()
+        path, cursor, steps = self.plan(state), 0, 0
+        while steps < self.max_steps and not world.goal_holds(state, goal):
+            if path is None or cursor == len(path):
+                state = world.step(int(self.rng.integers(len(world.effectors))))
+                self.exploration_steps += 1
+            else:
+                state = world.step(path.effectors[cursor])
+                predicted = path.poses[cursor]
+                cursor += 1
+                if (state[8], state[9], state[10]) != predicted:
+                    self.surprises += 1
+                    path = None
+            steps += 1
+            now = world.elements()
+            if now != elements or (path is None and not world.goal_holds(state, goal)
+                                   and cursor > 0):
+                elements = now
+                path, cursor = self.plan(state, replan=True), 0
+        info = {name: getattr(self, name) - before[name] for name in _COUNTERS}
+        info.update(planning_seconds=self.planning_seconds - seconds[0],
+                    replanning_seconds=self.replanning_seconds - seconds[1])
+        return TrialOutcome(steps, steps, world.goal_holds(state, goal), info=info)
+
+
+@dataclass(frozen=True)
+class LatticePlannerFactory:
+    """Builds a `LatticePlanner` for a run (`TrialRun`'s `AgentFactory`)."""
+
+    goal: Mapping[str, float] | None = None
+    cell: float | None = None
+
+    name = "planner:lattice"
+
+    def __call__(self, world: Navigation, rng: np.random.Generator,
+                 max_steps: int) -> LatticePlanner:
+        return LatticePlanner(world, rng, max_steps, self.goal, self.cell)
