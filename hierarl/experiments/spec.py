@@ -35,6 +35,7 @@ from hierarl.experiments.agents import PlannerFactory, load_agent
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import EXECUTORS
 from hierarl.planner import MODES
+from hierarl.planner.lattice import LatticePlannerFactory
 from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
 from hierarl.worlds import WORLDS
 from hierarl.worlds.base import World
@@ -113,8 +114,37 @@ class ObstructedSpec(GripperSpec):
         return WORLDS[self.kind](**given)
 
 
+class NavigationSpec(_Spec):
+    """`Navigation` (go to `goal`), or `AppearingObstacles` when `obstacles` are given: boxes
+    {x, y, width, height} or discs {x, y, radius} that appear at step `appears` of each trial."""
+
+    kind: Literal["navigation"] = "navigation"
+    arena: Literal["empty", "loop", "random"] = "random"
+    size: float = 10.0
+    n_obstacles: int = 6
+    seed: int = 0
+    goal: tuple[float, float] | None = None
+    obstacles: tuple[dict[str, float], ...] = ()
+    appears: int = 0
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "NavigationSpec":
+        self.build()  # the world's WorldError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> World:
+        from hierarl.worlds import AppearingObstacles, Element, Navigation
+
+        given = self.model_dump(exclude={"kind", "obstacles", "appears"}, exclude_none=True)
+        if not self.obstacles:
+            return Navigation(**given)
+        shapes = [Element("box" if "width" in ob else "disc", **ob) for ob in self.obstacles]
+        return AppearingObstacles(obstacles=shapes, appears=self.appears, **given)
+
+
 # a new world adds its spec here and its class to WORLDS
-WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec], Field(discriminator="kind")]
+WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec, NavigationSpec],
+                      Field(discriminator="kind")]
 
 
 # --- agents ---------------------------------------------------------------------------------
@@ -311,8 +341,22 @@ class BaselineSpec(_Spec):
         return None if sb3_available() else INSTALL_HINT
 
 
-AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, BaselineSpec],
-                      Field(discriminator="kind")]
+class LatticePlannerSpec(_Spec):
+    """The go-to-goal planner of `Navigation` (`LatticePlanner`): pose-lattice shortest
+    paths over the obstacles present now, replanning when one appears."""
+
+    kind: Literal["lattice-planner"] = "lattice-planner"
+    cell: float | None = None
+
+    def load(self, world: World) -> LatticePlannerFactory:
+        return LatticePlannerFactory(cell=self.cell)
+
+    def trial_kwargs(self) -> dict[str, Any]:
+        return {}
+
+
+AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, BaselineSpec,
+                            LatticePlannerSpec], Field(discriminator="kind")]
 
 
 # --- experiments ----------------------------------------------------------------------------

@@ -1,0 +1,57 @@
+"""Go-to-goal navigation in the comparison: specs, hierarchy builders, the built-in TOML."""
+
+import tomllib
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+
+from hierarl.examples import AGENTS
+from hierarl.experiments import TrialRun
+from hierarl.experiments.compare import ComparisonSpec
+from hierarl.experiments.spec import LatticePlannerSpec, NavigationSpec
+from hierarl.planner.lattice import LatticePlannerFactory
+from hierarl.worlds import AppearingObstacles, Element, Navigation
+
+TOML = Path(__file__).resolve().parents[1] / "experiments" / "compare_navigation.toml"
+
+
+def test_the_navigation_spec_builds_the_arena_and_appearing_obstacles():
+    assert isinstance(NavigationSpec(arena="empty").build(), Navigation)
+    world = NavigationSpec(obstacles=({"x": 5.0, "y": 5.0, "radius": 0.5},
+                                      {"x": 2.0, "y": 2.0, "width": 1.0, "height": 0.5}),
+                           appears=3).build()
+    assert isinstance(world, AppearingObstacles) and world.appears == 3
+    assert world.pending == (Element("disc", x=5.0, y=5.0, radius=0.5),
+                             Element("box", x=2.0, y=2.0, width=1.0, height=0.5))
+
+
+def test_a_bad_navigation_field_is_reported_at_its_path():
+    with pytest.raises(ValidationError, match="arena"):
+        NavigationSpec(arena="maze")
+    with pytest.raises(ValidationError, match="radius"):
+        NavigationSpec(obstacles=({"x": 5.0, "y": 5.0, "radius": -1.0},))
+
+
+def test_the_builtin_navigation_comparison_parses_with_its_three_agents_and_case():
+    spec = ComparisonSpec.model_validate(tomllib.loads(TOML.read_text()))
+    assert set(spec.agents) == {"hierarchy (go-to-goal)", "flat GoTo", "planner (lattice)"}
+    assert isinstance(spec.agents["planner (lattice)"], LatticePlannerSpec)
+    case = spec.adaptation.cases[0]
+    assert case.change.name == "obstacle added" and case.change.world.obstacles
+    assert "APPROXIMATE" in spec.description
+
+
+@pytest.mark.parametrize("name", ["go-to-goal", "go-to-goal-flat"])
+def test_the_go_to_goal_hierarchies_run_trials_toward_the_goal_point(name):
+    world = Navigation("random", n_obstacles=4, seed=1)
+    root = AGENTS[name](world)
+    assert root.goal == {"x": 9.0, "y": 9.0}
+    run = TrialRun(world, root, trials=2, seed=0, max_steps=60)
+    records = [run.step() for _ in range(2)]
+    assert all(r["steps"] <= 60 and r["min_steps"] is not None for r in records)
+
+
+def test_the_lattice_planner_spec_loads_the_factory():
+    factory = LatticePlannerSpec(cell=0.1).load(Navigation())
+    assert isinstance(factory, LatticePlannerFactory) and factory.cell == 0.1
