@@ -537,6 +537,33 @@ def shaping(
 
 
 @app.command()
+def curriculum(
+    spec: Path = typer.Argument(..., help="A curriculum spec (TOML), e.g. "
+                                "experiments/curriculum_arm.toml."),
+    out: Optional[Path] = typer.Option(None, help="The run store (default runs/<spec name>)."),
+    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
+    fresh: bool = typer.Option(False, help="Rerun runs already complete in OUT."),
+    set_: list[str] = typer.Option([], "--set", help="Override a field: --set runs=5 "
+                                   "(repeatable)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+) -> None:
+    """Curricula on the planar arm at an equal budget of transitions: success rate and steps
+    of test episodes in the target task per curriculum; writes summary.md."""
+    from hierarl.experiments.curriculum import CurriculumSpec, run_curriculum
+    from hierarl.experiments.spec import load_spec
+
+    try:
+        experiment = load_spec(spec, list(set_), model=CurriculumSpec)
+        out = out or Path("runs") / _slug(experiment.name)
+        summary = run_curriculum(experiment, out, n_jobs=jobs, resume=not fresh)
+    except HierarlError as exc:
+        _fail(str(exc))
+    _err.print((out / "summary.md").read_text(), highlight=False)
+    if as_json:
+        typer.echo(json.dumps(summary))
+
+
+@app.command()
 def schema() -> None:
     """Print the JSON schema of experiment specs (TOML files for `hierarl run`)."""
     from hierarl.experiments.spec import json_schema

@@ -11,6 +11,7 @@ from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, 
 from hierarl.experiments.sweep import RunOutcome, SweepResult, run_sweep, run_sweeps
 from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block_means,
                                        run_trials)
+from hierarl.experiments.curriculum import CurriculumSpec, CurriculumStage, run_curriculum
 
 __all__ = [
     "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
@@ -20,4 +21,5 @@ __all__ = [
     "ComparisonSpec", "builtin_spec", "load_comparison", "run_comparison", "write_report",
     "ConfigResult", "group_results", "results_table", "store_status",
     "RunOutcome", "SweepResult", "run_sweep", "run_sweeps",
+    "CurriculumSpec", "CurriculumStage", "run_curriculum",
 ]

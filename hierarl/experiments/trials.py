@@ -266,6 +266,9 @@ def _numbers(world: World, goal: "Mapping[str, Target]") -> dict[str, float]:
     """A goal as plain values for agents that take numbers: Maximize/Minimize as the bounds."""
     values = {}
     for name, target in goal.items():
+        if name not in world.space:  # a goal on something else (an arm's target point)
+            values[name] = float(target)
+            continue
         var = world.space[name]
         values[name] = (var.high if target is Maximize else var.low if target is Minimize
                         else float(target))

@@ -1,0 +1,71 @@
+"""The curriculum runner: equal shares of the budget, tests that never change the learner,
+one seed giving the same numbers, and the store and summary it writes."""
+
+from __future__ import annotations
+
+import pytest
+
+from hierarl.errors import SpecError, WorldError
+from hierarl.experiments.curriculum import (CurriculumSpec, CurriculumStage, curriculum_run,
+                                            run_curriculum)
+
+
+def _spec(**kw) -> CurriculumSpec:
+    fields = dict(links=[0.5, 0.4], resolution=20.0, limit=3, target=[2, -1], radius=0.15,
+                  curricula={"none": [CurriculumStage()],
+                             "joints": [CurriculumStage(locked=[1]), CurriculumStage()],
+                             "speed": [CurriculumStage(speeds=[2, 2]), CurriculumStage()],
+                             "closer": [CurriculumStage(start_range=1), CurriculumStage()]},
+                  budget=3000, test_every=1000, test_episodes=5, max_steps=50, runs=2,
+                  initial_value=-20.0)
+    fields.update(kw)
+    return CurriculumSpec(**fields)
+
+
+@pytest.mark.parametrize("curriculum", ["none", "joints", "speed", "closer"])
+def test_stages_share_the_budget_equally(curriculum):
+    spec = _spec()
+    result = curriculum_run(spec, curriculum, 0)
+    stages = len(spec.curricula[curriculum])
+    share = spec.budget // stages
+    assert result["stage_ends"] == [share * (k + 1) for k in range(stages - 1)] + [spec.budget]
+    points = [p["transitions"] for p in result["curve"]]
+    assert points[0] == 0 and points[-1] == spec.budget and points == sorted(points)
+    assert all(0.0 <= p["success_rate"] <= 1.0 and 0 < p["mean_steps"] <= spec.max_steps
+               for p in result["curve"][1:])
+
+
+def test_testing_never_changes_what_the_learner_learns():
+    often = curriculum_run(_spec(test_every=300), "joints", 1)
+    once = curriculum_run(_spec(test_every=3000), "joints", 1)
+    assert often["curve"][-1] == once["curve"][-1]
+    assert often["trials"] == once["trials"]
+
+
+def test_same_seed_same_numbers_and_the_seed_matters():
+    a, b = (curriculum_run(_spec(), "speed", 0) for _ in range(2))
+    assert a == b
+    assert curriculum_run(_spec(seed=5), "speed", 0) != a
+
+
+def test_store_summary_and_resume(tmp_path):
+    spec = _spec(curricula={"none": [CurriculumStage()],
+                            "joints": [CurriculumStage(locked=[1]), CurriculumStage()]})
+    summary = run_curriculum(spec, tmp_path, n_jobs=1)
+    assert set(summary) == {"none", "joints"}
+    assert summary["none"]["final_success_rate"]["n"] == 2
+    ci = summary["joints"]["final_mean_steps"]
+    assert ci["low"] <= ci["mean"] <= ci["high"]
+    assert "| joints | 2 |" in (tmp_path / "summary.md").read_text()
+    files = sorted(p.name for p in tmp_path.glob("*.jsonl"))
+    assert run_curriculum(spec, tmp_path, n_jobs=1) == summary
+    assert sorted(p.name for p in tmp_path.glob("*.jsonl")) == files
+
+
+def test_bad_specs_are_reported():
+    with pytest.raises(ValueError, match="curricula.none has no stages"):
+        _spec(curricula={"none": []})
+    with pytest.raises(WorldError, match="locked"):
+        run_curriculum(_spec(curricula={"x": [CurriculumStage(locked=[0, 1])]}), "/nonexistent")
+    with pytest.raises(SpecError, match="valid curricula"):
+        curriculum_run(_spec(), "nope", 0)
