@@ -52,3 +52,13 @@ def test_the_planner_refuses_a_world_that_is_not_navigation_and_bad_appears():
         LatticePlanner(GripperBlock(), np.random.default_rng(0), 100)
     with pytest.raises(WorldError, match="appears"):
         AppearingObstacles("empty", obstacles=[WALL], appears=-1)
+
+
+def test_a_world_with_obstacles_and_its_planner_pickle_and_plan_the_same():
+    import pickle
+
+    world = AppearingObstacles("random", seed=2, obstacles=[WALL], appears=0)
+    start = world.reset(np.random.default_rng(1))
+    copy = pickle.loads(pickle.dumps(world))
+    assert copy.elements() == world.elements() and WALL in copy.elements()
+    assert copy.min_steps(start, copy.default_goal) == world.min_steps(start, world.default_goal)

@@ -70,24 +70,22 @@ class LatticePlanner:
         before = {name: getattr(self, name) for name in _COUNTERS}
         seconds = (self.planning_seconds, self.replanning_seconds)
         world, goal = self.world, self.goal
-        state = world.set_state(start) if tuple(world.state) != tuple(start) else world.state
+        state = world.set_state(start)
         elements = world.elements()
         path, cursor, steps = self.plan(state), 0, 0
         while steps < self.max_steps and not world.goal_holds(state, goal):
+            surprised = False
             if path is None or cursor == len(path):
                 state = world.step(int(self.rng.integers(len(world.effectors))))
                 self.exploration_steps += 1
             else:
                 state = world.step(path.effectors[cursor])
-                predicted = path.poses[cursor]
+                surprised = (state[8], state[9], state[10]) != path.poses[cursor]
+                self.surprises += surprised
                 cursor += 1
-                if (state[8], state[9], state[10]) != predicted:
-                    self.surprises += 1
-                    path = None
             steps += 1
             now = world.elements()
-            if now != elements or (path is None and not world.goal_holds(state, goal)
-                                   and cursor > 0):
+            if (now != elements or surprised) and not world.goal_holds(state, goal):
                 elements = now
                 path, cursor = self.plan(state, replan=True), 0
         info = {name: getattr(self, name) - before[name] for name in _COUNTERS}

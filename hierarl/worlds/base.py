@@ -62,6 +62,11 @@ class Element:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError("elements are immutable")
 
+    def __reduce__(self) -> tuple:
+        # rebuilt by the constructor: pickle's default would hash a half-built element (as a
+        # dict key, e.g. a world's obstacles) before its slots are set
+        return (_element, (self.kind, self.attrs))
+
     def _key(self) -> tuple:
         return (self.kind, tuple(sorted(self.attrs.items())))
 
@@ -74,6 +79,10 @@ class Element:
     def __repr__(self) -> str:
         attrs = "".join(f", {k}={v!r}" for k, v in self.attrs.items())
         return f"Element({self.kind!r}{attrs})"
+
+
+def _element(kind: str, attrs: dict) -> Element:
+    return Element(kind, **attrs)
 
 
 class World(ABC):

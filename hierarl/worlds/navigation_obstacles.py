@@ -40,10 +40,9 @@ class AppearingObstacles(Navigation):
         self.pending = tuple(obstacles)
         self.appears = appears
         self._steps = 0
+        # the first start draw (in Navigation's constructor) puts the pending obstacles in,
+        # which checks their fields, and leaves them in only if they appear at step 0
         super().__init__(arena, **kwargs)
-        for ob in self.pending:  # the world checks each obstacle's fields once, here
-            self.add_obstacle(ob)
-            self.remove_obstacle(ob)
 
     def __repr__(self) -> str:
         return (f"AppearingObstacles({super().__repr__()}, obstacles={list(self.pending)}, "
