@@ -94,6 +94,7 @@ class Comparison:
     wall_seconds: float | None
     baselines: RunStore | None = None  # agents run for fewer trials (the SB3 baselines)
     left_out: dict[str, str] = field(default_factory=dict)  # label: what would install it
+    description: str = ""  # the spec's own words, e.g. that its oracle is approximate
 
 
 def _store(directory: Path, sub: Any, what: str) -> RunStore:
@@ -140,10 +141,10 @@ def read_comparison(directory: "str | Path") -> Comparison:
     return Comparison(directory, meta["name"], meta["world"], int(meta["block"]),
                       main,
                       _store(directory, sensitivity, "sensitivity") if sensitivity else None,
-                      adaptations, policies, dict(meta["plan_start"]),
+                      adaptations, policies, dict(meta["plan_start"] or {}),
                       (meta.get("timing") or {}).get("wall_seconds"),
                       _store(directory, baselines, "baselines") if baselines else None,
-                      dict(meta.get("left_out") or {}))
+                      dict(meta.get("left_out") or {}), str(meta.get("description") or ""))
 
 
 # ------------------------------------------------------------------------------ metrics
@@ -638,6 +639,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         _Text("h1", f"Planning versus policy learning: {c.name}"),
         _Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
                    f"in {c.directory.resolve()}."),
+        *([_Text("p", c.description)] if c.description else []),
         _Text("h2", "How to read this report"), _Text("p", _HOW_TO_READ),
         *_main_section(c, main, colors), *_adaptation_section(c, colors),
         *_sensitivity_section(c),
