@@ -523,17 +523,9 @@ def shaping(
     """Learned shaping transfer (Konidaris & Barto 2006): steps to first reach the goal in the
     test task after k training tasks, against uniform initial values; writes summary.md."""
     from hierarl.experiments.shaping_transfer import ShapingTransferSpec, run_shaping_transfer
-    from hierarl.experiments.spec import load_spec
 
-    try:
-        experiment = load_spec(spec, list(set_), model=ShapingTransferSpec)
-        out = out or Path("runs") / _slug(experiment.name)
-        summary = run_shaping_transfer(experiment, out, n_jobs=jobs, resume=not fresh)
-    except HierarlError as exc:
-        _fail(str(exc))
-    _err.print((out / "summary.md").read_text(), highlight=False)
-    if as_json:
-        typer.echo(json.dumps(summary))
+    _run_experiment(ShapingTransferSpec, run_shaping_transfer, spec, set_, out, jobs, fresh,
+                    as_json)
 
 
 @app.command()
@@ -550,12 +542,20 @@ def curriculum(
     """Curricula on the planar arm at an equal budget of transitions: success rate and steps
     of test episodes in the target task per curriculum; writes summary.md."""
     from hierarl.experiments.curriculum import CurriculumSpec, run_curriculum
+
+    _run_experiment(CurriculumSpec, run_curriculum, spec, set_, out, jobs, fresh, as_json)
+
+
+def _run_experiment(model, runner, spec: Path, set_: list[str], out: Optional[Path], jobs: int,
+                    fresh: bool, as_json: bool) -> None:
+    """Load a runner's own spec `model` from `spec`, run it into `out` (resuming unless
+    `fresh`), print its summary.md and, with --json, its summary."""
     from hierarl.experiments.spec import load_spec
 
     try:
-        experiment = load_spec(spec, list(set_), model=CurriculumSpec)
+        experiment = load_spec(spec, list(set_), model=model)
         out = out or Path("runs") / _slug(experiment.name)
-        summary = run_curriculum(experiment, out, n_jobs=jobs, resume=not fresh)
+        summary = runner(experiment, out, n_jobs=jobs, resume=not fresh)
     except HierarlError as exc:
         _fail(str(exc))
     _err.print((out / "summary.md").read_text(), highlight=False)

@@ -46,7 +46,7 @@ from pydantic import Field, model_validator
 from hierarl.activities import FlatQ
 from hierarl.errors import SpecError
 from hierarl.experiments.spec import _Spec
-from hierarl.experiments.stats import stratified_bootstrap_ci
+from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds.arm import PlanarArm
@@ -182,12 +182,6 @@ def run_curriculum(spec: CurriculumSpec, out: "str | Path", *, n_jobs: int = 2,
     return summary
 
 
-def _interval(values: list[float], seed: int) -> dict:
-    ci = stratified_bootstrap_ci({"runs": np.asarray(values, dtype=float)},
-                                 lambda s: float(np.mean(s["runs"])), rng=seed)
-    return {"mean": ci.estimate, "low": ci.low, "high": ci.high, "n": len(values)}
-
-
 def summarize_curriculum(spec: CurriculumSpec, out: "str | Path") -> dict:
     """Per curriculum: success rate and mean test steps at the end of the budget and averaged
     over the test points (95 % bootstrap CI over runs), and the mean curve."""
@@ -204,8 +198,8 @@ def summarize_curriculum(spec: CurriculumSpec, out: "str | Path") -> dict:
             continue
         entry = {}
         for key in ("success_rate", "mean_steps"):
-            entry[f"final_{key}"] = _interval([r["curve"][-1][key] for r in runs], spec.seed)
-            entry[f"average_{key}"] = _interval([np.mean([p[key] for p in r["curve"]])
+            entry[f"final_{key}"] = mean_interval([r["curve"][-1][key] for r in runs], spec.seed)
+            entry[f"average_{key}"] = mean_interval([np.mean([p[key] for p in r["curve"]])
                                                 for r in runs], spec.seed)
         points = min(len(r["curve"]) for r in runs)
         entry["curve"] = [{"transitions": runs[0]["curve"][j]["transitions"],

@@ -41,7 +41,7 @@ from pydantic import Field, model_validator
 from hierarl.activities.sarsa import SarsaLambda
 from hierarl.errors import SpecError
 from hierarl.experiments.spec import _Spec
-from hierarl.experiments.stats import stratified_bootstrap_ci
+from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.shaping.learned import LearnedShaping
@@ -182,13 +182,6 @@ def run_shaping_transfer(spec: ShapingTransferSpec, out: "str | Path", *, n_jobs
     return summary
 
 
-def _interval(values: list[float], seed: int) -> dict:
-    ci = stratified_bootstrap_ci({"runs": np.asarray(values, dtype=float)},
-                                 lambda s: float(np.mean(s["runs"])), rng=seed)
-    return {"mean": ci.estimate, "low": ci.low, "high": ci.high,
-            "median": float(np.median(values)), "n": len(values)}
-
-
 def summarize_shaping_transfer(spec: ShapingTransferSpec, out: "str | Path") -> dict:
     """Mean steps (95 % bootstrap CI over runs) to first reach the goal per training count, and
     the per-episode curve of the last count, per layout and agent; runs that never reached the
@@ -209,14 +202,14 @@ def summarize_shaping_transfer(spec: ShapingTransferSpec, out: "str | Path") -> 
         first = {}
         for k in counts:
             raw = [r["first_steps"][k] for r in results]
-            first[k] = {**_interval([cap if s is None else s for s in raw], spec.seed),
+            first[k] = {**mean_interval([cap if s is None else s for s in raw], spec.seed),
                         "failed": sum(s is None for s in raw)}
         curve = np.array([[cap if s is None else s for s in r["curve"]] for r in results],
                          dtype=float)
         summary.setdefault(layout, {})[agent] = {
             "first_steps": first,
             "curve_mean": curve.mean(axis=0).tolist(),
-            "last5_mean": _interval(curve[:, -5:].mean(axis=1).tolist(), spec.seed),
+            "last5_mean": mean_interval(curve[:, -5:].mean(axis=1).tolist(), spec.seed),
         }
     return summary
 

@@ -31,7 +31,7 @@ from scipy import stats as _sps
 from hierarl.errors import SpecError
 
 __all__ = ["iqm", "BlockStats", "Interval", "block_statistics", "stratified_bootstrap_ci",
-           "probability_of_improvement"]
+           "probability_of_improvement", "mean_interval"]
 
 
 def iqm(x: ArrayLike, axis: int | None = None) -> float | np.ndarray:
@@ -251,3 +251,14 @@ def probability_of_improvement(x: ArrayLike, y: ArrayLike,
     counts_y = generator.multinomial(m, np.full(m, 1.0 / m), size=n_resamples)
     resampled = np.einsum("ri,ij,rj->r", counts_x, wins, counts_y) / (n * m)
     return Interval(estimate, *_percentile_interval(resampled, confidence), confidence)
+
+
+def mean_interval(values: ArrayLike, rng: "np.random.Generator | int",
+                  confidence: float = 0.95) -> dict:
+    """The mean over runs with its percentile bootstrap interval, plus the median and the
+    count, as a plain dict for summaries written to JSON."""
+    x = _sample(values, "values")
+    ci = stratified_bootstrap_ci({"runs": x}, lambda s: float(np.mean(s["runs"])), confidence,
+                                 rng=rng)
+    return {"mean": ci.estimate, "low": ci.low, "high": ci.high,
+            "median": float(np.median(x)), "n": int(x.size)}
