@@ -3,8 +3,6 @@ hierarchy on it."""
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 import pytest
 
@@ -15,6 +13,8 @@ from hierarl.experiments.agents import PlannerFactory
 from hierarl.planner import DifferenceTable, PlannerAgent, declared_table
 from hierarl.planner.table import _reachable
 from hierarl.worlds import WORLDS, FetchGripper, GripperBlock
+
+from _support import goal_distances
 
 # state layout: the gripper's five, then the block's place on the line
 A, G, H, D, B = 0, 1, 2, 3, 5
@@ -47,36 +47,6 @@ def states_of(world, n, rng) -> list[tuple]:
 # ------------------------------------------------------------------------------------- oracle
 
 
-def distances_to(world, starts, goals) -> list[dict]:
-    """Steps-to-goal of every state reachable from `starts`, one dict per goal: the reachable
-    graph is built once with the public `model`, then one BFS backwards per goal (written here
-    so the oracle check does not rest on `base.py`)."""
-    preds: dict = {}
-    todo = list(set(starts))
-    seen = set(todo)
-    while todo:
-        s = todo.pop()
-        for e in world.effectors:
-            t = world.model(s, e.index)
-            preds.setdefault(t, set()).add(s)
-            if t not in seen:
-                seen.add(t)
-                todo.append(t)
-    out = []
-    for goal in goals:
-        idx = {world.space.index(n): v for n, v in goal.items()}
-        dist = {s: 0 for s in seen if all(s[i] == v for i, v in idx.items())}
-        frontier = deque(dist)
-        while frontier:
-            t = frontier.popleft()
-            for s in preds.get(t, ()):
-                if s not in dist:
-                    dist[s] = dist[t] + 1
-                    frontier.append(s)
-        out.append(dist)
-    return out
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("width, solid", [(4, False), (2, True)])
 def test_min_steps_closed_form_equals_bfs_for_every_start_state(width, solid):
@@ -84,7 +54,7 @@ def test_min_steps_closed_form_equals_bfs_for_every_start_state(width, solid):
     world = FetchGripper(width, solid=solid)
     starts = list(world.start_states())
     assert len(starts) == 25 * (11 - width) * 21
-    for goal, dist in zip(GOALS, distances_to(world, starts, GOALS)):
+    for goal, dist in zip(GOALS, goal_distances(world, starts, GOALS)):
         assert all(world.min_steps(s, goal) == dist[s] for s in starts), goal
 
 

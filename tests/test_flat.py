@@ -10,36 +10,18 @@ from hierarl import DivergenceError, SpecError
 from hierarl.activities import EpsilonGreedy, FlatQ, Softmax
 from hierarl.experiments.trials import TrialRun
 from hierarl.state import StateSpace, StateVar
-from hierarl.worlds.base import Effector, World
+from hierarl.worlds.base import World
+
+from _support import Grid as _Grid
 
 GAMMA = FlatQ().gamma
 
 
-class Grid(World):
-    """A 6 x 6 grid, four moves (a move off the grid is a no-op), goal the corner (5, 5).
-
-    Small enough that a flat learner explores all of it in a few trials: the gripper's reachable
-    space is 6,026 states whatever its start ranges, which takes a flat learner ~400k steps.
-    """
-
-    name = "grid"
+class Grid(_Grid):
+    """The 6 x 6 grid toward (5, 5), starting in the left half (x <= 2)."""
 
     def __init__(self) -> None:
-        self.space = StateSpace([StateVar("x", 0, 5), StateVar("y", 0, 5)])
-        self.effectors = tuple(Effector(n, i) for i, n in enumerate(["x+1", "x-1", "y+1", "y-1"]))
-        super().__init__()
-
-    @property
-    def default_goal(self) -> dict[str, float]:
-        return {"x": 5, "y": 5}
-
-    def _transition(self, state: tuple, effector: int) -> tuple:
-        x, y = state
-        dx, dy = [(1, 0), (-1, 0), (0, 1), (0, -1)][effector]
-        return (min(max(x + dx, 0), 5), min(max(y + dy, 0), 5))
-
-    def _sample_start(self, rng: np.random.Generator) -> tuple:
-        return (int(rng.integers(0, 3)), int(rng.integers(0, 6)))
+        super().__init__(goal=(5, 5), start_x_max=2)
 
 
 def reduced_gripper() -> hr.GripperBlock:

@@ -9,6 +9,8 @@ import pytest
 
 from hierarl import GripperBlock, WorldError
 
+from _support import goal_distances
+
 # state layout: (aperture, gripping, arm_height, distance, block_elevation)
 A, G, H, D, Z = range(5)
 TOWARD, AWAY, OPEN, CLOSE, UP, DOWN = "loc+1", "loc-1", "aperture+1", "aperture-1", "arm+1", "arm-1"
@@ -47,33 +49,6 @@ def bfs_steps(world, start, goal_values: dict) -> int | None:
     return None
 
 
-def all_distances(world, goal_values: dict, starts) -> dict:
-    """Steps-to-goal of every state reachable from `starts`: the reachable graph built with
-    `model`, then one BFS backwards from the goal states."""
-    names = world.space.names
-    idx = {n: names.index(n) for n in goal_values}
-    preds: dict = {}
-    todo = list(set(starts))
-    seen = set(todo)
-    while todo:
-        s = todo.pop()
-        for e in world.effectors:
-            t = world.model(s, e.name)
-            preds.setdefault(t, set()).add(s)
-            if t not in seen:
-                seen.add(t)
-                todo.append(t)
-    dist = {s: 0 for s in seen if all(s[idx[n]] == v for n, v in goal_values.items())}
-    frontier = deque(dist)
-    while frontier:
-        t = frontier.popleft()
-        for s in preds.get(t, ()):
-            if s not in dist:
-                dist[s] = dist[t] + 1
-                frontier.append(s)
-    return dist
-
-
 # ------------------------------------------------------------------------------------- oracle
 
 
@@ -85,7 +60,7 @@ def test_min_steps_closed_form_equals_bfs_for_every_start_state(width, elevation
     goal = {"gripping": 1, "block_elevation": elevation}
     starts = list(world.start_states())
     assert len(starts) == 25 * (11 - width) * 21
-    mine = all_distances(world, goal, starts)
+    mine = goal_distances(world, starts, [goal])[0]
     theirs = world.goal_distances(goal, starts)
     for s in starts:
         expected = mine[s]
@@ -105,7 +80,7 @@ def test_min_steps_from_narrow_starts_matches_bfs(solid):
     world = GripperBlock(4, solid=solid, start_aperture=(0, 10), start_distance=(1, 25))
     goal = {"gripping": 1, "block_elevation": 20}
     starts = list(world.start_states())
-    mine = all_distances(world, goal, starts)
+    mine = goal_distances(world, starts, [goal])[0]
     assert all(world.min_steps(s, goal) == mine[s] for s in starts)
 
 

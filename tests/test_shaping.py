@@ -17,33 +17,13 @@ from hierarl.approximators import LinearLMS
 from hierarl.shaping import (BeliefCritic, ContinuityPenalty, CostReward, DeclaredPotential,
                              DistancePotential, LearnedPotential, PotentialShaping)
 from hierarl.state import StateSpace, StateVar
-from hierarl.worlds.base import Effector, World
+
+from _support import Grid
 
 
-class Corner(World):
+def Corner() -> Grid:
     """A 6 x 6 grid, four moves, goal the corner (0, 0): min steps x + y."""
-
-    name = "corner"
-
-    def __init__(self) -> None:
-        self.space = StateSpace([StateVar("x", 0, 5), StateVar("y", 0, 5)])
-        self.effectors = tuple(Effector(n, i) for i, n in enumerate(["x+1", "x-1", "y+1", "y-1"]))
-        super().__init__()
-
-    @property
-    def default_goal(self) -> dict[str, float]:
-        return {"x": 0, "y": 0}
-
-    def _transition(self, state: tuple, effector: int) -> tuple:
-        x, y = state
-        dx, dy = [(1, 0), (-1, 0), (0, 1), (0, -1)][effector]
-        return (min(max(x + dx, 0), 5), min(max(y + dy, 0), 5))
-
-    def _sample_start(self, rng: np.random.Generator) -> tuple:
-        return (int(rng.integers(0, 6)), int(rng.integers(0, 6)))
-
-    def min_steps(self, state, goal) -> int:
-        return int(state[0] + state[1])
+    return Grid(goal=(0, 0))
 
 
 def test_cost_family_matches_the_thesis_table():
