@@ -16,22 +16,18 @@ machine.
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
 from hierarl.worlds.advection import Advection
 
+from _timing import best_of
+
 REPEATS = 5
 
 
 def best_rate(loop, steps: int) -> float:
-    best = np.inf
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        loop()
-        best = min(best, time.perf_counter() - start)
-    return steps / best
+    return steps / best_of(loop, REPEATS)
 
 
 def main() -> None:

@@ -27,6 +27,8 @@ from hierarl.activities import FlatQ
 from hierarl.experiments.trials import TrialRun, TrialsResult
 from hierarl.worlds import GripperBlock
 
+from _timing import best_of, positive_int
+
 SEED = 0
 MAX_STEPS = 1000  # TrialRun's default cap, as for the hierarchy
 BLOCK = 100
@@ -42,13 +44,12 @@ def world_rate() -> float:
     world.reset(rng)
     effectors = rng.integers(0, len(world.effectors), N_WORLD_STEPS).tolist()
     step = world.step
-    best = np.inf
-    for _ in range(REPEATS):
-        start = time.perf_counter()
+
+    def loop() -> None:
         for e in effectors:
             step(e)
-        best = min(best, time.perf_counter() - start)
-    return N_WORLD_STEPS / best
+
+    return N_WORLD_STEPS / best_of(loop, REPEATS)
 
 
 def learning_run(agent: FlatQ, trials: int) -> tuple[TrialsResult, float]:
@@ -73,16 +74,9 @@ def print_curve(label: str, result: TrialsResult) -> None:
         print("      " + "".join(f"{b:>7.2f}" for b in blocks[i:i + 10]))
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=_positive, default=2000,
+    parser.add_argument("--trials", type=positive_int, default=2000,
                         help="trials per learning run (default 2000)")
     args = parser.parse_args()
     t0 = time.perf_counter()

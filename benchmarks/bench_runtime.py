@@ -30,6 +30,8 @@ import hierarl
 from hierarl.examples import obtain
 from hierarl.worlds import GripperBlock
 
+from _timing import positive_int
+
 SEED = 0
 MAX_STEPS = 1000  # run_trials' default cap, shared by the flat baseline
 TARGET_SECONDS = 10.0  # faithful run, 2000 trials
@@ -138,16 +140,9 @@ def bench_world() -> None:
     print(f"    target: >= {TARGET_WORLD_RATE:,} steps/s: {_verdict(rate >= TARGET_WORLD_RATE)}")
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=_positive, default=2000,
+    parser.add_argument("--trials", type=positive_int, default=2000,
                         help="trials per learning run in (a) and (c) (default 2000)")
     args = parser.parse_args()
     start = time.perf_counter()
