@@ -20,11 +20,13 @@ import itertools
 import json
 import typing
 from pathlib import Path
-from typing import Annotated, Any, Literal, Sequence, Union
+from typing import Annotated, Any, ClassVar, Literal, Sequence, Union
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from hierarl.activities import Activity, FlatQ, QSpec
+from hierarl.activities.sarsa import SarsaLambda
 from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
@@ -39,6 +41,7 @@ from hierarl.planner.lattice import LatticePlannerFactory
 from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
 from hierarl.worlds import WORLDS
 from hierarl.worlds.base import World
+from hierarl.worlds.rod import BEACON_LAYOUTS, RodPositioning, generate_rod_task
 
 try:
     import tomllib
@@ -49,6 +52,8 @@ __all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldS
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
+
+__all__ += ["RodSpec", "ArmSpec", "SarsaSpec"]
 
 SPEC_VERSION = 1
 """Bumped when a change to these models would change what an existing spec file means."""
@@ -142,8 +147,72 @@ class NavigationSpec(_Spec):
         return AppearingObstacles(obstacles=shapes, appears=self.appears, **given)
 
 
+class RodSpec(_Spec):
+    """`RodPositioning`: the task `generate_rod_task` draws from `task_seed` (size, layout,
+    n_obstacles), or, when `obstacles` is given, that explicit task (`start`, `target`,
+    `beacons` as given, the world's defaults otherwise). On a drawn task `start`, `target`
+    and `beacons` replace the drawn ones (the beacons stay where they were drawn when only
+    the target moves); `add_obstacles` adds rectangles to either kind (an adaptation case)."""
+
+    kind: Literal["rod"] = "rod"
+    size: int = 10
+    layout: Literal[BEACON_LAYOUTS] = "homing"
+    n_obstacles: int | None = None
+    task_seed: int = Field(0, ge=0)
+    obstacles: tuple[tuple[int, int, int, int], ...] | None = None
+    start: tuple[int, int, int] | None = None
+    target: tuple[float, float] | None = None
+    beacons: tuple[tuple[float, float], ...] | None = None
+    add_obstacles: tuple[tuple[int, int, int, int], ...] = ()
+    rod_length: float = 3.0
+    goal_radius: float = 1.0
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "RodSpec":
+        self.build()  # the world's WorldError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> World:
+        shape = {"rod_length": self.rod_length, "goal_radius": self.goal_radius}
+        given = {k: v for k, v in (("start", self.start), ("target", self.target),
+                                   ("beacons", self.beacons)) if v is not None}
+        obstacles = self.obstacles
+        if obstacles is None:
+            drawn = generate_rod_task(np.random.default_rng(self.task_seed), self.size,
+                                      self.layout, n_obstacles=self.n_obstacles, **shape)
+            obstacles = drawn.obstacles
+            given = {"start": drawn.start, "target": drawn.target, "beacons": drawn.beacons,
+                     **given}
+        return RodPositioning(self.size, tuple(obstacles) + self.add_obstacles, **given,
+                              **shape)
+
+
+class ArmSpec(_Spec):
+    """`PlanarArm`'s constructor arguments; defaults are the world's (three links, 10-degree
+    lattice, the 5 cm reaching radius)."""
+
+    kind: Literal["arm"] = "arm"
+    links: tuple[float, ...] = (0.4, 0.3, 0.2)
+    resolution: float = 10.0
+    limit: int = 15
+    target: tuple[int, ...] | None = None
+    radius: float = 0.05
+    speeds: tuple[int, ...] | None = None
+    locked: tuple[int, ...] = ()
+    start_range: int | None = None
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "ArmSpec":
+        self.build()  # the world's WorldError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> World:
+        return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
+
+
 # a new world adds its spec here and its class to WORLDS
-WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec, NavigationSpec],
+WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec, NavigationSpec, RodSpec,
+                            ArmSpec],
                       Field(discriminator="kind")]
 
 
@@ -297,14 +366,36 @@ class FlatSpec(_Spec):
 
     def build(self) -> FlatQ:
         given = {"exploration": self.exploration.build()} if self.exploration else {}
-        return FlatQ(alpha=self.alpha, gamma=self.gamma, initial_value=self.initial_value,
-                     **given)
+        return self._learner(alpha=self.alpha, gamma=self.gamma,
+                             initial_value=self.initial_value, **given, **self._own())
+
+    _learner: ClassVar[type[FlatQ]] = FlatQ
+
+    def _own(self) -> dict[str, Any]:
+        """The learner's fields beyond FlatQ's."""
+        return {}
 
     def load(self, world: World) -> FlatQ:
         return self.build()
 
     def trial_kwargs(self) -> dict[str, Any]:
         return {}
+
+
+class SarsaSpec(FlatSpec):
+    """The flat tabular Sarsa(lambda) learner (`SarsaLambda`, Konidaris & Barto's): FlatQ's
+    fields (the paper's alpha 0.1 and gamma 0.99 are their defaults; exploration left out is
+    SarsaLambda's own, the paper's epsilon 0.01), the trace decay `lam` and the reward of the
+    step that reaches the goal (`goal_reward`; None: the step cost)."""
+
+    kind: Literal["sarsa"] = "sarsa"
+    lam: float = 0.9
+    goal_reward: float | None = None
+
+    _learner: ClassVar[type[FlatQ]] = SarsaLambda
+
+    def _own(self) -> dict[str, Any]:
+        return {"lam": self.lam, "goal_reward": self.goal_reward}
 
 
 class BaselineSpec(_Spec):
@@ -355,7 +446,7 @@ class LatticePlannerSpec(_Spec):
         return {}
 
 
-AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, BaselineSpec,
+AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
                             LatticePlannerSpec], Field(discriminator="kind")]
 
 

@@ -15,6 +15,7 @@ from hierarl.planner.lattice import LatticePlanner, LatticePlannerFactory
 from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
+from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable, Effect, Tally
 
 __all__ = [
@@ -25,4 +26,5 @@ __all__ = [
     "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
     "CancellingController", "CancellingControllerTrials", "TransportModel",
     "LatticePlanner", "LatticePlannerFactory",
+    "GoalRegion",
 ]

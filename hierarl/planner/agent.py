@@ -39,6 +39,7 @@ from hierarl.planner.domains import declared_table
 from hierarl.planner.library import PlanLibrary
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Plan
+from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable
 from hierarl.worlds.base import Effector, World
 
@@ -115,16 +116,18 @@ class PlannerAgent:
                 + (f", library={self.library!r})" if self.library is not None else ")"))
 
     def plan(self, state: Sequence[float], goal: Mapping[str, float], *,
-             replan: bool = False) -> Plan | None:
-        """A plan from `state`, from the library if it has one, else from the planner; timed
-        and counted; None (and `last_error`) if there is none."""
+             replan: bool = False, region: GoalRegion | None = None) -> Plan | None:
+        """A plan from `state`, from the library if it has one, else from the planner (toward
+        `region`, for a goal on a derived quantity); timed and counted; None (and
+        `last_error`) if there is none."""
         t0 = time.perf_counter()
-        plan = self.library.lookup(state, goal, self.table) if self.library is not None else None
+        plan = (self.library.lookup(state, goal, self.table)
+                if self.library is not None and region is None else None)
         if plan is not None:
             self.library_hits += 1
         else:
             try:
-                plan = self.planner.plan(state, goal)
+                plan = self.planner.plan(state, goal, region)
             except PlanningError as error:
                 self.failed_plans += 1
                 self.last_error = error
@@ -147,6 +150,7 @@ class PlannerAgent:
         """
         before = {name: getattr(self, name) for name in _COUNTERS}
         seconds = (self.planning_seconds, self.replanning_seconds)
+        region = self._region(world, goal)
         state = world.set_state(start)
         plan: Plan | None = None
         first_length = None
@@ -157,7 +161,7 @@ class PlannerAgent:
             if plan is None or cursor == len(plan):
                 plan = None
                 if self.table.version != failed_at:
-                    plan = self.plan(state, goal, replan=surprised)
+                    plan = self.plan(state, goal, replan=surprised, region=region)
                     cursor, surprised = 0, False
                     failed_at = None if plan is not None else self.table.version
                     if plan is not None:
@@ -181,7 +185,8 @@ class PlannerAgent:
                 self.surprises += 1
                 plan, surprised = None, True
             state = post
-        if (self.library is not None and plan is not None and cursor == len(plan)
+        if (self.library is not None and region is None and plan is not None
+                and cursor == len(plan)
                 and plan.method != "library" and world.goal_holds(state, goal)):
             self.library.store(plan)
         info = {name: getattr(self, name) - before[name] for name in _COUNTERS}
@@ -189,6 +194,20 @@ class PlannerAgent:
                     replanning_seconds=self.replanning_seconds - seconds[1],
                     first_plan_length=first_length)
         return steps, world.goal_holds(state, goal), info
+
+    def _region(self, world: World, goal: Mapping[str, float]) -> GoalRegion | None:
+        """None for a goal on the table's variables; for one on a derived quantity, the
+        states where it holds (`World.goal_states`), or `PlanningError` if the world cannot
+        say."""
+        if all(name in self.table.space for name in goal):
+            return None
+        states = world.goal_states(goal)
+        if states is None:
+            raise PlanningError(f"goal {dict(goal)} is not on the state variables "
+                                f"{self.table.space.names}, and {world.name} does not "
+                                f"enumerate the states where it holds (World.goal_states)",
+                                goal=goal)
+        return GoalRegion(self.table.space, goal, states)
 
     def _explore(self, world: World) -> Effector:
         """The next exploration effector: the current run's, or a new run's."""

@@ -12,12 +12,13 @@ from typing import Callable
 
 from hierarl.errors import SpecError
 from hierarl.planner.table import DifferenceTable, Effect
+from hierarl.worlds.arm import PlanarArm
 from hierarl.worlds.base import World
 from hierarl.worlds.fetch import FetchGripper
 from hierarl.worlds.gripper import GripperBlock
 
-__all__ = ["gripper_effects", "gripper_table", "fetch_effects", "fetch_table", "DECLARED_TABLES",
-           "declared_table"]
+__all__ = ["gripper_effects", "gripper_table", "fetch_effects", "fetch_table", "arm_table",
+           "DECLARED_TABLES", "declared_table"]
 
 
 def gripper_effects(world: GripperBlock) -> dict[str, list[Effect]]:
@@ -95,8 +96,25 @@ def fetch_table(world: FetchGripper) -> DifferenceTable:
     return DifferenceTable(world.space, [e.name for e in world.effectors], fetch_effects(world))
 
 
+def arm_table(world: PlanarArm) -> DifferenceTable:
+    """The physics of `PlanarArm` (its docstring): each effector moves every joint it names by
+    that joint's speed, a locked joint not at all, and a joint whose move would pass its limit
+    stays (a precondition where the speed is above 1; at speed 1 the table's clipping to the
+    bound says the same)."""
+    effects: dict[str, list[Effect]] = {}
+    for effector, step in zip(world.effectors, world._steps):
+        entries = effects[effector.name] = []
+        for j, d in enumerate(step):
+            if d == 0:
+                continue
+            bound = (f"q{j} <= {world.limit - d}" if d > 0 else f"q{j} >= {-world.limit - d}")
+            entries.append(Effect(f"q{j}", delta=d, conditions=(bound,) if abs(d) > 1 else ()))
+    return DifferenceTable(world.space, [e.name for e in world.effectors], effects)
+
+
 DECLARED_TABLES: dict[str, Callable[[World], DifferenceTable]] = {"gripper": gripper_table,
-                                                                  "fetch": fetch_table}
+                                                                  "fetch": fetch_table,
+                                                                  "arm": arm_table}
 """Declared tables by world name (`World.name`)."""
 
 

@@ -24,6 +24,11 @@ general, so search plans are optimal only where it is admissible; the search is 
 `max_expansions` expansions either way, which also bounds means-ends analysis (in predictions),
 so `plan` always returns or raises in bounded time.
 
+**A goal on a derived quantity** (a rod's tip, an arm's end effector) has no difference the
+table can reduce; `plan(state, goal, region)` plans by the backbone alone toward the states
+where it holds, under an admissible bound from the table (`region.py` says why), so those plans
+are optimal under the table.
+
 **Failure.** An unreachable goal, or one the bound does not reach, raises `PlanningError`
 naming the difference that could not be reduced: a goal value outside its variable's bounds; a
 difference no operator in the table reduces (found before any search); or the difference left
@@ -35,11 +40,12 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, NamedTuple, Sequence
 
 from hierarl.errors import PlanningError, SpecError
 from hierarl.planner.conditions import Precondition, _compile, _gap, _holds, _Test
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
+from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable, Effect
 from hierarl.worlds.base import State
 
@@ -47,6 +53,16 @@ __all__ = ["MeansEnds"]
 
 _Route = tuple[float, int, int, str, Effect, tuple[_Test, ...]]
 """(cost, table order, repeats, operator, effect, its compiled preconditions)."""
+
+
+class _Searched(NamedTuple):
+    """What one A* run found: the path as (state, operator) pairs (None: none), the state
+    closest to the goal by the heuristic, the expansions, and whether the bound ran out."""
+
+    path: "list[tuple[State, str]] | None"
+    closest: State
+    expansions: int
+    exhausted: bool
 
 
 class _Exhausted(Exception):
@@ -91,9 +107,15 @@ class MeansEnds:
                 f"max_depth={self.max_depth}, search_only={self.search_only})")
 
     # -- the public call ----------------------------------------------------------------
-    def plan(self, state: Sequence[float], goal: Mapping[str, float]) -> Plan:
-        """A plan from `state` to a state where every `goal` variable has its value."""
+    def plan(self, state: Sequence[float], goal: Mapping[str, float],
+             region: GoalRegion | None = None) -> Plan:
+        """A plan from `state` to a state where every `goal` variable has its value, or, for
+        a goal on a derived quantity, to a state of its `region` (`GoalRegion`: A* under
+        the region's admissible bound, so the plan is a shortest one under the table)."""
         state = tuple(state)
+        if region is not None:
+            self._sync()
+            return self._plan_region(state, region)
         targets = self._targets(state, goal)
         space = self.table.space
         root = Subgoal(tuple(t.source for t in targets))
@@ -287,12 +309,12 @@ class MeansEnds:
         return None
 
     # -- the complete backbone --------------------------------------------------------------
-    def _search(self, start: State, goal: Mapping[str, float], targets: tuple[_Test, ...],
-                root: Subgoal) -> Plan:
-        """A* over `table.predict` with the means-ends estimate; the plan or `PlanningError`."""
+    def _astar(self, start: State, done: Callable[[State], bool],
+               heuristic: Callable[[State], float]) -> _Searched:
+        """A* over `table.predict` from `start` to a state where `done` holds."""
         operators = self.table.operators
         predict = self.table.predict
-        h0 = self._estimate(start, targets)[0]
+        h0 = heuristic(start)
         tie = itertools.count()
         frontier = [(h0, h0, next(tie), start)]
         cost = {start: 0}
@@ -304,14 +326,12 @@ class MeansEnds:
             _, h, _, s = heapq.heappop(frontier)
             if s in closed:
                 continue
-            if all(_gap(s[t.index], t) == 0 for t in targets):
+            if done(s):
                 path = []
                 while s in parent:
                     s, op = parent[s]
                     path.append((s, op))
-                return Plan(self.table.space, start, goal,
-                            self._justify(path[::-1], targets, root),
-                            method="search", expansions=expansions)
+                return _Searched(path[::-1], best[1], expansions, False)
             closed.add(s)
             expansions += 1
             best = min(best, (h, s))
@@ -320,21 +340,67 @@ class MeansEnds:
                 g = cost[s] + 1
                 if nxt in closed or g >= cost.get(nxt, math.inf):
                     continue
-                hn = self._estimate(nxt, targets)[0]
+                hn = heuristic(nxt)
                 if hn == math.inf:
                     continue
                 cost[nxt], parent[nxt] = g, (s, op)
                 heapq.heappush(frontier, (g + hn, hn, next(tie), nxt))
-        closest = best[1]
+        return _Searched(None, best[1], expansions, bool(frontier))
+
+    def _why(self, searched: _Searched) -> str:
+        if searched.exhausted:
+            return f"the search bound max_expansions={self.max_expansions} ran out"
+        return (f"no sequence of operators in the table reaches it ({searched.expansions} "
+                f"states searched)")
+
+    def _search(self, start: State, goal: Mapping[str, float], targets: tuple[_Test, ...],
+                root: Subgoal) -> Plan:
+        """A* with the means-ends estimate; the plan or `PlanningError`."""
+        searched = self._astar(start, lambda s: all(_gap(s[t.index], t) == 0 for t in targets),
+                               lambda s: self._estimate(s, targets)[0])
+        if searched.path is not None:
+            return Plan(self.table.space, start, goal,
+                        self._justify(searched.path, targets, root),
+                        method="search", expansions=searched.expansions)
+        closest = searched.closest
         left = [t for t in targets if _gap(closest[t.index], t) > 0]
         difference = self._difference(closest, left[0] if left else targets[0])
-        why = (f"the search bound max_expansions={self.max_expansions} ran out"
-               if frontier else f"no sequence of operators in the table reaches it "
-                                f"({expansions} states searched)")
         raise PlanningError(
-            f"no plan for goal {dict(goal)}: {why}; the difference {difference} could not be "
-            f"reduced (closest state reached: {self.table.space.as_dict(closest)})",
-            goal=goal, difference=difference)
+            f"no plan for goal {dict(goal)}: {self._why(searched)}; the difference {difference} "
+            f"could not be reduced (closest state reached: "
+            f"{self.table.space.as_dict(closest)})", goal=goal, difference=difference)
+
+    def _plan_region(self, start: State, region: GoalRegion) -> Plan:
+        """A* toward the states of `region` under its admissible bound (`region.py`); each
+        step is justified against the goal state the plan ends in, the regression of the
+        goal that the search chose."""
+        space = self.table.space
+        if region.holds(start):
+            return Plan(space, start, region.goal, [])
+        if not len(region):
+            raise PlanningError(f"no plan for goal {region.goal}: no state of the world meets "
+                                f"it", goal=region.goal)
+        if region.lower_bound(start, self._steps) == math.inf:
+            stuck = [v.name for i, (v, g, x) in enumerate(zip(space, region.states[0], start))
+                     if g != x and self._steps[i][int(g < x)] == 0]
+            raise PlanningError(
+                f"no plan for goal {region.goal}: no goal state can be reached under the "
+                f"table; no operator in it changes {stuck} the way the goal state "
+                f"{space.as_dict(tuple(region.states[0]))} needs", goal=region.goal)
+        searched = self._astar(start, region.holds,
+                               lambda s: region.lower_bound(s, self._steps))
+        if searched.path is not None:
+            final = (self.table.predict(*searched.path[-1]) if searched.path else start)
+            targets = _compile(space, [Precondition(n, "==", v)
+                                       for n, v in zip(space.names, final)])
+            root = Subgoal(tuple(t.source for t in targets))
+            return Plan(space, start, region.goal, self._justify(searched.path, targets, root),
+                        method="search", expansions=searched.expansions)
+        nearest = region.nearest(searched.closest, self._steps)
+        raise PlanningError(
+            f"no plan for goal {region.goal}: {self._why(searched)} (closest state reached: "
+            f"{space.as_dict(searched.closest)}, nearest goal state to it: "
+            f"{space.as_dict(nearest)})", goal=region.goal)
 
     def _justify(self, path: list[tuple[State, str]], targets: tuple[_Test, ...],
                  root: Subgoal) -> list[PlanStep]:

@@ -249,6 +249,17 @@ class PlanarArm(World):
         self._check_joint_goal(goal)
         return all(state[int(k[1:])] == v for k, v in goal.items())
 
+    def goal_states(self, goal: GoalValues) -> np.ndarray | None:
+        """Reaching: every lattice configuration whose end effector is within `radius` of the
+        point, as rows (reachable or not: locked joints and speeds are the planner's to
+        know); None for a joint goal, which is on the state variables themselves."""
+        if goal.keys() != _REACH_KEYS:
+            self._check_joint_goal(goal)
+            return None
+        point = (goal["target_x"], goal["target_y"])
+        mask = np.array(self._at_target) if point == self.target_point else self._within(point)
+        return self._grid[mask]
+
     def _check_joint_goal(self, goal: GoalValues) -> None:
         names = self.space.names
         if not goal or not set(goal) <= set(names):

@@ -157,6 +157,13 @@ class World(ABC):
         """True when `state` meets every variable of `goal`."""
         return all(state[self.space.index(n)] == v for n, v in goal.items())
 
+    def goal_states(self, goal: GoalValues) -> np.ndarray | None:
+        """Every state where `goal` holds, one row each, for a goal on a quantity derived from
+        the state (a rod's tip, an arm's end effector): what a planner plans toward when the
+        goal is not on state variables it can read (`hierarl.planner.GoalRegion`). None where
+        the goal is on state variables, or the world cannot enumerate its states."""
+        return None
+
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
         """Fewest primitive steps from `state` to a state where `goal` holds (None: unreachable).
 

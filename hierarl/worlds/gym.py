@@ -32,13 +32,19 @@ from hierarl.errors import WorldError
 from hierarl.worlds.base import GoalValues, World
 from hierarl.worlds.gripper import GripperBlock
 
-__all__ = ["WorldEnv", "register_envs", "GRIPPER_ID", "NAVIGATION_ID"]
+__all__ = ["WorldEnv", "register_envs", "GRIPPER_ID", "NAVIGATION_ID", "ROD_ID", "ARM_ID"]
 
 GRIPPER_ID = "hierarl/GripperBlock-v0"
 """Gymnasium id of `GripperBlock` with its default (the paper's) goal."""
 
 NAVIGATION_ID = "hierarl/Navigation-v0"
 """Gymnasium id of `Navigation` (go to its goal point; keyword arguments configure the arena)."""
+
+ROD_ID = "hierarl/RodPositioning-v0"
+"""Gymnasium id of `RodPositioning` (the tip to the task's target; keyword arguments set the task)."""
+
+ARM_ID = "hierarl/PlanarArm-v0"
+"""Gymnasium id of `PlanarArm` (reach the target point; keyword arguments configure the arm)."""
 
 
 class WorldEnv(gymnasium.Env):
@@ -130,6 +136,8 @@ def _check_goal(world: World, goal: GoalValues | None) -> dict[str, float]:
                              f"{{{world.space.names[0]!r}: {world.space.variables[0].low:g}}}")
     if not isinstance(goal, Mapping) or not goal:
         raise WorldError(f"goal must be a non-empty mapping of variable name to value, got {goal!r}")
+    if world.goal_states(goal) is not None:  # on a derived quantity: the world checked it
+        return dict(goal)
     space = world.space
     for name, value in goal.items():
         if not isinstance(name, str) or name not in space:
@@ -159,12 +167,30 @@ def _navigation_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
     return WorldEnv(Navigation(**world_kwargs), render_mode=render_mode)
 
 
+def _rod_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
+    """Entry point of `hierarl/RodPositioning-v0`, as `_gripper_env` for `GripperBlock`."""
+    from hierarl.worlds.rod import RodPositioning
+
+    return WorldEnv(RodPositioning(**world_kwargs), render_mode=render_mode)
+
+
+def _arm_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
+    """Entry point of `hierarl/PlanarArm-v0`, as `_gripper_env` for `GripperBlock`."""
+    from hierarl.worlds.arm import PlanarArm
+
+    return WorldEnv(PlanarArm(**world_kwargs), render_mode=render_mode)
+
+
 def register_envs() -> None:
     """Register the hierarl ids with Gymnasium; a second call is a no-op, not an override."""
     if GRIPPER_ID not in gymnasium.registry:
         gymnasium.register(id=GRIPPER_ID, entry_point=f"{__name__}:_gripper_env")
     if NAVIGATION_ID not in gymnasium.registry:
         gymnasium.register(id=NAVIGATION_ID, entry_point=f"{__name__}:_navigation_env")
+    if ROD_ID not in gymnasium.registry:
+        gymnasium.register(id=ROD_ID, entry_point=f"{__name__}:_rod_env")
+    if ARM_ID not in gymnasium.registry:
+        gymnasium.register(id=ARM_ID, entry_point=f"{__name__}:_arm_env")
 
 
 register_envs()

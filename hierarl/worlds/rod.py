@@ -47,7 +47,7 @@ table, and `generate_rod_task` draws seeded tasks with the paper's two beacon la
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Literal
 
 import numpy as np
@@ -348,6 +348,22 @@ class RodPositioning(World):
                 depth[frontier] = d
             self._depths = depth
         return self._depths
+
+    def goal_states(self, goal: GoalValues) -> np.ndarray:
+        """Every free pose whose tip touches `goal`'s point, as rows (x, y, angle)."""
+        if goal.keys() != _GOAL_KEYS:
+            raise WorldError(f"rod goals are {{'target_x': x, 'target_y': y}}, got {dict(goal)}")
+        if goal["target_x"] == self.target[0] and goal["target_y"] == self.target[1]:
+            mask = self._at_target
+        else:
+            mask = (np.hypot(self._tips[:, 0] - goal["target_x"],
+                             self._tips[:, 1] - goal["target_y"])
+                    <= self.goal_radius + _EPS) & self._free
+        return np.array(self._states, dtype=np.int64)[mask]
+
+    def start_states(self) -> Iterator[State]:
+        """Every state the start distribution can produce: the task's one start pose."""
+        yield self.start
 
     # -- agent-space --------------------------------------------------------------------
     def agent_space(self, state: Sequence[float]) -> np.ndarray:
