@@ -101,3 +101,50 @@ def test_tile_coded_learner_runs_over_the_mapped_bounds():
                            learners={"gaussian-negative-belief": ShapeSpec(belief=5.0)})
     (run,) = run_flow_control(spec)
     assert run["error"] is None and len(run["cost_reduction"]) == 3
+
+
+def test_a_belief_shaped_run_pickles_and_resumes_to_identical_numbers(tmp_path):
+    import pickle
+
+    from hierarl.experiments.flow_control import _learner
+    from hierarl.experiments.trials import TrialRun
+
+    spec = FlowControlSpec(name="resume", world={"n_cells": 100}, trials=4,
+                           learners={"both": ShapeSpec(belief=5.0, continuity=1.0)})
+
+    def run() -> TrialRun:
+        world = spec.build_world()
+        agent, qspec = _learner(spec, spec.learners["both"], world)
+        return TrialRun(world, agent, spec.trials, [0, 1], spec=qspec,
+                        max_steps=world.episode_steps)
+
+    whole = run()
+    while not whole.done:
+        whole.step()
+    part = run()
+    part.step(), part.step()
+    part.save(tmp_path / "run.pkl")
+    resumed = TrialRun.load(tmp_path / "run.pkl")
+    while not resumed.done:
+        resumed.step()
+    measures = [r["measure"] for r in whole.records]
+    assert [r["measure"] for r in resumed.records] == measures
+    belief = energy_belief(spec.build_world())
+    assert pickle.loads(pickle.dumps(belief)) == belief
+
+
+def test_ppo_learners_are_left_out_where_the_extra_is_missing(monkeypatch):
+    from hierarl.baselines.sb3 import INSTALL_HINT
+    from hierarl.experiments.spec import BaselineSpec
+
+    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: INSTALL_HINT))
+    spec = FlowControlSpec(name="no-extra", world={"n_cells": 100}, trials=2, block=1,
+                           budgets=[2], seeds=1,
+                           learners={"ppo": ShapeSpec(algorithm="PPO"), "q": ShapeSpec()})
+    assert spec.left_out() == {"ppo": INSTALL_HINT}
+    runs = run_flow_control(spec)
+    assert {r["label"] for r in runs} == {"q", "controller"}
+    assert f"Left out (Stable-Baselines3 is not installed): ppo; install it with " \
+           f"{INSTALL_HINT}" in summarise(spec, runs)
+    assert load("experiments/flow_control_ppo.toml").left_out().keys() == {
+        label for label in load("experiments/flow_control_ppo.toml").learners}

@@ -179,7 +179,7 @@ class SB3Trials:
 
         torch.set_num_threads(1)
         self.spec, self.max_steps = spec, max_steps
-        self._env = _TrialEnv(world, max_episode_steps=max_steps)
+        self._env = self._trial_env(world)
         seed = int(rng.integers(2**31 - 1))
         caller = _global_random_state()
         try:
@@ -187,6 +187,10 @@ class SB3Trials:
             self._random = _global_random_state()
         finally:
             _set_global_random_state(caller)
+
+    def _trial_env(self, world: World) -> "_TrialEnv":
+        """The env the model learns in: the world's goal task, -1 per step."""
+        return _TrialEnv(world, max_episode_steps=self.max_steps)
 
     @property
     def world(self) -> World:
@@ -289,10 +293,14 @@ class _TrialEnv(WorldEnv):
         if self.paused:  # refused by the callback before SB3 stores it
             self.stepped_while_paused = True
             return self._observe(self.world.state), 0.0, False, False, {}
-        obs, reward, terminated, truncated, info = super().step(action)
+        obs, reward, terminated, truncated, info = self._advance(action)
         if terminated or truncated:
             self.finished = (self._steps, bool(terminated))
         return obs, reward, terminated, truncated, info
+
+    def _advance(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """One step of the task: `WorldEnv`'s (-1 per step, terminated at the goal)."""
+        return super().step(action)
 
     def _observe(self, state: tuple) -> np.ndarray:
         scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0

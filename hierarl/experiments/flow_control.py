@@ -3,6 +3,7 @@ the advected wave fastest, against the model-based controller.
 
     python -m hierarl.experiments.flow_control experiments/flow_control.toml --out runs/flow -j 2
     python -m hierarl.experiments.flow_control experiments/flow_control.toml --set gamma=0.9
+    python -m hierarl.experiments.flow_control experiments/flow_control_ppo.toml --out runs/ppo
 
 Why its own runner: `ExperimentSpec` measures step efficiency toward a goal, and its agents
 are hierarchies named in `AGENTS` with rewards named in `REWARDS`; here the quality of a trial
@@ -16,7 +17,11 @@ same forcing sequence for every agent: common random numbers), intervals are
 The learner is one activity, `Cancel` (goal `{cost: 0}`, operators the discrete actuator
 levels), a `QSpec` Q-learner with one `ObliqueLinearTree` (or, with `approximator = "tiles"`,
 one CMAC `TileCoder`) per level over the raw mapped state (the 6 probe readings, the last
-control, the cost), so the cost l the shapes see is the L2 norm itself. Measured per run, over the episodes of `budgets`: the best block mean of the
+control, the cost), so the cost l the shapes see is the L2 norm itself. A learner with
+`algorithm = "PPO"` is instead Stable-Baselines3 PPO with a continuous actuator level
+(`SB3FlowAgent`, the thesis's learner; settings in the spec's `[ppo]` table, seeded from the
+run's generator) under the same reward; where the `baselines` extra is not installed those
+learners are left out, and the table says so. Measured per run, over the episodes of `budgets`: the best block mean of the
 cost reduction (the thesis's "best model", here measured while learning, exploration included)
 and the interactions (world steps) until that block ended; and the interactions until the
 first block at >= 50 % (None: never within the run), which the controller's interactions to
@@ -36,7 +41,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from hierarl.activities import Activity, EpsilonGreedy, QSpec
 from hierarl.approximators import ObliqueLinearTree, TileCoder
+from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import HierarlError, SpecError
+from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner.flow import CancellingController
@@ -58,8 +65,11 @@ class _Spec(BaseModel):
 
 
 class ShapeSpec(_Spec):
-    """One learner's reward: a cost shape, optionally with shaping terms added."""
+    """One learner: its algorithm, and its reward: a cost shape, optionally with shaping
+    terms added."""
 
+    algorithm: Literal["Q", "PPO"] = "Q"
+    """Our one-activity Q-learner, or SB3 PPO with a continuous actuator (`SB3FlowAgent`)."""
     shape: Literal["linear", "exponential", "gaussian"] = "gaussian"
     sign: Literal["negative", "positive"] = "negative"
     scale: float = 1.0
@@ -97,6 +107,9 @@ class FlowControlSpec(_Spec):
     """Episode budgets for the "best model" columns (the thesis's 6 and 10 million steps)."""
     seeds: int = Field(5, ge=1)
     seed: int = Field(0, ge=0)
+    ppo: BaselineSpec = BaselineSpec(algorithm="PPO")
+    """The PPO learners' settings (`SB3Agent`'s fields: learning_rate, gamma, hidden,
+    n_steps); their reward is the learner's shape."""
     approximator: Literal["tree", "tiles"] = "tree"
     """One `ObliqueLinearTree` per actuator level, or a hashed CMAC `TileCoder` (10 tilings x
     4 bins over the mapped state's bounds, 2^18 weights)."""
@@ -107,6 +120,12 @@ class FlowControlSpec(_Spec):
 
     def build_world(self) -> Advection:
         return Advection(**self.world)
+
+    def left_out(self) -> dict[str, str]:
+        """Learners that cannot run here (PPO without the extra), with what installs them."""
+        hint = BaselineSpec.missing()
+        return {label: hint for label, shape in self.learners.items()
+                if shape.algorithm == "PPO" and hint is not None}
 
 
 def _tile_coder(world: Advection) -> Any:
@@ -138,6 +157,11 @@ def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:
     if label == "controller":
         run = TrialRun(world, CancellingController(), spec.trials, [spec.seed, k],
                        max_steps=world.episode_steps)
+    elif spec.learners[label].algorithm == "PPO":
+        shape = spec.learners[label]
+        agent = SB3FlowAgent(**spec.ppo.model_dump(exclude={"kind"}),
+                             reward=shape.build(world, spec.ppo.gamma))
+        run = TrialRun(world, agent, spec.trials, [spec.seed, k], max_steps=world.episode_steps)
     else:
         agent, qspec = _learner(spec, spec.learners[label], world)
         run = TrialRun(world, agent, spec.trials, [spec.seed, k], spec=qspec,
@@ -155,10 +179,13 @@ def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:
 
 def run_flow_control(spec: FlowControlSpec, out: "str | Path | None" = None,
                      n_jobs: int = 1) -> list[dict]:
-    """Every (agent, seed) run; written as `runs.jsonl` (one line per run) under `out`."""
+    """Every (agent, seed) run; written as `runs.jsonl` (one line per run) under `out`.
+    Learners in `spec.left_out()` do not run."""
     from joblib import Parallel, delayed
 
-    labels = list(spec.learners) + (["controller"] if spec.controller else [])
+    dropped = spec.left_out()
+    labels = ([label for label in spec.learners if label not in dropped]
+              + (["controller"] if spec.controller else []))
     runs = Parallel(n_jobs=n_jobs)(delayed(_one_run)(spec, label, k)
                                    for label in labels for k in range(spec.seeds))
     if out is not None:
@@ -224,6 +251,10 @@ def summarise(spec: FlowControlSpec, runs: list[dict]) -> str:
             cells.append(f"{_interval(got, spec.seed, ',.0f')} ({len(got)}/{len(mine)} seeds)"
                          if got else f"never (0/{len(mine)})")
         lines.append("| " + " | ".join(cells) + " |")
+    dropped = spec.left_out()
+    if dropped:
+        lines += ["", "Left out (Stable-Baselines3 is not installed): " + ", ".join(dropped)
+                  + f"; install it with {next(iter(dropped.values()))}"]
     return "\n".join(lines) + "\n"
 
 

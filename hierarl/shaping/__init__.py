@@ -1,13 +1,13 @@
 """Reward shaping and transfer: reward shapes as declared, swappable specifications."""
 
-from hierarl.shaping.flow import energy_belief
+from hierarl.shaping.flow import EnergyBelief, energy_belief
 from hierarl.shaping.rewards import (COST_SHAPES, BeliefCritic, ContinuityPenalty, CostReward,
                                      DeclaredPotential, DistancePotential, LearnedPotential,
                                      Potential, PotentialShaping, Reward, reward_with_states)
 
 __all__ = ["COST_SHAPES", "BeliefCritic", "ContinuityPenalty", "CostReward", "DeclaredPotential",
            "DistancePotential", "LearnedPotential", "Potential", "PotentialShaping", "Reward",
-           "reward_with_states", "energy_belief"]
+           "reward_with_states", "EnergyBelief", "energy_belief"]
 
 from hierarl.shaping.navigation_tasks import (TASKS, WALL_AVOIDANCE, WALL_FOLLOWING,
                                               NavigationTask, TaskRecord, is_wall_following,

@@ -9,23 +9,43 @@ the actuator's position. That is exact for a wave that is quadratic over those 2
 by about (k h)^2 / 2 of the amplitude otherwise (k the wavenumber, h the extrapolation
 distance): a prior belief that is right in kind, approximate in degree, as the thesis warns
 ("the implementation is crucial, in order to not bias the agent too much").
+
+The belief is an `EnergyBelief` object holding only numbers (its extrapolation weights and
+state indices), not a closure over the world, so a reward built on it pickles: a run that uses
+it can be checkpointed (`TrialRun.save`) and sent to loky, Dask or Ray workers.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from hierarl.errors import SpecError
 
-__all__ = ["energy_belief"]
+__all__ = ["EnergyBelief", "energy_belief"]
 
 
-def energy_belief(world) -> Callable[[tuple, tuple], float]:
-    """The disagreement ((C + a u_hat(x_c)) / max_control)^2 of the control C just applied
-    (`control` in the next state) with the wave estimated at the actuator from `state`'s
-    probes."""
+@dataclass(frozen=True)
+class EnergyBelief:
+    """The disagreement ((C + speed * sum_j weights[j] * state[probes[j]]) / scale)^2 of the
+    control C just applied (`next_state[control]`) with the wave extrapolated to the actuator
+    from `state`'s probes. Build it for a world with `energy_belief(world)`."""
+
+    weights: tuple[float, ...]
+    probes: tuple[int, ...]
+    control: int
+    speed: float
+    scale: float
+
+    def __call__(self, state: tuple, next_state: tuple) -> float:
+        arriving = sum(w * state[i] for w, i in zip(self.weights, self.probes))
+        return ((next_state[self.control] + self.speed * arriving) / self.scale) ** 2
+
+
+def energy_belief(world) -> EnergyBelief:
+    """The energy-conservation belief for `world` (an `Advection`): the Lagrange weights of
+    the quadratic through the three probes nearest the actuator, evaluated at the actuator."""
     try:
         pos, space, speed = world.positions, world.space, float(world.speed)
     except AttributeError:
@@ -35,15 +55,8 @@ def energy_belief(world) -> Callable[[tuple, tuple], float]:
         raise SpecError("energy_belief needs at least three probes to extrapolate the wave")
     nearest = np.argsort(pos["actuator"] - probes)[:3]
     xs = probes[nearest]
-    # Lagrange weights of the quadratic through the three probes, evaluated at the actuator
     x = float(pos["actuator"])
-    weights = [float(np.prod([(x - xs[m]) / (xs[j] - xs[m]) for m in range(3) if m != j]))
-               for j in range(3)]
-    index = [space.index(f"probe_{int(j)}") for j in nearest]
-    control, scale = space.index("control"), float(world.max_control)
-
-    def belief(state: tuple, next_state: tuple) -> float:
-        arriving = sum(w * state[i] for w, i in zip(weights, index))
-        return ((next_state[control] + speed * arriving) / scale) ** 2
-
-    return belief
+    weights = tuple(float(np.prod([(x - xs[m]) / (xs[j] - xs[m]) for m in range(3) if m != j]))
+                    for j in range(3))
+    return EnergyBelief(weights, tuple(space.index(f"probe_{int(j)}") for j in nearest),
+                        space.index("control"), speed, float(world.max_control))

@@ -27,13 +27,31 @@ from gymnasium import spaces
 from hierarl.errors import WorldError
 from hierarl.worlds.advection import Advection
 
-__all__ = ["AdvectionEnv", "ADVECTION_ID"]
+__all__ = ["AdvectionEnv", "ADVECTION_ID", "shaped_step"]
 
 ADVECTION_ID = "hierarl/Advection-v0"
 
 
 def _linear_negative(before: float, after: float, steps: int) -> float:
     return -after
+
+
+def shaped_step(world: Advection, reward: Callable[..., float], action: Any,
+                continuous: bool) -> tuple[tuple, float]:
+    """Apply `action` (a level number, or with `continuous` a value in [-1, 1] scaled to
+    the actuator's range) and return the new state and `reward` of the cost before and after
+    (with the states where the reward `sees_states`); a non-finite reward is a WorldError.
+    The step of `AdvectionEnv` and of the SB3 flow agents."""
+    before = world.state
+    if continuous:
+        state = world.apply(float(np.asarray(action).reshape(-1)[0]) * world.max_control)
+    else:
+        state = world.step(int(action))
+    r = (reward(before[-1], state[-1], 1, before, state)
+         if getattr(reward, "sees_states", False) else reward(before[-1], state[-1], 1))
+    if not np.isfinite(r):
+        raise WorldError(f"Advection: reward {reward!r} returned {r!r}")
+    return state, float(r)
 
 
 class AdvectionEnv(gymnasium.Env):
@@ -55,7 +73,6 @@ class AdvectionEnv(gymnasium.Env):
                              f"hierarl.shaping.CostReward(), got {reward!r}")
         self.world, self.continuous, self.render_mode = world, bool(continuous), render_mode
         self.reward = reward or _linear_negative
-        self._reward_states = bool(getattr(self.reward, "sees_states", False))
         space = world.space
         self.observation_space = spaces.Box(space.low.astype(np.float32),
                                             space.high.astype(np.float32), dtype=np.float32)
@@ -77,24 +94,16 @@ class AdvectionEnv(gymnasium.Env):
         if not self.action_space.contains(action):
             raise WorldError(f"AdvectionEnv: action {action!r} is not in {self.action_space}")
         world = self.world
-        before = world.state
         oracle = world.cancelling_control()
-        if self.continuous:
-            state = world.apply(float(np.asarray(action).reshape(-1)[0]) * world.max_control)
-        else:
-            state = world.step(int(action))
+        state, r = shaped_step(world, self.reward, action, self.continuous)
         self._steps += 1
         self._cost += state[-1]
-        r = (self.reward(before[-1], state[-1], 1, before, state) if self._reward_states
-             else self.reward(before[-1], state[-1], 1))
-        if not np.isfinite(r):
-            raise WorldError(f"AdvectionEnv: reward {self.reward!r} returned {r!r}")
         truncated = self._steps >= world.episode_steps
         info: dict[str, Any] = {"cost": state[-1], "oracle_control": oracle}
         if truncated:
             info["episode_cost"] = self._cost
             info["cost_reduction"] = world.cost_reduction(self._cost, world.reference_costs())
-        return self._observe(state), float(r), False, truncated, info
+        return self._observe(state), r, False, truncated, info
 
     @staticmethod
     def _observe(state: tuple) -> np.ndarray:

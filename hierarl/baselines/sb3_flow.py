@@ -1,0 +1,97 @@
+"""`SB3FlowAgent`: Stable-Baselines3 PPO on a flow-control world, as in the thesis: a
+continuous actuator level and a reward shaped from the cost.
+
+`SB3Agent` learns a world's goal task (-1 per step, terminated at the goal); a flow episode
+has no goal to reach: it runs the step cap and is truncated, and the reward is a function of
+the L2 norm over the cost window (any `hierarl.shaping` shape, with its shaping terms). This
+agent is `SB3Agent` with that task: the same one-`learn()`-episode-per-trial machinery
+(`SB3Trials`: pending start, pause, resumed rollouts, swapped global generators, the
+divergence check, one seed drawn from the run's generator), the same observation scaling to
+[-1, 1], and only the env's step replaced by `AdvectionEnv`'s (`shaped_step`):
+
+    run = TrialRun(Advection(n_cells=100), SB3FlowAgent(reward=CostReward("gaussian")),
+                   trials=200, seed=0, max_steps=100)
+
+Actions: a `Box` in [-1, 1] scaled to +/- `max_control` (the thesis's; PPO's Gaussian policy,
+whose samples SB3 clips to the box), or with `continuous=False` the discrete levels (then DQN
+may be used too). `TrialRun` records the world's `trial_measure` after each trial, so a run's
+quality is the fraction of the oracle's cost reduction, as for every other flow agent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from hierarl.baselines.sb3 import SB3Agent, SB3Trials, _TrialEnv
+from hierarl.errors import SpecError
+from hierarl.shaping.rewards import CostReward
+from hierarl.worlds.advection_env import shaped_step
+from hierarl.worlds.base import World
+
+__all__ = ["SB3FlowAgent", "SB3FlowTrials"]
+
+
+@dataclass(frozen=True)
+class SB3FlowAgent(SB3Agent):
+    """Builds `SB3FlowTrials`: `SB3Agent`'s fields (default algorithm PPO) and
+
+    reward : a reward function of the cost (a `hierarl.shaping` `Reward`), default the
+        thesis's linear negative -l; called with the states where it `sees_states`.
+    continuous : bool
+        A continuous actuator level (PPO only) or the world's discrete levels.
+    """
+
+    algorithm: str = "PPO"
+    reward: Any = CostReward("linear", "negative")
+    continuous: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not callable(self.reward):
+            raise SpecError(f"SB3FlowAgent.reward: got {self.reward!r}; valid values are reward "
+                            f"functions such as hierarl.shaping.CostReward('gaussian')")
+        if not isinstance(self.continuous, bool):
+            raise SpecError(f"SB3FlowAgent.continuous: got {self.continuous!r}; valid values "
+                            f"are True or False")
+        if self.continuous and self.algorithm != "PPO":
+            raise SpecError(f"SB3FlowAgent.algorithm: got {self.algorithm!r} with "
+                            f"continuous=True; a continuous actuator needs 'PPO' (DQN only "
+                            f"with continuous=False)")
+
+    @property
+    def name(self) -> str:
+        return f"sb3-flow:{self.algorithm}"
+
+    def __call__(self, world: World, rng: np.random.Generator,
+                 max_steps: int) -> "SB3FlowTrials":
+        return SB3FlowTrials(world, self, rng, max_steps)
+
+
+class SB3FlowTrials(SB3Trials):
+    """The trial agent of `SB3FlowAgent`: `SB3Trials` in a `_FlowTrialEnv`."""
+
+    def _trial_env(self, world: World) -> "_FlowTrialEnv":
+        if not (callable(getattr(world, "apply", None)) and hasattr(world, "max_control")):
+            raise SpecError(f"{self.spec.name} needs a continuous-control flow world "
+                            f"(Advection), got {world.name}")
+        return _FlowTrialEnv(world, self.spec, max_episode_steps=self.max_steps)
+
+
+class _FlowTrialEnv(_TrialEnv):
+    """`_TrialEnv` whose step is the flow task's: shaped reward, truncated at the cap, never
+    terminated (a trial with every window cancelled still runs to the cap)."""
+
+    def __init__(self, world: World, spec: SB3FlowAgent, *, max_episode_steps: int):
+        super().__init__(world, max_episode_steps=max_episode_steps)
+        self.reward, self.continuous = spec.reward, spec.continuous
+        if self.continuous:
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def _advance(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
+        state, reward = shaped_step(self.world, self.reward, action, self.continuous)
+        self._steps += 1
+        return self._observe(state), reward, False, self._steps >= self.max_episode_steps, {}

@@ -1,0 +1,114 @@
+"""Stable-Baselines3 PPO on the advection world (`SB3FlowAgent`): a continuous actuator, a
+shaped reward, one episode per trial from the run's start states, same seed same records,
+checkpoints that resume, and the flow runner's PPO learners. Skipped where the baselines extra
+is not installed (CI installs it and runs this file beside tests/test_baselines.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hierarl import SB3FlowAgent, SpecError
+from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, run_flow_control, summarise
+from hierarl.experiments.trials import TrialRun, run_trials
+from hierarl.shaping import BeliefCritic, CostReward, energy_belief
+from hierarl.worlds.advection import Advection
+from hierarl.worlds.gripper import GripperBlock
+
+
+def _world() -> Advection:
+    return Advection(n_cells=100, episode_steps=40)
+
+
+class _Recording(Advection):
+    """Advection that keeps every control applied to it."""
+
+    def __init__(self, **kwargs):
+        self.applied: list[float] = []
+        super().__init__(**kwargs)
+
+    def apply(self, control: float) -> tuple:
+        self.applied.append(control)
+        return super().apply(control)
+
+
+def _comparable(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
+
+
+@pytest.mark.parametrize("kwargs, field", [({"algorithm": "DQN"}, "algorithm"),
+                                           ({"reward": 3.0}, "reward"),
+                                           ({"continuous": 1}, "continuous"),
+                                           ({"n_steps": 1}, "n_steps")])
+def test_bad_fields_are_spec_errors_naming_the_field(kwargs, field):
+    with pytest.raises(SpecError, match=f"SB3FlowAgent.{field}|SB3Agent.{field}"):
+        SB3FlowAgent(**kwargs)
+
+
+def test_a_world_without_a_continuous_actuator_is_refused():
+    pytest.importorskip("stable_baselines3")
+    with pytest.raises(SpecError, match="flow world"):
+        SB3FlowAgent()(GripperBlock(), np.random.default_rng(0), 10)
+
+
+def test_trials_are_whole_episodes_measured_by_the_cost_reduction():
+    pytest.importorskip("stable_baselines3")
+    world = _world()
+    result = run_trials(world, SB3FlowAgent(n_steps=64), 3, 5, max_steps=world.episode_steps)
+    for r in result.records:
+        assert r["steps"] == world.episode_steps and not r["success"]
+        assert np.isfinite(r["measure"]["cost_reduction"])
+    # PPO updated within the run (64-step rollouts over 120 steps) and counted every step
+    assert result.records[-1]["info"]["learned_steps"] == 3 * world.episode_steps
+
+
+def test_the_actuator_is_continuous_within_its_range():
+    pytest.importorskip("stable_baselines3")
+    world = _Recording(n_cells=100, episode_steps=40)
+    run_trials(world, SB3FlowAgent(n_steps=64), 1, 0, max_steps=world.episode_steps)
+    mine = world.applied[-world.episode_steps:]  # the trial's steps, after the warm-up
+    assert all(abs(c) <= world.max_control * (1 + 1e-6) for c in mine)
+    assert len(set(mine) - set(world.levels)) > len(world.levels)
+
+
+def test_same_seed_same_records_and_another_seed_other_records():
+    pytest.importorskip("stable_baselines3")
+    agent = SB3FlowAgent(reward=CostReward("gaussian"), n_steps=64)
+    world = _world()
+    a = run_trials(_world(), agent, 2, 3, max_steps=world.episode_steps)
+    b = run_trials(_world(), agent, 2, 3, max_steps=world.episode_steps)
+    c = run_trials(_world(), agent, 2, 4, max_steps=world.episode_steps)
+    assert _comparable(a.records) == _comparable(b.records)
+    assert [r["measure"] for r in a.records] != [r["measure"] for r in c.records]
+
+
+def test_a_belief_shaped_run_checkpoints_and_resumes_to_the_same_records(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    world = _world()
+    reward = BeliefCritic(energy_belief(world), weight=5.0, base=CostReward("gaussian"))
+    agent = SB3FlowAgent(reward=reward, n_steps=64)
+    whole = run_trials(_world(), agent, 4, 2, max_steps=world.episode_steps)
+    run = TrialRun(_world(), agent, 4, 2, max_steps=world.episode_steps)
+    run.step(), run.step()
+    run.save(tmp_path / "run.pkl")
+    resumed = TrialRun.load(tmp_path / "run.pkl")
+    while not resumed.done:
+        resumed.step()
+    assert _comparable(resumed.records) == _comparable(whole.records)
+
+
+def test_the_flow_runner_measures_ppo_learners_beside_the_controller(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    spec = FlowControlSpec(name="tiny", world={"n_cells": 100, "episode_steps": 40}, trials=4,
+                           block=2, budgets=[2, 4], seeds=2, controller=False, ppo={"algorithm": "PPO",
+                                                                  "n_steps": 64},
+                           learners={"ppo": ShapeSpec(algorithm="PPO"),
+                                     "q": ShapeSpec()})
+    runs = run_flow_control(spec, tmp_path)
+    ppo = [r for r in runs if r["label"] == "ppo"]
+    assert len(ppo) == 2 and all(len(r["cost_reduction"]) == 4 and r["error"] is None
+                                 for r in ppo)
+    assert ppo[0]["cost_reduction"] != ppo[1]["cost_reduction"]  # seed k, its own forcing
+    assert [r["cost_reduction"] for r in run_flow_control(spec) if r["label"] == "ppo"] \
+        == [r["cost_reduction"] for r in ppo]
+    assert "| ppo |" in summarise(spec, runs)
