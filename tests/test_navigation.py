@@ -135,6 +135,28 @@ def test_goal_holds_within_the_goal_disc():
     assert not world.goal_holds(world.set_pose(8.4, 8.4, 0.0), world.default_goal)
 
 
+@settings(max_examples=60, deadline=None)
+@given(x=st.floats(0.3, 9.7), y=st.floats(0.3, 9.7), heading=st.floats(0.0, 359.9))
+def test_goal_gap_is_zero_exactly_where_the_goal_disc_holds(x, y, heading):
+    world = Navigation("empty", goal=(7.0, 3.0), goal_radius=0.5)
+    s = world.set_pose(x, y, heading)
+    gap, bearing = s[world.space.index("goal_gap")], s[world.space.index("goal_bearing")]
+    assert (gap == 0.0) == world.goal_holds(s, world.default_goal)
+    assert world.goal_holds(s, {"goal_gap": 0.0}) == world.goal_holds(s, world.default_goal)
+    assert -180.0 <= bearing < 180.0
+    # turning by the bearing faces the goal point
+    direction = math.radians(heading + bearing)
+    distance = math.hypot(7.0 - x, 3.0 - y)
+    assert math.isclose(x + distance * math.cos(direction), 7.0, abs_tol=1e-6)
+    assert math.isclose(y + distance * math.sin(direction), 3.0, abs_tol=1e-6)
+
+
+def test_the_oracle_reads_the_gap_goal_as_the_goal_disc():
+    world = Navigation("random", n_obstacles=4, seed=2)
+    s = world.reset(np.random.default_rng(0))
+    assert world.min_steps(s, {"goal_gap": 0.0}) == world.min_steps(s, world.default_goal)
+
+
 @pytest.mark.parametrize("suffix, magic", [(".svg", b"<?xml"), (".png", b"\x89PNG")])
 def test_renders_svg_and_png(tmp_path, suffix, magic):
     world = Navigation("random", seed=1)
@@ -150,7 +172,7 @@ def test_check_env_passes_on_the_registered_navigation_env():
     env = gymnasium.make(NAVIGATION_ID, arena="loop")
     check_env(env.unwrapped)
     obs, info = env.reset(seed=0)
-    assert obs.shape == (12,) and (info["min_steps"] is None or info["min_steps"] >= 0)
+    assert obs.shape == (14,) and (info["min_steps"] is None or info["min_steps"] >= 0)
 
 
 def test_gym_episode_ends_at_the_goal():

@@ -3,9 +3,12 @@
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
+from hierarl.activities import QSpec
+from hierarl.approximators import LinearLMS
 from hierarl.examples import AGENTS
 from hierarl.experiments import TrialRun
 from hierarl.experiments.compare import ComparisonSpec
@@ -43,13 +46,24 @@ def test_the_builtin_navigation_comparison_parses_with_its_three_agents_and_case
 
 
 @pytest.mark.parametrize("name", ["go-to-goal", "go-to-goal-flat"])
-def test_the_go_to_goal_hierarchies_run_trials_toward_the_goal_point(name):
+def test_the_go_to_goal_hierarchies_run_trials_toward_the_goal_disc(name):
     world = Navigation("random", n_obstacles=4, seed=1)
     root = AGENTS[name](world)
-    assert root.goal == {"x": 9.0, "y": 9.0}
+    assert root.goal == {"goal_gap": 0}
     run = TrialRun(world, root, trials=2, seed=0, max_steps=60)
     records = [run.step() for _ in range(2)]
     assert all(r["steps"] <= 60 and r["min_steps"] is not None for r in records)
+
+
+def test_the_go_to_goal_hierarchy_learns_to_reach_the_goal_among_obstacles():
+    """The regression behind the redesign: the compass-move hierarchy never reached its goal."""
+    world = Navigation("random", n_obstacles=6, seed=0)
+    run = TrialRun(world, AGENTS["go-to-goal"](world), trials=60, seed=0, max_steps=500,
+                   spec=QSpec(approximator=LinearLMS))
+    records = [run.step() for _ in range(60)]
+    late = records[30:]
+    assert sum(r["success"] for r in late) >= 27
+    assert np.median([r["efficiency"] for r in late]) < 3.0
 
 
 def test_the_lattice_planner_spec_loads_the_factory():

@@ -20,6 +20,13 @@ Physics of one step, effector `k` with turn `TURNS[k]`:
   robot's rim out to `sonar_range`; its reading is the distance to the first shape hit as a
   fraction of the range (`segment_query_first(...).alpha`), 1 when nothing is in range.
 
+An obstacle on the robot: an obstacle added where the robot stands (it appeared there mid-trial)
+would freeze it for good under the rule above, since every sweep starts inside it. So a robot
+that overlaps shapes may make a move that touches no other shape and ends farther from each
+shape it overlaps (`_backs_out`); it backs out over one or more steps and is then bound by the
+rule above again. With `step_length <= radius` such a move cannot cross a shape to its far
+side (leaving it there needs more than `radius` of travel), so it is a move out, never through.
+
 Departure from the issue's wording ("a blocked move leaves the pose unchanged"): the position
 is unchanged, the turn is kept. With the heading frozen too, a robot facing a corner could be
 blocked under every one of the five actions and stuck for good, which no sonar reading would
@@ -27,7 +34,10 @@ let a learner escape; the paper's robot "must continue moving forward as it turn
 
 State variables: `sonar_0` .. `sonar_7` in [0, 1], `x`, `y` (the centre, in arena units),
 `heading` in [0, 360) degrees counter-clockwise from +x, `bumped` (1 when the last move was
-blocked). The state is a pure function of the pose and the shapes present, so `model` and
+blocked), and two goal-relative ones, what a go-to-goal activity should see: `goal_gap`, the
+distance from the centre to the goal disc (exactly 0 inside it, so a goal `{goal_gap: 0}` is met
+exactly where the disc is), and `goal_bearing`, the direction of the goal point from the
+heading in degrees in [-180, 180), positive to the left. The state is a pure function of the pose and the shapes present, so `model` and
 `_transition` are pure for a fixed arena.
 
 Arenas (`arena=`): `"empty"` (a walled room), `"loop"` (the room with an inner walled block, a
@@ -67,6 +77,7 @@ ARENAS = ("empty", "loop", "random")
 """Arena layouts by name."""
 
 _X, _Y, _HEADING, _BUMPED = N_SONARS, N_SONARS + 1, N_SONARS + 2, N_SONARS + 3
+_GAP, _BEARING = N_SONARS + 4, N_SONARS + 5
 _FILTER = pymunk.ShapeFilter()
 _START_CLEARANCE = 0.05  # a start pose keeps at least this much beyond the radius from any shape
 
@@ -136,7 +147,11 @@ class Navigation(World):
                StateVar("y", 0.0, self.size, discrete=False, doc="centre, arena units"),
                StateVar("heading", 0.0, 360.0, discrete=False,
                         doc="degrees counter-clockwise from +x, in [0, 360)"),
-               StateVar("bumped", 0, 1, doc="1 when the last forward move was blocked")])
+               StateVar("bumped", 0, 1, doc="1 when the last forward move was blocked"),
+               StateVar("goal_gap", 0.0, math.hypot(self.size, self.size), discrete=False,
+                        doc="distance from the centre to the goal disc, 0 inside it"),
+               StateVar("goal_bearing", -180.0, 180.0, discrete=False,
+                        doc="direction of the goal point from the heading, degrees, + = left")])
         self.effectors = tuple(
             Effector(f"turn{t:+.0f}" if t else "straight", i,
                      f"turn {t:+.0f} degrees, then step {self.step_length:g} forward")
@@ -251,7 +266,10 @@ class Navigation(World):
         return readings
 
     def _observe(self, x: float, y: float, heading: float, bumped: int) -> State:
-        return (*self._sense(x, y, heading), x, y, heading, bumped)
+        gx, gy = self.goal
+        gap = max(math.hypot(gx - x, gy - y) - self.goal_radius, 0.0)
+        bearing = (math.degrees(math.atan2(gy - y, gx - x)) - heading + 180.0) % 360.0 - 180.0
+        return (*self._sense(x, y, heading), x, y, heading, bumped, gap, bearing)
 
     def _transition(self, state: State, effector: int) -> State:
         if not 0 <= effector < len(TURNS):
@@ -268,10 +286,26 @@ class Navigation(World):
         h = math.radians(heading)
         nx, ny = x + self.step_length * math.cos(h), y + self.step_length * math.sin(h)
         space = self._space
-        if (space.segment_query_first((x, y), (nx, ny), self.radius, _FILTER) is None
-                and space.point_query_nearest((nx, ny), self.radius, _FILTER) is None):
+        if ((space.segment_query_first((x, y), (nx, ny), self.radius, _FILTER) is None
+                and space.point_query_nearest((nx, ny), self.radius, _FILTER) is None)
+                or self._backs_out(x, y, nx, ny)):
             return nx, ny, heading, 0
         return x, y, heading, 1
+
+    def _backs_out(self, x: float, y: float, nx: float, ny: float) -> bool:
+        """True when a robot at (x, y) that an obstacle has appeared on may move to (nx, ny):
+        the move touches only shapes it already overlaps and gets farther from each of them
+        (see the module docstring, "an obstacle on the robot")."""
+        space, r = self._space, self.radius
+        overlapped = {q.shape: q.distance for q in space.point_query((x, y), r, _FILTER)
+                      if q.distance < r}
+        if not overlapped or self.step_length > r:
+            return False
+        if any(q.shape not in overlapped
+               for q in space.segment_query((x, y), (nx, ny), r, _FILTER)):
+            return False
+        return all(q.shape in overlapped and q.distance > overlapped[q.shape]
+                   for q in space.point_query((nx, ny), r, _FILTER) if q.distance < r)
 
     def _sample_start(self, rng: np.random.Generator) -> State:
         r = self.radius
@@ -324,6 +358,8 @@ class Navigation(World):
         reached on the lattice, or where the search exceeds its bound."""
         from hierarl.worlds.navigation_lattice import PoseLattice
 
+        if dict(goal) == {"goal_gap": 0.0}:  # the goal disc, stated on the goal-relative gap
+            goal = self.default_goal
         if not goal or set(goal) - {"x", "y"}:
             return None
         try:
