@@ -9,8 +9,15 @@ obstacles present now. Like `ElementAwareAgent` it reads the world's element lis
 monitored too: a pose other than the one the plan predicted is a surprise and also replans.
 
 Every trial starts with a plan (`plans`); `replans` counts the plans made mid-trial, and
-`replanning_seconds` their search time. With no path (the goal walled off) the agent applies
-effectors drawn from its generator until the element list changes or the trial ends.
+`replanning_seconds` their search time.
+
+When an obstacle appears on the robot, the world lets it back out (`Navigation`: a move that
+touches only the shapes it overlaps and gets farther from each), and the lattice searches the
+same moves, so the replan backs out to free poses and goes on to the goal. With no path at all
+(the goal or the robot walled off, or the search bound exceeded) the agent applies effectors
+drawn from its generator until the element list changes or the trial ends, and a failed trial
+records why in its `info["failure"]`: the message of the `PlanningError` of its last failed
+plan, or that the step cap ran out while a plan was being followed.
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ class LatticePlanner:
         self.plans = self.replans = self.surprises = self.failed_plans = 0
         self.exploration_steps = 0
         self.planning_seconds = self.replanning_seconds = 0.0
+        self.last_failure: PlanningError | None = None
 
     def root_goal(self, state: tuple) -> dict[str, float]:
         return dict(self.goal)
@@ -53,8 +61,13 @@ class LatticePlanner:
         t0 = time.perf_counter()
         try:
             path = PoseLattice(self.world, self.cell).search(state, self.goal)
-        except PlanningError:
-            path = None
+            if path is None:
+                raise PlanningError(
+                    f"no lattice path from pose (x={state[8]:.3g}, y={state[9]:.3g}, heading="
+                    f"{state[10]:.3g}) to {self.goal} past the {len(self.world.elements())} "
+                    f"obstacles present", goal=self.goal)
+        except PlanningError as error:
+            path, self.last_failure = None, error
         elapsed = time.perf_counter() - t0
         self.planning_seconds += elapsed
         if path is None:
@@ -72,6 +85,7 @@ class LatticePlanner:
         world, goal = self.world, self.goal
         state = world.set_state(start)
         elements = world.elements()
+        self.last_failure = None
         path, cursor, steps = self.plan(state), 0, 0
         while steps < self.max_steps and not world.goal_holds(state, goal):
             surprised = False
@@ -91,7 +105,11 @@ class LatticePlanner:
         info = {name: getattr(self, name) - before[name] for name in _COUNTERS}
         info.update(planning_seconds=self.planning_seconds - seconds[0],
                     replanning_seconds=self.replanning_seconds - seconds[1])
-        return TrialOutcome(steps, steps, world.goal_holds(state, goal), info=info)
+        success = world.goal_holds(state, goal)
+        if not success:
+            info["failure"] = (str(self.last_failure) if path is None and self.last_failure
+                               else f"step cap of {self.max_steps} reached following a plan")
+        return TrialOutcome(steps, steps, success, info=info)
 
 
 @dataclass(frozen=True)
