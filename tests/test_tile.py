@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -99,3 +102,42 @@ def test_is_a_qspec_approximator():
     x = np.full(8, 0.5)
     learner.update(x, 1, old=0.0, reward=1.0, x_next=None, steps=1, done=False, trial=0)
     assert learner.values(x) == [0.0, pytest.approx(0.5)]
+
+
+def test_coders_of_one_layout_share_their_tiling_and_coders_of_another_do_not():
+    paper = TileCoder.layout("peterson-2001")
+    a, b = paper(n_features=8), paper(n_features=8)
+    assert a._tile_grid is b._tile_grid
+    assert paper(n_features=8, memory_size=4096)._tile_grid is not a._tile_grid
+    assert paper(n_features=8, low=-1.0)._tile_grid is not a._tile_grid
+
+
+@settings(max_examples=30, deadline=None)
+@given(xs=st.lists(st.lists(st.floats(0.0, 1.0), min_size=4, max_size=4), min_size=2,
+                   max_size=12), memory_size=st.sampled_from([None, 512]))
+def test_a_shared_tiling_gives_every_coder_the_tiles_of_its_own_input(xs, memory_size):
+    """Interleaved calls on coders that share a tiling learn what each would learn alone."""
+    shared = [TileCoder(learning_rate=0.5, n_features=4, memory_size=memory_size)
+              for _ in range(3)]
+    alone = [copy.deepcopy(c) for c in shared]  # a private tiling each
+    for k, x in enumerate(map(np.array, xs)):
+        for coders in (shared, alone):
+            values = [c.predict_one(x) for c in coders]
+            coders[k % 3].learn_one(x, float(k) - values[k % 3])
+    probe = np.full(4, 0.5)
+    assert [c.predict_one(probe) for c in shared] == [c.predict_one(probe) for c in alone]
+    assert all(np.array_equal(s.weights_, a.weights_) for s, a in zip(shared, alone))
+
+
+@pytest.mark.parametrize("duplicate", [copy.deepcopy, lambda c: pickle.loads(pickle.dumps(c))])
+def test_a_copied_or_unpickled_coder_tiles_every_input_as_the_original(duplicate):
+    """The transfer methods deep-copy Q functions and runs cross processes pickled: a copy
+    whose scratch view had come apart from its buffer tiled every input like the last one."""
+    rng = np.random.default_rng(0)
+    coder = TileCoder.layout("peterson-2001")(learning_rate=0.5, n_features=8)
+    for x in rng.random((200, 8)):
+        coder.learn_one(x, float(x.sum()))
+    twin = duplicate(coder)
+    probes = rng.random((50, 8))
+    assert [twin.predict_one(x) for x in probes] == [coder.predict_one(x) for x in probes]
+    assert len({tuple(twin.tiles(x)) for x in probes}) == 50

@@ -24,6 +24,7 @@ factory for `QSpec(approximator=...)`.
 from __future__ import annotations
 
 import math
+import weakref
 from functools import partial
 
 import numpy as np
@@ -39,6 +40,68 @@ TILE_LAYOUTS: dict[str, dict[str, int]] = {
 """Named CMAC layouts: the paper's "10 layers, each layer containing 3 bins per input"."""
 
 _MAX_DENSE = 1 << 24  # 128 MB of float64 weights
+
+
+class _TileGrid:
+    """The tiling of one layout: which weights an input activates, with the last input's answer
+    kept (see `TileCoder.tiles`). A pure function of the layout, so any number of coders with
+    that layout may share one; `_GRIDS` hands them the same instance."""
+
+    def __init__(self, n_tilings: int, bins: int, low: np.ndarray, high: np.ndarray,
+                 size: int, hash_seed: int | None) -> None:
+        n_features = low.shape[0]
+        if hash_seed is None:
+            # coordinates in base `bins + 1`, then the layer number as the top digit
+            self._multipliers = (bins + 1) ** np.arange(n_features + 1, dtype=np.int64)
+        else:
+            rng = np.random.default_rng(hash_seed)
+            # a fixed random linear hash of the tile coordinates, then modulo the table size
+            self._multipliers = rng.integers(1, 1 << 31, size=n_features + 1) | 1
+        self._size, self._hashed = size, hash_seed is not None
+        # u = x * scale + shift maps the box onto [0, bins]; the clip bound keeps u + offset < bins + 1
+        self._scale = bins / (high - low)
+        self._shift = -low * self._scale
+        self._top = float(bins)
+        # tiles3 offsets: layer t shifted by t * (2j + 1) / n_tilings of a tile along input j
+        # an extra column holds the layer number t (its input is always 0), so one dot product
+        # gives a tile index that is distinct across layers
+        odd = 2 * np.arange(n_features) + 1
+        layers = np.arange(n_tilings)[:, None]
+        self._offsets = np.hstack([(layers * odd[None, :] / n_tilings) % 1.0, layers])
+        self._u = np.zeros(n_features + 1)
+        self._u_inputs = self._u[:-1]  # a view, made once: the scaled inputs
+        self._grid = np.empty((n_tilings, n_features + 1))
+        self._cached_key: bytes | None = None
+        self._cached_tiles = np.zeros(n_tilings, dtype=np.int64)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_u_inputs"]  # a view of `_u`: a copy of it would be an array of its own
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._u_inputs = self._u[:-1]
+
+    def tiles(self, x: np.ndarray) -> np.ndarray:
+        key = x.tobytes()
+        if key == self._cached_key:
+            return self._cached_tiles
+        u = self._u_inputs
+        np.multiply(x, self._scale, out=u)
+        u += self._shift
+        np.minimum(u, self._top, out=u)  # np.clip costs twice these two
+        np.maximum(u, 0.0, out=u)
+        grid = np.add(self._u, self._offsets, out=self._grid)
+        tiles = grid.astype(np.int64).dot(self._multipliers)  # floor: every value is >= 0
+        if self._hashed:
+            tiles %= self._size
+        self._cached_key, self._cached_tiles = key, tiles
+        return tiles
+
+
+_GRIDS: "weakref.WeakValueDictionary[tuple, _TileGrid]" = weakref.WeakValueDictionary()
+"""The tiling of every layout in use, shared by the coders of that layout."""
 
 
 def _check_int(name: str, value: object, low: int) -> int:
@@ -113,63 +176,38 @@ class TileCoder(IncrementalRegressor):
         if isinstance(self.initial, bool) or not isinstance(self.initial, (int, float)) \
                 or not math.isfinite(self.initial):
             raise SpecError(f"TileCoder.initial: got {self.initial!r}; valid is a finite number")
-        positions = bins + 1
-        dense = n_tilings * positions ** n_features
-        if self.memory_size is None:
-            if dense > _MAX_DENSE:
-                raise SpecError(
-                    f"TileCoder: a dense table for {n_features} inputs x {bins} bins x "
-                    f"{n_tilings} tilings needs {dense:,} weights (more than {_MAX_DENSE:,}); "
-                    f"give memory_size (e.g. {1 << 20}) to hash the tiles")
-            size = dense
-            # coordinates in base `positions`, then the layer number as the top digit
-            multipliers = positions ** np.arange(n_features + 1, dtype=np.int64)
-        else:
-            size = _check_int("memory_size", self.memory_size, 1)
-            rng = np.random.default_rng(self.hash_seed)
-            # a fixed random linear hash of the tile coordinates, then modulo the table size
-            multipliers = rng.integers(1, 1 << 31, size=n_features + 1) | 1
+        size = self._table_size(n_features, n_tilings, bins)
         self._size = size
         self._hashed = self.memory_size is not None
-        # u = x * scale + shift maps the box onto [0, bins]; the clip bound keeps u + offset < bins + 1
-        self._scale = bins / (high - low)
-        self._shift = -low * self._scale
-        self._top = float(bins)
-        # tiles3 offsets: layer t shifted by t * (2j + 1) / n_tilings of a tile along input j
-        # an extra column holds the layer number t (its input is always 0), so one dot product
-        # gives a tile index that is distinct across layers
-        odd = 2 * np.arange(n_features) + 1
-        layers = np.arange(n_tilings)[:, None]
-        self._offsets = np.hstack([(layers * odd[None, :] / n_tilings) % 1.0, layers])
-        self._multipliers = multipliers
+        hash_seed = self.hash_seed if self._hashed else None
+        key = (n_features, n_tilings, bins, tuple(low), tuple(high), self.memory_size, hash_seed)
+        grid = _GRIDS.get(key)
+        if grid is None:
+            grid = _GRIDS[key] = _TileGrid(n_tilings, bins, low, high, size, hash_seed)
+        self._tile_grid = grid
         self.weights_ = np.full(size, self.initial / n_tilings)
         self._step = lr / n_tilings
-        self._u = np.zeros(n_features + 1)
-        self._u_inputs = self._u[:-1]  # a view, made once: the scaled inputs
-        self._grid = np.empty((n_tilings, n_features + 1))
-        self._cached_key: bytes | None = None
-        self._cached_tiles = np.zeros(n_tilings, dtype=np.int64)
+
+    def _table_size(self, n_features: int, n_tilings: int, bins: int) -> int:
+        dense = n_tilings * (bins + 1) ** n_features
+        if self.memory_size is not None:
+            return _check_int("memory_size", self.memory_size, 1)
+        if dense > _MAX_DENSE:
+            raise SpecError(
+                f"TileCoder: a dense table for {n_features} inputs x {bins} bins x "
+                f"{n_tilings} tilings needs {dense:,} weights (more than {_MAX_DENSE:,}); "
+                f"give memory_size (e.g. {1 << 20}) to hash the tiles")
+        return dense
 
     def tiles(self, x: np.ndarray) -> np.ndarray:
         """Indices of the `n_tilings` weights active at `x` (one per layer).
 
-        The last input's tiles are kept, so the `predict_one(x)` / `learn_one(x, y)` pair of a
-        Q-learning step computes them once. The returned array is shared: do not modify it.
+        The last input's tiles are kept by the tiling, which every coder of the same layout
+        shares (`_TileGrid`), so the operators' coders of one Q function -- and the old
+        values beside them in memory-guided exploration -- compute a state's tiles once per
+        step, not once per operator. The returned array is shared: do not modify it.
         """
-        key = x.tobytes()
-        if key == self._cached_key:
-            return self._cached_tiles
-        u = self._u_inputs
-        np.multiply(x, self._scale, out=u)
-        u += self._shift
-        np.minimum(u, self._top, out=u)  # np.clip costs twice these two
-        np.maximum(u, 0.0, out=u)
-        grid = np.add(self._u, self._offsets, out=self._grid)
-        tiles = grid.astype(np.int64).dot(self._multipliers)  # floor: every value is >= 0
-        if self._hashed:
-            tiles %= self._size
-        self._cached_key, self._cached_tiles = key, tiles
-        return tiles
+        return self._tile_grid.tiles(x)
 
     def predict_one(self, x: np.ndarray) -> float:
         return float(self.weights_.take(self.tiles(x)).sum())
