@@ -16,6 +16,7 @@ is slow.
 from __future__ import annotations
 
 import difflib
+import functools
 import itertools
 import json
 import typing
@@ -178,13 +179,23 @@ class RodSpec(_Spec):
                                    ("beacons", self.beacons)) if v is not None}
         obstacles = self.obstacles
         if obstacles is None:
-            drawn = generate_rod_task(np.random.default_rng(self.task_seed), self.size,
-                                      self.layout, n_obstacles=self.n_obstacles, **shape)
-            obstacles = drawn.obstacles
-            given = {"start": drawn.start, "target": drawn.target, "beacons": drawn.beacons,
-                     **given}
+            obstacles, start, target, beacons = _drawn_rod_task(
+                self.task_seed, self.size, self.layout, self.n_obstacles, **shape)
+            given = {"start": start, "target": target, "beacons": beacons, **given}
         return RodPositioning(self.size, tuple(obstacles) + self.add_obstacles, **given,
                               **shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _drawn_rod_task(task_seed: int, size: int, layout: str, n_obstacles: int | None,
+                    rod_length: float, goal_radius: float) -> tuple:
+    """(obstacles, start, target, beacons) of the task `generate_rod_task` draws from
+    `task_seed`: a spec is validated and built many times per comparison, and a draw may
+    build a dozen candidate worlds (the task, not the mutable world, is what is kept)."""
+    drawn = generate_rod_task(np.random.default_rng(task_seed), size, layout,
+                              n_obstacles=n_obstacles, rod_length=rod_length,
+                              goal_radius=goal_radius)
+    return drawn.obstacles, drawn.start, drawn.target, drawn.beacons
 
 
 class ArmSpec(_Spec):
