@@ -208,6 +208,8 @@ def reproduce(
     as_json: bool = typer.Option(False, "--json", help="Print the summary rows as JSON."),
     goal: NewGoal = typer.Option("lift", help="goal-change only: the new goal, lift (to 10) or "
                                  "fetch (bring the block back to the start)."),
+    config: str = typer.Option("room-10", help="peterson-2001 only: the named configuration, "
+                               "room-10 or sparse-walls (hierarl.shaping.peterson)."),
 ) -> None:
     """Measure a published result (or claim) beside the improved default, over several seeds.
 
@@ -227,7 +229,7 @@ def reproduce(
         _reproduce_learned_table(seeds, jobs, out, as_json)
         return
     if name is Reproduction.peterson_2001:
-        _reproduce_peterson(seeds, jobs, out, as_json)
+        _reproduce_peterson(seeds, jobs, out, as_json, config)
         return
     from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
 
@@ -303,11 +305,15 @@ def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json
     _emit(table, runs, [{"seed": r["seed"], "solved_at": r["solved_at"]} for r in runs], out, as_json)
 
 
-def _reproduce_peterson(seeds: int, jobs: int, out: Optional[Path], as_json: bool) -> None:
+def _reproduce_peterson(seeds: int, jobs: int, out: Optional[Path], as_json: bool,
+                        config: str = "room-10") -> None:
     from hierarl.shaping.peterson import peterson_2001, plot_peterson, summarize_peterson
 
-    with _err.status(f"running peterson-2001: {seeds} seeds x 3 transfer methods"):
-        runs = peterson_2001(seeds=seeds, jobs=jobs)
+    with _err.status(f"running peterson-2001 ({config}): {seeds} seeds x 3 transfer methods"):
+        try:
+            runs = peterson_2001(seeds=seeds, jobs=jobs, config=config)
+        except HierarlError as exc:
+            _fail(str(exc))
     rows = summarize_peterson(runs)
     table = _table(f"steps to the wall-following criterion ({runs[0]['window']} blocks of "
                    f"{runs[0]['block']} steps with >= {runs[0]['criterion']:.0%} following)",

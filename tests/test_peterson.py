@@ -39,3 +39,15 @@ def test_direct_transfer_is_the_slowest_to_learn_wall_following():
     rows = {r["method"]: r for r in summarize_peterson(peterson_2001(seeds=5, jobs=2))}
     assert rows["direct"]["steps_mean"] > rows["scratch"]["steps_mean"]
     assert rows["direct"]["steps_mean"] > rows["memory-guided"]["steps_mean"]
+
+
+def test_the_named_configurations_and_a_bad_name():
+    from hierarl.errors import SpecError
+    from hierarl.shaping.peterson import PETERSON_CONFIGS
+
+    assert {"room-10", "sparse-walls"} <= set(PETERSON_CONFIGS)
+    runs = peterson_2001(seeds=1, jobs=1, config="sparse-walls", **_SHORT)
+    assert runs[0]["config"] == "sparse-walls" and runs[0]["size"] == 20.0
+    assert runs[0]["criterion"] == PETERSON_CONFIGS["sparse-walls"]["criterion"]
+    with pytest.raises(SpecError, match="room-10"):
+        peterson_2001(seeds=1, config="room-20")

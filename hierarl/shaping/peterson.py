@@ -14,7 +14,25 @@ length and is reported as censored. The paper's figures: 20,000 (memory-guided),
 
 The experiment engine's specs describe trial runs of a hierarchy toward a goal; this is one
 continuing run per task with a transfer between them, so it is a runner of its own,
-`hierarl reproduce peterson-2001`, with the run records as JSON.
+`hierarl reproduce peterson-2001 [--config NAME]`, with the run records as JSON.
+
+Named configurations (`PETERSON_CONFIGS`):
+
+* `room-10` (the default): the empty 10 x 10 room, sonar range 2, 30,000 avoidance steps,
+  60,000 following steps, criterion 80 % over 3 blocks, alpha 0.2, gamma 0.9, epsilon 0.05.
+  Measured, wall following from scratch is easy here: a robot that must keep moving meets a
+  wall within a few steps, 27 % of the floor is in the +1 band, and it ends at 94 %.
+* `sparse-walls`, chosen before it was measured, on the paper's grounds: (1) its learning
+  curves (Figures 1, 6, 7) are drawn on an axis of the share wall following that ends at 60 %
+  and run to 200,000 steps, so in its arena a robot spends much of its time away from walls
+  and learning takes tens of thousands of steps -- here the room is 20 x 20 with the same robot
+  and sonar range, so the +1 band is 14 % of the floor and from most of it no sonar sees a
+  wall; (2) its criterion cannot be 80 % on such curves: 50 % over 3 blocks of 1,000 steps;
+  (3) 150,000 following steps (scratch took 50,000 in the paper, direct transfer "more than
+  200,000"); (4) the discount of its analysis, 0.95; (5) 50,000 avoidance steps, because a
+  larger room has fewer collisions to learn from and the paper notes that shaping depends on
+  how fully the first task was learned. alpha 0.2 and epsilon 0.05 stay (the paper's 0.5 is
+  the best step size of its tabular decision task, not of the CMAC).
 """
 
 from __future__ import annotations
@@ -24,25 +42,37 @@ from typing import Any
 import numpy as np
 
 from hierarl.activities.exploration import EpsilonGreedy
+from hierarl.errors import SpecError
 from hierarl.experiments.stats import block_statistics
 from hierarl.shaping.navigation_tasks import (WALL_AVOIDANCE, WALL_FOLLOWING, navigation_learner,
                                               navigation_spec, run_task)
 from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, transfer_learner
 from hierarl.worlds.navigation import Navigation
 
-__all__ = ["peterson_2001_run", "peterson_2001", "summarize_peterson", "plot_peterson"]
+__all__ = ["peterson_2001_run", "peterson_2001", "summarize_peterson", "plot_peterson",
+           "PETERSON_CONFIGS"]
 
 PUBLISHED_STEPS = {"memory-guided": "20,000", "scratch": "50,000", "direct": "> 200,000"}
 """The paper's steps to learn wall following, by method."""
 
 
-def peterson_2001_run(seed: int, *, arena: str = "empty", avoidance_steps: int = 30_000,
+PETERSON_CONFIGS: dict[str, dict[str, Any]] = {
+    "room-10": {},
+    "sparse-walls": {"size": 20.0, "avoidance_steps": 50_000, "following_steps": 150_000,
+                     "criterion": 0.5, "gamma": 0.95},
+}
+"""Named settings of `peterson_2001_run` (its keyword arguments; the reasons are in the module
+docstring): `room-10` is its defaults."""
+
+
+def peterson_2001_run(seed: int, *, arena: str = "empty", size: float = 10.0,
+                      sonar_range: float = 2.0, avoidance_steps: int = 30_000,
                       following_steps: int = 60_000, block: int = 1000, criterion: float = 0.8,
                       window: int = 3, alpha: float = 0.2, gamma: float = 0.9,
                       epsilon: float = 0.05, guide: MemoryGuided = MemoryGuided()) -> dict[str, Any]:
     """One seed: wall avoidance, then wall following by every transfer method."""
     spec = navigation_spec(alpha, gamma, EpsilonGreedy(epsilon))
-    world = Navigation(arena, seed=seed)
+    world = Navigation(arena, seed=seed, size=size, sonar_range=sonar_range)
     old = navigation_learner(world, spec, "avoid")
     avoidance = run_task(world, WALL_AVOIDANCE, old, avoidance_steps,
                          np.random.default_rng([seed, len(TRANSFERS)]), block=block)
@@ -55,16 +85,26 @@ def peterson_2001_run(seed: int, *, arena: str = "empty", avoidance_steps: int =
         methods[method] = {"following": record.following, "collisions": record.collisions,
                            "steps_to_criterion": reached if reached is not None else following_steps,
                            "censored": reached is None}
-    return {"seed": seed, "arena": arena, "block": block, "criterion": criterion, "window": window,
+    return {"seed": seed, "arena": arena, "size": size, "sonar_range": sonar_range,
+            "block": block, "criterion": criterion, "window": window,
             "avoidance": {"collisions": avoidance.collisions, "following": avoidance.following},
             "methods": methods}
 
 
-def peterson_2001(seeds: int = 5, jobs: int = 2, **kwargs: Any) -> list[dict[str, Any]]:
-    """`peterson_2001_run` for seeds 0 .. seeds - 1, on `jobs` worker processes."""
+def peterson_2001(seeds: int = 5, jobs: int = 2, config: str = "room-10",
+                  **kwargs: Any) -> list[dict[str, Any]]:
+    """`peterson_2001_run` for seeds 0 .. seeds - 1 under the named configuration `config`
+    (`PETERSON_CONFIGS`; `kwargs` override its settings), on `jobs` worker processes."""
     from joblib import Parallel, delayed
 
-    return Parallel(n_jobs=jobs)(delayed(peterson_2001_run)(s, **kwargs) for s in range(seeds))
+    if config not in PETERSON_CONFIGS:
+        raise SpecError(f"peterson-2001 config={config!r}; valid configurations are "
+                        f"{sorted(PETERSON_CONFIGS)}")
+    settings = {**PETERSON_CONFIGS[config], **kwargs}
+    runs = Parallel(n_jobs=jobs)(delayed(peterson_2001_run)(s, **settings) for s in range(seeds))
+    for run in runs:
+        run["config"] = config
+    return runs
 
 
 def summarize_peterson(runs: list[dict[str, Any]], confidence: float = 0.95) -> list[dict[str, Any]]:
@@ -104,6 +144,7 @@ def plot_peterson(runs: list[dict[str, Any]], path: str) -> None:
     ax.set_xlabel("wall-following steps")
     ax.set_ylabel("% of steps wall following")
     ax.set_ylim(0, 100)
-    ax.set_title(f"Wall following after wall avoidance ({len(runs)} seeds, {runs[0]['arena']})")
+    ax.set_title(f"Wall following after wall avoidance ({len(runs)} seeds, "
+                 f"{runs[0].get('config', runs[0]['arena'])})")
     ax.legend(loc="lower right")
     fig.savefig(path, dpi=100)
