@@ -7,12 +7,18 @@ readings, dense table of 655,360 weights) on a stream of fresh random inputs, ea
 cached tiles), as a ratio to `LinearLMS.learn_one` on the same stream. Target >= 80,000/s.
 (b) The same with hashed tiles (`memory_size=2**16`). (c) A Q-learning step's pair,
 `predict_one(x)` then `learn_one(x, y)` on the same `x`, where the second reuses the tiles.
+(d) A Q-learning step of the navigation tasks on fresh states: every operator's coder predicts
+at the state, one learns -- 5 coders (one per action), and 10 for memory-guided exploration
+(the old task's 5 beside them) -- with the coders sharing one tiling (a state's tiles computed
+once per step) as a ratio to the same coders each with a tiling of its own (deep copies: the
+tiles computed once per coder, as before the tiling was shared), in the same run.
 Targets print PASS / MISS and never fail the script: speed depends on the machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import numpy as np
@@ -39,6 +45,16 @@ def _pair_rate(model, X, y) -> float:
     return len(X) / (time.perf_counter() - t0)
 
 
+def _q_step_rate(coders, X, y) -> float:
+    predictors, n = [c.predict_one for c in coders], min(5, len(coders))
+    t0 = time.perf_counter()
+    for x, t in zip(X, y):
+        q = [predict(x) for predict in predictors]
+        a = max(range(n), key=q.__getitem__)
+        coders[a].learn_one(x, t)
+    return len(X) / (time.perf_counter() - t0)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=100_000)
@@ -59,6 +75,14 @@ def main() -> None:
         verdict = "" if label.startswith("(c)") else \
             f" target >= {TARGET:,}: {'PASS' if rate >= TARGET else 'MISS'}"
         print(f"{label}: {rate:,.0f}/s ({rate / base:.2f} x LinearLMS){verdict}")
+    steps = X[: max(len(X) // 5, 1)]
+    for n, label in [(5, "one Q function, 5 actions"), (10, "memory-guided, 5 + 5 old")]:
+        shared = [paper(learning_rate=0.1, n_features=8) for _ in range(n)]
+        private = [copy.deepcopy(paper(learning_rate=0.1, n_features=8)) for _ in range(n)]
+        own = _q_step_rate(private, steps, y)
+        one = _q_step_rate(shared, steps, y)
+        print(f"(d) Q step, {label}: shared tiling {one:,.0f} steps/s, a tiling per coder "
+              f"{own:,.0f} steps/s: {one / own:.2f} x")
 
 
 if __name__ == "__main__":
