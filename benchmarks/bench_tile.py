@@ -10,20 +10,20 @@ cached tiles), as a ratio to `LinearLMS.learn_one` on the same stream. Target >=
 (d) A Q-learning step of the navigation tasks on fresh states: every operator's coder predicts
 at the state, one learns -- 5 coders (one per action), and 10 for memory-guided exploration
 (the old task's 5 beside them) -- with the coders sharing one tiling (a state's tiles computed
-once per step) as a ratio to the same coders each with a tiling of its own (deep copies: the
-tiles computed once per coder, as before the tiling was shared), in the same run.
+once per step) as a ratio to the same coders each with a tiling of its own (the tiles
+computed once per coder, as before the tiling was shared), in the same run.
 Targets print PASS / MISS and never fail the script: speed depends on the machine.
 """
 
 from __future__ import annotations
 
 import argparse
-import copy
 import time
 
 import numpy as np
 
 from hierarl.approximators import LinearLMS, TileCoder
+from hierarl.approximators.tile import _TileGrid
 
 TARGET = 80_000
 
@@ -78,7 +78,9 @@ def main() -> None:
     steps = X[: max(len(X) // 5, 1)]
     for n, label in [(5, "one Q function, 5 actions"), (10, "memory-guided, 5 + 5 old")]:
         shared = [paper(learning_rate=0.1, n_features=8) for _ in range(n)]
-        private = [copy.deepcopy(paper(learning_rate=0.1, n_features=8)) for _ in range(n)]
+        private = [paper(learning_rate=0.1, n_features=8) for _ in range(n)]
+        for coder in private:  # a tiling of its own each, as every coder had before
+            coder._tile_grid = _TileGrid(*coder._tile_grid._args)
         own = _q_step_rate(private, steps, y)
         one = _q_step_rate(shared, steps, y)
         print(f"(d) Q step, {label}: shared tiling {one:,.0f} steps/s, a tiling per coder "

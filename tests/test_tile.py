@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import gc
 import pickle
 
 import numpy as np
@@ -14,6 +15,7 @@ from sklearn.base import clone
 import hierarl as hr
 from hierarl.activities.learner import ActivityLearner
 from hierarl.approximators import TILE_LAYOUTS, TileCoder
+from hierarl.approximators.tile import _TileGrid
 from hierarl.errors import SpecError
 
 
@@ -119,7 +121,10 @@ def test_a_shared_tiling_gives_every_coder_the_tiles_of_its_own_input(xs, memory
     """Interleaved calls on coders that share a tiling learn what each would learn alone."""
     shared = [TileCoder(learning_rate=0.5, n_features=4, memory_size=memory_size)
               for _ in range(3)]
-    alone = [copy.deepcopy(c) for c in shared]  # a private tiling each
+    alone = [TileCoder(learning_rate=0.5, n_features=4, memory_size=memory_size)
+             for _ in range(3)]
+    for c in alone:  # a tiling of its own each: the tiles computed once per coder
+        c._tile_grid = _TileGrid(*c._tile_grid._args)
     for k, x in enumerate(map(np.array, xs)):
         for coders in (shared, alone):
             values = [c.predict_one(x) for c in coders]
@@ -138,6 +143,21 @@ def test_a_copied_or_unpickled_coder_tiles_every_input_as_the_original(duplicate
     for x in rng.random((200, 8)):
         coder.learn_one(x, float(x.sum()))
     twin = duplicate(coder)
+    assert twin._tile_grid is coder._tile_grid  # the copy rejoins its layout's tiling
     probes = rng.random((50, 8))
     assert [twin.predict_one(x) for x in probes] == [coder.predict_one(x) for x in probes]
+
+
+def test_a_coder_unpickled_where_its_tiling_is_not_held_builds_a_working_one():
+    rng = np.random.default_rng(1)
+    coder = TileCoder(learning_rate=0.5, n_tilings=7, bins=4, n_features=8)  # a layout of its own
+    for x in rng.random((200, 8)):
+        coder.learn_one(x, float(x.sum()))
+    probes = rng.random((50, 8))
+    expected = [coder.predict_one(x) for x in probes]
+    blob = pickle.dumps(coder)
+    del coder
+    gc.collect()
+    twin = pickle.loads(blob)
+    assert [twin.predict_one(x) for x in probes] == expected
     assert len({tuple(twin.tiles(x)) for x in probes}) == 50

@@ -13,6 +13,10 @@ dense, `n_tilings * (bins + 1) ** n_features` weights, unless that is more than 
 give `memory_size` and tiles are hashed into a table of that many weights (collisions are
 the usual CMAC trade of memory for interference).
 
+Every coder of one layout shares one tiling (`_TileGrid`, which keeps the last input's tiles),
+so the per-operator coders of a Q function compute a state's tiles once per step, not once per
+operator; a copied or unpickled coder rejoins the tiling of its layout.
+
 `learning_rate` keeps the base-class meaning: one `learn_one(x, y)` moves the prediction at `x`
 that fraction of the way to `y` (each of the `n_tilings` active weights moves `lr / n_tilings` of
 the error; exactly so when no two active tiles share a hashed weight).
@@ -49,6 +53,7 @@ class _TileGrid:
 
     def __init__(self, n_tilings: int, bins: int, low: np.ndarray, high: np.ndarray,
                  size: int, hash_seed: int | None) -> None:
+        self._args = (n_tilings, bins, low, high, size, hash_seed)
         n_features = low.shape[0]
         if hash_seed is None:
             # coordinates in base `bins + 1`, then the layer number as the top digit
@@ -74,14 +79,11 @@ class _TileGrid:
         self._cached_key: bytes | None = None
         self._cached_tiles = np.zeros(n_tilings, dtype=np.int64)
 
-    def __getstate__(self) -> dict:
-        state = self.__dict__.copy()
-        del state["_u_inputs"]  # a view of `_u`: a copy of it would be an array of its own
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._u_inputs = self._u[:-1]
+    def __reduce__(self) -> tuple:
+        # a copy or an unpickled coder (transfer copies Q functions, workers unpickle them)
+        # rejoins the shared tiling of its layout; copying the arrays instead would also have
+        # split the `_u_inputs` view from `_u`, leaving every input tiled like the last one
+        return _tile_grid, self._args
 
     def tiles(self, x: np.ndarray) -> np.ndarray:
         key = x.tobytes()
@@ -102,6 +104,16 @@ class _TileGrid:
 
 _GRIDS: "weakref.WeakValueDictionary[tuple, _TileGrid]" = weakref.WeakValueDictionary()
 """The tiling of every layout in use, shared by the coders of that layout."""
+
+
+def _tile_grid(n_tilings: int, bins: int, low: np.ndarray, high: np.ndarray, size: int,
+               hash_seed: int | None) -> _TileGrid:
+    """The shared tiling of a layout, made when no coder in this process holds it."""
+    key = (n_tilings, bins, tuple(low.tolist()), tuple(high.tolist()), size, hash_seed)
+    grid = _GRIDS.get(key)
+    if grid is None:
+        grid = _GRIDS[key] = _TileGrid(n_tilings, bins, low, high, size, hash_seed)
+    return grid
 
 
 def _check_int(name: str, value: object, low: int) -> int:
@@ -179,12 +191,8 @@ class TileCoder(IncrementalRegressor):
         size = self._table_size(n_features, n_tilings, bins)
         self._size = size
         self._hashed = self.memory_size is not None
-        hash_seed = self.hash_seed if self._hashed else None
-        key = (n_features, n_tilings, bins, tuple(low), tuple(high), self.memory_size, hash_seed)
-        grid = _GRIDS.get(key)
-        if grid is None:
-            grid = _GRIDS[key] = _TileGrid(n_tilings, bins, low, high, size, hash_seed)
-        self._tile_grid = grid
+        self._tile_grid = _tile_grid(n_tilings, bins, low, high, size,
+                                     self.hash_seed if self._hashed else None)
         self.weights_ = np.full(size, self.initial / n_tilings)
         self._step = lr / n_tilings
 
