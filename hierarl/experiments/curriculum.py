@@ -27,6 +27,11 @@ One run (per curriculum, per run index):
    tested on the same starts (common random numbers); the learner's own generator is
    `[seed, run, 1 + curriculum position]`.
 
+Pushing (`push = {...}`, a `PushTask`; `experiments/curriculum_push.toml`): every sub-task is
+an `ArmPush` (the same curricula's knobs, relative to its contact configuration) seen through
+a `CellView` of the block's position, since FlatQ needs a discrete state; there is no oracle,
+so the summary's oracle column says so.
+
 Results: success rate and mean steps of the test episodes (failures counted at `max_steps`)
 per test point, summarised over runs with 95 % bootstrap intervals, at the end of the budget
 and averaged over every test point (how fast the learner got there).
@@ -50,9 +55,11 @@ from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds.arm import PlanarArm
+from hierarl.worlds.arm_push import ArmPush
+from hierarl.worlds.cells import CellView
 
 __all__ = ["CurriculumStage", "CurriculumSpec", "run_curriculum", "curriculum_run",
-           "summarize_curriculum"]
+           "summarize_curriculum", "PushTask"]
 
 PositiveInt = Annotated[int, Field(ge=1)]
 
@@ -63,6 +70,30 @@ class CurriculumStage(_Spec):
     speeds: Optional[list[PositiveInt]] = None
     locked: Optional[list[Annotated[int, Field(ge=0)]]] = None
     start_range: Optional[PositiveInt] = None
+
+
+class PushTask(_Spec):
+    """Pushing instead of reaching: `ArmPush` seen through a `CellView` (FlatQ needs cells).
+
+    The arm fields of the spec are the pushing arm's (`target`, if given, is its contact
+    configuration); `radius` is the success radius around `goal`.
+    """
+
+    block: list[float] = Field(default=[0.62, -0.1], min_length=2, max_length=2)
+    goal: list[float] = Field(default=[0.62, 0.1], min_length=2, max_length=2)
+    cells: dict[str, Annotated[list[float], Field(min_length=3, max_length=3)]] = Field(
+        default={"block_x": [0.445, 0.795, 7], "block_y": [-0.175, 0.175, 7],
+                 "block_angle": [-45.0, 45.0, 1]})
+
+    def world(self, spec: "CurriculumSpec", stage: "CurriculumStage") -> CellView:
+        """The pushing sub-task `stage` of `spec`, as FlatQ sees it."""
+        cells = {k: (lo, hi, int(n) if float(n).is_integer() else n)  # CellView checks n
+                 for k, (lo, hi, n) in self.cells.items()}
+        return CellView(ArmPush(spec.links, resolution=spec.resolution, limit=spec.limit,
+                                block=self.block, target=self.goal, radius=spec.radius,
+                                contact=spec.target, speeds=stage.speeds,
+                                locked=stage.locked or (), start_range=stage.start_range),
+                        cells)
 
 
 class CurriculumSpec(_Spec):
@@ -83,6 +114,7 @@ class CurriculumSpec(_Spec):
     initial_value: float = 0.0
     runs: PositiveInt = 10
     seed: int = 0
+    push: Optional[PushTask] = None
 
     @model_validator(mode="after")
     def _stages(self) -> "CurriculumSpec":
@@ -95,13 +127,17 @@ class CurriculumSpec(_Spec):
                                  f"budget of {self.budget} transitions")
         return self
 
-    def target_world(self) -> PlanarArm:
+    def target_world(self) -> "PlanarArm | CellView":
         """The target task."""
+        if self.push is not None:
+            return self.push.world(self, CurriculumStage())
         return PlanarArm(self.links, resolution=self.resolution, limit=self.limit,
                          target=self.target, radius=self.radius)
 
-    def stage_world(self, stage: CurriculumStage) -> PlanarArm:
+    def stage_world(self, stage: CurriculumStage) -> "PlanarArm | CellView":
         """A sub-task: the target task with the stage's overrides (`WorldError` if invalid)."""
+        if self.push is not None:
+            return self.push.world(self, stage)
         return PlanarArm(self.links, resolution=self.resolution, limit=self.limit,
                          target=self.target, radius=self.radius, speeds=stage.speeds,
                          locked=stage.locked or (), start_range=stage.start_range)
@@ -152,7 +188,7 @@ def curriculum_run(spec: CurriculumSpec, curriculum: str, index: int) -> dict:
     curve.append({"transitions": used, "stage": len(stages) - 1,
                   **_test(run, target, starts, spec.max_steps)})
     return {"curve": curve, "stage_ends": boundaries, "trials": len(run.records),
-            "test_min_steps_mean": float(np.mean(optimal))}
+            "test_min_steps_mean": None if None in optimal else float(np.mean(optimal))}
 
 
 def _execute(spec: CurriculumSpec, store_dir: str, curriculum: str, index: int) -> None:
@@ -208,7 +244,8 @@ def summarize_curriculum(spec: CurriculumSpec, out: "str | Path") -> dict:
                            "mean_steps": float(np.mean([r["curve"][j]["mean_steps"]
                                                         for r in runs]))}
                           for j in range(points)]
-        entry["test_min_steps_mean"] = float(np.mean([r["test_min_steps_mean"] for r in runs]))
+        optimal = [r["test_min_steps_mean"] for r in runs]
+        entry["test_min_steps_mean"] = None if None in optimal else float(np.mean(optimal))
         summary[name] = entry
     return summary
 
@@ -230,5 +267,7 @@ def _markdown(spec: CurriculumSpec, summary: dict) -> str:
         lines.append(f"| {name} | {s['final_success_rate']['n']} | "
                      f"{cell(s['final_success_rate'], '.2f')} | {cell(s['final_mean_steps'], '.1f')} | "
                      f"{cell(s['average_success_rate'], '.2f')} | "
-                     f"{cell(s['average_mean_steps'], '.1f')} | {s['test_min_steps_mean']:.1f} |")
+                     f"{cell(s['average_mean_steps'], '.1f')} | "
+                     + ("none (pushing)" if s["test_min_steps_mean"] is None
+                        else f"{s['test_min_steps_mean']:.1f}") + " |")
     return "\n".join(lines) + "\n"

@@ -33,6 +33,7 @@ from hierarl.worlds.base import GoalValues, World
 from hierarl.worlds.gripper import GripperBlock
 
 __all__ = ["WorldEnv", "register_envs", "GRIPPER_ID", "NAVIGATION_ID", "ROD_ID", "ARM_ID"]
+__all__ += ["ARM_PUSH_ID"]
 
 GRIPPER_ID = "hierarl/GripperBlock-v0"
 """Gymnasium id of `GripperBlock` with its default (the paper's) goal."""
@@ -45,6 +46,9 @@ ROD_ID = "hierarl/RodPositioning-v0"
 
 ARM_ID = "hierarl/PlanarArm-v0"
 """Gymnasium id of `PlanarArm` (reach the target point; keyword arguments configure the arm)."""
+
+ARM_PUSH_ID = "hierarl/ArmPush-v0"
+"""Gymnasium id of `ArmPush` (push the block to its target; keyword arguments configure it)."""
 
 
 class WorldEnv(gymnasium.Env):
@@ -181,6 +185,13 @@ def _arm_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
     return WorldEnv(PlanarArm(**world_kwargs), render_mode=render_mode)
 
 
+def _arm_push_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
+    """Entry point of `hierarl/ArmPush-v0`, as `_gripper_env` for `GripperBlock`."""
+    from hierarl.worlds.arm_push import ArmPush
+
+    return WorldEnv(ArmPush(**world_kwargs), render_mode=render_mode)
+
+
 def register_envs() -> None:
     """Register the hierarl ids with Gymnasium; a second call is a no-op, not an override."""
     if GRIPPER_ID not in gymnasium.registry:
@@ -191,6 +202,8 @@ def register_envs() -> None:
         gymnasium.register(id=ROD_ID, entry_point=f"{__name__}:_rod_env")
     if ARM_ID not in gymnasium.registry:
         gymnasium.register(id=ARM_ID, entry_point=f"{__name__}:_arm_env")
+    if ARM_PUSH_ID not in gymnasium.registry:
+        gymnasium.register(id=ARM_PUSH_ID, entry_point=f"{__name__}:_arm_push_env")
 
 
 register_envs()
