@@ -9,7 +9,7 @@ from hierarl.activities import (Activity, ActivityLearner, Binding, Delta, Epsil
                                 PersistentExecutor, QSpec, Softmax, StepwiseExecutor,
                                 TrialOutcome)
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
-from hierarl.baselines import SB3Agent
+from hierarl.baselines import SB3Agent, SB3FlowAgent
 from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, PlanningError,
                             SpecError, WorldError)
 from hierarl.experiments import (TrialRun, TrialsResult, block_means, plot_efficiency,
@@ -28,7 +28,7 @@ __all__ = [
     "Exploration", "Hierarchy", "Maximize", "Minimize", "Param", "PersistentExecutor", "QSpec",
     "Softmax", "StepwiseExecutor", "TrialOutcome",
     "LinearLMS", "ObliqueLinearTree", "Table",
-    "SB3Agent",
+    "SB3Agent", "SB3FlowAgent",
     "DivergenceError", "HierarchyError", "HierarlError", "PlanningError", "SpecError",
     "WorldError",
     "TrialRun", "TrialsResult", "block_means", "plot_efficiency", "run_trials",

@@ -28,7 +28,6 @@ from gymnasium import spaces
 
 from hierarl.baselines.sb3 import SB3Agent, SB3Trials, _TrialEnv
 from hierarl.errors import SpecError
-from hierarl.shaping.rewards import CostReward
 from hierarl.worlds.advection_env import shaped_step
 from hierarl.worlds.base import World
 
@@ -39,18 +38,23 @@ __all__ = ["SB3FlowAgent", "SB3FlowTrials"]
 class SB3FlowAgent(SB3Agent):
     """Builds `SB3FlowTrials`: `SB3Agent`'s fields (default algorithm PPO) and
 
-    reward : a reward function of the cost (a `hierarl.shaping` `Reward`), default the
-        thesis's linear negative -l; called with the states where it `sees_states`.
+    reward : a reward function of the cost (a `hierarl.shaping` `Reward`); None (the
+        default) is the thesis's linear negative -l, `CostReward("linear", "negative")`;
+        called with the states where it `sees_states`.
     continuous : bool
         A continuous actuator level (PPO only) or the world's discrete levels.
     """
 
     algorithm: str = "PPO"
-    reward: Any = CostReward("linear", "negative")
+    reward: Any = None
     continuous: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.reward is None:  # imported here: hierarl.shaping imports the experiments
+            from hierarl.shaping.rewards import CostReward
+
+            object.__setattr__(self, "reward", CostReward("linear", "negative"))
         if not callable(self.reward):
             raise SpecError(f"SB3FlowAgent.reward: got {self.reward!r}; valid values are reward "
                             f"functions such as hierarl.shaping.CostReward('gaussian')")

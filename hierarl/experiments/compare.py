@@ -16,7 +16,9 @@ report without rerunning anything:
   trials; an agent whose extra is not installed is left out, and `comparison.json` says so;
 - `policies/`: the trained seed-0 run of each hierarchy of `main/` (a pickled `TrialRun`),
   for what only a trained agent can show: its tree and which operator it prefers where;
-- `comparison.json`: what was compared and where each part lies.
+- `comparison.json`: what was compared and where each part lies, and the quality trials are
+  judged by: step efficiency, or on a world without a step oracle its own `quality` (the
+  `Advection` world's fraction of the oracle's cost reduction; `results.quality_of`).
 
 All runs go to one pool of workers (`run_sweeps`), and the whole comparison resumes like a
 sweep: `resume=True` keeps every finished run.
@@ -33,6 +35,7 @@ from typing import Any, Callable
 
 from pydantic import Field, model_validator
 
+from hierarl.experiments.results import EFFICIENCY, quality_of
 from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, GripperSpec,
                                       HierarchySpec, QSpecFields, RunConfig, WorldSpec, _Spec,
                                       expand, load_spec)
@@ -118,6 +121,11 @@ class ComparisonSpec(_Spec):
                 raise ValueError(f"adaptation case {case.change.name!r}: change.at = "
                                  f"{case.change.at} must be below adaptation.trials = "
                                  f"{self.adaptation.trials}")
+        quality = quality_of(self.world.build())
+        if self.adaptation.cases and quality is not EFFICIENCY:
+            raise ValueError(f"adaptation cases measure steps lost against the world's "
+                             f"min_steps; {self.world.kind!r} is judged by {quality.name!r} "
+                             f"and has no step oracle, so leave adaptation.cases empty")
         shared = sorted(set(self.baselines.agents) & set(self.agents))
         if shared:
             raise ValueError(f"baselines.agents {shared} are also agents of the main part; "
@@ -224,6 +232,7 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
     description = {
         "schema": _SCHEMA, "name": spec.name, "description": spec.description,
         "world": repr(spec.world.build()), "block": spec.block, "main": "main",
+        "quality": quality_of(spec.world.build()).name,
         "sensitivity": "sensitivity" if "sensitivity" in parts else None,
         "baselines": "baselines" if "baselines" in parts else None,
         "left_out": spec.left_out(),

@@ -39,10 +39,11 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from hierarl.activities import Activity, EpsilonGreedy, QSpec
+from hierarl.activities import Activity, QSpec
 from hierarl.approximators import ObliqueLinearTree, TileCoder
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import HierarlError, SpecError
+from hierarl.examples.flow import cancel, flow_qspec
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
@@ -141,13 +142,11 @@ def _tile_coder(world: Advection) -> Any:
 
 
 def _learner(spec: FlowControlSpec, shape: ShapeSpec, world: Advection) -> tuple[Activity, QSpec]:
-    cancel = Activity("Cancel", goal={world.space.cost: 0.0}, operators=world.effectors)
     approximator = _tile_coder(world) if spec.approximator == "tiles" else ObliqueLinearTree
-    qspec = QSpec(state="mapped", approximator=approximator,
-                  reward=shape.build(world, spec.gamma), gamma=spec.gamma, alpha=spec.alpha,
-                  exploration=EpsilonGreedy(spec.epsilon, final_epsilon=spec.final_epsilon,
-                                            decay_trials=spec.trials))
-    return cancel, qspec
+    qspec = flow_qspec(shape.build(world, spec.gamma), approximator=approximator,
+                       alpha=spec.alpha, gamma=spec.gamma, epsilon=spec.epsilon,
+                       final_epsilon=spec.final_epsilon, decay_trials=spec.trials)
+    return cancel(world), qspec
 
 
 def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:

@@ -30,6 +30,14 @@ The metrics, and why they are defined as they are:
   the level before, "not within N" when no such window starts in the N trials observed.
 * **divergence**: a sensitivity run that failed with a `DivergenceError` (its Q function left
   `QSpec.q_limit`), counted per configuration beside the other failures.
+
+On a world without a step oracle the comparison's quality is the world's own
+(`comparison.json`'s `quality`, `results.Quality`): for `Advection` the fraction of the
+oracle's cost reduction, higher is better. Curves, the final table, the sensitivity figure
+and the probability of improvement are then of that quality, labelled as such; learning cost
+is the primitive steps before the first block from which every block mean is >= 0.95 (near
+the oracle) for good; there are no adaptation cases (steps lost need minimum steps) and no
+policy maps (an explained plan needs a difference table).
 """
 
 from __future__ import annotations
@@ -47,7 +55,8 @@ import numpy as np
 
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
-from hierarl.experiments.results import ConfigResult, group_records, group_results
+from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
+                                         group_records, group_results)
 from hierarl.experiments.stats import block_statistics, probability_of_improvement
 from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
@@ -55,7 +64,7 @@ from hierarl.experiments.trials import TrialRun, block_means
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "compute_time", "adaptation_metrics", "write_report", "SETTLED", "RNG_SEED"]
 
-SETTLED = 1.5
+SETTLED = EFFICIENCY.settled
 """Efficiency a learner must stay at or under for its learning cost to end (issue #5)."""
 RNG_SEED = 20250101
 """Seed of every bootstrap in the report, so the same runs give the same page."""
@@ -95,6 +104,7 @@ class Comparison:
     baselines: RunStore | None = None  # agents run for fewer trials (the SB3 baselines)
     left_out: dict[str, str] = field(default_factory=dict)  # label: what would install it
     description: str = ""  # the spec's own words, e.g. that its oracle is approximate
+    quality: Quality = EFFICIENCY  # what trials are judged by (the world's own, if not steps)
 
 
 def _store(directory: Path, sub: Any, what: str) -> RunStore:
@@ -138,23 +148,30 @@ def read_comparison(directory: "str | Path") -> Comparison:
             raise SpecError(f"{path}: the policy of {label!r} is {p}, which does not exist; "
                             f"{_WRITER}")
     sensitivity, baselines = meta.get("sensitivity"), meta.get("baselines")
+    quality = meta.get("quality", EFFICIENCY.name)
+    if quality not in QUALITIES:
+        raise SpecError(f"{path}: quality {quality!r} is unknown; known qualities are "
+                        f"{sorted(QUALITIES)}")
     return Comparison(directory, meta["name"], meta["world"], int(meta["block"]),
                       main,
                       _store(directory, sensitivity, "sensitivity") if sensitivity else None,
                       adaptations, policies, dict(meta["plan_start"] or {}),
                       (meta.get("timing") or {}).get("wall_seconds"),
                       _store(directory, baselines, "baselines") if baselines else None,
-                      dict(meta.get("left_out") or {}), str(meta.get("description") or ""))
+                      dict(meta.get("left_out") or {}), str(meta.get("description") or ""),
+                      QUALITIES[quality])
 
 
 # ------------------------------------------------------------------------------ metrics
 
-def learning_cost(trials: Sequence[dict], block: int, threshold: float = SETTLED) -> int | None:
-    """Primitive steps before the first block from which every block mean is <= `threshold`;
-    None when the last block is above it (the run never settled). See the module docstring."""
-    means = block_means([t["efficiency"] for t in trials], block)
+def learning_cost(trials: Sequence[dict], block: int, threshold: float = SETTLED,
+                  quality: Quality = EFFICIENCY) -> int | None:
+    """Primitive steps before the first block from which every block mean of `quality` is
+    at `threshold` or better (<= for efficiency); None when the last block is not (the run
+    never settled). See the module docstring."""
+    means = block_means([quality.of(t) for t in trials], block)
     settled = len(means)
-    while settled > 0 and means[settled - 1] <= threshold:
+    while settled > 0 and quality.reached(means[settled - 1], threshold):
         settled -= 1
     if settled == len(means):
         return None
@@ -270,17 +287,21 @@ def _median_of(values: Sequence[int | None], never: str) -> str:
 
 # ---------------------------------------------------------------------------- sections
 
-_HOW_TO_READ = (
-    "Efficiency is the primitive steps a trial took divided by the fewest steps that reach "
-    "the goal from its start state: 1.0 is optimal, 2.0 took twice as many steps, and a "
-    "failed trial counts as if it used the whole step cap. Lower is better everywhere. Each "
-    "agent ran on the same start states with the same seeds; curves show the interquartile "
-    "mean (IQM, the mean of the middle half of the seeds) per block of trials with a shaded "
-    "95 % bootstrap confidence band over seeds, so a band that excludes another curve is a "
-    "difference the seeds support. Final efficiency is each seed's mean over its last 10 "
-    "blocks. Learning cost is the primitive steps spent before efficiency stayed at or below "
-    f"{SETTLED} for good. Every number on this page is computed from the run files in the "
-    "comparison directory; `hierarl report DIR` rebuilds the page without rerunning anything.")
+def _how_to_read(q: Quality) -> str:
+    return (
+        f"{q.meaning} Each "
+        "agent ran on the same start states with the same seeds; curves show the interquartile "
+        "mean (IQM, the mean of the middle half of the seeds) per block of trials with a shaded "
+        "95 % bootstrap confidence band over seeds, so a band that excludes another curve is a "
+        f"difference the seeds support. Final {q.noun} is each seed's mean over its last 10 "
+        f"blocks. Learning cost is the primitive steps spent before {q.noun} stayed at or "
+        f"{'below' if q.lower_is_better else 'above'} {q.settled:g} for good. Every number on "
+        "this page is computed from the run files in the "
+        "comparison directory; `hierarl report DIR` rebuilds the page without rerunning anything.")
+
+
+def _plural(noun: str) -> str:
+    return noun[:-1] + "ies" if noun.endswith("y") else noun + "s"
 
 
 def _main_section(c: Comparison, main: list[ConfigResult],
@@ -294,35 +315,38 @@ def _main_section(c: Comparison, main: list[ConfigResult],
                                     np.array([s.iqm_low for s in stats]),
                                     np.array([s.iqm_high for s in stats]), colors.get(r.key)))
     seeds = sorted({len(r.seeds) for r in main})
+    q = c.quality
     blocks: list[_Block] = [
-        _Text("h2", "Efficiency curves"),
+        _Text("h2", f"{q.noun.capitalize()} curves"),
         _Figure("efficiency", figures.efficiency_figure(
-            curves, "efficiency", f"{c.name}: IQM efficiency per block of {c.block} trials over "
-            f"{'/'.join(map(str, seeds))} seeds", f"trial (end of each block of {c.block})"),
-            f"IQM of the block-mean efficiency over seeds, one point per block of {c.block} "
+            curves, "efficiency", f"{c.name}: IQM {q.noun} per block of {c.block} trials over "
+            f"{'/'.join(map(str, seeds))} seeds", f"trial (end of each block of {c.block})",
+            ylabel=q.axis, reference=q.reference, log=q.lower_is_better),
+            f"IQM of the block-mean {q.noun} over seeds, one point per block of {c.block} "
             "trials, with its 95 % bootstrap band; the dashed line is optimal.")]
-    table = _Table("Final efficiency, learning cost and compute time (main runs)",
+    table = _Table(f"Final {q.noun}, learning cost and compute time (main runs)",
                    ["agent", "seeds", "final mean", "final IQM [95% CI]", "first block mean",
-                    "failed trials", f"learning cost (steps until ≤ {SETTLED} for good)",
+                    "failed trials", f"learning cost (steps until {q.bound} for good)",
                     "time per decision (µs)", "time per trial (ms)"])
     for r in main:
         ci = r.final_interval(rng=_rng())
         per_decision, per_trial = compute_time(records[r.key])
-        costs = [learning_cost(rec.trials, c.block) for rec in records[r.key]]
+        costs = [learning_cost(rec.trials, c.block, q.settled, q) for rec in records[r.key]]
         table.rows.append([
             r.key, str(len(r.seeds)), _Cell(_f(float(r.final.mean())), f"final_mean:{r.key}"),
             _Cell(_ci(ci.estimate, ci.low, ci.high), f"final_iqm:{r.key}"),
-            _f(float(r.curves[:, 0].mean())), str(int(r.failures.sum())),
+            _f(float(r.curves[:, 0].mean())),
+            str(int(r.failures.sum())) if q is EFFICIENCY else "—",  # no goal to fail: episodes
             _Cell(_median_of(costs, "never"), f"learning_cost:{r.key}"),
             _f(per_decision * 1e6, 1), _f(per_trial * 1e3, 2)])
     blocks.append(table)
     blocks.extend(_baselines_note(c))
     if len(main) > 1:
-        pairs = _Table("Probability of improvement: P(A ends more efficient than B), over "
-                       "seeds' final efficiencies (0.5 = no difference)",
+        pairs = _Table(f"Probability of improvement: P(A ends {q.comparative} than B), over "
+                       f"seeds' final {_plural(q.noun)} (0.5 = no difference)",
                        ["A", "B", "P(A better than B) [95% CI]"])
         for a, b in itertools.combinations(main, 2):
-            p = probability_of_improvement(a.final, b.final, rng=_rng())
+            p = probability_of_improvement(q.oriented(a.final), q.oriented(b.final), rng=_rng())
             pairs.rows.append([a.key, b.key, _ci(p.estimate, p.low, p.high)])
         blocks.append(pairs)
     return blocks
@@ -335,8 +359,8 @@ def _baselines_note(c: Comparison) -> list[_Block]:
         ran = group_records(c.baselines)
         notes.append("Fewer trials, same start states and seeds: " + "; ".join(
             f"{label} ran {len(runs[0].trials)} trials x {len(runs)} seeds"
-            for label, runs in ran.items() if runs) + ", so their final efficiency is an "
-            "earlier point of learning than the other agents'.")
+            for label, runs in ran.items() if runs) + f", so their final {c.quality.noun} is "
+            "an earlier point of learning than the other agents'.")
     if c.left_out:
         notes.append("Left out (not installed here): " + "; ".join(
             f"{label} (`{hint}`)" for label, hint in c.left_out.items()) + ".")
@@ -428,9 +452,10 @@ def _trailing(trials: Sequence[dict], w: int) -> np.ndarray:
 def _sensitivity_section(c: Comparison) -> list[_Block]:
     if c.sensitivity is None:
         return []
-    done = {r.key: r for r in group_results(c.sensitivity, c.block)}
+    q = c.quality
+    done = {r.key: r for r in group_results(c.sensitivity, c.block, quality=q)}
     failed = group_records(c.sensitivity, "failed")
-    table = _Table("Specification sensitivity: final efficiency per sweep point",
+    table = _Table(f"Specification sensitivity: final {q.noun} per sweep point",
                    ["configuration", "complete seeds", "final IQM [95% CI]", "failed runs",
                     "diverged (DivergenceError)", "first error"])
     labels, est, low, high, notes = [], [], [], [], []
@@ -458,8 +483,9 @@ def _sensitivity_section(c: Comparison) -> list[_Block]:
         "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
         _Figure("sensitivity", figures.interval_figure(
             labels, est, low, high, notes, "sensitivity",
-            "final efficiency per sweep point (no point: every run failed)"),
-            "IQM of final efficiency over the complete seeds with its 95 % bootstrap CI; "
+            f"final {q.noun} per sweep point (no point: every run failed)",
+            xlabel="final " + q.axis, reference=q.reference),
+            f"IQM of final {q.noun} over the complete seeds with its 95 % bootstrap CI; "
             "the right edge names the points where runs diverged.")]
 
 
@@ -473,6 +499,8 @@ def _short(label: str, point: dict) -> str:
 
 
 def _policy_section(c: Comparison) -> list[_Block]:
+    if c.quality is not EFFICIENCY:  # no step oracle: no difference table to explain a plan
+        return []
     blocks: list[_Block] = []
     for label, path in c.policies.items():
         run = TrialRun.load(path)
@@ -627,8 +655,8 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
     figures as SVG files in `<name>_figures/`); returns (HTML path, Markdown path)."""
     c = read_comparison(directory)
-    main = group_results(c.main, c.block) + (group_results(c.baselines, c.block)
-                                              if c.baselines else [])
+    main = group_results(c.main, c.block, quality=c.quality) + (
+        group_results(c.baselines, c.block, quality=c.quality) if c.baselines else [])
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
     colors = figures.agent_colors([r.key for r in main])
@@ -640,7 +668,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         _Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
                    f"in {c.directory.resolve()}."),
         *([_Text("p", c.description)] if c.description else []),
-        _Text("h2", "How to read this report"), _Text("p", _HOW_TO_READ),
+        _Text("h2", "How to read this report"), _Text("p", _how_to_read(c.quality)),
         *_main_section(c, main, colors), *_adaptation_section(c, colors),
         *_sensitivity_section(c),
         *_policy_section(c)]

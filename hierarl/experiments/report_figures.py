@@ -62,22 +62,28 @@ def agent_colors(labels: Sequence[str], palette: str = "tab10") -> dict[str, str
     return {label: colors[i % len(colors)] for i, label in enumerate(dict.fromkeys(labels))}
 
 
-def _optimal_and_scale(ax: Any, values: Sequence[float]) -> None:
-    """The 1.0 line, and a log y axis when the curves span more than a factor of 5 (a learner
-    that starts at 40x optimal would otherwise flatten every other curve onto the floor)."""
-    ax.axhline(1.0, color="0.35", linewidth=0.9, linestyle="--", label="optimal (1.0)")
+def _optimal_and_scale(ax: Any, values: Sequence[float], ylabel: str = _EFFICIENCY,
+                       reference: str = "optimal (1.0)", log: bool = True) -> None:
+    """The 1.0 line, and (where `log`) a log y axis when the curves span more than a factor
+    of 5 (a learner that starts at 40x optimal would otherwise flatten every other curve onto
+    the floor)."""
+    ax.axhline(1.0, color="0.35", linewidth=0.9, linestyle="--", label=reference)
     finite = [v for v in values if np.isfinite(v) and v > 0]
-    if finite and max(finite) / min(finite) > 5:
+    if log and finite and max(finite) / min(finite) > 5:
         ax.set_yscale("log")
-        ax.set_ylabel(_EFFICIENCY + ", log scale")
+        ax.set_ylabel(ylabel + ", log scale")
     else:
-        ax.set_ylabel(_EFFICIENCY)
+        ax.set_ylabel(ylabel)
 
 
 def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: str,
-                      change_at: int | None = None, band: str = "95% bootstrap CI") -> str:
-    """Efficiency against trials, one line per agent with its band shaded; a dashed line at
-    the optimum and, for an adaptation, a vertical line at the trial of the change."""
+                      change_at: int | None = None, band: str = "95% bootstrap CI", *,
+                      ylabel: str = _EFFICIENCY, reference: str = "optimal (1.0)",
+                      log: bool = True) -> str:
+    """Efficiency (or another quality, labelled `ylabel`, with its 1.0 line labelled
+    `reference`; a log axis only where `log`) against trials, one line per agent with its
+    band shaded; a dashed line at the optimum and, for an adaptation, a vertical line at the
+    trial of the change."""
     fig, ax = plt.subplots(figsize=(9.0, 4.2), layout="constrained")
     values: list[float] = []
     for c in curves:
@@ -87,7 +93,7 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
         values += list(c.low) + list(c.high)
     if change_at is not None:
         ax.axvline(change_at, color="firebrick", linewidth=1.2, label=f"change at trial {change_at}")
-    _optimal_and_scale(ax, values + [1.0])
+    _optimal_and_scale(ax, values + [1.0], ylabel, reference, log)
     ax.set_xlabel(xlabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
@@ -97,7 +103,9 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
 
 
 def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Sequence[float],
-                    high: Sequence[float], notes: Sequence[str], name: str, title: str) -> str:
+                    high: Sequence[float], notes: Sequence[str], name: str, title: str, *,
+                    xlabel: str = "final " + _EFFICIENCY,
+                    reference: str = "optimal (1.0)") -> str:
     """One row per configuration: its estimate with the interval as an error bar, and a note
     at the right edge (e.g. "2 of 2 runs diverged") for rows that have one."""
     n = len(labels)
@@ -113,10 +121,10 @@ def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Seque
             ax.annotate(note, (1.0, yi), xycoords=("axes fraction", "data"), ha="right",
                         va="center", fontsize=8, color="firebrick",
                         xytext=(-4, 0), textcoords="offset points")
-    ax.axvline(1.0, color="0.35", linewidth=0.9, linestyle="--", label="optimal (1.0)")
+    ax.axvline(1.0, color="0.35", linewidth=0.9, linestyle="--", label=reference)
     ax.set_yticks(y, labels, fontsize=8)
     ax.set_ylim(-0.7, n - 0.3)
-    ax.set_xlabel("final " + _EFFICIENCY)
+    ax.set_xlabel(xlabel)
     ax.set_title(title, fontsize=10)
     ax.grid(axis="x", alpha=0.25)
     fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",

@@ -4,6 +4,12 @@ confidence intervals, and the state of every run.
 A configuration is one agent label at one sweep point; its runs are its seeds. Everything here
 is computed from the run files alone, so a report or a table can be rebuilt at any time from a
 store without rerunning anything.
+
+A trial's quality is its step efficiency (steps / the world's `min_steps`; lower is better) on
+worlds with a step oracle, and on a world whose quality is not a step count the entry of its
+`trial_measure` that the world names as its `quality` (`Advection`: "cost_reduction", the
+fraction of the oracle's cost reduction; higher is better). `Quality` says which, how to read
+it from a trial and how to label it; `quality_of(world)` picks the world's own.
 """
 
 from __future__ import annotations
@@ -20,8 +26,77 @@ from hierarl.experiments.stats import BlockStats, Interval, block_statistics, iq
 from hierarl.experiments.store import RunRecord, RunStatus, RunStore
 from hierarl.experiments.trials import block_means
 
-__all__ = ["ConfigResult", "config_key", "group_records", "group_results", "results_table",
-           "store_status"]
+__all__ = ["ConfigResult", "Quality", "QUALITIES", "EFFICIENCY", "COST_REDUCTION", "quality_of",
+           "config_key", "group_records", "group_results", "results_table", "store_status"]
+
+
+@dataclass(frozen=True)
+class Quality:
+    """What a trial is judged by, and the words that label it.
+
+    `name` is "efficiency" (the trial record's own field) or the key of the world's
+    `trial_measure` entry; `lower_is_better` orders agents; `settled` is the level a learner
+    must stay at (at or below, or at or above) for its learning cost to end; the other fields
+    are the report's words: `noun` in headings and captions, `axis` on figure axes,
+    `comparative` in "A ends {comparative} than B", `reference` the dashed line at 1.0, and
+    `meaning` the sentences that define it for a reader.
+    """
+
+    name: str
+    noun: str
+    axis: str
+    lower_is_better: bool
+    settled: float
+    comparative: str
+    reference: str
+    meaning: str
+
+    def of(self, trial: dict) -> float:
+        """The trial's value (NaN where its record has none)."""
+        value = trial["efficiency"] if self.name == "efficiency" else \
+            (trial.get("measure") or {}).get(self.name)
+        return float("nan") if value is None else float(value)
+
+    def reached(self, value: float, level: float) -> bool:
+        """Whether `value` is at `level` or better."""
+        return value <= level if self.lower_is_better else value >= level
+
+    def oriented(self, values: np.ndarray) -> np.ndarray:
+        """`values` turned so that lower is better (for statistics written that way)."""
+        return values if self.lower_is_better else -values
+
+    @property
+    def bound(self) -> str:
+        """The settled condition as written in a column heading, e.g. "≤ 1.5"."""
+        return f"{'≤' if self.lower_is_better else '≥'} {self.settled:g}"
+
+
+EFFICIENCY = Quality(
+    "efficiency", "efficiency", "efficiency (primitive steps / minimum steps)", True, 1.5,
+    "more efficient", "optimal (1.0)",
+    "Efficiency is the primitive steps a trial took divided by the fewest steps that reach "
+    "the goal from its start state: 1.0 is optimal, 2.0 took twice as many steps, and a "
+    "failed trial counts as if it used the whole step cap. Lower is better everywhere.")
+COST_REDUCTION = Quality(
+    "cost_reduction", "cost reduction", "fraction of the oracle's cost reduction", False, 0.95,
+    "with a higher cost reduction", "oracle (1.0)",
+    "A trial is an episode of a fixed number of steps, judged by the fraction of the oracle's "
+    "cost reduction it achieved, (J0 - J) / (J0 - J*) with J the episode's summed cost (the "
+    "L2 norm of the wave over the cost window), J0 that cost without control and J* with the "
+    "exact cancelling control from the same start: 1.0 is the oracle, 0 is doing nothing, "
+    "below 0 is worse than doing nothing. Higher is better everywhere.")
+QUALITIES = {q.name: q for q in (EFFICIENCY, COST_REDUCTION)}
+"""The qualities a comparison can be judged by, by name (a world's `quality`)."""
+
+
+def quality_of(world: Any) -> Quality:
+    """The world's own quality: its `quality` attribute's entry of `QUALITIES`, efficiency
+    where it declares none."""
+    name = getattr(world, "quality", "efficiency")
+    if name not in QUALITIES:
+        raise SpecError(f"{getattr(world, 'name', world)!r} declares quality {name!r}; known "
+                        f"qualities are {sorted(QUALITIES)}")
+    return QUALITIES[name]
 
 
 def config_key(label: str, point: dict) -> str:
@@ -35,8 +110,9 @@ def config_key(label: str, point: dict) -> str:
 class ConfigResult:
     """The complete runs of one configuration, one row per seed.
 
-    `curves` are block means of efficiency (seeds x blocks); `final` is each seed's mean over
-    its last `last_blocks` blocks, the number a configuration is judged by.
+    `curves` are block means of the quality (efficiency unless the store's world has another;
+    seeds x blocks); `final` is each seed's mean over its last `last_blocks` blocks, the number
+    a configuration is judged by.
     """
 
     key: str
@@ -49,6 +125,7 @@ class ConfigResult:
     wall_seconds: np.ndarray
     failures: np.ndarray
     block: int
+    quality: Quality = EFFICIENCY
 
     def block_stats(self, rng: "np.random.Generator | int" = 0,
                     confidence: float = 0.95) -> list[BlockStats]:
@@ -57,7 +134,7 @@ class ConfigResult:
 
     def final_interval(self, rng: "np.random.Generator | int" = 0,
                        confidence: float = 0.95) -> Interval:
-        """IQM of the final efficiency over seeds, with its bootstrap interval."""
+        """IQM of the final quality over seeds, with its bootstrap interval."""
         return stratified_bootstrap_ci({self.key: self.final}, lambda s: iqm(s[self.key]),
                                        confidence, rng=rng)
 
@@ -81,20 +158,22 @@ def group_records(store: RunStore, status: RunStatus = "complete") -> dict[str, 
     return groups
 
 
-def group_results(store: RunStore, block: int = 50, last_blocks: int = 10) -> list[ConfigResult]:
-    """The store's complete runs by configuration, in sweep order; runs of one configuration
-    with different trial counts cannot share one curve and are refused."""
+def group_results(store: RunStore, block: int = 50, last_blocks: int = 10,
+                  quality: Quality = EFFICIENCY) -> list[ConfigResult]:
+    """The store's complete runs by configuration, in sweep order, judged by `quality`; runs
+    of one configuration with different trial counts cannot share one curve and are refused."""
     results = []
     for key, records in group_records(store).items():
         lengths = {len(r.trials) for r in records}
         if len(lengths) > 1:
             raise SpecError(f"configuration {key!r} has runs of {sorted(lengths)} trials; "
                             f"a store should hold one experiment")
-        curves = np.array([block_means([t["efficiency"] for t in r.trials], block)
+        curves = np.array([block_means([quality.of(t) for t in r.trials], block)
                            for r in records], dtype=float)
         if not np.all(np.isfinite(curves)):
-            raise SpecError(f"configuration {key!r} has non-finite efficiencies (a world "
-                            f"without an oracle cannot be summarised by efficiency)")
+            raise SpecError(f"configuration {key!r} has trials without a finite {quality.name} "
+                            f"(a world without a step oracle is judged by its own quality, "
+                            f"e.g. {COST_REDUCTION.name!r}, not by efficiency)")
         config = records[0].config
         results.append(ConfigResult(
             key=key, label=config.get("label", key), point=config.get("point", {}),
@@ -104,7 +183,7 @@ def group_results(store: RunStore, block: int = 50, last_blocks: int = 10) -> li
             wall_seconds=np.array([sum(t.get("wall_seconds", 0.0) for t in r.trials)
                                    for r in records]),
             failures=np.array([sum(not t["success"] for t in r.trials) for r in records]),
-            block=block))
+            block=block, quality=quality))
     return results
 
 

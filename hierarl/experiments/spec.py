@@ -32,12 +32,14 @@ from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
 from hierarl.baselines.sb3 import INSTALL_HINT, SB3Agent, sb3_available
+from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import SpecError
 from hierarl.examples import AGENTS
 from hierarl.experiments.agents import PlannerFactory, load_agent
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import EXECUTORS
 from hierarl.planner import MODES
+from hierarl.planner.flow import CancellingController
 from hierarl.planner.lattice import LatticePlannerFactory
 from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
 from hierarl.worlds import WORLDS
@@ -55,6 +57,7 @@ __all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldS
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
 __all__ += ["RodSpec", "ArmSpec", "SarsaSpec"]
+__all__ += ["AdvectionSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
 
 SPEC_VERSION = 1
 """Bumped when a change to these models would change what an existing spec file means."""
@@ -221,9 +224,33 @@ class ArmSpec(_Spec):
         return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
 
 
+class AdvectionSpec(_Spec):
+    """`Advection`'s constructor arguments (the flow-control world); its quality is the
+    fraction of the oracle's cost reduction, not step efficiency. Default 100 cells (dt 0.5 s,
+    100-step episodes), the world of experiments/flow_control.toml."""
+
+    kind: Literal["advection"] = "advection"
+    n_cells: int = 100
+    frequency: tuple[float, float] = (0.05, 0.15)
+    amplitude: tuple[float, float] = (0.5, 1.0)
+    harmonics: int = 1
+    levels: int = 11
+    max_control: float | None = None
+    episode_steps: int | None = None
+    warmup: int | None = None
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "AdvectionSpec":
+        self.build()  # the world's WorldError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> World:
+        return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
+
+
 # a new world adds its spec here and its class to WORLDS
 WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec, NavigationSpec, RodSpec,
-                            ArmSpec],
+                            ArmSpec, AdvectionSpec],
                       Field(discriminator="kind")]
 
 
@@ -457,8 +484,46 @@ class LatticePlannerSpec(_Spec):
         return {}
 
 
+class CancellingControllerSpec(_Spec):
+    """The model-based controller of `Advection` (`CancellingController`, the planner's
+    counterpart there): identifies delay and gain by least squares, then cancels."""
+
+    kind: Literal["cancelling-controller"] = "cancelling-controller"
+    fit_steps: int = 40
+    max_lag: int | None = None
+    samples: int = 30
+    trial_gains: tuple[float, float] = (0.3, 0.7)
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "CancellingControllerSpec":
+        self.load(None)  # its SpecError is a ValueError: reported at this model's path
+        return self
+
+    def load(self, world: World | None) -> CancellingController:
+        return CancellingController(**self.model_dump(exclude={"kind"}))
+
+    def trial_kwargs(self) -> dict[str, Any]:
+        return {}
+
+
+class FlowBaselineSpec(BaselineSpec):
+    """Stable-Baselines3 on a flow world (`SB3FlowAgent`): PPO with a continuous actuator
+    (or, with `continuous = false`, DQN or PPO over the levels) rewarded by a cost `reward`
+    shape; left out where the extra is missing, as `BaselineSpec`."""
+
+    kind: Literal["sb3-flow"] = "sb3-flow"
+    algorithm: Literal["DQN", "PPO"] = "PPO"
+    reward: RewardShapeSpec = RewardShapeSpec()
+    continuous: bool = True
+
+    def build(self) -> SB3FlowAgent:
+        return SB3FlowAgent(**self.model_dump(exclude={"kind", "reward"}),
+                            reward=self.reward.build())
+
+
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
-                            LatticePlannerSpec], Field(discriminator="kind")]
+                            LatticePlannerSpec, CancellingControllerSpec, FlowBaselineSpec],
+                      Field(discriminator="kind")]
 
 
 # --- experiments ----------------------------------------------------------------------------

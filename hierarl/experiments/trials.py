@@ -74,7 +74,9 @@ class TrialsResult:
     def summary(self, block: int = 50, last_blocks: int = 10, settled: int = 500) -> dict:
         """Block means, the mean of the last `last_blocks` blocks, failures from trial
         `settled` on (the paper's curve has settled by then), cost and speed."""
-        blocks = self.efficiency_curve(block)
+        # a world without a step oracle (Advection) has no efficiencies: its quality is its
+        # trial measure, which the records hold
+        blocks = self.efficiency_curve(block) if None not in self.efficiencies else []
         tail = blocks[-last_blocks:]
         steps = self.primitive_steps
         return {

@@ -118,6 +118,8 @@ class Advection(World):
     """
 
     name = "advection"
+    quality = "cost_reduction"
+    """The `trial_measure` entry that is this world's quality (comparisons judge by it)."""
 
     def __init__(self, n_cells: int = 500, *, length: float = 50.0, speed: float = 1.0,
                  forcing_at: float = 5.0, actuator_at: float = 18.2,
