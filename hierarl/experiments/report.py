@@ -357,10 +357,16 @@ def _baselines_note(c: Comparison) -> list[_Block]:
     notes = []
     if c.baselines is not None:
         ran = group_records(c.baselines)
-        notes.append("Fewer trials, same start states and seeds: " + "; ".join(
-            f"{label} ran {len(runs[0].trials)} trials x {len(runs)} seeds"
-            for label, runs in ran.items() if runs) + f", so their final {c.quality.noun} is "
-            "an earlier point of learning than the other agents'.")
+        main_trials = max((len(r.trials) for runs in group_records(c.main).values()
+                           for r in runs), default=0)
+        ran_for = "; ".join(f"{label} ran {len(runs[0].trials)} trials x {len(runs)} seeds"
+                            for label, runs in ran.items() if runs)
+        if any(len(r.trials) < main_trials for runs in ran.values() for r in runs):
+            notes.append(f"Fewer trials, same start states and seeds: {ran_for}, so their "
+                         f"final {c.quality.noun} is an earlier point of learning than the "
+                         "other agents'.")
+        else:  # as many trials, fewer seeds: the same point of learning, a wider interval
+            notes.append(f"Fewer seeds, the same start states: {ran_for}.")
     if c.left_out:
         notes.append("Left out (not installed here): " + "; ".join(
             f"{label} (`{hint}`)" for label, hint in c.left_out.items()) + ".")
