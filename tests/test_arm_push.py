@@ -107,6 +107,24 @@ def test_the_block_stops_when_no_longer_pushed(small):
     assert untouched and all(_block(small, s) == _block(small, pushed) for s in untouched)
 
 
+def test_skipping_the_physics_far_from_the_block_is_exact():
+    world = ArmPush(**SMALL, start_range=4)
+    rng = np.random.default_rng(2)
+    n, skipped = world.n_joints, 0
+    for _ in range(150):
+        state = world.reset(rng)
+        e = int(rng.integers(1, 9))
+        q, q_next = state[:n], world.arm.model(state[:n], e)
+        if q_next == q:
+            continue
+        bound = math.radians(world.arm.resolution) * sum(
+            abs(b - a) * sum(world.arm.links[i:]) for i, (a, b) in enumerate(zip(q, q_next)))
+        simulated = world._push(state, q, q_next, bound)
+        assert world.model(state, e) == simulated
+        skipped += simulated[n:] == state[n:]
+    assert skipped > 20
+
+
 def test_transitions_are_pure_and_a_seed_gives_one_trajectory():
     def trajectory(seed: int) -> list[tuple]:
         world = ArmPush(**SMALL, start_range=2)
@@ -126,7 +144,7 @@ def test_transitions_are_pure_and_a_seed_gives_one_trajectory():
     assert world.model(world.state, _best_push(world, world.state, world.target)[0]) == pushed
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1),
        actions=st.lists(st.integers(0, 8), min_size=1, max_size=25))
 def test_no_tunnelling_and_the_block_stays_on_the_table(seed, actions):

@@ -34,11 +34,14 @@ why:
   with zero velocity and pymunk's cached contacts are cleared, so `_transition` is a pure
   function of (state, effector), `model` equals `step`, and the same seed gives the same
   trajectory in any process.
-* **Skipped physics.** When the finger cannot come within reach of the block during a move
-  (its distance to the block's centre exceeds the arc-length bound plus the finger radius plus
-  the block's half-diagonal), the block, at rest and untouched, stays where it is: the step is
-  the arm's lattice move alone. This is exact, not an approximation, and makes a step away
-  from the block as cheap as `PlanarArm.step` plus a distance test.
+* **Skipped physics.** The finger's path from `A = finger(q)` to `B = finger(q')` is no longer
+  than the arc-length bound `L`, so it stays inside the ellipse `|x - A| + |x - B| <= L`; when
+  the block's centre is farther out than that by the finger radius plus the block's
+  half-diagonal (on both sums), the finger cannot touch it and the step is the arm's lattice
+  move alone. Within a simulated move, substeps before the finger first comes within one
+  substep's advance of touching the block are not simulated either. Both are exact (a block
+  at rest and untouched stays where it is), not approximations, and make the steps away from
+  the block, most of a learner's, cheap.
 * **No tunnelling, stated:** after every step the finger overlaps the block by at most
   `OVERLAP_TOLERANCE` (1 mm; the property test checks it over many random action sequences).
   The table has a rim (static segments along its edges). A block held by the rim is the one
@@ -307,33 +310,51 @@ class ArmPush(World):
         if q_next == q:
             return tuple(state)
         bound = self._rad * sum(abs(b - a) * r for a, b, r in zip(q, q_next, self._beyond))
-        bx, by = state[n], state[n + 1]
-        fx, fy = self.arm.end_effector(q)
-        if math.hypot(fx - bx, fy - by) > bound + self.effector_radius + self._half_diagonal:
-            return (*q_next, bx, by, state[n + 2])
+        centre = (state[n], state[n + 1])
+        # a path of length <= bound from A to B stays in the ellipse |x-A| + |x-B| <= bound
+        if (math.dist(self.arm.end_effector(q), centre) + math.dist(self.arm.end_effector(q_next),
+                                                                    centre)
+                > bound + 2 * (self.effector_radius + self._half_diagonal)):
+            return (*q_next, *state[n:])
         return self._push(state, q, q_next, bound)
 
     def _push(self, state: State, q: State, q_next: State, bound: float) -> State:
-        """Simulate a move that may touch the block; refuse it if the block would be squeezed."""
+        """Simulate a move that may touch the block; refuse it if the block would be squeezed.
+
+        Substeps before the finger first comes within one substep's advance of touching the
+        block are not simulated: the block is at rest and untouched until then, so they would
+        change nothing (exact, and most of a move's substeps)."""
         space, block, finger = self._space, self._block, self._finger
-        self._place_block(state)
-        space.remove(self._block_shape)  # clears pymunk's cached contacts: a pure transition
-        space.add(self._block_shape)
+        n = self.n_joints
+        bx, by = state[n], state[n + 1]
         substeps = max(1, math.ceil(bound / self.max_substep_travel))
         dt = self.step_time / substeps
-        finger.position = self._finger_at(q)
+        near = self.effector_radius + self._half_diagonal + self.max_substep_travel
         query = self._block_shape.point_query
         # a free block never lets the finger in deeper than one substep's advance
         jammed = self.max_substep_travel + OVERLAP_TOLERANCE
+        px, py = self._finger_at(q)
+        started = False
         for k in range(1, substeps + 1):
             f = k / substeps
             x, y = self._finger_at([a + (b - a) * f for a, b in zip(q, q_next)])
-            px, py = finger.position
+            if not started:
+                if math.hypot(x - bx, y - by) > near:
+                    px, py = x, y
+                    continue
+                started = True
+                self._place_block(state)
+                space.remove(self._block_shape)  # clears cached contacts: a pure transition
+                space.add(self._block_shape)
+                finger.position = (px, py)
             finger.velocity = ((x - px) / dt, (y - py) / dt)
             space.step(dt)
             finger.position = (x, y)  # exactly on the arc, with no integration drift
+            px, py = x, y
             if self.effector_radius - query((x, y)).distance > jammed:
                 return tuple(state)  # squeezed against the rim: the move is refused
+        if not started:
+            return (*q_next, *state[n:])
         finger.velocity = (0.0, 0.0)
         for _ in range(_SETTLE_STEPS):
             if block.velocity.length < _REST_SPEED and abs(block.angular_velocity) < _REST_SPIN:
@@ -344,12 +365,11 @@ class ArmPush(World):
         if not all(map(math.isfinite, (bx, by, angle))):
             raise WorldError(f"arm-push: the block's pose became non-finite ({bx}, {by}, "
                              f"{angle}) moving the arm from {q} to {q_next}")
-        after = (*q_next, float(bx), float(by), float(angle))
         x0, x1, y0, y1 = self.table
         if (self.effector_radius - query(finger.position).distance > OVERLAP_TOLERANCE
                 or not (x0 <= bx <= x1 and y0 <= by <= y1)):
             return tuple(state)  # pressed into the block at rest against the rim: refused
-        return after
+        return (*q_next, float(bx), float(by), float(angle))
 
     def _sample_start(self, rng: np.random.Generator) -> State:
         clear = self.effector_radius + OVERLAP_TOLERANCE
