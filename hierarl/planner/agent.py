@@ -90,6 +90,7 @@ class PlannerAgent:
         self.exploration_steps = 0
         self.planning_seconds = self.replanning_seconds = 0.0
         self.last_error: PlanningError | None = None
+        self._regions: dict = {}  # the last goal region, kept while world and goal stay
 
     @classmethod
     def for_world(cls, world: World, mode: Literal["declared", "model", "learned"],
@@ -201,13 +202,18 @@ class PlannerAgent:
         say."""
         if all(name in self.table.space for name in goal):
             return None
+        key = (world, tuple(sorted(goal.items())))
+        if self._regions.get("key") == key:  # the same world and goal as last trial
+            return self._regions["region"]
         states = world.goal_states(goal)
         if states is None:
             raise PlanningError(f"goal {dict(goal)} is not on the state variables "
                                 f"{self.table.space.names}, and {world.name} does not "
                                 f"enumerate the states where it holds (World.goal_states)",
                                 goal=goal)
-        return GoalRegion(self.table.space, goal, states)
+        region = GoalRegion(self.table.space, goal, states)
+        self._regions = {"key": key, "region": region}
+        return region
 
     def _explore(self, world: World) -> Effector:
         """The next exploration effector: the current run's, or a new run's."""

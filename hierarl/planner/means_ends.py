@@ -310,11 +310,12 @@ class MeansEnds:
 
     # -- the complete backbone --------------------------------------------------------------
     def _astar(self, start: State, done: Callable[[State], bool],
-               heuristic: Callable[[State], float]) -> _Searched:
-        """A* over `table.predict` from `start` to a state where `done` holds."""
+               heuristic: Callable[[list[State]], Sequence[float]]) -> _Searched:
+        """A* over `table.predict` from `start` to a state where `done` holds; `heuristic`
+        estimates a list of states at once (an expansion's successors)."""
         operators = self.table.operators
         predict = self.table.predict
-        h0 = heuristic(start)
+        h0 = heuristic([start])[0]
         tie = itertools.count()
         frontier = [(h0, h0, next(tie), start)]
         cost = {start: 0}
@@ -335,12 +336,16 @@ class MeansEnds:
             closed.add(s)
             expansions += 1
             best = min(best, (h, s))
+            g = cost[s] + 1
+            successors: dict[State, str] = {}
             for op in operators:
                 nxt = predict(s, op)
-                g = cost[s] + 1
-                if nxt in closed or g >= cost.get(nxt, math.inf):
+                if nxt in successors or nxt in closed or g >= cost.get(nxt, math.inf):
                     continue
-                hn = heuristic(nxt)
+                successors[nxt] = op
+            if not successors:
+                continue
+            for (nxt, op), hn in zip(successors.items(), heuristic(list(successors))):
                 if hn == math.inf:
                     continue
                 cost[nxt], parent[nxt] = g, (s, op)
@@ -357,7 +362,7 @@ class MeansEnds:
                 root: Subgoal) -> Plan:
         """A* with the means-ends estimate; the plan or `PlanningError`."""
         searched = self._astar(start, lambda s: all(_gap(s[t.index], t) == 0 for t in targets),
-                               lambda s: self._estimate(s, targets)[0])
+                               lambda states: [self._estimate(s, targets)[0] for s in states])
         if searched.path is not None:
             return Plan(self.table.space, start, goal,
                         self._justify(searched.path, targets, root),
@@ -388,7 +393,7 @@ class MeansEnds:
                 f"table; no operator in it changes {stuck} the way the goal state "
                 f"{space.as_dict(tuple(region.states[0]))} needs", goal=region.goal)
         searched = self._astar(start, region.holds,
-                               lambda s: region.lower_bound(s, self._steps))
+                               lambda states: region.lower_bounds(states, self._steps))
         if searched.path is not None:
             final = (self.table.predict(*searched.path[-1]) if searched.path else start)
             targets = _compile(space, [Precondition(n, "==", v)

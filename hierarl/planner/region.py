@@ -61,6 +61,8 @@ class GoalRegion:
                                 f"values", goal=goal)
         self.space, self.goal, self.states = space, dict(goal), states
         self._members = frozenset(map(tuple, states.tolist()))
+        self._memo_steps: tuple = ()
+        self._memo: dict[tuple, float] = {}
 
     def __len__(self) -> int:
         return len(self.states)
@@ -72,23 +74,39 @@ class GoalRegion:
         """True when `state` is one of the region's states."""
         return tuple(state) in self._members
 
-    def bounds(self, state: Sequence[float], steps: Sequence[tuple[float, float]]) -> np.ndarray:
-        """For each goal state, the fewest steps the table allows from `state` (see the
-        module docstring); `steps` is `(largest increase, largest decrease)` per variable."""
-        up = np.array([u for u, _ in steps], dtype=np.float64)
-        down = np.array([d for _, d in steps], dtype=np.float64)
-        gap = self.states - np.asarray(state, dtype=np.float64)
-        step = np.where(gap > 0, up, down)
+    def bounds(self, states: Sequence[Sequence[float]],
+               steps: Sequence[tuple[float, float]]) -> np.ndarray:
+        """For every state of `states` and every goal state, the fewest steps the table allows
+        (see the module docstring), shape (len(states), len(self)); `steps` is `(largest
+        increase, largest decrease)` per variable."""
+        step = np.asarray(steps, dtype=np.float64)  # (variables, 2)
+        gap = self.states[None, :, :] - np.asarray(states, dtype=np.float64)[:, None, :]
+        per = np.where(gap > 0, step[:, 0], step[:, 1])
         with np.errstate(divide="ignore", invalid="ignore"):
-            need = np.where(gap == 0, 0.0, np.abs(gap) / step)
-        return np.ceil(need - 1e-9).max(axis=1)
+            need = np.where(gap == 0, 0.0, np.abs(gap) / per)
+        return np.ceil(need - 1e-9).max(axis=2)
+
+    def lower_bounds(self, states: Sequence[Sequence[float]],
+                     steps: Sequence[tuple[float, float]]) -> list[float]:
+        """For each of `states`, the fewest steps to any goal state the table allows (inf:
+        none reachable): one vectorised pass for all of them (an A* expansion's successors),
+        remembered per state while `steps` stay the same (a planner that plans again and
+        again from the same start, as on the rod, pays once)."""
+        steps = tuple(tuple(map(float, s)) for s in steps)
+        if steps != self._memo_steps:
+            self._memo_steps, self._memo = steps, {}
+        memo = self._memo
+        todo = [tuple(s) for s in states if tuple(s) not in memo]
+        if todo:
+            found = (self.bounds(todo, steps).min(axis=1) if len(self.states)
+                     else np.full(len(todo), np.inf))
+            memo.update(zip(todo, found.tolist()))
+        return [memo[tuple(s)] for s in states]
 
     def lower_bound(self, state: Sequence[float], steps: Sequence[tuple[float, float]]) -> float:
-        """The fewest steps to any goal state the table allows (inf: none reachable)."""
-        if not len(self.states):
-            return np.inf
-        return float(self.bounds(state, steps).min())
+        """The fewest steps from `state` to any goal state the table allows (inf: none)."""
+        return self.lower_bounds([state], steps)[0]
 
     def nearest(self, state: Sequence[float], steps: Sequence[tuple[float, float]]) -> State:
         """The goal state with the smallest bound (the first of equals)."""
-        return tuple(self.states[int(np.argmin(self.bounds(state, steps)))].tolist())
+        return tuple(self.states[int(np.argmin(self.bounds([state], steps)[0]))].tolist())
