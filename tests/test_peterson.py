@@ -35,10 +35,12 @@ def test_summary_and_figure(tmp_path):
 
 
 @pytest.mark.slow
-def test_direct_transfer_is_the_slowest_to_learn_wall_following():
+def test_in_the_10_room_every_method_learns_wall_following_and_direct_transfer_does_not_fail():
+    """The measured finding (experiments/README): the paper's failure of direct transfer does
+    not reproduce once copied Q functions keep their tiling."""
     rows = {r["method"]: r for r in summarize_peterson(peterson_2001(seeds=5, jobs=2))}
-    assert rows["direct"]["steps_mean"] > rows["scratch"]["steps_mean"]
-    assert rows["direct"]["steps_mean"] > rows["memory-guided"]["steps_mean"]
+    assert all(r["censored"] == 0 and r["final_following"] > 0.9 for r in rows.values())
+    assert rows["direct"]["steps_mean"] <= rows["scratch"]["steps_mean"]
 
 
 def test_the_named_configurations_and_a_bad_name():

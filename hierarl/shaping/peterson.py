@@ -32,7 +32,9 @@ Named configurations (`PETERSON_CONFIGS`):
   200,000"); (4) the discount of its analysis, 0.95; (5) 50,000 avoidance steps, because a
   larger room has fewer collisions to learn from and the paper notes that shaping depends on
   how fully the first task was learned. alpha 0.2 and epsilon 0.05 stay (the paper's 0.5 is
-  the best step size of its tabular decision task, not of the CMAC).
+  the best step size of its tabular decision task, not of the CMAC). Measured, it did not make
+  the task hard: the avoidance learner already runs along the walls half the time there, and
+  scratch reaches the criterion in 3,400 steps (experiments/README.md).
 """
 
 from __future__ import annotations

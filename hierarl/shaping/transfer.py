@@ -4,8 +4,9 @@ Peterson, Owens & Carroll (2001) shape a second task (wall following) with the Q
 first (wall avoidance) on the same world and operators, only the reward changed. They compare:
 
 * **scratch** -- the old values are ignored;
-* **direct transfer** -- the old task's Q values are the new task's initial values. It fails:
-  where the two tasks' optimal policies differ the agent must first *unlearn* the old values,
+* **direct transfer** -- the old task's Q values are the new task's initial values. In the
+  paper it fails (in our navigation world it does not: experiments/README.md): where the two
+  tasks' optimal policies differ the agent must first *unlearn* the old values,
   and any step size that unlearns fast also overwrites what was right (their Section 3; see
   `hierarl.worlds.DecisionTree` and `hierarl.shaping.tree_transfer`);
 * **memory-guided exploration** -- the new Q starts afresh and learns from the new rewards
