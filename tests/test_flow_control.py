@@ -148,3 +148,9 @@ def test_ppo_learners_are_left_out_where_the_extra_is_missing(monkeypatch):
            f"{INSTALL_HINT}" in summarise(spec, runs)
     assert load("experiments/flow_control_ppo.toml").left_out().keys() == {
         label for label in load("experiments/flow_control_ppo.toml").learners}
+
+
+def test_the_ppo_settings_must_name_ppo():
+    with pytest.raises(ValueError, match="ppo.algorithm must be 'PPO'"):
+        FlowControlSpec(name="x", learners={"a": ShapeSpec(algorithm="PPO")},
+                        ppo={"algorithm": "DQN"})

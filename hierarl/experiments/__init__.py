@@ -23,3 +23,7 @@ __all__ = [
     "RunOutcome", "SweepResult", "run_sweep", "run_sweeps",
     "CurriculumSpec", "CurriculumStage", "run_curriculum",
 ]
+
+from hierarl.experiments.results import COST_REDUCTION, EFFICIENCY, QUALITIES, Quality, quality_of
+
+__all__ += ["COST_REDUCTION", "EFFICIENCY", "QUALITIES", "Quality", "quality_of"]

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hierarl.activities import Activity, QSpec
 from hierarl.approximators import ObliqueLinearTree, TileCoder
@@ -118,6 +118,14 @@ class FlowControlSpec(_Spec):
     gamma: float = Field(0.0, ge=0, le=1)
     epsilon: float = Field(0.1, ge=0, le=1)
     final_epsilon: float = Field(0.01, ge=0, le=1)
+
+    @model_validator(mode="after")
+    def _ppo_is_ppo(self) -> "FlowControlSpec":
+        if self.ppo.algorithm != "PPO":
+            raise ValueError(f"ppo.algorithm must be 'PPO' (the learners with algorithm = "
+                             f"\"PPO\" act on a continuous actuator), got "
+                             f"{self.ppo.algorithm!r}")
+        return self
 
     def build_world(self) -> Advection:
         return Advection(**self.world)

@@ -225,9 +225,10 @@ class ArmSpec(_Spec):
 
 
 class AdvectionSpec(_Spec):
-    """`Advection`'s constructor arguments (the flow-control world); its quality is the
-    fraction of the oracle's cost reduction, not step efficiency. Default 100 cells (dt 0.5 s,
-    100-step episodes), the world of experiments/flow_control.toml."""
+    """`Advection`'s forcing, grid and actuator arguments (the flow-control world; its
+    geometry is the thesis's); its quality is the fraction of the oracle's cost reduction, not
+    step efficiency. Default 100 cells (dt 0.5 s, 100-step episodes), the world of
+    experiments/flow_control.toml."""
 
     kind: Literal["advection"] = "advection"
     n_cells: int = 100
