@@ -37,8 +37,9 @@ State variables: `sonar_0` .. `sonar_7` in [0, 1], `x`, `y` (the centre, in aren
 blocked), and two goal-relative ones, what a go-to-goal activity should see: `goal_gap`, the
 distance from the centre to the goal disc (exactly 0 inside it, so a goal `{goal_gap: 0}` is met
 exactly where the disc is), and `goal_bearing`, the direction of the goal point from the
-heading in degrees in [-180, 180), positive to the left. The state is a pure function of the pose and the shapes present, so `model` and
-`_transition` are pure for a fixed arena.
+heading in degrees in [-180, 180), positive to the left. The state is a pure function of the
+pose, the goal point and the shapes present, so `model` and `_transition` are pure for a fixed
+arena.
 
 Arenas (`arena=`): `"empty"` (a walled room), `"loop"` (the room with an inner walled block, a
 corridor loop around it), `"random"` (the room with `n_obstacles` boxes and discs placed from
@@ -77,7 +78,6 @@ ARENAS = ("empty", "loop", "random")
 """Arena layouts by name."""
 
 _X, _Y, _HEADING, _BUMPED = N_SONARS, N_SONARS + 1, N_SONARS + 2, N_SONARS + 3
-_GAP, _BEARING = N_SONARS + 4, N_SONARS + 5
 _FILTER = pymunk.ShapeFilter()
 _START_CLEARANCE = 0.05  # a start pose keeps at least this much beyond the radius from any shape
 
@@ -354,7 +354,8 @@ class Navigation(World):
 
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
         """APPROXIMATE: the pose-lattice shortest path (`PoseLattice`) over the obstacles
-        present now, for a goal on x and y; None for any other goal, where the goal cannot be
+        present now, for a goal on x and y or `{goal_gap: 0}` (the goal disc); None for any
+        other goal, where the goal cannot be
         reached on the lattice, or where the search exceeds its bound."""
         from hierarl.worlds.navigation_lattice import PoseLattice
 
