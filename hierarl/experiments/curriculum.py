@@ -255,7 +255,9 @@ def _markdown(spec: CurriculumSpec, summary: dict) -> str:
         return f"{i['mean']:{fmt}} [{i['low']:{fmt}}, {i['high']:{fmt}}]"
 
     lines = [f"# {spec.name}", "",
-             f"FlatQ on a {len(spec.links)}-link arm, {spec.budget:,} transitions per run "
+             f"FlatQ on a {len(spec.links)}-link arm"
+             f"{' pushing a block (ArmPush, cells of its position)' if spec.push else ''}, "
+             f"{spec.budget:,} transitions per run "
              f"shared equally by each curriculum's stages; {spec.test_episodes} test episodes "
              f"in the target task every {spec.test_every:,} transitions (steps capped at "
              f"{spec.max_steps}, a failure counted at the cap). Mean over runs [95 % bootstrap "
