@@ -156,6 +156,8 @@ def test_no_tunnelling_and_the_block_stays_on_the_table(seed, actions):
         assert all(math.isfinite(v) for v in state)
         # never flung: no farther than the finger's path (<= 0.175 m here) plus a short slide
         assert math.dist(before[2:4], state[2:4]) < 0.2
+        # and never jammed: the rim is out of reach, so the arm always makes its lattice move
+        assert state[:2] == world.arm.model(before[:2], e)
         assert world.overlap(state) <= OVERLAP_TOLERANCE
         bx, by, angle = _block(world, state)
         assert x0 <= bx <= x1 and y0 <= by <= y1 and -45.0 <= angle < 45.0
@@ -343,3 +345,35 @@ def test_curriculum_runner_pushes_with_equal_shares_and_one_seed_one_result():
     assert a == b
     assert a["stage_ends"] == [600, 1200] and a["test_min_steps_mean"] is None
     assert all(0.0 <= p["success_rate"] <= 1.0 for p in a["curve"])
+
+
+def _push_spec(**overrides) -> CurriculumSpec:
+    from pathlib import Path
+
+    from hierarl.experiments.spec import load_spec
+
+    toml = Path(__file__).resolve().parents[1] / "experiments" / "curriculum_push.toml"
+    return load_spec(toml, [f"{k}={v}" for k, v in overrides.items()], model=CurriculumSpec)
+
+
+def test_the_published_spec_builds_its_pushing_sub_tasks():
+    spec = _push_spec()
+    target = spec.target_world()
+    assert isinstance(target, CellView) and isinstance(target.world, ArmPush)
+    start = target.reset(np.random.default_rng(0))
+    assert start[2:4] == (3, 1)  # the block's start at the centre of its cell
+    tx, ty = target.world.target
+    assert target.view((*start.exact[:2], tx, ty, 0.0))[2:4] == (3, 5)
+    for stages in spec.curricula.values():
+        for stage in stages:
+            assert isinstance(spec.stage_world(stage).world, ArmPush)
+
+
+@pytest.mark.slow
+def test_no_curriculum_learns_to_push_and_beats_increasing_joints_at_an_equal_budget():
+    """experiments/curriculum_push.toml, 3 of its 10 runs (experiments/README.md: 0.99 / 0.85)."""
+    spec = _push_spec(runs=3)
+    final = {c: [curriculum_run(spec, c, i)["curve"][-1]["success_rate"] for i in range(3)]
+             for c in ("none", "increasing_joints")}
+    assert np.mean(final["none"]) >= 0.9
+    assert np.mean(final["none"]) > np.mean(final["increasing_joints"])

@@ -286,9 +286,12 @@ class ArmPush(World):
 
     def overlap(self, state: Sequence[float]) -> float:
         """How far, in metres, the finger reaches into the block in `state` (0: apart)."""
+        return max(0.0, self.effector_radius - self._clearance(state))
+
+    def _clearance(self, state: Sequence[float]) -> float:
+        """Signed distance from the finger's centre to the block's outline in `state`."""
         self._place_block(state)
-        inside = self._block_shape.point_query(self.finger(state)).distance
-        return max(0.0, self.effector_radius - inside)
+        return self._block_shape.point_query(self.finger(state)).distance
 
     # -- dynamics -------------------------------------------------------------------------
     def _place_block(self, state: Sequence[float]) -> None:
@@ -377,20 +380,15 @@ class ArmPush(World):
         for _ in range(1000):
             q = self.arm.reset(rng)
             state = (*q, *block)
-            if self.overlap(state) == 0.0 and self._clearance(state) > clear:
+            if self._clearance(state) > clear:
                 return state
         raise WorldError(f"ArmPush: no start without the finger on the block in 1,000 draws "
                          f"(start_range={self.arm.start_range}); use a larger start_range")
-
-    def _clearance(self, state: Sequence[float]) -> float:
-        self._place_block(state)
-        return self._block_shape.point_query(self.finger(state)).distance
 
     def set_state(self, state: Sequence[float]) -> State:
         """Make `state` current (validated; the joints must be lattice integers and the finger
         must not overlap the block by more than `OVERLAP_TOLERANCE`)."""
         self.space.validate(state)
-        self.arm.space.validate(state[:self.n_joints])
         if any(v != int(v) for v in state[:self.n_joints]):
             raise WorldError(f"arm-push joint angles must be lattice integers, got "
                              f"{tuple(state[:self.n_joints])}")

@@ -52,7 +52,8 @@ class CellView(World):
         Stepped through the view; the view owns it while in use.
     cells : mapping of variable name to (low, high, n)
         `n >= 1` equal cells over `[low, high]` of that variable (clamped outside). A variable
-        with `n = 1` is dropped in effect: one cell, always 0.
+        with `n = 1` is dropped in effect: one cell, always 0 (its bounds read 0..1, since a
+        `StateVar` needs low < high, so a table over the view has one unused row per state).
     """
 
     def __init__(self, world: World, cells: Mapping[str, Sequence[float]]):
