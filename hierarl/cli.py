@@ -209,7 +209,7 @@ def reproduce(
     goal: NewGoal = typer.Option("lift", help="goal-change only: the new goal, lift (to 10) or "
                                  "fetch (bring the block back to the start)."),
     config: str = typer.Option("room-10", help="peterson-2001 only: the named configuration, "
-                               "room-10 or sparse-walls (hierarl.shaping.peterson)."),
+                               "room-10, sparse-walls or obstacle-field (hierarl.shaping.peterson)."),
 ) -> None:
     """Measure a published result (or claim) beside the improved default, over several seeds.
 

@@ -47,7 +47,8 @@ def test_the_named_configurations_and_a_bad_name():
     from hierarl.errors import SpecError
     from hierarl.shaping.peterson import PETERSON_CONFIGS
 
-    assert {"room-10", "sparse-walls"} <= set(PETERSON_CONFIGS)
+    assert {"room-10", "sparse-walls", "obstacle-field"} <= set(PETERSON_CONFIGS)
+    assert [r["seed"] for r in peterson_2001(seeds=2, jobs=1, first_seed=7, **_SHORT)] == [7, 8]
     runs = peterson_2001(seeds=1, jobs=1, config="sparse-walls", **_SHORT)
     assert runs[0]["config"] == "sparse-walls" and runs[0]["size"] == 20.0
     assert runs[0]["criterion"] == PETERSON_CONFIGS["sparse-walls"]["criterion"]

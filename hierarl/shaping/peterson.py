@@ -35,6 +35,9 @@ Named configurations (`PETERSON_CONFIGS`):
   the best step size of its tabular decision task, not of the CMAC). Measured, it did not make
   the task hard: the avoidance learner already runs along the walls half the time there, and
   scratch reaches the criterion in 3,400 steps (experiments/README.md).
+* `obstacle-field`: `room-10` in the random arena (a field of 8 boxes and discs per seed), the
+  one setting where scratch took more than a few thousand steps and memory guidance was ahead
+  on seeds 0-4; named after that observation, to be tested on fresh seeds (`first_seed`).
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ PETERSON_CONFIGS: dict[str, dict[str, Any]] = {
     "room-10": {},
     "sparse-walls": {"size": 20.0, "avoidance_steps": 50_000, "following_steps": 150_000,
                      "criterion": 0.5, "gamma": 0.95},
+    "obstacle-field": {"arena": "random"},
 }
 """Named settings of `peterson_2001_run` (its keyword arguments; the reasons are in the module
 docstring): `room-10` is its defaults."""
@@ -93,17 +97,19 @@ def peterson_2001_run(seed: int, *, arena: str = "empty", size: float = 10.0,
             "methods": methods}
 
 
-def peterson_2001(seeds: int = 5, jobs: int = 2, config: str = "room-10",
+def peterson_2001(seeds: int = 5, jobs: int = 2, config: str = "room-10", first_seed: int = 0,
                   **kwargs: Any) -> list[dict[str, Any]]:
-    """`peterson_2001_run` for seeds 0 .. seeds - 1 under the named configuration `config`
-    (`PETERSON_CONFIGS`; `kwargs` override its settings), on `jobs` worker processes."""
+    """`peterson_2001_run` for seeds `first_seed` .. `first_seed + seeds - 1` under the named
+    configuration `config` (`PETERSON_CONFIGS`; `kwargs` override its settings), on `jobs`
+    worker processes."""
     from joblib import Parallel, delayed
 
     if config not in PETERSON_CONFIGS:
         raise SpecError(f"peterson-2001 config={config!r}; valid configurations are "
                         f"{sorted(PETERSON_CONFIGS)}")
     settings = {**PETERSON_CONFIGS[config], **kwargs}
-    runs = Parallel(n_jobs=jobs)(delayed(peterson_2001_run)(s, **settings) for s in range(seeds))
+    runs = Parallel(n_jobs=jobs)(delayed(peterson_2001_run)(s, **settings)
+                                 for s in range(first_seed, first_seed + seeds))
     for run in runs:
         run["config"] = config
     return runs
