@@ -1,5 +1,6 @@
-"""`LearnedShaping`: the paper's L (features, gradient descent, frozen initializer) and the
-transfer runner on a small spec."""
+"""`LearnedShaping`: the paper's L (features; the least-squares and gradient fits; the bound; the
+frozen initializer), the greedy-policy returns it regresses, and the transfer runner on a small
+spec."""
 
 from __future__ import annotations
 
@@ -10,9 +11,10 @@ from hypothesis import strategies as st
 
 from hierarl.activities import SarsaLambda
 from hierarl.errors import SpecError
-from hierarl.experiments.shaping_transfer import (ShapingTransferSpec, run_shaping_transfer,
+from hierarl.experiments.shaping_transfer import (ShapingTransferSpec, _shaping,
+                                                  run_shaping_transfer,
                                                   summarize_shaping_transfer)
-from hierarl.shaping import LearnedShaping, sense_ahead
+from hierarl.shaping import LearnedShaping, greedy_values, sense_ahead
 from hierarl.worlds import GripperBlock, RodPositioning, generate_rod_task
 
 
@@ -28,13 +30,13 @@ def test_gradient_descent_recovers_a_linear_target(true_w, seed):
     rng = np.random.default_rng(seed)
     c = rng.uniform(0, 1, size=(100, 5))
     v = true_w[0] + c @ np.array(true_w[1:])
-    shaping = LearnedShaping(5, "linear", step_size=0.1, epochs=100)
+    shaping = LearnedShaping(5, "linear", fit="gradient", step_size=0.1, epochs=100)
     shaping.fit(c, v, rng)
     assert np.abs(shaping.predict(c) - v).max() < 1e-3 * (1 + np.abs(v).max())
 
 
 def test_one_sample_step_is_the_lms_rule():
-    shaping = LearnedShaping(2, "quadratic", step_size=0.001, epochs=1)
+    shaping = LearnedShaping(2, "quadratic", fit="gradient", step_size=0.001, epochs=1)
     shaping.fit(np.array([[0.5, 2.0]]), np.array([10.0]), np.random.default_rng(0))
     phi = np.array([1.0, 0.5, 2.0, 0.25, 4.0])
     assert shaping.weights == pytest.approx(0.001 * 10.0 * phi)
@@ -73,30 +75,108 @@ def test_sense_ahead_falls_back_to_the_model():
     assert got[2, 0] == w.world.agent_space(w.world.model((2, 2, 0), 2))[0]
 
 
-def test_fit_task_learns_that_the_homing_beacon_predicts_value():
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.floats(-1000, 1000), min_size=11, max_size=11), st.integers(0, 2**31))
+def test_least_squares_recovers_a_known_value_function(true_w, seed):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(0.9, 1.0, size=(300, 5))               # a narrow band, as in a 10x10 task
+    phi = np.concatenate([np.ones((300, 1)), c, c ** 2], axis=1)
+    v = phi @ np.array(true_w)
+    shaping = LearnedShaping(5, "quadratic", bounded=False)
+    shaping.fit(c, v, rng)
+    probe = rng.uniform(0.9, 1.0, size=(50, 5))
+    truth = np.concatenate([np.ones((50, 1)), probe, probe ** 2], axis=1) @ np.array(true_w)
+    assert np.abs(shaping.predict(probe) - truth).max() < 1e-2 * (1 + np.abs(v).max())
+
+
+def test_least_squares_pools_every_task_so_far():
+    rng = np.random.default_rng(3)
+    c = rng.uniform(0, 1, size=(200, 5))
+    v = 100 + c @ np.array([500.0, -20, 3, 0, 7]) + rng.normal(0, 5, 200)
+    stepwise, at_once = LearnedShaping(5), LearnedShaping(5)
+    stepwise.fit(c[:100], v[:100], rng)
+    stepwise.fit(c[100:], v[100:], rng)
+    at_once.fit(c, v, rng)
+    assert stepwise.weights == pytest.approx(at_once.weights)
+    assert stepwise.tasks_fitted == 2 and stepwise.value_range == at_once.value_range
+
+
+def test_bounded_predictions_stay_in_the_range_of_values_fitted():
     rng = np.random.default_rng(0)
-    shaping = LearnedShaping(5, "linear", epochs=300)
-    for _ in range(3):
-        task = generate_rod_task(rng, 10, "homing")
-        agent = SarsaLambda(goal_reward=1000.0)(task, rng, 10**6)
-        for ep in range(100):
-            agent.run_trial(task.start, ep)
-        states, values = agent.visited()
-        used = shaping.fit_task(task, states, values, rng)
-        assert 0 < used <= len(states)
-        assert all(not task.goal_holds(s, task.default_goal) for s in states) or used < len(states)
-    assert shaping.weights[1] > np.abs(shaping.weights[2:]).max()   # beacon 0 on the target
+    c = rng.uniform(0.95, 1.0, size=(100, 5))
+    v = 1000 - 20_000 * (1 - c[:, 0])                       # steep, as along a learned path
+    bounded, free = LearnedShaping(5), LearnedShaping(5, bounded=False)
+    bounded.fit(c, v, rng)
+    free.fit(c, v, rng)
+    far = np.full((1, 5), 0.3)                              # a 40x40 test task's far corner
+    assert free.predict(far)[0] < -100                      # below the value of looping forever
+    assert bounded.predict(far)[0] == pytest.approx(v.min())
+    inside = c[:10]
+    assert bounded.predict(inside) == pytest.approx(free.predict(inside))
+    init = bounded.initializer()
+    world = RodPositioning(12, start=(0, 0, 0), target=(10, 10))
+    row = init(world, (0, 0, 0))
+    assert np.all(row >= v.min() - 1e-9) and np.all(row <= v.max() + 1e-9)
+
+
+def test_one_training_task_cannot_tell_the_beacons_apart():
+    """Every signal is 1 - |tip - beacon|^2 / 60^2 in a 10x10 task (no beacon is out of range),
+    so [1, c] spans only {1, x, y, |tip|^2}: two directions of the six weights are undetermined
+    by one task's data, and identified once a second task moves the distractors."""
+    rng = np.random.default_rng(5)
+    tasks = [generate_rod_task(rng, 10, "homing") for _ in range(2)]
+    mats = [np.column_stack([np.ones(t._free.sum()), t._sense[t._free]]) for t in tasks]
+    assert np.linalg.matrix_rank(mats[0], tol=1e-9) == 4
+    assert np.linalg.matrix_rank(np.vstack(mats), tol=1e-9) == 6
+
+
+def test_greedy_values_are_the_greedy_policys_returns():
+    world = RodPositioning(8, start=(1, 1, 0), target=(6.0, 6.0))
+    depth = world.goal_depths()
+
+    def toward_goal(state):                                 # the optimal policy, by the oracle
+        nxt = [world.model(state, e) for e in range(4)]
+        return -np.array([depth[world._row(s)] if depth[world._row(s)] >= 0 else 10**6
+                          for s in nxt], dtype=float)
+
+    states = [s for s in world._states if world.pose_free(s)][::7]
+    kept, values = greedy_values(world, toward_goal, states, gamma=0.99, step_reward=-1.0,
+                                 goal_reward=1000.0)
+    assert kept and len(kept) == len([s for s in states if depth[world._row(s)] > 0])
+    for s, v in zip(kept, values):
+        d = int(depth[world._row(s)])
+        assert v == pytest.approx(1000.0 * 0.99 ** (d - 1) - sum(0.99 ** i for i in range(d - 1)))
+    # a policy that only ever moves forward runs into a wall and stays: no return, dropped
+    stuck, _ = greedy_values(world, lambda s: np.array([1.0, 0, 0, 0]), [(4, 1, 18)],
+                             gamma=0.99, step_reward=-1.0, goal_reward=1000.0)
+    assert stuck == []
+    assert world.state == world.start                       # the world itself is not stepped
+
+
+def test_the_papers_reading_stays_available_by_name():
+    paper = LearnedShaping.konidaris_barto_2006()
+    assert (paper.fit_method, paper.step_size, paper.epochs, paper.bounded) == (
+        "gradient", 0.001, 1, False)
+    assert paper.weights.shape == (6,) and not paper.weights.any()
+    spec = ShapingTransferSpec(fits=["konidaris-barto-2006"])
+    built = _shaping(spec, "linear", "konidaris-barto-2006")
+    assert repr(built) == repr(paper)
+    assert _shaping(spec, "linear", "least-squares").fit_method == "least-squares"
 
 
 def test_errors_name_the_field():
     for kwargs, field in (({"n_inputs": 0}, "n_inputs"), ({"n_inputs": 5, "form": "cubic"}, "form"),
                           ({"n_inputs": 5, "step_size": -1.0}, "step_size"),
-                          ({"n_inputs": 5, "epochs": 0}, "epochs")):
+                          ({"n_inputs": 5, "epochs": 0}, "epochs"),
+                          ({"n_inputs": 5, "fit": "newton"}, "fit"),
+                          ({"n_inputs": 5, "bounded": 1}, "bounded")):
         with pytest.raises(SpecError, match=field):
             LearnedShaping(**kwargs)
     shaping = LearnedShaping(5)
-    with pytest.raises(SpecError, match="finite"):
+    with pytest.raises(SpecError, match="values must be finite"):
         shaping.fit(np.zeros((2, 5)), np.array([1.0, np.nan]), np.random.default_rng(0))
+    with pytest.raises(SpecError, match="sensations must be finite"):
+        shaping.fit(np.full((2, 5), np.inf), np.zeros(2), np.random.default_rng(0))
     with pytest.raises(SpecError, match="\\(n, 5\\)"):
         shaping.fit(np.zeros((2, 4)), np.zeros(2), np.random.default_rng(0))
     with pytest.raises(SpecError, match="agent-space"):
@@ -105,14 +185,14 @@ def test_errors_name_the_field():
 
 def test_runner_is_resumable_and_deterministic(tmp_path):
     spec = ShapingTransferSpec(runs=2, evaluate_after=[1], test_episodes=2, test_size=8,
-                               train_size=5, train_episodes=10, epochs=5,
-                               uniform_values=[0.0], test_max_steps=200_000)
+                               train_size=5, train_episodes=10,
+                               uniform_values=[0.0], test_max_steps=20_000)
     a = run_shaping_transfer(spec, tmp_path / "a", n_jobs=1)
     b = run_shaping_transfer(spec, tmp_path / "b", n_jobs=2)
     assert a == b
     homing = a["homing"]
-    assert set(homing) == {"uniform 0", "learned linear"}
-    assert homing["learned linear"]["first_steps"]["1"]["n"] == 2
+    assert set(homing) == {"uniform 0", "learned linear (least-squares)"}
+    assert homing["learned linear (least-squares)"]["first_steps"]["1"]["n"] == 2
     assert (tmp_path / "a" / "summary.md").read_text().count("| homing |") == 2
     assert summarize_shaping_transfer(spec, tmp_path / "a") == a     # read back from the store
 

@@ -7,24 +7,42 @@ fit `ExperimentSpec` (one world, one agent, trials): this module is its runner, 
 the trial runner (`TrialRun` for every task), joblib for the runs in parallel, and the
 bootstrap intervals of `hierarl.experiments.stats`.
 
-One *shaping run* (per layout, per form of `L`, per run index):
+One *shaping run* (per layout, per form of `L`, per fit, per run index):
 
 1. Draw a pool of `task_pool` training tasks (`generate_rod_task`, `train_size`, the layout's
    beacons) from the run's generator; each task is generated when first chosen.
 2. For k = 1 .. max(`evaluate_after`): pick a pool task uniformly, learn it from scratch with
    `SarsaLambda` (the paper's lambda 0.9, alpha 0.1, gamma 0.99, epsilon 0.01, uniform initial
    values 0, +1000 at the goal) for `train_episodes` episodes, then fit `L` to the visited
-   states' values (`LearnedShaping.fit_task`). After k training tasks with k in
+   states' values (`LearnedShaping.fit_task`) by each fit in `fits` (below). After k
+   training tasks with k in
    `evaluate_after`, learn the test task from scratch with new states' values from `L`, frozen:
    the steps of its first episode are the steps to first reach the goal (Figures 3 and 6).
    After the last k the test task runs `test_episodes` episodes (Figures 4 and 7).
 3. *Uniform runs*: the test task from scratch with every value `v` in `uniform_values`
    (the paper: 0 and 500), `test_episodes` episodes, the baseline of both figures.
 
+The fits (`fits`), each a named configuration of `LearnedShaping` (reasons in
+`hierarl/shaping/learned.py`):
+
+* `least-squares` (default): ridge regression, on every task's pairs so far, of the learned
+  greedy policy's return from each visited state of the training task from which that policy
+  reaches the goal (`greedy_values`; a task with no such state is not fitted, and counted as
+  `unfitted_tasks`), predictions clipped to the range of the values fitted.
+* `least-squares-unbounded`: the same without the clip (an ablation).
+* `konidaris-barto-2006`: the paper's words read literally: every visited state's max-Q value,
+  `epochs` (default 1) passes of per-sample gradient descent with `step_size` (0.001) from the
+  previous weights, unclipped.
+
 The test task is one fixed `test_size` task (seed `test_task_seed`), the same for every run,
-as the paper's Figure 2a is. Every random choice of a run comes from
-`SeedSequence([seed, layout, form, run])` (uniform runs: `[seed, layout, 100 + value index,
-run]`), so results do not depend on the number of workers or the order runs finish in.
+as the paper's Figure 2a is. The paper's text does not give its obstacles, start or rod
+length; no reading of them we measured brings uniform initial values near the paper's
+"over 100,000" steps (6 runs each on 40 x 40 tasks with 8, 16 or 24 obstacles, rods of 3 or
+5 units, the generator's start or the pose farthest from the target: means of 9,000 to
+47,000), so the generator is unchanged and the ratio to uniform values, not the step count,
+is what is compared with the paper. Every random choice of a run comes from
+`SeedSequence([seed, layout, form, fit, run])` (uniform runs: `[seed, layout, 100 + value
+index, run]`), so results do not depend on the number of workers or the order runs finish in.
 """
 
 from __future__ import annotations
@@ -44,12 +62,13 @@ from hierarl.experiments.spec import _Spec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
 from hierarl.experiments.trials import TrialRun
-from hierarl.shaping.learned import LearnedShaping
+from hierarl.shaping.learned import LearnedShaping, greedy_values
 from hierarl.worlds.rod import N_BEACONS, RodPositioning, generate_rod_task
 
 __all__ = ["ShapingTransferSpec", "run_shaping_transfer", "summarize_shaping_transfer"]
 
 PositiveInt = Annotated[int, Field(ge=1)]
+Fit = Literal["least-squares", "least-squares-unbounded", "konidaris-barto-2006"]
 
 
 class ShapingTransferSpec(_Spec):
@@ -58,6 +77,7 @@ class ShapingTransferSpec(_Spec):
     name: str = "konidaris_barto_2006"
     layouts: list[Literal["homing", "triangle"]] = Field(default=["homing"], min_length=1)
     forms: list[Literal["linear", "quadratic"]] = Field(default=["linear"], min_length=1)
+    fits: list[Fit] = Field(default=["least-squares"], min_length=1)
     train_size: Annotated[int, Field(ge=4)] = 10
     train_episodes: PositiveInt = 100
     task_pool: PositiveInt = 100
@@ -69,7 +89,7 @@ class ShapingTransferSpec(_Spec):
     runs: PositiveInt = 20
     seed: int = 0
     step_size: Annotated[float, Field(gt=0)] = 0.001
-    epochs: PositiveInt = 300
+    epochs: PositiveInt = 1
     test_max_steps: PositiveInt = 3_000_000
     train_max_steps: PositiveInt = 1_000_000
 
@@ -99,15 +119,33 @@ def _episodes(world: RodPositioning, agent: SarsaLambda, episodes: int, seed: li
     return run
 
 
-def _shaping_run(spec: ShapingTransferSpec, layout: str, form: str, index: int) -> dict:
-    li, fi = spec.layouts.index(layout), spec.forms.index(form)
-    seed = [spec.seed, li, fi, index]
+def _shaping(spec: ShapingTransferSpec, form: str, fit: str) -> LearnedShaping:
+    if fit.startswith("least-squares"):
+        return LearnedShaping(N_BEACONS, form, bounded=fit == "least-squares")
+    return LearnedShaping(N_BEACONS, form, fit="gradient", step_size=spec.step_size,
+                          epochs=spec.epochs, bounded=False)
+
+
+def _training_pairs(task: RodPositioning, run: TrialRun, fit: str) -> tuple[list, np.ndarray]:
+    """The states and values `fit` regresses (see the module docstring)."""
+    states, values = run.executor.visited()
+    if fit == "konidaris-barto-2006":
+        return states, values
+    agent = run.executor.spec
+    return greedy_values(task, run.executor.values, states, gamma=agent.gamma,
+                         step_reward=RodPositioning.step_reward,
+                         goal_reward=RodPositioning.goal_reward)
+
+
+def _shaping_run(spec: ShapingTransferSpec, layout: str, form: str, fit: str, index: int) -> dict:
+    li, fi, ti = spec.layouts.index(layout), spec.forms.index(form), spec.fits.index(fit)
+    seed = [spec.seed, li, fi, ti, index]
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     pool_seeds = np.random.SeedSequence(seed + [1]).spawn(spec.task_pool)
     pool: dict[int, RodPositioning] = {}
     test = _test_task(spec.test_size, layout, spec.test_task_seed)
-    shaping = LearnedShaping(N_BEACONS, form, step_size=spec.step_size, epochs=spec.epochs)
-    first, curve, trained_on = {}, [], []
+    shaping = _shaping(spec, form, fit)
+    first, curve, trained_on, unfitted = {}, [], [], 0
     for k in range(1, spec.evaluate_after[-1] + 1):
         t = int(rng.integers(spec.task_pool))
         if t not in pool:
@@ -117,8 +155,11 @@ def _shaping_run(spec: ShapingTransferSpec, layout: str, form: str, index: int) 
         trained_on.append(t)
         run = _episodes(task, _agent(), spec.train_episodes, seed + [2, k],
                         spec.train_max_steps)
-        states, values = run.executor.visited()
-        shaping.fit_task(task, states, values, rng)
+        states, values = _training_pairs(task, run, fit)
+        if states:
+            shaping.fit_task(task, states, values, rng)
+        else:
+            unfitted += 1
         if k in spec.evaluate_after:
             episodes = spec.test_episodes if k == spec.evaluate_after[-1] else 1
             trial = _episodes(test, _agent(initializer=shaping.initializer()), episodes,
@@ -128,7 +169,8 @@ def _shaping_run(spec: ShapingTransferSpec, layout: str, form: str, index: int) 
             if k == spec.evaluate_after[-1]:
                 curve = steps
     return {"first_steps": first, "curve": curve, "weights": shaping.weights.tolist(),
-            "training_tasks": trained_on}
+            "value_range": shaping.value_range, "training_tasks": trained_on,
+            "unfitted_tasks": unfitted}
 
 
 def _uniform_run(spec: ShapingTransferSpec, layout: str, value: float, index: int) -> dict:
@@ -148,9 +190,10 @@ def _jobs(spec: ShapingTransferSpec) -> list[tuple[dict, tuple]]:
                 jobs.append(({"layout": layout, "agent": f"uniform {value:g}", "run": i},
                              (_uniform_run, layout, value, i)))
         for form in spec.forms:
-            for i in range(spec.runs):
-                jobs.append(({"layout": layout, "agent": f"learned {form}", "run": i},
-                             (_shaping_run, layout, form, i)))
+            for fit in spec.fits:
+                for i in range(spec.runs):
+                    jobs.append(({"layout": layout, "agent": f"learned {form} ({fit})", "run": i},
+                                 (_shaping_run, layout, form, fit, i)))
     return jobs
 
 

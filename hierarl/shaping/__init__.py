@@ -24,8 +24,8 @@ __all__ += ["TASKS", "WALL_AVOIDANCE", "WALL_FOLLOWING", "NavigationTask", "Task
             "transfer_learner", "train_tree", "tree_episode", "tree_transfer", "peterson_2001",
             "peterson_2001_run", "plot_peterson", "summarize_peterson"]
 
-from hierarl.shaping.learned import (SHAPING_FORMS, AgentSpaceWorld, LearnedShaping,
-                                     ShapingInitializer, sense_ahead)
+from hierarl.shaping.learned import (SHAPING_FITS, SHAPING_FORMS, AgentSpaceWorld, LearnedShaping,
+                                     ShapingInitializer, greedy_values, sense_ahead)
 
-__all__ += ["SHAPING_FORMS", "AgentSpaceWorld", "LearnedShaping", "ShapingInitializer",
-            "sense_ahead"]
+__all__ += ["SHAPING_FITS", "SHAPING_FORMS", "AgentSpaceWorld", "LearnedShaping", "ShapingInitializer",
+            "greedy_values", "sense_ahead"]
