@@ -127,3 +127,35 @@ def test_a_tiny_rod_comparison_runs_end_to_end(tmp_path):
     html, md = write_report(tmp_path / "c", tmp_path / "rod.html")
     text = md.read_text()
     assert "planner (model)" in text and "Sarsa(lambda)" in text and "obstacle added" in text
+
+
+def _finals(directory: Path, part: str, phase: str | None = None) -> dict[str, list[float]]:
+    """Per agent, each seed's mean efficiency over the second half of its trials (of `phase`)."""
+    finals: dict[str, list[float]] = {}
+    for run in RunStore(directory / part).results():
+        trials = [t for t in run.trials if phase is None or t["phase"] == phase]
+        half = [t["efficiency"] for t in trials[len(trials) // 2:]]
+        finals.setdefault(run.config["label"], []).append(float(np.mean(half)))
+    return finals
+
+
+def check_rod_comparison(directory: Path) -> None:
+    """The figures of experiments/README.md's rod row, from a `compare_rod.toml` directory."""
+    main = _finals(directory, "main")
+    assert main["planner (model)"] == [1.0] * 5
+    assert np.median(main["flat Q"]) < 1.6 and np.median(main["Sarsa(lambda)"]) < 2.5
+    assert np.median(main["planner (learned)"]) < 2.5
+    for case in ("adapt-obstacle-added", "adapt-target-moved"):
+        assert _finals(directory, case, "after")["planner (model)"] == [1.0] * 3
+        for run in RunStore(directory / case).results():
+            if run.config["label"] == "Sarsa(lambda)":  # the learners lose far more at first
+                after = [t["efficiency"] for t in run.trials if t["phase"] == "after"][:20]
+                assert np.mean(after) > 5
+
+
+@pytest.mark.slow
+def test_the_rod_comparison_reproduces_its_readme_row(tmp_path):
+    """`hierarl compare experiments/compare_rod.toml` (about 5 minutes on 2 cores)."""
+    spec = load_comparison(EXPERIMENTS / "compare_rod.toml")
+    run_comparison(spec, tmp_path / "rod", n_jobs=2)
+    check_rod_comparison(tmp_path / "rod")
