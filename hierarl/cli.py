@@ -357,9 +357,11 @@ def run(
     as_json: bool = typer.Option(False, "--json", help="Print the results table as JSON on "
                                  "stdout."),
 ) -> None:
-    """Run every configuration x seed of a spec into a resumable run store; print efficiency
-    with confidence intervals per configuration. Exits 1 if any run failed."""
-    from hierarl.experiments.results import group_results, results_table
+    """Run every configuration x seed of a spec into a resumable run store; print the world's
+    quality (efficiency, or e.g. Advection's cost reduction) with confidence intervals per
+    configuration. Exits 1 if any run failed."""
+    from hierarl.experiments.results import (EFFICIENCY, group_results, quality_of,
+                                             results_table)
     from hierarl.experiments.spec import load_spec
     from hierarl.experiments.store import RunStore
     from hierarl.experiments.sweep import run_sweep
@@ -372,16 +374,19 @@ def run(
             result = run_sweep(experiment, out, backend=backend.value, n_jobs=jobs,
                                address=address, resume=resume, on_start=started,
                                on_result=arrived)
-        rows = results_table(group_results(RunStore(out), block or experiment.block))
+        quality = quality_of(experiment.world.build())
+        rows = results_table(group_results(RunStore(out), block or experiment.block,
+                                           quality=quality))
     except HierarlError as exc:
         _fail(str(exc))
-    table = _table(f"{experiment.name}: efficiency over the last 10 blocks ({out})",
+    table = _table(f"{experiment.name}: {quality.noun} over the last 10 blocks ({out})",
                    ("configuration", "seeds", "mean", "IQM [95% CI]", "first block",
                     "failed trials", "steps/s"))
     for r in rows:
         table.add_row(r["configuration"], str(r["seeds"]), f"{r['final_mean']:.3f}",
                       f"{r['final_iqm']:.3f} [{r['final_low']:.3f}, {r['final_high']:.3f}]",
-                      f"{r['first_block_mean']:.2f}", str(r["failures"]),
+                      f"{r['first_block_mean']:.2f}",
+                      str(r["failures"]) if quality is EFFICIENCY else "-",  # no goal to fail
                       f"{r['steps_per_second']:,.0f}" if r["steps_per_second"] else "-")
     table.caption = (f"{len(result.computed)} run(s) computed, {len(result.skipped)} kept, "
                      f"{len(result.failed)} failed, in {result.wall_seconds:.1f} s "

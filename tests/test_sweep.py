@@ -309,3 +309,21 @@ def test_a_learned_planner_survives_a_world_change_that_refutes_what_it_learned(
     after = [r for r in outcome.records if r["phase"] == "after"]
     assert all(r["success"] for r in after[-10:])
     assert [r["efficiency"] for r in after[-5:]] == [1.0] * 5
+
+
+def test_hierarl_run_judges_a_world_by_its_own_quality(tmp_path):
+    """Advection has no goal and no oracle of steps: `hierarl run` tabulates the fraction of
+    the oracle's cost reduction (the world's `quality`), equal to the run files' measures."""
+    spec = tmp_path / "advection.toml"
+    spec.write_text('name = "adv"\ntrials = 6\nblock = 2\nmax_steps = 100\nseeds = 2\n'
+                    '[world]\nkind = "advection"\nn_cells = 100\n'
+                    '[agents.controller]\nkind = "cancelling-controller"\n')
+    out = tmp_path / "store"
+    result = runner.invoke(app, ["run", str(spec), "--out", str(out), "--backend", "sequential",
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    assert "cost reduction over the last 10 blocks" in result.output
+    (row,) = json.loads(result.stdout.strip().splitlines()[-1])["results"]
+    finals = [np.mean([t["measure"]["cost_reduction"] for t in read_run(p).trials])
+              for p in sorted(out.glob("*.jsonl"))]
+    assert len(finals) == 2 and row["final_mean"] == pytest.approx(np.mean(finals))
