@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hierarl.errors import WorldError
+from hierarl.errors import SpecError, WorldError
 from hierarl.worlds import WORLDS, PlanarArm
 
 
@@ -152,6 +152,31 @@ def test_reach_hierarchy_is_registered_and_learns_to_reach():
     assert all(r["min_steps"] == w.min_steps(r_start, w.joint_goal())
                for r in result.records[:5]
                for r_start in [tuple(r["start"].values())])
+
+
+def test_reach_joint_activities_move_only_their_own_joint_and_stay_within_sum_over_max():
+    """With each joint activity on its own joint's effectors, no activity undoes another's
+    work: the learned hierarchy reaches every target, in at most the sum of the per-joint
+    distances, i.e. efficiency <= n once learned."""
+    from hierarl.examples import AGENTS
+    from hierarl.experiments.trials import run_trials
+
+    w = PlanarArm()
+    root = AGENTS["reach"](w)
+    for i, joint in enumerate(op.activity for op in root.operators):
+        for effector in joint.operators:
+            step = w.model(w.target, effector.index)
+            assert [j for j in range(w.n_joints) if step[j] != w.target[j]] in ([i], []), effector
+    records = run_trials(w, root, 400, seed=1, max_steps=1000).records
+    assert all(r["success"] for r in records)
+    assert np.mean([r["efficiency"] for r in records[-100:]]) <= w.n_joints
+
+
+def test_reach_refuses_an_unknown_effector_choice():
+    from hierarl.examples import reach
+
+    with pytest.raises(SpecError, match="effectors must be 'own' or 'all'"):
+        reach(PlanarArm(), effectors="some")
 
 
 @pytest.mark.parametrize("kw", [{}, {"speeds": (2, 1, 3)}, {"locked": (1,)}, {"start_range": 3}])
