@@ -566,9 +566,13 @@ def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
 
 
 def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
-    """The declared-table plan from `start` to the policy's root goal there, explained."""
-    from hierarl.planner import MeansEnds, declared_table
+    """The declared-table plan from `start` to the policy's root goal there, explained (a
+    sentence saying why not, where the world declares no table)."""
+    from hierarl.planner import DECLARED_TABLES, MeansEnds, declared_table
 
+    if world.name not in DECLARED_TABLES:
+        return (f"no explained plan: the {world.name} world declares no difference table to "
+                f"explain one with (its planners search the world's model or learn a table)")
     goal = executor.root_goal(start)
     try:
         plan = MeansEnds(declared_table(world)).plan(start, goal)
