@@ -26,8 +26,10 @@ __all__ = ["StateVar", "StateSpace", "MappedState"]
 class StateVar:
     """One named state variable with its bounds.
 
-    `discrete` variables take integer values; continuous ones are compared within `tolerance`
-    when deciding whether a goal holds.
+    `discrete` variables take integer values. A goal on a variable holds when its value is
+    within `tolerance` of the goal value: 0 (exact, up to float rounding) by default, which a
+    continuous variable moved in steps of other sizes can never meet -- declare the precision
+    a goal on it needs (e.g. half a step), or an activity with that goal can never end.
     """
 
     name: str
@@ -35,6 +37,7 @@ class StateVar:
     high: float
     discrete: bool = True
     doc: str = ""
+    tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.name.isidentifier():
@@ -44,6 +47,11 @@ class StateVar:
                 f"state variable {self.name!r}: bounds must be finite with low < high, "
                 f"got low={self.low}, high={self.high}"
             )
+        if not (isinstance(self.tolerance, (int, float)) and math.isfinite(self.tolerance)
+                and 0 <= self.tolerance < self.high - self.low):
+            raise WorldError(f"state variable {self.name!r}: tolerance must be a finite number "
+                             f">= 0 and below the span {self.high - self.low:g}, got "
+                             f"{self.tolerance!r}")
 
     @property
     def span(self) -> float:
@@ -132,8 +140,8 @@ class MappedState:
         all features lie in [0, 1]. The paper used raw values; scaling keeps one linear unit from
         being dominated by the widest variable.
     tolerance : float
-        The goal holds when the distance is at most this (0 for discrete variables, up to
-        float rounding).
+        The goal holds when the distance is at most this (float rounding; a goal variable's
+        own `StateVar.tolerance` is a dead zone inside `distance`, see there).
     cache_size : int
         Where every variable is discrete, mapped vectors are memoised by (state, goal), up to
         this many (then the memo starts afresh): the same few states recur endlessly in a
@@ -141,8 +149,11 @@ class MappedState:
         are shared, so callers must not modify them.
 
     Features are ordered: non-goal variables in space order, then one (over, under) pair per goal
-    variable in `goal_vars` order. `distance` is the sum of the mapped goal values, i.e. the L1
-    distance over goal variables, in the variables' own units.
+    variable in `goal_vars` order. Without tolerances `distance` is the sum of the mapped goal
+    values, i.e. the L1 distance over goal variables, in the variables' own units.
+    A goal variable with a `tolerance` adds a dead zone: its term is `max(|s_i - g_i| - tol_i,
+    0)`, so the distance is 0 -- and the goal holds -- exactly when every goal variable is
+    within its tolerance, and the executors' progress and patience tests need no other rule.
     """
 
     def __init__(self, space: StateSpace, goal_vars: Sequence["StateVar | str"], *,
@@ -162,9 +173,13 @@ class MappedState:
         self._scale = 1.0 / np.array(spans)
         self._offset = np.array(lows)
         self._pairs = tuple(zip(self.goal_index, range(len(self.goal_index))))
-        # one and two goal variables are the common cases: spelled out, they cost a third
-        self._single = self.goal_index[0] if len(self.goal_index) == 1 else None
-        self._double = self.goal_index if len(self.goal_index) == 2 else None
+        slack = tuple(space.variables[i].tolerance for i in self.goal_index)
+        exact = not any(slack)
+        # one and two exact goal variables are the common cases: spelled out, they cost a third
+        self._single = self.goal_index[0] if exact and len(self.goal_index) == 1 else None
+        self._double = self.goal_index if exact and len(self.goal_index) == 2 else None
+        self._slack_pairs = None if exact else tuple(zip(self.goal_index, range(len(self.goal_index)),
+                                                         slack))
         self._memo: dict | None = {} if all(v.discrete for v in space) and cache_size else None
         self._cache_size = cache_size
 
@@ -210,7 +225,10 @@ class MappedState:
         return x
 
     def distance(self, state: Sequence[float], goal: Sequence[float]) -> float:
-        """Sum over goal variables of |s_i - g_i|: the paper's progress measure."""
+        """Sum over goal variables of |s_i - g_i| (less each variable's tolerance, at least 0):
+        the paper's progress measure."""
+        if self._slack_pairs is not None:
+            return sum(max(abs(state[i] - goal[j]) - tol, 0.0) for i, j, tol in self._slack_pairs)
         if self._single is not None:
             return abs(state[self._single] - goal[0])
         if self._double is not None:

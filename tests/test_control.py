@@ -264,3 +264,50 @@ def test_unsatisfied_operators_never_apply_a_sub_activity_whose_goal_holds():
         counts[mode] = sum(r["decisions"] for r in result.records), result.primitive_steps
     (dec_all, steps_all), (dec_uns, steps_uns) = counts["all"], counts["unsatisfied"]
     assert dec_uns / steps_uns < dec_all / steps_all
+
+
+# --------------------------------------------------------- goals on continuous variables
+
+
+class _Slider(hr.World):
+    """A continuous position in [0, 10] moved by +-0.37 per step: a goal value is never hit
+    exactly, so an activity toward it ends only through the variable's declared tolerance."""
+
+    name = "slider"
+    STEP = 0.37
+
+    def __init__(self, tolerance: float) -> None:
+        self.space = hr.StateSpace([hr.StateVar("x", 0.0, 10.0, discrete=False,
+                                                tolerance=tolerance)])
+        self.effectors = (hr.Effector("right", 0), hr.Effector("left", 1))
+        super().__init__()
+
+    @property
+    def default_goal(self) -> dict[str, float]:
+        return {"x": 5.0}
+
+    def _transition(self, state: tuple, effector: int) -> tuple:
+        return (min(max(state[0] + (self.STEP if effector == 0 else -self.STEP), 0.0), 10.0),)
+
+    def _sample_start(self, rng: np.random.Generator) -> tuple:
+        return (float(rng.uniform(0.0, 10.0)),)
+
+    def min_steps(self, state, goal) -> int:
+        gap = abs(state[0] - goal["x"]) - self.space.variables[0].tolerance
+        return max(math.ceil(gap / self.STEP - 1e-9), 0)
+
+
+@pytest.mark.parametrize("tolerance, learns", [(0.2, True), (0.0, False)])
+def test_an_activity_on_a_continuous_variable_ends_within_its_declared_tolerance(tolerance,
+                                                                                  learns):
+    from hierarl.experiments.trials import run_trials
+
+    world = _Slider(tolerance)
+    root = Activity("Centre", goal={"x": 5.0}, operators=world.effectors)
+    records = run_trials(world, root, 60, seed=0, max_steps=100).records
+    late = records[-20:]
+    if learns:  # half a step of tolerance: every goal is reachable, and learned
+        assert all(r["success"] for r in late)
+        assert np.mean([r["efficiency"] for r in late]) < 1.5
+    else:  # the goal value is never hit exactly: no trial can end but at the cap
+        assert not any(r["success"] for r in records if r["min_steps"] > 0)

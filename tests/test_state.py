@@ -271,3 +271,52 @@ def test_state_space_validate_and_as_dict():
         space.validate((4, -1, math.nan, 3, 0))
     assert space.as_dict((4, -1, 0, 3, 0)) == {"aperture": 4, "gripping": -1, "arm_height": 0,
                                                "distance": 3, "block_elevation": 0}
+
+
+# ------------------------------------------------------------------ tolerances on goal variables
+
+
+@st.composite
+def tolerant_problems(draw):
+    """A continuous problem whose goal variables declare tolerances (some 0)."""
+    space, goal_idx, state, goal = draw(problems(discrete=False))
+    tolerances = [draw(st.sampled_from([0.0, 0.1, 1.0, 7.5])) if i in goal_idx else 0.0
+                  for i in range(len(space))]
+    tolerances = [min(t, v.span / 2) for t, v in zip(tolerances, space.variables)]
+    space = StateSpace([StateVar(v.name, v.low, v.high, discrete=False, tolerance=t)
+                        for v, t in zip(space.variables, tolerances)])
+    return space, goal_idx, state, goal, tolerances
+
+
+@settings(max_examples=300, deadline=None)
+@given(tolerant_problems())
+def test_a_goal_holds_exactly_when_every_goal_variable_is_within_its_tolerance(problem):
+    space, goal_idx, state, goal, tol = problem
+    m = MappedState(space, [space.variables[i] for i in goal_idx])
+    gaps = [abs(state[i] - g) for i, g in zip(goal_idx, goal)]
+    assert m.distance(state, goal) == pytest.approx(
+        sum(max(d - tol[i], 0.0) for d, i in zip(gaps, goal_idx)), abs=1e-9)
+    inside = all(d <= tol[i] for d, i in zip(gaps, goal_idx))
+    if inside or min(d - tol[i] for d, i in zip(gaps, goal_idx) if d > tol[i]) > 1e-6:
+        assert m.achieved(state, goal) == inside  # (gaps within rounding of a bound: either)
+    # the features are the paper's, untouched by tolerances
+    exact = MappedState(StateSpace([StateVar(v.name, v.low, v.high, discrete=False)
+                                    for v in space.variables]), list(m.space.variables[i].name
+                                                                     for i in goal_idx))
+    assert np.array_equal(m.map(state, goal), exact.map(state, goal))
+
+
+@pytest.mark.parametrize("tolerance", [-0.1, math.nan, math.inf, 10.0])
+def test_state_var_rejects_a_bad_tolerance(tolerance):
+    with pytest.raises(WorldError, match="'x': tolerance must be a finite number >= 0"):
+        StateVar("x", 0.0, 10.0, discrete=False, tolerance=tolerance)
+
+
+def test_world_goal_holds_uses_the_same_tolerance():
+    from _support import Grid
+
+    world = Grid()
+    world.space = StateSpace([StateVar("x", 0, 5, tolerance=1), StateVar("y", 0, 5)])
+    assert world.goal_holds((4, 5), {"x": 5, "y": 5})
+    assert not world.goal_holds((3, 5), {"x": 5, "y": 5})
+    assert not world.goal_holds((4, 4), {"x": 5, "y": 5})

@@ -154,8 +154,11 @@ class World(ABC):
 
     # -- goals and the oracle -------------------------------------------------------------
     def goal_holds(self, state: Sequence[float], goal: GoalValues) -> bool:
-        """True when `state` meets every variable of `goal`."""
-        return all(state[self.space.index(n)] == v for n, v in goal.items())
+        """True when `state` meets every variable of `goal`: equal, or within the variable's
+        `tolerance` (the same test as the executors' `MappedState`)."""
+        variables = self.space.variables
+        return all(abs(state[i] - v) <= variables[i].tolerance
+                   for i, v in ((self.space.index(n), v) for n, v in goal.items()))
 
     def goal_states(self, goal: GoalValues) -> np.ndarray | None:
         """Every state where `goal` holds, one row each, for a goal on a quantity derived from
