@@ -49,7 +49,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -320,20 +319,15 @@ class Advection(World):
         return (j0 - cost) / (j0 - j_star)
 
     # -- rendering ---------------------------------------------------------------------------
-    def render(self, path: "str | Path") -> Path:
-        """Draw the wave now, with forcing, actuator, probes and cost window, as SVG or PNG
-        (by the suffix of `path`)."""
-        import matplotlib
+    def figure(self):
+        """A matplotlib `Figure` of the wave now, with forcing, actuator, probes and cost
+        window (`render(path)` writes it as SVG or PNG)."""
+        from matplotlib.figure import Figure
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        path = Path(path)
-        if path.suffix not in (".svg", ".png"):
-            raise WorldError(f"Advection.render writes .svg or .png, got {path.name!r}")
         pos = self.positions
         x = np.arange(self.n_cells) * self.dx
-        fig, ax = plt.subplots(figsize=(8, 3))
+        fig = Figure(figsize=(8, 3))
+        ax = fig.add_subplot()
         ax.axvspan(*pos["window"], color="tab:red", alpha=0.12, label="cost window")
         ax.plot(x, self.u, color="tab:blue", lw=1.2, label="u(x)")
         ax.axvline(pos["forcing"], color="grey", ls=":", label="forcing")
@@ -344,6 +338,4 @@ class Advection(World):
                f"cost {self.state[-1]:.3g}")
         ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
         fig.tight_layout()
-        fig.savefig(path)
-        plt.close(fig)
-        return path
+        return fig

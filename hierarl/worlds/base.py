@@ -12,6 +12,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -166,6 +167,18 @@ class World(ABC):
         goal is not on state variables it can read (`hierarl.planner.GoalRegion`). None where
         the goal is on state variables, or the world cannot enumerate its states."""
         return None
+
+    def render(self, path: "str | Path", *args: object, **kwargs: object) -> Path:
+        """Write the world's `figure(*args, **kwargs)` (a matplotlib `Figure`) to `path`, as
+        SVG or PNG by its suffix; a world draws itself by defining `figure`."""
+        path = Path(path)
+        if path.suffix.lower() not in (".svg", ".png"):
+            raise WorldError(f"render path {str(path)!r} must end in .svg or .png")
+        figure = getattr(self, "figure", None)
+        if figure is None:
+            raise WorldError(f"the {self.name} world has no figure to render")
+        figure(*args, **kwargs).savefig(path, dpi=100 if path.suffix.lower() == ".png" else None)
+        return path
 
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
         """Fewest primitive steps from `state` to a state where `goal` holds (None: unreachable).

@@ -56,7 +56,6 @@ exactly that many steps, which can exceed the continuous optimum by lattice effe
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Literal, Sequence
 
 import numpy as np
@@ -408,11 +407,3 @@ class Navigation(World):
         ax.set_title(f"Navigation ({self.arena})")
         return fig
 
-    def render(self, path: "str | Path", trajectory: Sequence[Sequence[float]] | None = None
-               ) -> Path:
-        """Write the `figure` to `path`; its suffix, `.svg` or `.png`, chooses the format."""
-        path = Path(path)
-        if path.suffix.lower() not in (".svg", ".png"):
-            raise WorldError(f"render path {str(path)!r} must end in .svg or .png")
-        self.figure(trajectory).savefig(path, dpi=100 if path.suffix.lower() == ".png" else None)
-        return path
