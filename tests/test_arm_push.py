@@ -144,6 +144,17 @@ def test_transitions_are_pure_and_a_seed_gives_one_trajectory():
     assert world.model(world.state, _best_push(world, world.state, world.target)[0]) == pushed
 
 
+def test_a_free_block_left_overlapping_by_the_last_substep_is_settled_out_not_refused():
+    """Found by the property test below (seed 2): a move that ended with the finger 1.1 mm into
+    a free block was refused as a jam; settling now lasts until the contact has pushed the
+    block out, so the move is made."""
+    world = ArmPush(**SMALL, start_range=2)
+    state = (-3, 5, 0.6058355731640424, -0.1385528743142094, -0.7733344087233149)
+    after = world.model(state, world.effector("0-").index)
+    assert after[:2] == (-3, 4) and after[2:] != state[2:]
+    assert world.overlap(after) <= OVERLAP_TOLERANCE
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1),
        actions=st.lists(st.integers(0, 8), min_size=1, max_size=25))

@@ -76,7 +76,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -360,7 +359,10 @@ class ArmPush(World):
             return (*q_next, *state[n:])
         finger.velocity = (0.0, 0.0)
         for _ in range(_SETTLE_STEPS):
-            if block.velocity.length < _REST_SPEED and abs(block.angular_velocity) < _REST_SPIN:
+            # at rest, and out of the finger (a free block is pushed out of an overlap the
+            # last substep left, by the contact's bias, within a few settle steps)
+            if (block.velocity.length < _REST_SPEED and abs(block.angular_velocity) < _REST_SPIN
+                    and self.effector_radius - query(finger.position).distance <= OVERLAP_TOLERANCE):
                 break
             space.step(_SETTLE_DT)
         bx, by = block.position
@@ -465,15 +467,6 @@ class ArmPush(World):
         ax.set_aspect("equal")
         ax.set_title("ArmPush")
         return fig
-
-    def render(self, path: "str | Path", trajectory: Sequence[Sequence[float]] | None = None
-               ) -> Path:
-        """Write the `figure` to `path`; its suffix, `.svg` or `.png`, chooses the format."""
-        path = Path(path)
-        if path.suffix.lower() not in (".svg", ".png"):
-            raise WorldError(f"render path {str(path)!r} must end in .svg or .png")
-        self.figure(trajectory).savefig(path, dpi=100 if path.suffix.lower() == ".png" else None)
-        return path
 
     def __repr__(self) -> str:
         a = self.arm
