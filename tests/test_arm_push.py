@@ -382,7 +382,7 @@ def test_the_published_spec_builds_its_pushing_sub_tasks():
 
 @pytest.mark.slow
 def test_no_curriculum_learns_to_push_and_beats_increasing_joints_at_an_equal_budget():
-    """experiments/curriculum_push.toml, 3 of its 10 runs (experiments/README.md: 0.99 / 0.85)."""
+    """experiments/curriculum_push.toml, 3 of its 10 runs (experiments/README.md: 0.95 / 0.79)."""
     spec = _push_spec(runs=3)
     final = {c: [curriculum_run(spec, c, i)["curve"][-1]["success_rate"] for i in range(3)]
              for c in ("none", "increasing_joints")}
