@@ -14,8 +14,8 @@ import hierarl as hr
 from hierarl import Activity, SpecError, TrialsResult, block_means
 from hierarl.examples import obtain
 
-RECORD_FIELDS = {"trial", "seed", "start", "steps", "decisions", "min_steps", "efficiency",
-                 "success", "invocations", "wall_seconds"}
+RECORD_FIELDS = {"trial", "seed", "start", "steps", "decisions", "goal", "min_steps",
+                 "efficiency", "success", "invocations", "wall_seconds"}
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,8 @@ def test_records_have_the_documented_fields(result):
         assert r["trial"] == i and r["seed"] == 4
         assert list(r["start"]) == world.space.names
         start = tuple(r["start"][n] for n in world.space.names)
-        assert r["min_steps"] == world.min_steps(start, {"gripping": 1, "block_elevation": 20})
+        assert r["goal"] == {"gripping": 1.0, "block_elevation": 20.0}
+        assert r["min_steps"] == world.min_steps(start, r["goal"])
         assert isinstance(r["success"], bool)
         assert 0 <= r["steps"] <= 400 and r["decisions"] >= r["steps"]
         charged = r["steps"] if r["success"] else 400

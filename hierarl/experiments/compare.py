@@ -14,8 +14,9 @@ report without rerunning anything:
 - `baselines/`: agents too slow for the main part's trial count (the Stable-Baselines3 DQN
   and PPO of the `baselines` extra), on the same world, start states and seeds for fewer
   trials; an agent whose extra is not installed is left out, and `comparison.json` says so;
-- `policies/`: the trained seed-0 run of each hierarchy of `main/` (a pickled `TrialRun`),
-  for what only a trained agent can show: its tree and which operator it prefers where;
+- `policies/`: the trained seed-0 run of each hierarchy and each tabular flat learner (FlatQ,
+  Sarsa(lambda)) of `main/` (a pickled `TrialRun`), for what only a trained agent can show:
+  a hierarchy's tree, and which operator or effector it prefers where;
 - `comparison.json`: what was compared and where each part lies, and the quality trials are
   judged by: step efficiency, or on a world without a step oracle its own `quality` (the
   `Advection` world's fraction of the oracle's cost reduction; `results.quality_of`).
@@ -36,9 +37,9 @@ from typing import Any, Callable
 from pydantic import Field, model_validator
 
 from hierarl.experiments.results import EFFICIENCY, quality_of
-from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, GripperSpec,
-                                      HierarchySpec, QSpecFields, RunConfig, WorldSpec, _Spec,
-                                      expand, load_spec)
+from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, FlatSpec,
+                                      GripperSpec, HierarchySpec, QSpecFields, RunConfig,
+                                      WorldSpec, _Spec, expand, load_spec)
 from hierarl.experiments.sweep import RunOutcome, run_sweeps
 
 __all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "BaselinesSpec", "ComparisonSpec",
@@ -209,9 +210,9 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
     policies: dict[str, str] = {}
     (directory / "policies").mkdir(parents=True, exist_ok=True)
 
-    def keep(config: RunConfig) -> bool:  # seed 0 of each hierarchy of the main part
+    def keep(config: RunConfig) -> bool:  # seed 0 of each hierarchy and flat learner of main
         return (config.experiment == parts["main"].name and config.seed == 0
-                and isinstance(config.agent, HierarchySpec))
+                and isinstance(config.agent, (HierarchySpec, FlatSpec)))
 
     labels = {c.run_id: c.label for c in expand(parts["main"]) if keep(c)}
 

@@ -17,7 +17,15 @@ The metrics, and why they are defined as they are:
   never settled ("never"). Per agent: the median over seeds, a never-settled seed counting as
   infinitely costly, so the median is "never" when at least half never settled.
 * **compute time**: wall-clock seconds summed over a run's trials, divided by its decisions
-  (operator applications; a planner's decision is a primitive step) and by its trials.
+  (operator applications; a planner's decision is a primitive step) and by its trials; beside
+  that mean per trial, the median trial's seconds, since a one-off cost (the planner's model
+  table is built on its first prediction, seconds on the arm) is the mean of a run's cost but
+  not the cost of its typical trial.
+* **goals**: each trial records the root goal its efficiency was measured against. Where
+  agents pursue different goals (the arm: a hierarchy's target configuration, the flat
+  learner's and the planners' target point), the final table names each agent's goal and the
+  mean of its oracle's minimum steps, and the probability of improvement says which pairs
+  compare different tasks; where every agent has the same goal nothing is added.
 * **probability of improvement** P(A < B): that a run of A ends more efficient than a run of B
   (`stats.probability_of_improvement` over the seeds' final efficiencies).
 * **adaptation** (the trials before and after a change of goal or world, one run per seed):
@@ -49,10 +57,11 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence, Union
+from typing import Any, NamedTuple, Sequence, Union
 
 import numpy as np
 
+from hierarl.activities.flat import FlatQ
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
@@ -62,7 +71,8 @@ from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
 
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
-           "compute_time", "adaptation_metrics", "write_report", "SETTLED", "RNG_SEED"]
+           "ComputeTime", "compute_time", "root_goals", "adaptation_metrics", "write_report",
+           "SETTLED", "RNG_SEED"]
 
 SETTLED = EFFICIENCY.settled
 """Efficiency a learner must stay at or under for its learning cost to end (issue #5)."""
@@ -178,12 +188,26 @@ def learning_cost(trials: Sequence[dict], block: int, threshold: float = SETTLED
     return int(sum(t["steps"] for t in trials[:settled * block]))
 
 
-def compute_time(records: Sequence[RunRecord]) -> tuple[float, float]:
-    """(seconds per decision, seconds per trial) over all trials of `records`."""
+class ComputeTime(NamedTuple):
+    """Seconds per decision and per trial over all trials of some runs (see `compute_time`)."""
+
+    per_decision: float
+    per_trial_mean: float
+    per_trial_median: float
+
+
+def compute_time(records: Sequence[RunRecord]) -> ComputeTime:
+    """Seconds per decision, and the mean and median seconds per trial, over all trials of
+    `records`. The mean is what the runs cost (it times the trial count to the total); the
+    median is what a typical trial costs, which a one-off cost (the planner's model table,
+    built on its first prediction) does not move."""
     trials = [t for r in records for t in r.trials]
-    wall = sum(t.get("wall_seconds", 0.0) for t in trials)
+    walls = [t.get("wall_seconds", 0.0) for t in trials]
+    wall = sum(walls)
     decisions = sum(t["decisions"] for t in trials)
-    return (wall / decisions if decisions else math.nan), (wall / len(trials) if trials else math.nan)
+    return ComputeTime(wall / decisions if decisions else math.nan,
+                       wall / len(trials) if trials else math.nan,
+                       float(np.median(walls)) if walls else math.nan)
 
 
 @dataclass(frozen=True)
@@ -324,22 +348,34 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             ylabel=q.axis, reference=q.reference, log=q.lower_is_better),
             f"IQM of the block-mean {q.noun} over seeds, one point per block of {c.block} "
             "trials, with its 95 % bootstrap band; the dashed line is optimal.")]
+    goals = {r.key: root_goals(records[r.key]) for r in main}
+    differ = len({json.dumps(g) for g in goals.values()}) > 1
     table = _Table(f"Final {q.noun}, learning cost and compute time (main runs)",
-                   ["agent", "seeds", "final mean", "final IQM [95% CI]", "first block mean",
+                   ["agent", *(["root goal", "oracle: mean min steps"] if differ else []),
+                    "seeds", "final mean", "final IQM [95% CI]", "first block mean",
                     "failed trials", f"learning cost (steps until {q.bound} for good)",
-                    "time per decision (µs)", "time per trial (ms)"])
+                    "time per decision (µs)", "time per trial, mean (ms)",
+                    "time per trial, median (ms)"])
     for r in main:
         ci = r.final_interval(rng=_rng())
-        per_decision, per_trial = compute_time(records[r.key])
+        timing = compute_time(records[r.key])
         costs = [learning_cost(rec.trials, c.block, q.settled, q) for rec in records[r.key]]
         table.rows.append([
-            r.key, str(len(r.seeds)), _Cell(_f(float(r.final.mean())), f"final_mean:{r.key}"),
+            r.key, *([_Cell(_goal_text(goals[r.key]), f"goal:{r.key}"),
+                      _f(_mean_min_steps(records[r.key]), 1)] if differ else []),
+            str(len(r.seeds)), _Cell(_f(float(r.final.mean())), f"final_mean:{r.key}"),
             _Cell(_ci(ci.estimate, ci.low, ci.high), f"final_iqm:{r.key}"),
             _f(float(r.curves[:, 0].mean())),
             str(int(r.failures.sum())) if q is EFFICIENCY else "—",  # no goal to fail: episodes
             _Cell(_median_of(costs, "never"), f"learning_cost:{r.key}"),
-            _f(per_decision * 1e6, 1), _f(per_trial * 1e3, 2)])
+            _f(timing.per_decision * 1e6, 1),
+            _Cell(_f(timing.per_trial_mean * 1e3, 2), f"time_mean:{r.key}"),
+            _Cell(_f(timing.per_trial_median * 1e3, 2), f"time_median:{r.key}")])
     blocks.append(table)
+    blocks.append(_Text("p", "Time per trial: the mean is the runs' wall time over their "
+                             "trials, what they cost; the median is the typical trial, which a "
+                             "one-off cost (a planner's model table, built on its first "
+                             "prediction) does not move."))
     blocks.extend(_baselines_note(c))
     if len(main) > 1:
         pairs = _Table(f"Probability of improvement: P(A ends {q.comparative} than B), over "
@@ -349,7 +385,45 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             p = probability_of_improvement(q.oriented(a.final), q.oriented(b.final), rng=_rng())
             pairs.rows.append([a.key, b.key, _ci(p.estimate, p.low, p.high)])
         blocks.append(pairs)
+        if differ:
+            blocks.append(_Text("p", _different_tasks(main, goals)))
     return blocks
+
+
+def root_goals(runs: Sequence[RunRecord]) -> list[dict]:
+    """The distinct root goals the trials of `runs` were measured against, in order of first
+    appearance (empty for run files written before trials recorded their goal)."""
+    seen: dict[str, dict] = {}
+    for r in runs:
+        for t in r.trials:
+            if "goal" in t:
+                seen.setdefault(json.dumps(t["goal"], sort_keys=True), t["goal"])
+    return list(seen.values())
+
+
+def _goal_text(goals: Sequence[dict]) -> str:
+    """A root goal as "q0=3, q1=-5" (one of several: how many, and the first)."""
+    if not goals:
+        return "not recorded"
+    first = figures.assignments(goals[0])
+    return first if len(goals) == 1 else f"{len(goals)} goals, first {first}"
+
+
+def _mean_min_steps(runs: Sequence[RunRecord]) -> float:
+    """Mean over trials of the oracle's minimum steps to the trial's own goal."""
+    steps = [t["min_steps"] for r in runs for t in r.trials if t.get("min_steps") is not None]
+    return float(np.mean(steps)) if steps else math.nan
+
+
+def _different_tasks(main: Sequence[ConfigResult], goals: dict[str, list[dict]]) -> str:
+    """The sentence under the probability of improvement where root goals differ."""
+    pairs = [f"{a.key} with {b.key}" for a, b in itertools.combinations(main, 2)
+             if goals[a.key] != goals[b.key]]
+    return (f"These agents do not all pursue one root goal (the final table names each, and "
+            f"the mean of its oracle's minimum steps); each agent's {main[0].quality.noun} is "
+            f"measured against its own goal. Pairs with different goals compare different tasks: "
+            f"{'; '.join(pairs)}. For them P(A better than B) says which agent came closer to "
+            f"the optimum of its own task, not which is better at one task.")
 
 
 def _baselines_note(c: Comparison) -> list[_Block]:
@@ -510,44 +584,84 @@ def _policy_section(c: Comparison) -> list[_Block]:
     blocks: list[_Block] = []
     for label, path in c.policies.items():
         run = TrialRun.load(path)
-        executor, world = run.executor, run.world
-        hierarchy = getattr(executor, "hierarchy", None)
-        if hierarchy is None:
-            continue
-        space = world.space
-        lacking = [n for n in space.names if n not in c.plan_start]
-        if lacking:
-            raise SpecError(f"comparison.json: plan_start lacks state variable(s) {lacking} of "
-                            f"{world.name}; it needs every one of {space.names}")
-        start = tuple(float(c.plan_start[n]) for n in space.names)
-        slug = "".join(ch if ch.isalnum() else "-" for ch in label)
-        blocks += [_Text("h2", f"The policy of {label}: its activity tree and what it learned"),
-                   _Figure(f"tree-{slug}", figures.tree_figure(
-                       hierarchy, f"tree-{slug}", f"activity tree of {label}"),
-                       "Each arrow is an operator of the activity above it; an activity "
-                       "persists until its goal holds or it stops making progress."),
-                   _Text("h3", "ϕ-machine view beside an explained plan"), _Text(
-                       "p", f"Left: for each activity, the operator its learned Q function "
-                       f"chooses greedily (no exploration) over two state variables, the "
-                       f"others fixed at the start state {figures.assignments(c.plan_start)} "
-                       f"(★); one colour per operator in every map; white: the activity's "
-                       f"goal already holds there. Beside the "
-                       f"root activity's map: the means-ends plan "
-                       f"from the same start state to the same goal, with the difference "
-                       f"each step reduces."),
-                   ]
-        panels: list[_Block] = []
-        op_colors = figures.agent_colors([op.name for node in executor.nodes.values()
-                                          for op in node.ops], palette="tab20")
-        for k, (name, binding) in enumerate(_invocations(hierarchy)):
-            m = figures.greedy_map(executor, name, start, binding)
-            tag = f"phi-{slug}-{k}"
-            bound = f" ({figures.assignments(binding)})" if binding else ""
-            panels.append(_Figure(tag, figures.greedy_figure(m, c.plan_start, tag, op_colors),
-                                  f"{name}{bound}: greedy operator over {m.x_var} × {m.y_var}"))
-        blocks += [_Row([panels[0], _Text("pre", _explained_plan(executor, world, start))]),
-                   *panels[1:]]
+        hierarchy = getattr(run.executor, "hierarchy", None)
+        if hierarchy is not None:
+            blocks += _hierarchy_policy(c, label, run, hierarchy)
+        elif isinstance(getattr(run.executor, "spec", None), FlatQ):
+            blocks += _flat_policy(c, label, run)
     return blocks
+
+
+def _plan_start(c: Comparison, run: TrialRun) -> tuple[dict[str, float], tuple]:
+    """The start state of a policy's maps and explained plan: the comparison's `plan_start`,
+    or where it gives none the policy run's first start state (the rod's one start pose)."""
+    space = run.world.space
+    given = c.plan_start or {n: float(v) for n, v in run.records[0]["start"].items()}
+    lacking = [n for n in space.names if n not in given]
+    if lacking:
+        raise SpecError(f"comparison.json: plan_start lacks state variable(s) {lacking} of "
+                        f"{run.world.name}; it needs every one of {space.names}")
+    return given, tuple(float(given[n]) for n in space.names)
+
+
+def _slug_of(label: str) -> str:
+    return "".join(ch if ch.isalnum() else "-" for ch in label)
+
+
+def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) -> list[_Block]:
+    """A hierarchy's tree, and each activity's greedy map beside the explained plan."""
+    executor, world = run.executor, run.world
+    plan_start, start = _plan_start(c, run)
+    slug = _slug_of(label)
+    blocks: list[_Block] = [
+        _Text("h2", f"The policy of {label}: its activity tree and what it learned"),
+        _Figure(f"tree-{slug}", figures.tree_figure(
+            hierarchy, f"tree-{slug}", f"activity tree of {label}"),
+            "Each arrow is an operator of the activity above it; an activity "
+            "persists until its goal holds or it stops making progress."),
+        _Text("h3", "ϕ-machine view beside an explained plan"), _Text(
+            "p", f"Left: for each activity, the operator its learned Q function "
+            f"chooses greedily (no exploration) over two state variables, the "
+            f"others fixed at the start state {figures.assignments(plan_start)} "
+            f"(★); one colour per operator in every map; white: the activity's "
+            f"goal already holds there. Beside the "
+            f"root activity's map: the means-ends plan "
+            f"from the same start state to the same goal, with the difference "
+            f"each step reduces."),
+    ]
+    panels: list[_Block] = []
+    op_colors = figures.agent_colors([op.name for node in executor.nodes.values()
+                                      for op in node.ops], palette="tab20")
+    for k, (name, binding) in enumerate(_invocations(hierarchy)):
+        m = figures.greedy_map(executor, name, start, binding)
+        tag = f"phi-{slug}-{k}"
+        bound = f" ({figures.assignments(binding)})" if binding else ""
+        panels.append(_Figure(tag, figures.greedy_figure(m, plan_start, tag, op_colors),
+                              f"{name}{bound}: greedy operator over {m.x_var} × {m.y_var}"))
+    return blocks + [_Row([panels[0], _Text("pre", _explained_plan(executor, world, start))]),
+                     *panels[1:]]
+
+
+def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[_Block]:
+    """A flat tabular learner's greedy effector map beside the explained plan."""
+    executor, world = run.executor, run.world
+    plan_start, start = _plan_start(c, run)
+    tag = f"greedy-{_slug_of(label)}"
+    m = figures.flat_greedy_map(executor, label, start)
+    learned = [m.operators[k] for k in sorted(set(m.ops[m.ops >= 0].tolist()))]
+    colors = figures.agent_colors(learned + m.operators, palette="tab20")
+    return [
+        _Text("h2", f"The policy of {label}: its greedy effector"), _Text(
+            "p", f"Left: the effector its Q table chooses greedily (no exploration, the first "
+            f"of a tie) over {m.x_var} × {m.y_var}, the other state variables fixed at the "
+            f"start state {figures.assignments(plan_start)} (★), after its seed-0 run; white: "
+            f"its goal already holds there; beige: no step was ever taken from that state, so "
+            f"its Q row is still the initial value and shows nothing learned. Beside it: the "
+            f"means-ends plan from the same start state to the same goal, with the difference "
+            f"each step reduces."),
+        _Row([_Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
+                      f"{label}: greedy effector over {m.x_var} × {m.y_var}"),
+              _Text("pre", _explained_plan(executor, world, start))])]
 
 
 def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
@@ -566,8 +680,9 @@ def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
 
 
 def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
-    """The declared-table plan from `start` to the policy's root goal there, explained (a
-    sentence saying why not, where the world declares no table)."""
+    """The declared-table plan from `start` to the policy's root goal there (a hierarchy's or
+    a flat learner's), explained (a sentence saying why not, where the world declares no
+    table)."""
     from hierarl.planner import DECLARED_TABLES, MeansEnds, declared_table
 
     if world.name not in DECLARED_TABLES:

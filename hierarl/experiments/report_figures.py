@@ -1,6 +1,6 @@
 """The report's figures as SVG text, and the two things they show that no run store holds: the
-layered layout of an activity tree and the greedy operator of a learned activity over a grid of
-states (the paper's phi-machine view).
+layered layout of an activity tree and the greedy operator of a learned activity (or of a flat
+tabular learner) over a grid of states (the paper's phi-machine view).
 
 Every figure is drawn with matplotlib's Agg backend and returned as an SVG string (text as SVG
 text, no embedded date, ids salted by the figure's name so that two figures inlined in one page
@@ -12,7 +12,7 @@ from __future__ import annotations
 import io
 import re
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import matplotlib
 
@@ -24,11 +24,16 @@ from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 __all__ = ["Curve", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
-           "greedy_map", "greedy_figure", "tree_layers"]
+           "greedy_map", "flat_greedy_map", "greedy_figure", "tree_layers"]
 
-GOAL_HOLDS, NO_CANDIDATE = -1, -2
-"""Codes of a greedy map's cells where the activity would not choose: its goal already holds,
-or every sub-activity's goal holds (no candidate under `QSpec.operators = "unsatisfied"`)."""
+GOAL_HOLDS, NO_CANDIDATE, UNLEARNED = -1, -2, -3
+"""Codes of a greedy map's cells where the learner would not choose: its goal already holds,
+every sub-activity's goal holds (no candidate under `QSpec.operators = "unsatisfied"`), or
+(a flat tabular learner) its Q row is still the initial value everywhere -- no step was ever
+taken from that state -- so its "greedy" effector would be a tie-break, not something learned."""
+_SPECIAL = ((GOAL_HOLDS, "goal already holds", "#ffffff"),
+            (NO_CANDIDATE, "no candidate left", "#bbbbbb"),
+            (UNLEARNED, "not learned (initial Q)", "#f3e9d2"))
 
 _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
@@ -262,14 +267,28 @@ def _grid(var: Any) -> np.ndarray:
     return np.linspace(var.low, var.high, 41)
 
 
-def _changes(space: Any, node: Any, start: Sequence[float], params: dict, i: int) -> int:
+def _changes(space: Any, choose: Callable[[tuple], int], start: Sequence[float], i: int) -> int:
     """How often the greedy choice changes along variable `i` alone, the rest at `start`."""
     choices = []
     for v in _grid(space.variables[i]):
         s = list(start)
         s[i] = float(v)
-        choices.append(_greedy(node, tuple(s), params))
+        choices.append(choose(tuple(s)))
     return sum(a != b for a, b in zip(choices, choices[1:]))
+
+
+def _map(space: Any, choose: Callable[[tuple], int], start: Sequence[float],
+         axes: tuple[str, str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`choose` at every (x, y) of the two variables' grids, the others at `start`."""
+    ix, iy = space.index(axes[0]), space.index(axes[1])
+    xs, ys = _grid(space.variables[ix]), _grid(space.variables[iy])
+    ops = np.empty((len(ys), len(xs)), dtype=int)
+    for j, y in enumerate(ys):
+        for i, x in enumerate(xs):
+            s = list(start)
+            s[ix], s[iy] = float(x), float(y)
+            ops[j, i] = choose(tuple(s))
+    return xs, ys, ops
 
 
 def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: dict,
@@ -283,21 +302,43 @@ def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: di
     activities as one flat colour, since each attends to its own goal variables.
     """
     space, node = executor.world.space, executor.nodes[activity]
+
+    def choose(state: tuple) -> int:
+        return _greedy(node, state, binding)
+
     if axes is None:
         ranked = sorted(range(len(space)), key=lambda i: (
-            len(_grid(space.variables[i])) <= 3, -_changes(space, node, start, binding, i),
+            len(_grid(space.variables[i])) <= 3, -_changes(space, choose, start, i),
             -space.variables[i].span, i))
         axes = (space.variables[ranked[0]].name, space.variables[ranked[1]].name)
-    ix, iy = space.index(axes[0]), space.index(axes[1])
-    xs, ys = _grid(space.variables[ix]), _grid(space.variables[iy])
-    ops = np.empty((len(ys), len(xs)), dtype=int)
-    for j, y in enumerate(ys):
-        for i, x in enumerate(xs):
-            s = list(start)
-            s[ix], s[iy] = float(x), float(y)
-            ops[j, i] = _greedy(node, tuple(s), binding)
+    xs, ys, ops = _map(space, choose, start, axes)
     return GreedyMap(activity, dict(binding), axes[0], axes[1], xs, ys, ops,
                      [o.name for o in node.ops])
+
+
+def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
+                    axes: tuple[str, str] | None = None) -> GreedyMap:
+    """The greedy effector of a flat tabular learner (`FlatQTrials`, `SarsaLambdaTrials`:
+    `world`, `goal`, `values(state)`, `spec.initial_value`) over two state variables, the
+    others fixed at `start`: the effector of highest Q (the first of a tie), GOAL_HOLDS where
+    its goal holds and UNLEARNED where its Q row is still the initial value.
+
+    Without `axes` the first two variables of the world's space are shown (the rod's base x
+    by y, the arm's first two joints): a flat learner attends to every variable alike, so the
+    most-changing pair would mostly pick out the edge of what it has visited.
+    """
+    world, initial = agent.world, agent.spec.initial_value
+    space = world.space
+
+    def choose(state: tuple) -> int:
+        if world.goal_holds(state, agent.goal):
+            return GOAL_HOLDS
+        q = agent.values(state)
+        return UNLEARNED if np.all(q == initial) else int(np.argmax(q))
+
+    axes = axes or (space.variables[0].name, space.variables[1].name)
+    xs, ys, ops = _map(space, choose, start, axes)
+    return GreedyMap(name, {}, axes[0], axes[1], xs, ys, ops, [e.name for e in world.effectors])
 
 
 def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
@@ -305,10 +346,14 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
     """A greedy map as a heat map coloured by operator (`operator_colors`, shared by every
     panel so one operator has one colour), with a legend of operator names and the start
     state marked."""
-    names = m.operators + ["goal already holds", "no candidate left"]
-    codes = np.where(m.ops >= 0, m.ops, np.where(m.ops == GOAL_HOLDS, len(m.operators),
-                                                 len(m.operators) + 1))
-    colors = [operator_colors[op] for op in m.operators] + ["#ffffff", "#bbbbbb"]
+    # the special codes after the operators; UNLEARNED only where a map has it, so a
+    # hierarchy's figure (which never has it) keeps its colour map
+    special = [sp for sp in _SPECIAL if sp[0] != UNLEARNED or np.any(m.ops == UNLEARNED)]
+    names = m.operators + [label for _, label, _ in special]
+    codes = m.ops.copy()
+    for k, (code, _, _) in enumerate(special):
+        codes[m.ops == code] = len(m.operators) + k
+    colors = [operator_colors[op] for op in m.operators] + [c for _, _, c in special]
     present = sorted(set(codes.ravel().tolist()))
     fig, ax = plt.subplots(figsize=(5.6, 3.6), layout="constrained")
     (x0, x1), (y0, y1) = _extent(m.xs), _extent(m.ys)

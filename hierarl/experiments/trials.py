@@ -6,6 +6,10 @@ the root goal; 1.0 is optimal. A world whose quality is not a step count (no `mi
 the whole step cap, so a policy that stalls without stepping cannot look efficient. A run is a sequence of trials by one learner that keeps learning
 across them, so the curve of block means shows learning.
 
+Every trial records the root goal it was measured against (`goal`) beside the oracle's
+`min_steps` to it: agents of one comparison may pursue different goals for one task (on the arm,
+a hierarchy's target configuration and a flat learner's target point), and a report must say so.
+
 Randomness: one `SeedSequence(seed)` (`seed` an int, or a list of ints such as a sweep's
 `[seed, index]`) spawns two generators, one for start states and one for
 exploration, so the start states of a run do not depend on what the learner does, and two runs
@@ -181,7 +185,8 @@ class TrialRun:
         trial = len(self.records)
         world, runner = self.world, self.executor
         start = world.reset(self._starts)
-        optimal = world.min_steps(start, runner.root_goal(start))
+        goal = runner.root_goal(start)
+        optimal = world.min_steps(start, goal)
         outcome = runner.run_trial(start, trial)
         wall = time.perf_counter() - t0  # the trial with its start draw and oracle call
         self.wall_seconds += wall
@@ -191,6 +196,7 @@ class TrialRun:
             "start": world.space.as_dict(start),
             "steps": outcome.steps,
             "decisions": outcome.decisions,
+            "goal": {k: float(v) for k, v in goal.items()},  # what min_steps was measured to
             "min_steps": optimal,
             "efficiency": _efficiency(outcome.steps if outcome.success else runner.max_steps, optimal),
             "success": outcome.success,
