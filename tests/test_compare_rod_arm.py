@@ -14,7 +14,6 @@ from pydantic import ValidationError
 from hierarl.activities import FlatQ
 from hierarl.activities.sarsa import SarsaLambda
 from hierarl.errors import SpecError
-from hierarl.experiments import TrialRun
 from hierarl.experiments.compare import ComparisonSpec, load_comparison, run_comparison
 from hierarl.experiments.report import write_report
 from hierarl.experiments.spec import (ArmSpec, FlatSpec, RodSpec, SarsaSpec, ExperimentSpec,

@@ -5,7 +5,6 @@ gripper)."""
 from __future__ import annotations
 
 import gymnasium
-import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 

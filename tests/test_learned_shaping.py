@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hierarl.activities import SarsaLambda
 from hierarl.errors import SpecError
 from hierarl.experiments.shaping_transfer import (ShapingTransferSpec, _shaping,
                                                   run_shaping_transfer,

@@ -72,7 +72,7 @@ class DecisionTree(World):
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
         if set(goal) != {"node"}:
             return self.bfs_min_steps(state, goal)
-        node, level = int(state[0]), int(state[1])
+        node = int(state[0])
         target = int(goal["node"])
         steps = 0
         while target > node:
