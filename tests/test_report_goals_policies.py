@@ -12,7 +12,7 @@ import pytest
 from hierarl.activities.flat import FlatQ
 from hierarl.experiments.compare import ComparisonSpec, run_comparison
 from hierarl.experiments.report import compute_time, root_goals, write_report
-from hierarl.experiments.report_figures import GOAL_HOLDS, UNLEARNED, flat_greedy_map
+from hierarl.experiments.report_figures import GOAL_HOLDS, TIED, UNLEARNED, flat_greedy_map
 from hierarl.experiments.results import group_records
 from hierarl.experiments.store import RunStore
 from hierarl.experiments.trials import TrialRun
@@ -115,9 +115,11 @@ def test_flat_greedy_map_is_the_tables_argmax():
                 expected = GOAL_HOLDS
             elif np.all(q == agent.spec.initial_value):
                 expected = UNLEARNED
+            elif np.sum(q == q.max()) > 1:
+                expected = TIED
             else:
                 expected = int(np.argmax(q))
             assert m.ops[j, i] == expected
             kinds.add(min(expected, 0))
-    assert kinds == {0, UNLEARNED}  # learned cells and unlearned ones (no goal on this slice)
+    assert {0, UNLEARNED} <= kinds  # learned cells and unlearned ones (no goal on this slice)
     assert m.operators == [e.name for e in world.effectors]

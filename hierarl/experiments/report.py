@@ -652,11 +652,13 @@ def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[_Block]:
     colors = figures.agent_colors(learned + m.operators, palette="tab20")
     return [
         _Text("h2", f"The policy of {label}: its greedy effector"), _Text(
-            "p", f"Left: the effector its Q table chooses greedily (no exploration, the first "
-            f"of a tie) over {m.x_var} × {m.y_var}, the other state variables fixed at the "
-            f"start state {figures.assignments(plan_start)} (★), after its seed-0 run; white: "
-            f"its goal already holds there; beige: no step was ever taken from that state, so "
-            f"its Q row is still the initial value and shows nothing learned. Beside it: the "
+            "p", f"Left: the effector its Q table chooses greedily (no exploration) over "
+            f"{m.x_var} × {m.y_var}, the other state variables fixed at the start state "
+            f"{figures.assignments(plan_start)} (★), after its seed-0 run; white: its goal "
+            f"already holds there; beige: no step was ever taken from that state, so its Q row "
+            f"is still the initial value and shows nothing learned; grey: several effectors "
+            f"share the highest Q (untried ones at their optimistic initial value, or equally "
+            f"short ways on; the learner breaks the tie at random). Beside it: the "
             f"means-ends plan from the same start state to the same goal, with the difference "
             f"each step reduces."),
         _Row([_Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
@@ -682,15 +684,19 @@ def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
 def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
     """The declared-table plan from `start` to the policy's root goal there (a hierarchy's or
     a flat learner's), explained (a sentence saying why not, where the world declares no
-    table)."""
-    from hierarl.planner import DECLARED_TABLES, MeansEnds, declared_table
+    table). A goal on a derived quantity (the arm's target point) is planned to the states
+    where it holds (`World.goal_states`, a `GoalRegion`), as the planner agent does."""
+    from hierarl.planner import DECLARED_TABLES, GoalRegion, MeansEnds, declared_table
 
     if world.name not in DECLARED_TABLES:
         return (f"no explained plan: the {world.name} world declares no difference table to "
                 f"explain one with (its planners search the world's model or learn a table)")
     goal = executor.root_goal(start)
     try:
-        plan = MeansEnds(declared_table(world)).plan(start, goal)
+        table = declared_table(world)
+        states = None if all(n in table.space for n in goal) else world.goal_states(goal)
+        region = None if states is None else GoalRegion(table.space, goal, states)
+        plan = MeansEnds(table).plan(start, goal, region=region)
     except HierarlError as e:
         return f"no explained plan: {e}"
     return (f"minimum steps {world.min_steps(start, goal)}; the plan takes {len(plan)}\n\n"

@@ -26,14 +26,18 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 __all__ = ["Curve", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
            "greedy_map", "flat_greedy_map", "greedy_figure", "tree_layers"]
 
-GOAL_HOLDS, NO_CANDIDATE, UNLEARNED = -1, -2, -3
-"""Codes of a greedy map's cells where the learner would not choose: its goal already holds,
-every sub-activity's goal holds (no candidate under `QSpec.operators = "unsatisfied"`), or
-(a flat tabular learner) its Q row is still the initial value everywhere -- no step was ever
-taken from that state -- so its "greedy" effector would be a tie-break, not something learned."""
+GOAL_HOLDS, NO_CANDIDATE, UNLEARNED, TIED = -1, -2, -3, -4
+"""Codes of a greedy map's cells where the learner would not choose one operator: its goal
+already holds, every sub-activity's goal holds (no candidate under `QSpec.operators =
+"unsatisfied"`), or (a flat tabular learner, which breaks ties at random) its Q row is still
+the initial value everywhere -- no step was ever taken from that state -- or several effectors
+share its highest Q (effectors not tried there yet, still at an optimistic initial value, or
+equally short ways on), so that its greedy effector is a coin toss."""
 _SPECIAL = ((GOAL_HOLDS, "goal already holds", "#ffffff"),
             (NO_CANDIDATE, "no candidate left", "#bbbbbb"),
-            (UNLEARNED, "not learned (initial Q)", "#f3e9d2"))
+            (UNLEARNED, "not learned (initial Q)", "#f3e9d2"),
+            (TIED, "tie for the highest Q", "#dcdcdc"))
+_FLAT_ONLY = (UNLEARNED, TIED)  # codes a hierarchy's map never has
 
 _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
@@ -320,8 +324,9 @@ def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
                     axes: tuple[str, str] | None = None) -> GreedyMap:
     """The greedy effector of a flat tabular learner (`FlatQTrials`, `SarsaLambdaTrials`:
     `world`, `goal`, `values(state)`, `spec.initial_value`) over two state variables, the
-    others fixed at `start`: the effector of highest Q (the first of a tie), GOAL_HOLDS where
-    its goal holds and UNLEARNED where its Q row is still the initial value.
+    others fixed at `start`: the effector of highest Q, GOAL_HOLDS where its goal holds,
+    UNLEARNED where its Q row is still the initial value and TIED where several effectors
+    share the highest Q.
 
     Without `axes` the first two variables of the world's space are shown (the rod's base x
     by y, the arm's first two joints): a flat learner attends to every variable alike, so the
@@ -334,7 +339,10 @@ def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
         if world.goal_holds(state, agent.goal):
             return GOAL_HOLDS
         q = agent.values(state)
-        return UNLEARNED if np.all(q == initial) else int(np.argmax(q))
+        if np.all(q == initial):
+            return UNLEARNED
+        best = np.flatnonzero(q == q.max())
+        return int(best[0]) if len(best) == 1 else TIED
 
     axes = axes or (space.variables[0].name, space.variables[1].name)
     xs, ys, ops = _map(space, choose, start, axes)
@@ -346,9 +354,9 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
     """A greedy map as a heat map coloured by operator (`operator_colors`, shared by every
     panel so one operator has one colour), with a legend of operator names and the start
     state marked."""
-    # the special codes after the operators; UNLEARNED only where a map has it, so a
-    # hierarchy's figure (which never has it) keeps its colour map
-    special = [sp for sp in _SPECIAL if sp[0] != UNLEARNED or np.any(m.ops == UNLEARNED)]
+    # the special codes after the operators; a flat learner's only where a map has them, so
+    # a hierarchy's figure (which never has them) keeps its colour map
+    special = [sp for sp in _SPECIAL if sp[0] not in _FLAT_ONLY or np.any(m.ops == sp[0])]
     names = m.operators + [label for _, label, _ in special]
     codes = m.ops.copy()
     for k, (code, _, _) in enumerate(special):
