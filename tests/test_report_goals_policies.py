@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from hierarl.activities.flat import FlatQ
 from hierarl.experiments.compare import ComparisonSpec, run_comparison
@@ -123,3 +126,35 @@ def test_flat_greedy_map_is_the_tables_argmax():
             kinds.add(min(expected, 0))
     assert {0, UNLEARNED} <= kinds  # learned cells and unlearned ones (no goal on this slice)
     assert m.operators == [e.name for e in world.effectors]
+
+
+def test_explained_plan_beside_the_flat_map_reaches_the_point_goal(arm):
+    _, html = arm
+    # the flat learner's goal is the target point: the plan is regressed into its GoalRegion
+    assert "for goal target_x = " in html
+    assert html.count("<pre>minimum steps ") == 2  # one beside Reach's map, one beside flat Q's
+
+
+@given(st.lists(st.lists(st.floats(0.0, 10.0), min_size=1, max_size=6), min_size=1,
+                max_size=4))
+def test_compute_time_summarises_every_trial(walls):
+    runs = [SimpleNamespace(trials=[{"wall_seconds": w, "decisions": 2} for w in run])
+            for run in walls]
+    flat = [w for run in walls for w in run]
+    t = compute_time(runs)
+    assert t.per_trial_median == pytest.approx(float(np.median(flat)))
+    assert t.per_trial_mean * len(flat) == pytest.approx(sum(flat))
+    assert t.per_decision * 2 == pytest.approx(t.per_trial_mean)
+    assert min(flat) <= t.per_trial_median <= max(flat)
+
+
+@given(st.lists(st.sampled_from([{"a": 1.0}, {"a": 2.0}, {"b": 1.0}, {"a": 1.0, "b": 0.0}]),
+                max_size=12))
+def test_root_goals_are_the_distinct_goals_in_order(goals):
+    runs = [SimpleNamespace(trials=[{"goal": g} for g in goals[:5]]),
+            SimpleNamespace(trials=[{"goal": g} for g in goals[5:]] + [{}])]
+    expected = []
+    for g in goals:
+        if g not in expected:
+            expected.append(g)
+    assert root_goals(runs) == expected
