@@ -210,6 +210,8 @@ def reproduce(
                                  "fetch (bring the block back to the start)."),
     config: str = typer.Option("room-10", help="peterson-2001 only: the named configuration, "
                                "room-10, sparse-walls or obstacle-field (hierarl.shaping.peterson)."),
+    first_seed: int = typer.Option(0, min=0, help="peterson-2001 only: the first seed (fresh "
+                                   "seeds test a configuration chosen on earlier ones)."),
 ) -> None:
     """Measure a published result (or claim) beside the improved default, over several seeds.
 
@@ -229,7 +231,7 @@ def reproduce(
         _reproduce_learned_table(seeds, jobs, out, as_json)
         return
     if name is Reproduction.peterson_2001:
-        _reproduce_peterson(seeds, jobs, out, as_json, config)
+        _reproduce_peterson(seeds, jobs, out, as_json, config, first_seed)
         return
     from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
 
@@ -306,12 +308,13 @@ def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json
 
 
 def _reproduce_peterson(seeds: int, jobs: int, out: Optional[Path], as_json: bool,
-                        config: str = "room-10") -> None:
+                        config: str = "room-10", first_seed: int = 0) -> None:
     from hierarl.shaping.peterson import peterson_2001, plot_peterson, summarize_peterson
 
-    with _err.status(f"running peterson-2001 ({config}): {seeds} seeds x 3 transfer methods"):
+    with _err.status(f"running peterson-2001 ({config}): seeds {first_seed}.."
+                     f"{first_seed + seeds - 1} x 3 transfer methods"):
         try:
-            runs = peterson_2001(seeds=seeds, jobs=jobs, config=config)
+            runs = peterson_2001(seeds=seeds, jobs=jobs, config=config, first_seed=first_seed)
         except HierarlError as exc:
             _fail(str(exc))
     rows = summarize_peterson(runs)
