@@ -12,23 +12,12 @@ baseline measured in the same run, so the ratios mean the same on a loaded or fa
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
+from _timing import best_of
 
 from hierarl.worlds import GripperBlock, PlanarArm
 
 N_STEPS = 500_000
-REPEATS = 5
-
-
-def best_of(fn, repeats: int = REPEATS) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def step_rate(world, goal=None) -> float:

@@ -21,21 +21,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from _timing import best_of
 
 from hierarl.activities import FlatQ, SarsaLambda
 from hierarl.worlds import GripperBlock, generate_rod_task
 
 N_STEPS = 500_000
-REPEATS = 5
-
-
-def best_of(fn, repeats: int = REPEATS) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
 
 
 def step_rate(world, sense: bool) -> float:

@@ -13,7 +13,7 @@ import json
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import Annotated, Optional
 
 import typer
 from rich.console import Console
@@ -523,16 +523,23 @@ def report(
     _err.print(f"wrote {html} and {md}")
 
 
+# the options every runner-specific experiment command takes (`_run_experiment`)
+_StoreOption = Annotated[Optional[Path], typer.Option(help="The run store (default "
+                                                      "runs/<spec name>).")]
+_JobsOption = Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes.")]
+_FreshOption = Annotated[bool, typer.Option(help="Rerun runs already complete in OUT.")]
+_SetOption = Annotated[list[str], typer.Option("--set", help="Override a field: --set runs=5 "
+                                               "(repeatable).")]
+_JsonOption = Annotated[bool, typer.Option("--json", help="Print the summary as JSON on "
+                                           "stdout.")]
+
+
 @app.command()
 def shaping(
     spec: Path = typer.Argument(..., help="A learned-shaping transfer spec (TOML), e.g. "
                                 "experiments/konidaris_barto_2006.toml."),
-    out: Optional[Path] = typer.Option(None, help="The run store (default runs/<spec name>)."),
-    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
-    fresh: bool = typer.Option(False, help="Rerun runs already complete in OUT."),
-    set_: list[str] = typer.Option([], "--set", help="Override a field: --set runs=5 "
-                                   "(repeatable)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+    out: _StoreOption = None, jobs: _JobsOption = 2, fresh: _FreshOption = False,
+    set_: _SetOption = [], as_json: _JsonOption = False,
 ) -> None:
     """Learned shaping transfer (Konidaris & Barto 2006): steps to first reach the goal in the
     test task after k training tasks, against uniform initial values; writes summary.md."""
@@ -546,12 +553,8 @@ def shaping(
 def curriculum(
     spec: Path = typer.Argument(..., help="A curriculum spec (TOML), e.g. "
                                 "experiments/curriculum_arm.toml."),
-    out: Optional[Path] = typer.Option(None, help="The run store (default runs/<spec name>)."),
-    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
-    fresh: bool = typer.Option(False, help="Rerun runs already complete in OUT."),
-    set_: list[str] = typer.Option([], "--set", help="Override a field: --set runs=5 "
-                                   "(repeatable)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+    out: _StoreOption = None, jobs: _JobsOption = 2, fresh: _FreshOption = False,
+    set_: _SetOption = [], as_json: _JsonOption = False,
 ) -> None:
     """Curricula on the planar arm at an equal budget of transitions: success rate and steps
     of test episodes in the target task per curriculum; writes summary.md."""

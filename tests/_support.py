@@ -71,3 +71,23 @@ class Grid(World):
 
     def min_steps(self, state, goal) -> int:
         return int(abs(state[0] - goal["x"]) + abs(state[1] - goal["y"]))
+
+
+def without_wall_times(records: list[dict]) -> list[dict]:
+    """Trial records without their wall times: what two runs of one seed must share."""
+    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
+
+
+def resumed_records(make_run, steps_before: int, path) -> list[dict]:
+    """The records of `make_run()` saved to `path` after `steps_before` trials, loaded and run
+    to its end: what an interrupted run resumed produces."""
+    from hierarl.experiments.trials import TrialRun
+
+    run = make_run()
+    for _ in range(steps_before):
+        run.step()
+    run.save(path)
+    resumed = TrialRun.load(path)
+    while not resumed.done:
+        resumed.step()
+    return resumed.records

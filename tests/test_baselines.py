@@ -21,6 +21,8 @@ from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.trials import TrialRun, run_trials
 from hierarl.worlds.gripper import GripperBlock
 
+from _support import resumed_records, without_wall_times
+
 TRIAL_FIELDS = {"trial", "seed", "start", "steps", "decisions", "min_steps", "efficiency",
                 "success", "invocations", "wall_seconds"}
 
@@ -31,10 +33,6 @@ def _small() -> GripperBlock:
 
 def _run(agent: SB3Agent, trials: int = 3, seed: int = 7, max_steps: int = 60):
     return run_trials(_small(), agent, trials, seed, max_steps=max_steps)
-
-
-def _comparable(records: list[dict]) -> list[dict]:
-    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
 
 
 def test_missing_extra_is_a_spec_error_naming_the_install(monkeypatch):
@@ -111,8 +109,8 @@ def test_same_seed_same_records_whatever_ran_between(algorithm):
     state = np.random.get_state()
     second = _run(agent)
     assert np.random.get_state()[1].tolist() == state[1].tolist()  # ... nor be changed
-    assert _comparable(first.records) == _comparable(second.records)
-    assert _comparable(other.records) != _comparable(first.records)
+    assert without_wall_times(first.records) == without_wall_times(second.records)
+    assert without_wall_times(other.records) != without_wall_times(first.records)
 
 
 def test_a_reached_goal_ends_the_trial_as_a_success():
@@ -197,13 +195,9 @@ def test_a_checkpointed_run_resumes_to_the_same_records(tmp_path):
     pytest.importorskip("stable_baselines3")
     agent = SB3Agent("PPO", n_steps=40)
     whole = run_trials(_small(), agent, 4, 3, max_steps=30)
-    run = TrialRun(_small(), agent, 4, 3, max_steps=30)
-    run.step(), run.step()
-    run.save(tmp_path / "run.pkl")
-    resumed = TrialRun.load(tmp_path / "run.pkl")
-    while not resumed.done:
-        resumed.step()
-    assert _comparable(resumed.records) == _comparable(whole.records)
+    resumed = resumed_records(lambda: TrialRun(_small(), agent, 4, 3, max_steps=30), 2,
+                              tmp_path / "run.pkl")
+    assert without_wall_times(resumed) == without_wall_times(whole.records)
     assert pickle.loads(pickle.dumps(agent)) == agent
 
 

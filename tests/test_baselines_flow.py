@@ -15,6 +15,8 @@ from hierarl.shaping import BeliefCritic, CostReward, energy_belief
 from hierarl.worlds.advection import Advection
 from hierarl.worlds.gripper import GripperBlock
 
+from _support import resumed_records, without_wall_times
+
 
 def _world() -> Advection:
     return Advection(n_cells=100, episode_steps=40)
@@ -30,10 +32,6 @@ class _Recording(Advection):
     def apply(self, control: float) -> tuple:
         self.applied.append(control)
         return super().apply(control)
-
-
-def _comparable(records: list[dict]) -> list[dict]:
-    return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
 
 
 @pytest.mark.parametrize("kwargs, field", [({"algorithm": "DQN"}, "algorithm"),
@@ -78,7 +76,7 @@ def test_same_seed_same_records_and_another_seed_other_records():
     a = run_trials(_world(), agent, 2, 3, max_steps=world.episode_steps)
     b = run_trials(_world(), agent, 2, 3, max_steps=world.episode_steps)
     c = run_trials(_world(), agent, 2, 4, max_steps=world.episode_steps)
-    assert _comparable(a.records) == _comparable(b.records)
+    assert without_wall_times(a.records) == without_wall_times(b.records)
     assert [r["measure"] for r in a.records] != [r["measure"] for r in c.records]
 
 
@@ -88,13 +86,10 @@ def test_a_belief_shaped_run_checkpoints_and_resumes_to_the_same_records(tmp_pat
     reward = BeliefCritic(energy_belief(world), weight=5.0, base=CostReward("gaussian"))
     agent = SB3FlowAgent(reward=reward, n_steps=64)
     whole = run_trials(_world(), agent, 4, 2, max_steps=world.episode_steps)
-    run = TrialRun(_world(), agent, 4, 2, max_steps=world.episode_steps)
-    run.step(), run.step()
-    run.save(tmp_path / "run.pkl")
-    resumed = TrialRun.load(tmp_path / "run.pkl")
-    while not resumed.done:
-        resumed.step()
-    assert _comparable(resumed.records) == _comparable(whole.records)
+    resumed = resumed_records(lambda: TrialRun(_world(), agent, 4, 2,
+                                               max_steps=world.episode_steps), 2,
+                              tmp_path / "run.pkl")
+    assert without_wall_times(resumed) == without_wall_times(whole.records)
 
 
 def test_the_flow_runner_measures_ppo_learners_beside_the_controller(tmp_path):
