@@ -9,7 +9,7 @@ toward the default goal (near the far corner). For each start:
 (a) the baseline: the first plan, `PoseLattice.search` from the start over the arena as it is
     (what every trial begins with);
 (b) the replan: the robot executes the first third of that plan, then a disc of radius 0.5
-    appears on the plan, 6 steps ahead of the robot; `LatticePlanner.plan(replan=True)` plans
+    appears on the plan, 6 steps ahead of the robot; `LatticePlannerAgent.plan(replan=True)` plans
     from where the robot is over the obstacles present now.
 
 Reported: median and 90th percentile of (a) and (b), the ratio of the medians, and the nodes
@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from hierarl.planner.lattice import LatticePlanner
+from hierarl.planner.lattice import LatticePlannerAgent
 from hierarl.worlds import Navigation
 from hierarl.worlds.base import Element
 from hierarl.worlds.navigation_lattice import PoseLattice
@@ -36,7 +36,7 @@ def measure() -> tuple[list[float], list[float], list[int]]:
     for seed in range(10):
         world = Navigation("random", n_obstacles=6, seed=seed)
         rng = np.random.default_rng(seed)
-        agent = LatticePlanner(world, rng, max_steps=1000)
+        agent = LatticePlannerAgent(world, rng, max_steps=1000)
         for _ in range(10):
             start = world.reset(rng)
             t0 = time.perf_counter()

@@ -5,18 +5,19 @@ and measure efficiency (primitive steps used / minimum steps needed), after Utgo
 """
 
 from hierarl.activities import (Activity, ActivityLearner, Binding, Delta, EpsilonGreedy, FlatQ,
-                                Executor, Exploration, Hierarchy, Maximize, Minimize, Param,
-                                PersistentExecutor, QSpec, Softmax, StepwiseExecutor,
-                                TrialOutcome)
+                                FlatQAgent, Executor, Exploration, HierarchicalQ, Hierarchy,
+                                Maximize, Minimize, Param, PersistentExecutor, QSpec,
+                                SarsaLambda, SarsaLambdaAgent, Softmax, StepwiseExecutor)
+from hierarl.agent import Agent, AgentFactory, GoalAgent, Trained, TrialOutcome
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
 from hierarl.baselines import SB3Agent, SB3FlowAgent
 from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, PlanningError,
                             SpecError, WorldError)
 from hierarl.experiments import (TrialRun, TrialsResult, block_means, plot_efficiency,
                                  run_trials)
-from hierarl.experiments.agents import PlannerFactory
-from hierarl.planner import (DifferenceTable, HierarchicalPlanner, MeansEnds, Plan, PlanLibrary,
-                             PlannerAgent, declared_table)
+from hierarl.planner import (CancellingController, DifferenceTable, HierarchicalPlanner,
+                             LatticePlanner, MeansEnds, Plan, Planner, PlanLibrary, PlannerAgent,
+                             declared_table)
 from hierarl.planner import GoalRegion
 from hierarl.state import MappedState, StateSpace, StateVar
 from hierarl.worlds import Effector, GripperBlock, World
@@ -25,14 +26,17 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Activity", "ActivityLearner", "Binding", "Delta", "EpsilonGreedy", "Executor", "FlatQ",
-    "Exploration", "Hierarchy", "Maximize", "Minimize", "Param", "PersistentExecutor", "QSpec",
-    "Softmax", "StepwiseExecutor", "TrialOutcome",
+    "FlatQAgent", "Exploration", "HierarchicalQ", "Hierarchy", "Maximize", "Minimize", "Param",
+    "PersistentExecutor", "QSpec", "SarsaLambda", "SarsaLambdaAgent", "Softmax",
+    "StepwiseExecutor",
+    "Agent", "AgentFactory", "GoalAgent", "Trained", "TrialOutcome",
     "LinearLMS", "ObliqueLinearTree", "Table",
     "SB3Agent", "SB3FlowAgent",
     "DivergenceError", "HierarchyError", "HierarlError", "PlanningError", "SpecError",
     "WorldError",
     "TrialRun", "TrialsResult", "block_means", "plot_efficiency", "run_trials",
-    "PlannerFactory", "DifferenceTable", "HierarchicalPlanner", "MeansEnds", "Plan",
+    "Planner", "CancellingController", "LatticePlanner", "DifferenceTable",
+    "HierarchicalPlanner", "MeansEnds", "Plan",
     "PlanLibrary", "PlannerAgent", "declared_table",
     "GoalRegion",
     "MappedState", "StateSpace", "StateVar",

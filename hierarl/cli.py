@@ -20,9 +20,10 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table as RichTable
 
-from hierarl.activities import PRESETS, Activity, Hierarchy
-from hierarl.errors import HierarlError
-from hierarl.experiments.agents import agent_names, load_agent
+from hierarl.activities import PRESETS, HierarchicalQ, Hierarchy
+from hierarl.errors import HierarlError, SpecError
+from hierarl.experiments.agents import agent_names, hierarchy_builder
+from hierarl.experiments.spec import agent_spec
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import WORLDS
 
@@ -52,14 +53,16 @@ def trials(
     world: WorldName = typer.Argument(..., help="The world to run on."),
     agent: str = typer.Option("obtain", help=f"One of {agent_names()}, or your hierarchy: "
                               "'package.module:function' or 'file.py:function' (called with "
-                              "the world, returning the root Activity)."),
+                              "the world, returning the root Activity). Any kind a spec file "
+                              "names runs here; one that does not support the world is "
+                              "refused before the first trial."),
     trials: int = typer.Option(2000, min=1, help="Number of learning trials."),
     seed: int = typer.Option(0, help="The one seed every random choice derives from."),
     out: Path = typer.Option(Path("runs/obtain"), help="Output directory."),
-    spec: SpecName = typer.Option("default", help="Named QSpec: the best measured default or "
-                                  "the paper's faithful configuration."),
-    executor: ExecutorName = typer.Option("persistent", help="persistent: the paper's final "
-                                          "control; stepwise: its first."),
+    spec: SpecName = typer.Option("default", help="A hierarchy's named QSpec: the best "
+                                  "measured default or the paper's faithful configuration."),
+    executor: ExecutorName = typer.Option("persistent", help="A hierarchy's control: "
+                                          "persistent, the paper's final; stepwise, its first."),
     block: int = typer.Option(50, min=1, help="Trials per block of the efficiency curve."),
     max_steps: int = typer.Option(1000, min=1, help="Primitive-step cap per trial."),
     resume: bool = typer.Option(False, help="Continue an interrupted run in OUT from its last "
@@ -77,9 +80,15 @@ def trials(
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
             w = WORLDS[world.value]()
-            run = TrialRun(w, load_agent(agent, w), trials, seed, spec=PRESETS[spec.value](),
-                           executor=executor.value, max_steps=max_steps,
-                           config={"spec_name": spec.value, "label": f"{agent} ({spec.value})"})
+            entry = agent_spec(agent, preset=spec.value, executor=executor.value)
+            if entry.kind == "hierarchy":
+                config = {"spec_name": spec.value, "label": f"{agent} ({spec.value})"}
+            elif spec.value != "default" or executor.value != "persistent":
+                raise SpecError(f"--spec and --executor configure a hierarchy; agent "
+                                   f"{agent!r} is a {entry.kind} with settings of its own")
+            else:
+                config = {"label": agent}
+            run = TrialRun(w, entry.factory(), trials, seed, max_steps=max_steps, config=config)
         _run_with_progress(run, out, checkpoint, checkpoint_every)
         result = run.result()
         result.write(out, block=block)
@@ -102,8 +111,10 @@ def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int) -
         window: list[float] = []
         while not run.done:
             record = run.step()
-            window = (window + [record["efficiency"]])[-50:]
-            progress.update(task, advance=1, eff=f"{sum(window) / len(window):.2f}")
+            if record["efficiency"] is not None:  # None: a world without a step oracle
+                window = (window + [record["efficiency"]])[-50:]
+            progress.update(task, advance=1,
+                            eff=f"{sum(window) / len(window):.2f}" if window else "-")
             if len(run.records) % every == 0 and not run.done:
                 run.save(checkpoint)
 
@@ -131,10 +142,9 @@ def show(
     """Print an activity hierarchy as a tree with each activity's goal."""
     try:
         w = WORLDS[world.value]()
-        root = load_agent(name, w)
-        if not isinstance(root, Activity):
+        if agent_spec(name).kind != "hierarchy":
             _fail(f"{name!r} is not an activity hierarchy; `hierarl plan` explains a planner")
-        hierarchy = Hierarchy(root, w)
+        hierarchy = Hierarchy(HierarchicalQ(hierarchy_builder(name)).build_root(w), w)
     except HierarlError as exc:
         _fail(str(exc))
     typer.echo(hierarchy.render_text())

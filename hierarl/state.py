@@ -19,7 +19,25 @@ import numpy as np
 
 from hierarl.errors import HierarchyError, WorldError
 
-__all__ = ["StateVar", "StateSpace", "MappedState"]
+__all__ = ["StateVar", "StateSpace", "MappedState", "Maximize", "Minimize"]
+
+
+class _Bound:
+    """`Maximize` / `Minimize`: a target at a variable's upper / lower bound (a goal value that
+    needs no number, so it holds for any range: "the block as high as it goes")."""
+
+    def __init__(self, name: str, upper: bool):
+        self._name, self.upper = name, upper
+
+    def __repr__(self) -> str:
+        return self._name
+
+    def __reduce__(self) -> str:
+        return self._name
+
+
+Maximize = _Bound("Maximize", upper=True)
+Minimize = _Bound("Minimize", upper=False)
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ def test_fetch_goal_change_at_full_length():
 def test_adopted_learners_are_the_trained_ones_for_every_activity():
     world = hr.GripperBlock()
     trained = hr.run_trials(world, obtain(world), trials=20, seed=0,
-                            spec=hr.QSpec(approximator=hr.LinearLMS)).executor
+                            spec=hr.QSpec(approximator=hr.LinearLMS)).agent
     fresh = hr.PersistentExecutor(hr.Hierarchy(obtain(world, elevation=10), world),
                                   hr.QSpec(approximator=hr.LinearLMS), np.random.default_rng(0))
     taken = fresh.adopt_learners(trained)

@@ -152,11 +152,11 @@ def test_controller_identifies_the_transport_and_nearly_cancels(kwargs):
     world = Advection(**kwargs)
     result = hr.run_trials(world, CancellingController(), trials=5, seed=0,
                            max_steps=world.episode_steps)
-    model = result.executor.model
+    model = result.agent.model
     assert model.steps_per_metre == pytest.approx(1.0 / (world.speed * world.dt))
     assert model.actuator_gain == pytest.approx(world.speed)
     after = [r["measure"]["cost_reduction"] for r in result.records
-             if r["trial"] * world.episode_steps >= result.executor.identified_after]
+             if r["trial"] * world.episode_steps >= result.agent.identified_after]
     assert after and min(after) >= 0.95
 
 

@@ -182,11 +182,11 @@ def test_reach_refuses_an_unknown_effector_choice():
 @pytest.mark.parametrize("kw", [{}, {"speeds": (2, 1, 3)}, {"locked": (1,)}, {"start_range": 3}])
 def test_model_planner_is_optimal_on_joint_goals(kw):
     """The oracle is exact (nothing obstructs), so efficiency 1.0 means shortest plans."""
-    from hierarl.experiments.agents import PlannerFactory
+    from hierarl.planner import Planner
     from hierarl.experiments.trials import run_trials
 
     w = PlanarArm(limit=6, target=(3, -4, 5), **kw)
-    result = run_trials(w, PlannerFactory("model", goal=w.joint_goal()), 30, seed=1,
+    result = run_trials(w, Planner("model", goal=w.joint_goal()), 30, seed=1,
                         max_steps=200)
     assert all(r["success"] for r in result.records)
     assert result.efficiencies == [1.0] * 30

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from hierarl.baselines import SB3Agent, sb3
 from hierarl.errors import SpecError
-from hierarl.experiments.agents import PlannerFactory
+from hierarl.planner import Planner
 from hierarl.experiments.compare import ComparisonSpec
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.trials import TrialRun, run_trials
@@ -81,7 +81,7 @@ def test_bad_fields_are_spec_errors_naming_the_field(field, value):
 
 
 def test_baseline_spec_builds_the_agent():
-    agent = BaselineSpec(algorithm="PPO", n_steps=64, hidden=[32]).load(_small())
+    agent = BaselineSpec(algorithm="PPO", n_steps=64, hidden=[32]).factory()
     assert agent == SB3Agent("PPO", n_steps=64, hidden=(32,))
 
 
@@ -89,7 +89,7 @@ def test_baseline_spec_builds_the_agent():
 def test_trials_are_episodes_from_the_runs_start_states(algorithm):
     pytest.importorskip("stable_baselines3")
     result = _run(SB3Agent(algorithm, n_steps=32, exploration_steps=100))
-    planner = run_trials(_small(), PlannerFactory("declared"), 3, 7, max_steps=60)
+    planner = run_trials(_small(), Planner("declared"), 3, 7, max_steps=60)
     for record in result.records:
         assert TRIAL_FIELDS <= set(record)
         assert 1 <= record["steps"] <= 60
@@ -146,10 +146,10 @@ def test_retarget_keeps_the_model_and_checks_the_goal():
     pytest.importorskip("stable_baselines3")
     run = TrialRun(_small(), SB3Agent("DQN", exploration_steps=100), 2, 0, max_steps=40)
     run.step()
-    model = run.executor.model
+    model = run.agent.model
     run.retarget(_small(), goal={"gripping": 1, "block_elevation": 10})
-    assert run.executor.model is model
-    assert run.executor.root_goal(None) == {"gripping": 1, "block_elevation": 10}
+    assert run.agent.model is model
+    assert run.agent.root_goal(None) == {"gripping": 1, "block_elevation": 10}
     run.step()
     assert json.dumps(run.records)  # records stay plain JSON
 

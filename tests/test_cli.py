@@ -55,12 +55,12 @@ def test_the_paper_preset_and_the_stepwise_executor_are_selectable(tmp_path):
 
 
 def test_resume_continues_a_checkpointed_run_to_the_same_records(tmp_path):
-    from hierarl import GripperBlock, QSpec
+    from hierarl import GripperBlock, HierarchicalQ, QSpec
     from hierarl.examples import obtain
     from hierarl.experiments import TrialRun
 
     world = GripperBlock()
-    run = TrialRun(world, obtain(world), 40, 3, spec=QSpec(),
+    run = TrialRun(world, HierarchicalQ(obtain(world), QSpec()), 40, 3,
                    config={"spec_name": "default", "label": "obtain (default)"})
     for _ in range(25):
         run.step()

@@ -68,7 +68,7 @@ def test_an_arm_spec_has_the_worlds_constructor_arguments():
 
 
 def test_the_sarsa_spec_builds_sarsa_lambda_through_the_flat_specs_code_path():
-    agent = SarsaSpec(goal_reward=1000.0, lam=0.8).load(RodSpec().build())
+    agent = SarsaSpec(goal_reward=1000.0, lam=0.8).factory()
     assert isinstance(agent, SarsaLambda)
     assert (agent.lam, agent.goal_reward, agent.alpha, agent.gamma) == (0.8, 1000.0, 0.1, 0.99)
     assert agent.exploration.epsilon == 0.01  # SarsaLambda's own default, the paper's

@@ -99,7 +99,7 @@ def test_the_region_bound_is_the_chebyshev_oracle_on_the_arm_and_admissible_on_t
 def test_model_planner_reaches_generated_rod_tasks_in_the_bfs_oracles_steps(task, size, layout):
     world = generate_rod_task(np.random.default_rng(task), size, layout)
     agent = PlannerAgent.for_world(world, "model", np.random.default_rng(0))
-    steps, success, info = agent.run_trial(world, world.start, world.default_goal)
+    steps, success, info = agent.reach(world, world.start, world.default_goal)
     assert success and info["surprises"] == 0
     assert steps == world.min_steps(world.start, world.default_goal)
 
@@ -164,7 +164,7 @@ def test_model_table_planner_on_a_small_arm_is_at_efficiency_one():
     rng = np.random.default_rng(5)
     for _ in range(20):
         start = arm.reset(rng)
-        steps, success, _ = agent.run_trial(arm, start, arm.default_goal)
+        steps, success, _ = agent.reach(arm, start, arm.default_goal)
         assert success and steps == arm.min_steps(start, arm.default_goal)
 
 
@@ -216,7 +216,7 @@ def test_the_agent_says_when_a_world_cannot_regress_a_goal_off_its_variables():
     world = GripperBlock()
     agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(0))
     with pytest.raises(PlanningError, match="does not enumerate the states"):
-        agent.run_trial(world, world.reset(np.random.default_rng(0)), {"tip_x": 1.0})
+        agent.reach(world, world.reset(np.random.default_rng(0)), {"tip_x": 1.0})
 
 
 def test_learned_planner_on_the_rod_is_seeded_and_reaches_the_goal():
@@ -224,7 +224,7 @@ def test_learned_planner_on_the_rod_is_seeded_and_reaches_the_goal():
     runs = []
     for _ in range(2):
         agent = PlannerAgent.for_world(world, "learned", np.random.default_rng(3))
-        runs.append([agent.run_trial(world, world.start, world.default_goal, 3000)[:2]
+        runs.append([agent.reach(world, world.start, world.default_goal, 3000)[:2]
                      for _ in range(3)])
     assert runs[0] == runs[1]
     assert all(success for _, success in runs[0][1:])

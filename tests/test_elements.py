@@ -26,7 +26,7 @@ def _world(**schedule) -> ObstructedGripper:
 def _state_after(world, start, steps: int):
     """Where an element-aware agent is after `steps` steps of a trial in `world`."""
     agent = ElementAwareAgent(gripper_table(world), np.random.default_rng(0))
-    agent.run_trial(world, start, GOAL, max_steps=steps)
+    agent.reach(world, start, GOAL, max_steps=steps)
     return world.state
 
 
@@ -109,7 +109,7 @@ def test_with_elements_errors():
 def test_aware_agent_replans_once_and_is_optimal_from_the_appearance(appears):
     w = _world(appears=appears)
     agent = ElementAwareAgent(gripper_table(w), np.random.default_rng(0))
-    steps, ok, info = agent.run_trial(w, START, GOAL)
+    steps, ok, info = agent.reach(w, START, GOAL)
     at_appearance = _state_after(_world(appears=None), START, appears)
     assert ok and info["surprises"] == 0
     assert steps == appears + _world().min_steps(at_appearance, GOAL)
@@ -121,9 +121,9 @@ def test_unaware_agent_is_surprised_over_and_over():
     """The plain planner learns the barrier one blocked state at a time ("lethargic
     replanning"): it gets there, but with a surprise and a replan for every blocked move."""
     w = _world(appears=4)
-    steps, ok, info = PlannerAgent(gripper_table(w), np.random.default_rng(0)).run_trial(
+    steps, ok, info = PlannerAgent(gripper_table(w), np.random.default_rng(0)).reach(
         w, START, GOAL)
-    aware, _, _ = ElementAwareAgent(gripper_table(w), np.random.default_rng(0)).run_trial(
+    aware, _, _ = ElementAwareAgent(gripper_table(w), np.random.default_rng(0)).reach(
         w, START, GOAL)
     assert ok and info["surprises"] > 10 and info["replans"] == info["surprises"]
     assert steps > 2 * aware
@@ -132,7 +132,7 @@ def test_unaware_agent_is_surprised_over_and_over():
 def test_agent_returns_to_the_plain_plan_when_the_element_goes():
     w = _world(appears=4, disappears=12)
     agent = ElementAwareAgent(gripper_table(w), np.random.default_rng(0))
-    steps, ok, info = agent.run_trial(w, START, GOAL)
+    steps, ok, info = agent.reach(w, START, GOAL)
     assert ok and info["element_changes"] == 2 and info["element_replans"] == 2
     assert agent.table is agent.base
     at_removal = _state_after(_world(appears=4, disappears=12), START, 12)
@@ -145,19 +145,19 @@ def test_plans_over_the_elements_present_are_optimal():
     agent = ElementAwareAgent(gripper_table(w), np.random.default_rng(0))
     for a, h, d in itertools.product((4, 7, 10), range(0, 21, 4), range(1, 26, 4)):
         s = (a, -1, h, d, 0)
-        steps, ok, info = agent.run_trial(w, s, GOAL)
+        steps, ok, info = agent.reach(w, s, GOAL)
         assert ok and info["surprises"] == 0 and steps == w.min_steps(s, GOAL), s
 
 
 def test_a_recurring_element_keeps_its_model_and_a_plain_world_plans_plainly():
     w = _world()
     agent = ElementAwareAgent(gripper_table(w), np.random.default_rng(0))
-    agent.run_trial(w, START, GOAL)
+    agent.reach(w, START, GOAL)
     model = agent.table
-    agent.run_trial(_world(appears=None), START, GOAL)
+    agent.reach(_world(appears=None), START, GOAL)
     assert agent.table is agent.base
-    agent.run_trial(w, START, GOAL)
+    agent.reach(w, START, GOAL)
     assert agent.table is model and agent.element_changes == 3
     plain = GripperBlock()      # no elements(): the base model, optimal
-    steps, success, _ = agent.run_trial(plain, START, GOAL)
+    steps, success, _ = agent.reach(plain, START, GOAL)
     assert success and steps == plain.min_steps(START, GOAL) and agent.table is agent.base

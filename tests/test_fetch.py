@@ -9,7 +9,7 @@ import pytest
 import hierarl as hr
 from hierarl.examples import obtain
 from hierarl.examples.fetch import fetch
-from hierarl.experiments.agents import PlannerFactory
+from hierarl.planner import Planner
 from hierarl.planner import DifferenceTable, PlannerAgent, declared_table
 from hierarl.planner.table import _reachable
 from hierarl.worlds import WORLDS, FetchGripper, GripperBlock
@@ -185,12 +185,12 @@ def test_the_derived_table_predicts_the_model_on_every_reachable_state(model_tab
 @pytest.mark.parametrize("solid", [False, True])
 def test_the_declared_planner_fetches_with_efficiency_one_from_every_start_state(solid):
     world = FetchGripper(4, solid=solid, start_arm=(0, 2))
-    agent = PlannerFactory("declared")(world, np.random.default_rng(0), 1000)
+    agent = Planner("declared")(world, np.random.default_rng(0), 1000)
     assert agent.goal == FETCH
     for trial, start in enumerate(world.start_states()):
         outcome = agent.run_trial(start, trial)
         assert outcome.success and outcome.steps == world.min_steps(start, FETCH), start
-    assert agent.agent.exploration_steps == 0 and agent.agent.surprises == 0
+    assert agent.exploration_steps == 0 and agent.surprises == 0
 
 
 @pytest.mark.slow
@@ -198,7 +198,7 @@ def test_the_model_planner_fetches_optimally_too(model_table):
     world = FetchGripper(4)
     agent = PlannerAgent(model_table, np.random.default_rng(0), mode="model")
     for start in world.start_states():
-        steps, success, info = agent.run_trial(world, start, FETCH)
+        steps, success, info = agent.reach(world, start, FETCH)
         assert success and steps == world.min_steps(start, FETCH), start
         assert info["exploration_steps"] == 0
 
@@ -206,8 +206,8 @@ def test_the_model_planner_fetches_optimally_too(model_table):
 def test_a_planner_factory_goal_overrides_the_worlds():
     world = FetchGripper(4)
     lift = {"gripping": 1, "block_elevation": 20}
-    run = hr.run_trials(world, PlannerFactory("declared", lift), trials=5, seed=0)
-    assert run.executor.goal == lift
+    run = hr.run_trials(world, Planner("declared", lift), trials=5, seed=0)
+    assert run.agent.goal == lift
     for r in run.records:
         start = tuple(r["start"].values())
         assert r["min_steps"] == world.min_steps(start, lift) != world.min_steps(start, FETCH)
@@ -220,7 +220,7 @@ def test_a_planner_factory_goal_overrides_the_worlds():
 def test_fetch_hierarchy_adopts_every_obtain_learner_it_shares():
     world = FetchGripper(4)
     spec = hr.QSpec(approximator=hr.LinearLMS)
-    trained = hr.run_trials(world, obtain(world), trials=10, seed=0, spec=spec).executor
+    trained = hr.run_trials(world, obtain(world), trials=10, seed=0, spec=spec).agent
     fresh = hr.PersistentExecutor(hr.Hierarchy(fetch(world), world), spec,
                                   np.random.default_rng(0))
     taken = fresh.adopt_learners(trained)

@@ -62,7 +62,7 @@ def test_values_stay_optimistic_and_converge_to_the_discounted_step_count():
     """With Q initialised at 0 >= Q*, every backup keeps Q >= Q* (any alpha in (0, 1]); with
     alpha 1 in a deterministic world, the greedy value of each start state becomes exactly V*."""
     world = Grid()
-    agent = run(world, FlatQ(alpha=1.0), 300).executor
+    agent = run(world, FlatQ(alpha=1.0), 300).agent
     goal = world.default_goal
     for x in range(6):
         for y in range(6):

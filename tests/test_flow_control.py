@@ -107,6 +107,7 @@ def test_a_belief_shaped_run_pickles_and_resumes_to_identical_numbers(tmp_path):
     import pickle
 
     from hierarl.experiments.flow_control import _learner
+    from hierarl.activities import HierarchicalQ
     from hierarl.experiments.trials import TrialRun
 
     spec = FlowControlSpec(name="resume", world={"n_cells": 100}, trials=4,
@@ -115,7 +116,7 @@ def test_a_belief_shaped_run_pickles_and_resumes_to_identical_numbers(tmp_path):
     def run() -> TrialRun:
         world = spec.build_world()
         agent, qspec = _learner(spec, spec.learners["both"], world)
-        return TrialRun(world, agent, spec.trials, [0, 1], spec=qspec,
+        return TrialRun(world, HierarchicalQ(agent, qspec), spec.trials, [0, 1],
                         max_steps=world.episode_steps)
 
     whole = run()

@@ -14,7 +14,7 @@ from hierarl.experiments.shaping_transfer import (ShapingTransferSpec, _shaping,
                                                   run_shaping_transfer,
                                                   summarize_shaping_transfer)
 from hierarl.shaping import LearnedShaping, greedy_values, sense_ahead
-from hierarl.worlds import GripperBlock, RodPositioning, generate_rod_task
+from hierarl.worlds import GripperBlock, RodPositioning, World, generate_rod_task
 
 
 def test_parameter_counts_are_the_papers():
@@ -55,18 +55,18 @@ def test_initializer_is_frozen_and_reads_ahead():
 
 
 def test_sense_ahead_falls_back_to_the_model():
-    class NoAhead:
+    class NoAhead(RodPositioning):
+        """A world with an agent-space and no `agent_space_ahead` of its own (World's None)."""
+
         agent_space_names = ("a",)
-        effectors = RodPositioning().effectors
+        agent_space_ahead = World.agent_space_ahead
 
         def __init__(self):
+            super().__init__()
             self.world = RodPositioning()
 
         def agent_space(self, state):
             return self.world.agent_space(state)[:1]
-
-        def model(self, state, e):
-            return self.world.model(state, e)
 
     w = NoAhead()
     got = sense_ahead(w, (2, 2, 0))

@@ -149,14 +149,14 @@ def test_the_agent_reuses_what_worked_and_counts_it():
     library = PlanLibrary()
     agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(0), library=library)
     assert repr(agent).endswith(", library=PlanLibrary(max_predictions=10000))")
-    steps, success, info = agent.run_trial(world, START, LIFT)
+    steps, success, info = agent.reach(world, START, LIFT)
     assert success and info["library_hits"] == 0 and library.stores == 1
     for start in [(9, -1, 3, 5, 0), (10, -1, 19, 25, 0), (5, -1, 1, 2, 0)]:
-        steps, success, info = agent.run_trial(world, start, LIFT)
+        steps, success, info = agent.reach(world, start, LIFT)
         assert success and steps == world.min_steps(start, LIFT)
         assert info["library_hits"] == info["plans"] == 1
     assert library.stores == 1 and agent.library_hits == library.hits == 3  # none stored again
-    steps, success, info = agent.run_trial(world, (4, -1, 0, 9, 0), LIFT)  # another key
+    steps, success, info = agent.reach(world, (4, -1, 0, 9, 0), LIFT)  # another key
     assert success and info["library_hits"] == 0 and library.stores == 2
 
 
@@ -165,7 +165,7 @@ def test_without_a_library_nothing_changes():
     agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(0))
     assert agent.library is None and "library" not in repr(agent)
     for start in [START, (9, -1, 3, 5, 0)]:
-        steps, success, info = agent.run_trial(world, start, LIFT)
+        steps, success, info = agent.reach(world, start, LIFT)
         assert success and steps == world.min_steps(start, LIFT) and info["library_hits"] == 0
 
 
@@ -174,7 +174,7 @@ def test_a_rejected_skeleton_falls_back_to_planning_and_the_trial_succeeds():
     library = library_of(world, START)
     agent = PlannerAgent(wrong_aperture_table(world), np.random.default_rng(0), library=library)
     with time_limit(10):
-        steps, success, info = agent.run_trial(world, (7, -1, 3, 5, 0), LIFT, max_steps=200)
+        steps, success, info = agent.reach(world, (7, -1, 3, 5, 0), LIFT, max_steps=200)
     assert success
     assert library.rejections >= 1 and info["plans"] > info["library_hits"]
     assert info["surprises"] >= 1  # the planner's own plan, by the wrong table, was monitored
@@ -187,7 +187,7 @@ def test_a_learning_agent_with_a_library_is_deterministic():
         agent = PlannerAgent.for_world(world, "learned", np.random.default_rng(5),
                                        max_expansions=5000, library=library)
         starts = np.random.default_rng(6)
-        infos = [agent.run_trial(world, world.reset(starts), LIFT, max_steps=20_000)[:2]
+        infos = [agent.reach(world, world.reset(starts), LIFT, max_steps=20_000)[:2]
                  for _ in range(8)]
         return infos, [str(s) for s in library], (library.stores, library.hits)
 

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from hierarl.activities import QSpec
+from hierarl.activities import HierarchicalQ, QSpec
 from hierarl.approximators import LinearLMS
 from hierarl.examples import AGENTS
 from hierarl.experiments import TrialRun
 from hierarl.experiments.compare import ComparisonSpec
 from hierarl.experiments.spec import LatticePlannerSpec, NavigationSpec
-from hierarl.planner.lattice import LatticePlannerFactory
+from hierarl.planner.lattice import LatticePlanner
 from hierarl.worlds import AppearingObstacles, Element, Navigation
 
 TOML = Path(__file__).resolve().parents[1] / "experiments" / "compare_navigation.toml"
@@ -50,7 +50,7 @@ def test_the_go_to_goal_hierarchies_run_trials_toward_the_goal_disc(name):
     world = Navigation("random", n_obstacles=4, seed=1)
     root = AGENTS[name](world)
     assert root.goal == {"goal_gap": 0}
-    run = TrialRun(world, root, trials=2, seed=0, max_steps=60)
+    run = TrialRun(world, HierarchicalQ(root), trials=2, seed=0, max_steps=60)
     records = [run.step() for _ in range(2)]
     assert all(r["steps"] <= 60 and r["min_steps"] is not None for r in records)
 
@@ -58,8 +58,8 @@ def test_the_go_to_goal_hierarchies_run_trials_toward_the_goal_disc(name):
 def test_the_go_to_goal_hierarchy_learns_to_reach_the_goal_among_obstacles():
     """The regression behind the redesign: the compass-move hierarchy never reached its goal."""
     world = Navigation("random", n_obstacles=6, seed=0)
-    run = TrialRun(world, AGENTS["go-to-goal"](world), trials=60, seed=0, max_steps=500,
-                   spec=QSpec(approximator=LinearLMS))
+    run = TrialRun(world, HierarchicalQ(AGENTS["go-to-goal"](world), QSpec(approximator=LinearLMS)),
+                   trials=60, seed=0, max_steps=500)
     records = [run.step() for _ in range(60)]
     late = records[30:]
     assert sum(r["success"] for r in late) >= 27
@@ -67,5 +67,5 @@ def test_the_go_to_goal_hierarchy_learns_to_reach_the_goal_among_obstacles():
 
 
 def test_the_lattice_planner_spec_loads_the_factory():
-    factory = LatticePlannerSpec(cell=0.1).load(Navigation())
-    assert isinstance(factory, LatticePlannerFactory) and factory.cell == 0.1
+    factory = LatticePlannerSpec(cell=0.1).factory()
+    assert isinstance(factory, LatticePlanner) and factory.cell == 0.1

@@ -5,7 +5,7 @@ import pytest
 
 from hierarl.errors import SpecError, WorldError
 from hierarl.experiments import TrialRun
-from hierarl.planner.lattice import LatticePlanner, LatticePlannerFactory
+from hierarl.planner.lattice import LatticePlannerAgent, LatticePlanner
 from hierarl.worlds import GripperBlock, Navigation
 from hierarl.worlds.base import Element
 from hierarl.worlds.navigation_obstacles import AppearingObstacles
@@ -16,7 +16,7 @@ WALL = Element("box", x=5.0, y=5.0, width=0.6, height=4.0)
 def test_an_obstacle_appearing_on_the_path_is_replanned_around_and_the_goal_reached():
     world = AppearingObstacles("empty", goal=(9.0, 5.0), obstacles=[WALL], appears=3)
     world.reset(np.random.default_rng(0))
-    agent = LatticePlanner(world, np.random.default_rng(0), max_steps=500)
+    agent = LatticePlannerAgent(world, np.random.default_rng(0), max_steps=500)
     start = world.set_pose(1.0, 5.0, 0.0)
     outcome = agent.run_trial(start, 0)
     assert outcome.success
@@ -40,7 +40,7 @@ def test_the_oracle_of_appearing_obstacles_counts_them_from_the_start():
 @pytest.mark.parametrize("seed", range(3))
 def test_in_a_trial_run_every_trial_reaches_the_goal_at_the_oracle_length(seed):
     world = Navigation("random", n_obstacles=6, seed=seed)
-    run = TrialRun(world, LatticePlannerFactory(), trials=5, seed=seed, max_steps=500)
+    run = TrialRun(world, LatticePlanner(), trials=5, seed=seed, max_steps=500)
     records = [run.step() for _ in range(5)]
     reached = [r for r in records if r["min_steps"] is not None]
     assert reached and all(r["success"] and r["efficiency"] == 1.0 for r in reached)
@@ -49,7 +49,7 @@ def test_in_a_trial_run_every_trial_reaches_the_goal_at_the_oracle_length(seed):
 
 def test_the_planner_refuses_a_world_that_is_not_navigation_and_bad_appears():
     with pytest.raises(SpecError, match="Navigation"):
-        LatticePlanner(GripperBlock(), np.random.default_rng(0), 100)
+        LatticePlannerAgent(GripperBlock(), np.random.default_rng(0), 100)
     with pytest.raises(WorldError, match="appears"):
         AppearingObstacles("empty", obstacles=[WALL], appears=-1)
 
@@ -90,7 +90,7 @@ def test_the_planner_backs_out_when_an_obstacle_appears_on_the_robot_and_reaches
     on_robot = Element("disc", x=3.0, y=5.2, radius=0.5)
     world = AppearingObstacles("empty", goal=(9.0, 5.0), obstacles=[on_robot], appears=10)
     world.reset(np.random.default_rng(0))
-    agent = LatticePlanner(world, np.random.default_rng(0), max_steps=500)
+    agent = LatticePlannerAgent(world, np.random.default_rng(0), max_steps=500)
     outcome = agent.run_trial(world.set_pose(1.0, 5.0, 0.0), 0)     # at (3, 5) after 10 steps
     assert outcome.success and outcome.info["replans"] == 1
     assert outcome.info["failed_plans"] == 0 and "failure" not in outcome.info
@@ -101,7 +101,7 @@ def test_a_walled_in_robot_fails_its_trial_with_the_planning_error_recorded():
            ((4.0, 5.0, 0.2, 2.4), (6.0, 5.0, 0.2, 2.4), (5.0, 4.0, 2.4, 0.2), (5.0, 6.0, 2.4, 0.2))]
     world = AppearingObstacles("empty", goal=(9.0, 9.0), obstacles=pen, appears=2)
     world.reset(np.random.default_rng(0))
-    agent = LatticePlanner(world, np.random.default_rng(0), max_steps=40)
+    agent = LatticePlannerAgent(world, np.random.default_rng(0), max_steps=40)
     outcome = agent.run_trial(world.set_pose(4.6, 5.0, 0.0), 0)
     assert not outcome.success and outcome.steps == 40
     assert outcome.info["failed_plans"] == 1 and outcome.info["exploration_steps"] == 38

@@ -31,7 +31,7 @@ def train_learned(world, seed, goal=LIFT, trials=200):
     agent = PlannerAgent.for_world(world, "learned", np.random.default_rng(explore_ss),
                                    max_expansions=5000)
     for _ in range(trials):
-        agent.run_trial(world, world.reset(starts), goal, max_steps=20_000)
+        agent.reach(world, world.reset(starts), goal, max_steps=20_000)
     return agent
 
 
@@ -238,7 +238,7 @@ def test_declared_agent_is_optimal_and_never_surprised():
     world = GripperBlock(4)
     agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(0))
     for start in held_out_starts(world, 30):
-        steps, success, info = agent.run_trial(world, start, LIFT, max_steps=200)
+        steps, success, info = agent.reach(world, start, LIFT, max_steps=200)
         assert success and steps == world.min_steps(start, LIFT)
         assert info["surprises"] == info["exploration_steps"] == 0
     assert agent.plans == 30 and agent.replans == 0
@@ -251,12 +251,12 @@ def test_a_wrong_entry_is_noticed_learned_and_replanned_around():
                                       conditions=("gripping == -1", "aperture >= 1"))
     agent = PlannerAgent(DifferenceTable(world.space, NAMES, effects), np.random.default_rng(0))
     start = (9, -1, 3, 6, 0)
-    steps, success, info = agent.run_trial(world, start, LIFT, max_steps=200)
+    steps, success, info = agent.reach(world, start, LIFT, max_steps=200)
     assert success
     assert info["surprises"] >= 1 and info["replans"] >= 1
     assert agent.table.predict((7, -1, 3, 6, 0), "aperture-1") == (6, -1, 3, 6, 0)
     # having learned, the next trial is optimal and unsurprised
-    steps, success, info = agent.run_trial(world, (10, -1, 2, 9, 0), LIFT, max_steps=200)
+    steps, success, info = agent.reach(world, (10, -1, 2, 9, 0), LIFT, max_steps=200)
     assert success and steps == world.min_steps((10, -1, 2, 9, 0), LIFT)
     assert info["surprises"] == 0
 
@@ -272,7 +272,7 @@ def test_a_learned_table_reaches_efficiency_one_on_held_out_starts(learned):
     explored = agent.exploration_steps
     assert explored <= 20_000
     for start in held_out_starts(world):
-        steps, success, info = agent.run_trial(world, start, LIFT, max_steps=500)
+        steps, success, info = agent.reach(world, start, LIFT, max_steps=500)
         assert success and steps == world.min_steps(start, LIFT), start
     assert agent.exploration_steps == explored
 
@@ -282,7 +282,7 @@ def test_a_changed_goal_replans_without_relearning(learned):
     explored, surprises = agent.exploration_steps, agent.surprises
     lift_to_10 = {"gripping": 1, "block_elevation": 10}
     for start in held_out_starts(world, 50, seed=77):
-        steps, success, _ = agent.run_trial(world, start, lift_to_10, max_steps=500)
+        steps, success, _ = agent.reach(world, start, lift_to_10, max_steps=500)
         assert success and steps == world.min_steps(start, lift_to_10)
     assert (agent.exploration_steps, agent.surprises) == (explored, surprises)
 
@@ -298,6 +298,6 @@ def test_an_unreachable_goal_makes_the_agent_explore_until_the_step_cap():
     world = _JammedGripper(4, start_aperture=(6, 10))
     agent = PlannerAgent.for_world(world, "model", np.random.default_rng(0))
     with time_limit(20):
-        steps, success, info = agent.run_trial(world, (8, -1, 5, 7, 0), LIFT, max_steps=300)
+        steps, success, info = agent.reach(world, (8, -1, 5, 7, 0), LIFT, max_steps=300)
     assert not success and steps == 300
     assert info["failed_plans"] >= 1 and "gripping" in str(agent.last_error)

@@ -11,12 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hierarl.activities import PersistentExecutor, QSpec
+from hierarl.activities import HierarchicalQ, PersistentExecutor, QSpec
+from hierarl.agent import Trained
 from hierarl.activities.hierarchy import Hierarchy
 from hierarl.approximators import LinearLMS
 from hierarl.errors import SpecError
 from hierarl.examples import obtain
-from hierarl.experiments.agents import PlannerFactory
+from hierarl.planner import Planner
 from hierarl.experiments.report import write_report
 from hierarl.experiments.results import group_results
 from hierarl.experiments.spec import ExperimentSpec
@@ -44,18 +45,18 @@ def _adaptation_store(directory: Path, seeds: int = 2, after: int = 20) -> None:
     for label in ("q", "plan"):
         for seed in range(seeds):
             world = _world()
-            agent = obtain(world) if label == "q" else PlannerFactory("declared")
-            before = TrialRun(world, agent, AT, seed, spec=spec if label == "q" else None)
+            agent = HierarchicalQ(obtain(world), spec) if label == "q" else Planner("declared")
+            before = TrialRun(world, agent, AT, seed)
             while not before.done:
                 before.step()
             if label == "q":
                 changed = PersistentExecutor(Hierarchy(obtain(world, elevation=10), world), spec,
                                              np.random.default_rng([seed, 1]))
-                changed.adopt_learners(before.executor)
+                changed.adopt_learners(before.agent)
             else:
-                changed = before.executor
-                changed.goal = dict(NEW_GOAL)
-            rest = TrialRun(world, lambda w, rng, max_steps: changed, after, [seed, 1])
+                changed = before.agent
+                changed.retarget(world, NEW_GOAL)
+            rest = TrialRun(world, Trained(changed), after, [seed, 1])
             while not rest.done:
                 rest.step()
             config = {"label": label, "point": {},
@@ -79,7 +80,8 @@ def build_comparison(root: Path) -> Path:
               backend="sequential")
     _adaptation_store(root / "adapt-lift")
     world = _world()
-    policy = TrialRun(world, obtain(world), TRIALS, [0, 0], spec=QSpec(approximator=LinearLMS))
+    policy = TrialRun(world, HierarchicalQ(obtain(world), QSpec(approximator=LinearLMS)), TRIALS,
+                      [0, 0])
     while not policy.done:
         policy.step()
     (root / "policies").mkdir()

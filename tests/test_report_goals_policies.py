@@ -104,7 +104,7 @@ def test_flat_greedy_map_is_the_tables_argmax():
     run = TrialRun(world, FlatQ(alpha=1.0), 8, seed=3, max_steps=300)
     while not run.done:
         run.step()
-    agent = run.executor
+    agent = run.agent
     start = tuple(float(run.records[0]["start"][n]) for n in world.space.names)
     m = flat_greedy_map(agent, "flat", start, axes=("distance", "arm_height"))
     ix, iy = world.space.index("distance"), world.space.index("arm_height")

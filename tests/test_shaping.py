@@ -82,7 +82,7 @@ def test_potential_shaping_telescopes_along_any_path(path, gamma):
 
 
 def greedy_returns(world: Corner, agent) -> dict[tuple, int]:
-    """Steps the greedy policy of a `FlatQTrials` takes to the goal from every state."""
+    """Steps the greedy policy of a `FlatQAgent` takes to the goal from every state."""
     steps = {}
     for x in range(6):
         for y in range(6):
@@ -105,7 +105,7 @@ def test_potential_shaping_leaves_the_converged_greedy_return_unchanged():
         run = hr.run_trials(world, FlatQ(alpha=0.5, gamma=0.9, reward=reward,
                                          exploration=exploring), trials=4000, seed=1,
                             max_steps=200)
-        assert greedy_returns(world, run.executor) == optimal
+        assert greedy_returns(world, run.agent) == optimal
 
 
 def test_flat_shaping_sees_oracle_distances_and_states():

@@ -10,7 +10,7 @@ import pytest
 from hierarl.activities import QSpec
 from hierarl.approximators import LinearLMS
 from hierarl.errors import SpecError
-from hierarl.experiments.agents import PlannerFactory
+from hierarl.planner import Planner
 from hierarl.experiments.spec import (ExperimentSpec, HierarchySpec, PlannerSpec, expand,
                                       json_schema, load_spec, parse_overrides)
 from hierarl.experiments.trials import TrialRun
@@ -161,7 +161,7 @@ def test_bad_kinds_and_sweep_values_are_reported(tmp_path: Path) -> None:
 def test_built_run_config_runs_through_trial_run(spec_file: Path) -> None:
     for run in expand(load_spec(spec_file))[::2]:  # one seed of each agent at each point
         world, agent, kwargs = run.build()
-        assert isinstance(agent, PlannerFactory) == (run.label == "plan")
+        assert isinstance(agent, Planner) == (run.label == "plan")
         trial_run = TrialRun(world, agent, **kwargs)
         while not trial_run.done:
             trial_run.step()

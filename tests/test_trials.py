@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import hierarl as hr
-from hierarl import Activity, SpecError, TrialsResult, block_means
+from hierarl import Activity, HierarchicalQ, SpecError, TrialsResult, block_means
 from hierarl.examples import obtain
 
 RECORD_FIELDS = {"trial", "seed", "start", "steps", "decisions", "goal", "min_steps",
@@ -179,7 +179,8 @@ def test_a_resumed_run_continues_exactly_as_the_uninterrupted_one(tmp_path, fast
 
     def make():
         world = hr.GripperBlock()
-        return TrialRun(world, obtain(world), trials=12, seed=9, spec=fast_spec, max_steps=300)
+        return TrialRun(world, HierarchicalQ(obtain(world), fast_spec), trials=12, seed=9,
+                        max_steps=300)
 
     whole = make()
     while not whole.done:

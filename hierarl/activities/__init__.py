@@ -2,18 +2,18 @@
 
 from hierarl.activities.activity import (Activity, Binding, Delta, Maximize, Minimize, Operator,
                                          Param, Target)
-from hierarl.activities.control import (Executor, PersistentExecutor, StepwiseExecutor,
-                                        TrialOutcome)
+from hierarl.activities.control import CONTROLS, Executor, PersistentExecutor, StepwiseExecutor
 from hierarl.activities.exploration import EpsilonGreedy, Exploration, Softmax
-from hierarl.activities.flat import FlatQ
+from hierarl.activities.flat import FlatQ, FlatQAgent
+from hierarl.activities.hierarchical_q import HierarchicalQ
 from hierarl.activities.hierarchy import Hierarchy
 from hierarl.activities.learner import PRESETS, REWARDS, ActivityLearner, QSpec, RewardFn
-from hierarl.activities.sarsa import QInitializer, SarsaLambda
+from hierarl.activities.sarsa import QInitializer, SarsaLambda, SarsaLambdaAgent
 
 __all__ = [
     "Activity", "Binding", "Delta", "Maximize", "Minimize", "Operator", "Param", "Target",
-    "Executor", "PersistentExecutor", "StepwiseExecutor", "TrialOutcome",
-    "EpsilonGreedy", "Exploration", "Softmax", "FlatQ", "Hierarchy",
+    "CONTROLS", "Executor", "PersistentExecutor", "StepwiseExecutor", "HierarchicalQ",
+    "EpsilonGreedy", "Exploration", "Softmax", "FlatQ", "FlatQAgent", "Hierarchy",
     "PRESETS", "REWARDS", "ActivityLearner", "QSpec", "RewardFn",
-    "QInitializer", "SarsaLambda",
+    "QInitializer", "SarsaLambda", "SarsaLambdaAgent",
 ]

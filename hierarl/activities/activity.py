@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterable, Mapping, Sequence, Union
 
 from hierarl.errors import HierarchyError
-from hierarl.state import StateVar
+from hierarl.state import Maximize, Minimize, StateVar, _Bound
 from hierarl.worlds.base import Effector
 
 if TYPE_CHECKING:
@@ -30,23 +30,6 @@ if TYPE_CHECKING:
 
 __all__ = ["Activity", "Binding", "Maximize", "Minimize", "Param", "Delta", "Target", "Operator",
            "compile_goal", "resolve_goal", "bound_params"]
-
-
-class _Bound:
-    """`Maximize` / `Minimize`: the goal is a variable's upper / lower bound."""
-
-    def __init__(self, name: str, upper: bool):
-        self._name, self.upper = name, upper
-
-    def __repr__(self) -> str:
-        return self._name
-
-    def __reduce__(self) -> str:
-        return self._name
-
-
-Maximize = _Bound("Maximize", upper=True)
-Minimize = _Bound("Minimize", upper=False)
 
 
 @dataclass(frozen=True)

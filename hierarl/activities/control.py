@@ -16,30 +16,23 @@ every active activity then backs up what it has seen so far.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from typing import Callable, Mapping
 
 import numpy as np
 
-from hierarl.activities.activity import Activity, bound_params, compile_goal, resolve_goal
+from hierarl.activities.activity import (Activity, Target, bound_params, compile_goal,
+                                         resolve_goal)
 from hierarl.activities.hierarchy import Hierarchy, as_binding
 from hierarl.activities.learner import ActivityLearner, QSpec
 from hierarl.errors import SpecError
 from hierarl.state import MappedState
-from hierarl.worlds.base import Effector, State
+from hierarl.agent import TrialOutcome
+from hierarl.worlds.base import Effector, State, World
 
-__all__ = ["PersistentExecutor", "StepwiseExecutor", "TrialOutcome", "Executor"]
+__all__ = ["PersistentExecutor", "StepwiseExecutor", "Executor", "CONTROLS"]
 
-
-@dataclass
-class TrialOutcome:
-    """What one trial did: primitive steps, decisions, whether the root goal was reached, how
-    often each activity was invoked, and agent-specific counts (`info`, e.g. replans)."""
-
-    steps: int
-    decisions: int
-    success: bool
-    invocations: dict[str, int] = field(default_factory=dict)
-    info: dict = field(default_factory=dict)
+HierarchyBuilder = Callable[[World], Activity]
+"""Builds a hierarchy's root activity over a world: `hierarl.examples.obtain`, or a user's."""
 
 
 class _Op:
@@ -103,13 +96,18 @@ class Executor:
     max_decisions : int or None
         Decision cap per trial (default 10 x `max_steps`): an operator application, or for the
         stepwise executor a path selected from the root.
+    builder : callable, optional
+        Builds the root over another world when the run is retargeted (`retarget`); default:
+        the same root activity.
     """
 
     def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
-                 max_steps: int = 1000, max_decisions: int | None = None):
+                 max_steps: int = 1000, max_decisions: int | None = None,
+                 builder: HierarchyBuilder | None = None):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.hierarchy, self.world, self.rng = hierarchy, hierarchy.world, rng
+        self.spec, self.builder = spec, builder
         self.max_steps = max_steps
         self.max_decisions = max_decisions or 10 * max_steps
         self.nodes: dict[str, _Node] = {}
@@ -135,14 +133,33 @@ class Executor:
         a Q function learned for one binding of a goal answers for another without relearning
         (whether it answers *well* is what the adaptation experiment measures).
         """
+        return self._adopt(other.nodes)
+
+    def _adopt(self, nodes: dict[str, _Node]) -> list[str]:
         taken = []
         for name, node in self.nodes.items():
-            theirs = other.nodes.get(name)
+            theirs = nodes.get(name)
             if (theirs is not None and theirs.mapped.feature_names == node.mapped.feature_names
                     and [o.name for o in theirs.ops] == [o.name for o in node.ops]):
                 node.learner = theirs.learner
                 taken.append(name)
         return taken
+
+    def retarget(self, world: World, goal: "Mapping[str, Target] | None" = None) -> list[str]:
+        """Rebuild the hierarchy over `world` (its root from `builder`, or the same root),
+        with the root's goal replaced by `goal` if given, taking over every learned Q function
+        of an activity it still has (`adopt_learners`); returns the names taken over.
+
+        The executor keeps its generator and caps, so the run's random stream goes on."""
+        root = self.builder(world) if self.builder is not None else self.hierarchy.root
+        if goal is not None:
+            root = Activity(root.name, goal=dict(goal), operators=root.operators,
+                            spec=root.spec, doc=root.doc)
+        previous = self.nodes
+        Executor.__init__(self, Hierarchy(root, world), self.spec, self.rng,
+                          max_steps=self.max_steps, max_decisions=self.max_decisions,
+                          builder=self.builder)
+        return self._adopt(previous)
 
     def root_goal(self, state: State) -> dict[str, float]:
         """The root activity's goal, resolved at `state`, as {variable: value}."""
@@ -277,3 +294,8 @@ class StepwiseExecutor(Executor):
                 r = (node.reward(dist, new, steps, path_start, state) if node.reward_states
                      else node.reward(dist, new, steps))
                 node.learner.update(x, i, old, r, x_next, steps, reached, self._trial)
+
+
+CONTROLS: dict[str, type[Executor]] = {"persistent": PersistentExecutor,
+                                       "stepwise": StepwiseExecutor}
+"""The paper's two control designs, by name: its final (persistence) and its first."""

@@ -29,12 +29,12 @@ from typing import Callable, Literal, Union
 
 import numpy as np
 
-from hierarl.activities.control import TrialOutcome
 from hierarl.activities.exploration import EpsilonGreedy, Exploration
+from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import DivergenceError, SpecError
 from hierarl.worlds.base import State, World
 
-__all__ = ["FlatQ", "FlatQTrials"]
+__all__ = ["FlatQ", "FlatQAgent"]
 
 MAX_TABLE_ENTRIES = 100_000_000
 """Largest dense table (states x effectors) `FlatQ` builds: 400 MB of float32."""
@@ -51,8 +51,8 @@ def _real(value: object) -> bool:
 
 
 @dataclass(frozen=True)
-class FlatQ:
-    """Builds `FlatQTrials` for a run: `TrialRun(world, FlatQ(), trials, seed)`.
+class FlatQ(AgentFactory):
+    """Builds `FlatQAgent` for a run: `TrialRun(world, FlatQ(), trials, seed)`.
 
     Fields
     ------
@@ -120,12 +120,28 @@ class FlatQ:
                 changed.append(f"{f.name}={value!r}")
         return f"flat({', '.join(changed)})" if changed else "flat"
 
-    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "FlatQTrials":
-        return FlatQTrials(world, self, rng, max_steps)
+    def supports(self, world: World) -> str | None:
+        """None where a dense table over the world's raw states can be built toward its
+        default goal, else why not."""
+        if world.default_goal is None:
+            return f"{world.name} has no default_goal for {type(self).__name__} to reach"
+        continuous = [v.name for v in world.space if not v.discrete]
+        if continuous:
+            return (f"{type(self).__name__} needs a discrete state space; {world.name} has "
+                    f"continuous variables {continuous}")
+        n_states = math.prod(int(v.high - v.low) + 1 for v in world.space)
+        if n_states * len(world.effectors) > MAX_TABLE_ENTRIES:
+            return (f"{type(self).__name__} on {world.name} needs a table of {n_states:,} "
+                    f"states x {len(world.effectors)} effectors, more than "
+                    f"{MAX_TABLE_ENTRIES:,} entries")
+        return None
+
+    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "FlatQAgent":
+        return FlatQAgent(world, self, rng, max_steps)
 
 
-class FlatQTrials:
-    """The trial agent of `FlatQ`: one Q table over the world's states, kept across trials.
+class FlatQAgent(GoalAgent):
+    """The agent of `FlatQ`: one Q table over the world's states, kept across trials.
 
     A trial starts at `start`, takes one effector per step chosen from the current state's Q
     row, backs up Q(s, a) after every step, and ends when the world's own goal test holds for
@@ -136,20 +152,13 @@ class FlatQTrials:
     def __init__(self, world: World, spec: FlatQ, rng: np.random.Generator, max_steps: int):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
-        goal = getattr(world, "default_goal", None)
-        if goal is None:
-            raise SpecError(f"{world.name} has no default_goal for FlatQ to reach")
-        continuous = [v.name for v in world.space if not v.discrete]
-        if continuous:
-            raise SpecError(f"FlatQ needs a discrete state space; {world.name} has continuous "
-                            f"variables {continuous}")
+        reason = spec.supports(world)
+        if reason is not None:
+            raise SpecError(reason)
         sizes = [int(v.high - v.low) + 1 for v in world.space]
         n_states, n_actions = math.prod(sizes), len(world.effectors)
-        if n_states * n_actions > MAX_TABLE_ENTRIES:
-            raise SpecError(f"FlatQ on {world.name} needs a table of {n_states:,} states x "
-                            f"{n_actions} effectors, more than {MAX_TABLE_ENTRIES:,} entries")
-        self.world, self.spec, self.rng, self.max_steps = world, spec, rng, max_steps
-        self.goal = dict(goal)
+        self.spec, self.rng, self.max_steps = spec, rng, max_steps
+        self._set_task(world, None)
         # row of state s = sum(s_i * stride_i) + offset, with the last variable fastest
         self._strides = tuple(math.prod(sizes[i + 1:]) for i in range(len(sizes)))
         self._offset = -sum(int(v.low) * st for v, st in zip(world.space, self._strides))
@@ -162,9 +171,6 @@ class FlatQTrials:
     def values(self, state: State) -> np.ndarray:
         """A copy of Q(state, .), one value per effector in effector order."""
         return self.q[self._row(state)].copy()
-
-    def root_goal(self, state: State) -> dict[str, float]:
-        return dict(self.goal)
 
     def run_trial(self, start: State, trial: int) -> TrialOutcome:
         """One trial from `start`, learning after every step; `info` counts the states seen."""

@@ -31,13 +31,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from hierarl.activities.control import TrialOutcome
+from hierarl.agent import TrialOutcome
 from hierarl.activities.exploration import EpsilonGreedy, Exploration
-from hierarl.activities.flat import FlatQ, FlatQTrials
+from hierarl.activities.flat import FlatQ, FlatQAgent
 from hierarl.errors import DivergenceError, SpecError
 from hierarl.worlds.base import State, World
 
-__all__ = ["SarsaLambda", "SarsaLambdaTrials", "QInitializer"]
+__all__ = ["SarsaLambda", "SarsaLambdaAgent", "QInitializer"]
 
 QInitializer = Callable[[World, State], Sequence[float]]
 """`initializer(world, state) -> Q row`: the values of a state the learner has just met."""
@@ -45,7 +45,7 @@ QInitializer = Callable[[World, State], Sequence[float]]
 
 @dataclass(frozen=True)
 class SarsaLambda(FlatQ):
-    """Builds `SarsaLambdaTrials` for a run: `TrialRun(world, SarsaLambda(), trials, seed)`.
+    """Builds `SarsaLambdaAgent` for a run: `TrialRun(world, SarsaLambda(), trials, seed)`.
 
     Fields (beyond `FlatQ`'s alpha 0.1, gamma 0.99, initial_value 0, reward "step-cost")
     ------
@@ -104,11 +104,11 @@ class SarsaLambda(FlatQ):
         return max(1, math.floor(math.log(self.trace_cutoff) / math.log(decay)) + 1)
 
     def __call__(self, world: World, rng: np.random.Generator,
-                 max_steps: int) -> "SarsaLambdaTrials":
-        return SarsaLambdaTrials(world, self, rng, max_steps)
+                 max_steps: int) -> "SarsaLambdaAgent":
+        return SarsaLambdaAgent(world, self, rng, max_steps)
 
 
-class SarsaLambdaTrials(FlatQTrials):
+class SarsaLambdaAgent(FlatQAgent):
     """The trial agent of `SarsaLambda`: FlatQ's table, backed up by Sarsa(lambda).
 
     Traces are cleared at the start of every trial (an episode), the table is kept.

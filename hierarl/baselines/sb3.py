@@ -63,7 +63,7 @@ from typing import Any, Literal
 import numpy as np
 from gymnasium import spaces
 
-from hierarl.activities.control import TrialOutcome
+from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import DivergenceError, SpecError, WorldError
 from hierarl.worlds.base import State, World
 from hierarl.worlds.gym import WorldEnv
@@ -103,7 +103,7 @@ def _count(value: object) -> bool:
 
 
 @dataclass(frozen=True)
-class SB3Agent:
+class SB3Agent(AgentFactory):
     """Builds `SB3Trials` for a run: `TrialRun(world, SB3Agent("DQN"), trials, seed)`.
 
     Fields
@@ -160,11 +160,17 @@ class SB3Agent:
     def name(self) -> str:
         return f"sb3:{self.algorithm}"
 
+    def supports(self, world: World) -> str | None:
+        if not sb3_available():
+            return f"Stable-Baselines3 is not installed ({INSTALL_HINT})"
+        return (None if world.default_goal is not None
+                else "it has no default_goal for the network to reach")
+
     def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "SB3Trials":
         return SB3Trials(world, self, rng, max_steps)
 
 
-class SB3Trials:
+class SB3Trials(GoalAgent):
     """The trial agent of `SB3Agent`: one SB3 model that learns across the run's trials.
 
     `world` and `goal` may be replaced between trials (`TrialRun.retarget`): the model keeps
@@ -215,9 +221,6 @@ class SB3Trials:
         except WorldError as exc:
             raise SpecError(f"{self.spec.name}: {exc}") from None
         self._env.goal = dict(goal)
-
-    def root_goal(self, state: State) -> dict[str, float]:
-        return dict(self._env.goal)
 
     def __repr__(self) -> str:
         return f"SB3Trials({self._env.world!r}, {self.spec!r}, max_steps={self.max_steps})"

@@ -28,6 +28,7 @@ from gymnasium import spaces
 
 from hierarl.baselines.sb3 import SB3Agent, SB3Trials, _TrialEnv
 from hierarl.errors import SpecError
+from hierarl.worlds.advection import Advection
 from hierarl.worlds.advection_env import shaped_step
 from hierarl.worlds.base import World
 
@@ -70,6 +71,11 @@ class SB3FlowAgent(SB3Agent):
     def name(self) -> str:
         return f"sb3-flow:{self.algorithm}"
 
+    def supports(self, world: World) -> str | None:
+        if not isinstance(world, Advection):
+            return "it needs a continuous-control flow world (Advection)"
+        return super().supports(world)
+
     def __call__(self, world: World, rng: np.random.Generator,
                  max_steps: int) -> "SB3FlowTrials":
         return SB3FlowTrials(world, self, rng, max_steps)
@@ -79,7 +85,7 @@ class SB3FlowTrials(SB3Trials):
     """The trial agent of `SB3FlowAgent`: `SB3Trials` in a `_FlowTrialEnv`."""
 
     def _trial_env(self, world: World) -> "_FlowTrialEnv":
-        if not (callable(getattr(world, "apply", None)) and hasattr(world, "max_control")):
+        if not isinstance(world, Advection):
             raise SpecError(f"{self.spec.name} needs a continuous-control flow world "
                             f"(Advection), got {world.name}")
         return _FlowTrialEnv(world, self.spec, max_episode_steps=self.max_steps)

@@ -9,15 +9,14 @@ from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, i
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand, json_schema, load_spec
 from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, run_id
 from hierarl.experiments.sweep import RunOutcome, SweepResult, run_sweep, run_sweeps
-from hierarl.experiments.trials import (EXECUTORS, TrialRun, TrialsResult, block_means,
-                                       run_trials)
+from hierarl.experiments.trials import TrialRun, TrialsResult, block_means, run_trials
 from hierarl.experiments.curriculum import CurriculumSpec, CurriculumStage, run_curriculum
 
 __all__ = [
     "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
     "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id",
     "ExperimentSpec", "RunConfig", "expand", "json_schema", "load_spec",
-    "EXECUTORS", "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",
+    "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",
     "ComparisonSpec", "builtin_spec", "load_comparison", "run_comparison", "write_report",
     "ConfigResult", "group_results", "results_table", "store_status",
     "RunOutcome", "SweepResult", "run_sweep", "run_sweeps",

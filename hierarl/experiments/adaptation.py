@@ -21,12 +21,13 @@ from typing import Literal
 
 import numpy as np
 
-from hierarl.activities import PersistentExecutor, QSpec
+from hierarl.activities import HierarchicalQ, PersistentExecutor, QSpec
+from hierarl.agent import Trained
 from hierarl.activities.hierarchy import Hierarchy
 from hierarl.errors import SpecError
 from hierarl.examples import obtain
 from hierarl.examples.fetch import fetch
-from hierarl.experiments.agents import PlannerFactory
+from hierarl.planner import Planner
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import FetchGripper, GripperBlock
 
@@ -34,8 +35,8 @@ __all__ = ["goal_change", "GOALS"]
 
 
 def _measure(world, trained, trials: int, seed: int) -> list[dict]:
-    """The records of `trained` (a TrialAgent) over `trials` test trials from fresh starts."""
-    test = TrialRun(world, lambda w, rng, max_steps: trained, trials, seed + 10_000)
+    """The records of `trained` (an Agent) over `trials` test trials from fresh starts."""
+    test = TrialRun(world, Trained(trained), trials, seed + 10_000)
     while not test.done:
         test.step()
     return test.records
@@ -73,8 +74,8 @@ def goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
 
     # the planner plans toward Obtain's goal, Maximize resolved, in either world
     trained_goal = {"gripping": 1, "block_elevation": world.space.block_elevation.high}
-    q_train = TrialRun(world, obtain(world), train_trials, seed, spec=spec)
-    planner_train = TrialRun(world, PlannerFactory("learned", trained_goal), train_trials, seed)
+    q_train = TrialRun(world, HierarchicalQ(obtain(world), spec), train_trials, seed)
+    planner_train = TrialRun(world, Planner("learned", trained_goal), train_trials, seed)
     for run in (q_train, planner_train):
         while not run.done:
             run.step()
@@ -86,9 +87,9 @@ def goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
         new_goal = dict(world.default_goal)
         new_root = fetch(world)
     q_test = PersistentExecutor(Hierarchy(new_root, world), spec, np.random.default_rng([seed, 1]))
-    q_test.adopt_learners(q_train.executor)
-    planner = planner_train.executor
-    planner.goal = new_goal
+    q_test.adopt_learners(q_train.agent)
+    planner = planner_train.agent
+    planner.retarget(world, new_goal)
 
     for name, train, agent in (("q-hierarchy", q_train, q_test), ("planner:learned", planner_train, planner)):
         train_eff = [r["efficiency"] for r in train.records]

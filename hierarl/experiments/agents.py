@@ -1,93 +1,81 @@
-"""Every kind of agent a trial run can measure, found by one name.
+"""Every kind of agent found by one name: `hierarl trials --agent KIND[:ARG]` and spec files.
 
-A name is a hierarchy from `hierarl.examples.AGENTS` (run by an executor under a `QSpec`), a
-planner (`planner:declared`, `planner:model`, `planner:learned`), or a user's own hierarchy
-builder (`package.module:function` or `file.py:function`, called with the world). All of them
-run through the same `TrialRun`, on the same start states, into the same records.
+A name is a hierarchy (a builder from `hierarl.examples.AGENTS`, or a user's own,
+`package.module:function` or `file.py:function`, called with the world), or one of the other
+kinds a spec names by its `kind`: `planner:MODE`, `flat`, `sarsa`, `sb3:ALGORITHM`,
+`sb3-flow:ALGORITHM`, `lattice-planner`, `cancelling-controller`. `agent_spec` turns a name
+into the spec's agent entry, so the command line and a TOML file build the same factory.
 """
 
 from __future__ import annotations
 
 import importlib
 import importlib.util
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Any, Callable
 
-import numpy as np
-
-from hierarl.activities import Activity, TrialOutcome
+from hierarl.activities import Activity
 from hierarl.errors import SpecError
 from hierarl.examples import AGENTS
-from hierarl.planner import MODES, PlannerAgent
+from hierarl.planner import MODES
 from hierarl.worlds.base import World
 
-__all__ = ["PlannerFactory", "PlannerTrials", "load_agent", "agent_names"]
+__all__ = ["hierarchy_builder", "agent_names", "agent_entry", "KINDS"]
 
-
-class PlannerTrials:
-    """A `PlannerAgent` as a trial agent: every trial plans (and explores, and replans) toward
-    `goal` (default: the world's default goal); its table persists across trials, as a Q
-    function does. Changing the goal is assigning `goal`: nothing else needs to change."""
-
-    def __init__(self, world: World, mode: str, rng: np.random.Generator, max_steps: int,
-                 goal: Mapping[str, float] | None = None):
-        goal = goal if goal is not None else getattr(world, "default_goal", None)
-        if goal is None:
-            raise SpecError(f"{world.name} has no default_goal for the planner to reach; "
-                            f"give the planner a goal")
-        self.world, self.max_steps, self.goal = world, max_steps, dict(goal)
-        self.agent = PlannerAgent.for_world(world, mode, rng)
-
-    def root_goal(self, state: tuple) -> dict[str, float]:
-        return dict(self.goal)
-
-    def run_trial(self, start: tuple, trial: int) -> TrialOutcome:
-        steps, success, info = self.agent.run_trial(self.world, start, self.goal, self.max_steps)
-        return TrialOutcome(steps, steps, success, info=info)
-
-
-@dataclass(frozen=True)
-class PlannerFactory:
-    """Builds `PlannerTrials` for a run: `TrialRun(world, PlannerFactory("learned"), ...)`;
-    `goal` (default: the world's default goal) is what every trial plans toward."""
-
-    mode: str
-    goal: Mapping[str, float] | None = None
-
-    def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise SpecError(f"planner mode {self.mode!r} is unknown; valid modes are {list(MODES)}")
-
-    @property
-    def name(self) -> str:
-        return f"planner:{self.mode}"
-
-    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> PlannerTrials:
-        return PlannerTrials(world, self.mode, rng, max_steps, self.goal)
+KINDS: dict[str, str | None] = {"planner": "mode", "flat": None, "sarsa": None,
+                                "sb3": "algorithm", "sb3-flow": "algorithm",
+                                "lattice-planner": None, "cancelling-controller": None}
+"""The non-hierarchy agent kinds a name may start with, and the field its `:ARG` sets."""
 
 
 def agent_names() -> list[str]:
     """The built-in agent names, for help texts and error messages."""
-    return sorted(AGENTS) + [f"planner:{m}" for m in MODES]
+    return (sorted(AGENTS) + [f"planner:{m}" for m in MODES]
+            + ["flat", "sarsa", "sb3:DQN", "sb3:PPO", "sb3-flow:PPO", "lattice-planner",
+               "cancelling-controller"])
 
 
-def load_agent(name: str, world: World) -> "Activity | PlannerFactory":
-    """The agent `name` for `world`: a root `Activity` or a `PlannerFactory`.
+def agent_entry(name: str, **hierarchy: Any) -> dict[str, Any]:
+    """The spec entry (`{"kind": ..., ...}`) of the agent `name`; `hierarchy` holds the
+    hierarchy's `preset` and `executor` where `name` is a hierarchy."""
+    kind, _, arg = name.partition(":")
+    if kind in KINDS:
+        field = KINDS[kind]
+        if arg and field is None:
+            raise SpecError(f"agent {name!r}: {kind!r} takes no ':{arg}'")
+        return {"kind": kind, **({field: arg} if arg else {})}
+    return {"kind": "hierarchy", "name": name, **hierarchy}
 
-    `SpecError` names the agent and the valid ones.
-    """
+
+def hierarchy_builder(name: str) -> Callable[[World], Activity]:
+    """The hierarchy builder `name`: one of `AGENTS`, or `package.module:function` /
+    `file.py:function` (loaded now, so that a missing file or function is refused before any
+    run); `SpecError` names the agent and the valid ones."""
     if name in AGENTS:
-        return AGENTS[name](world)
-    if name.startswith("planner:"):
-        return PlannerFactory(name.split(":", 1)[1])
+        return AGENTS[name]
     if ":" not in name:
         raise SpecError(f"unknown agent {name!r}; valid agents are {agent_names()}, "
                         f"'package.module:function' or 'file.py:function'")
-    return _load_builder(name)(world)
+    _load(name)
+    return _BuilderByName(name)
 
 
-def _load_builder(name: str) -> Callable[[World], Activity]:
+class _BuilderByName:
+    """A user's builder, kept by its name and loaded where it is called: a function from a
+    file is not importable by pickle, and a run (its checkpoint, a loky worker) must pickle
+    the builder its hierarchy is rebuilt with after a change of task."""
+
+    def __init__(self, name: str):
+        self.__name__ = name
+
+    def __call__(self, world: World) -> Activity:
+        return _load(self.__name__)(world)
+
+    def __repr__(self) -> str:
+        return f"hierarchy_builder({self.__name__!r})"
+
+
+def _load(name: str) -> Callable[[World], Activity]:
     where, attr = name.rsplit(":", 1)
     try:
         if where.endswith(".py"):

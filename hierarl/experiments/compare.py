@@ -37,9 +37,9 @@ from typing import Any, Callable
 from pydantic import Field, model_validator
 
 from hierarl.experiments.results import EFFICIENCY, quality_of
-from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, FlatSpec,
-                                      GripperSpec, HierarchySpec, QSpecFields, RunConfig,
-                                      WorldSpec, _Spec, expand, load_spec)
+from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, GripperSpec,
+                                      QSpecFields, RunConfig, WorldSpec, _Spec, expand,
+                                      load_spec)
 from hierarl.experiments.sweep import RunOutcome, run_sweeps
 
 __all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "BaselinesSpec", "ComparisonSpec",
@@ -88,12 +88,6 @@ class BaselinesSpec(_Spec):
     agents: dict[str, AgentSpec] = {}
 
 
-def _missing(agent: AgentSpec) -> str | None:
-    """What to install for `agent` (its spec's `missing()`), None if it can run here."""
-    missing = getattr(agent, "missing", None)
-    return missing() if missing is not None else None
-
-
 class ComparisonSpec(_Spec):
     """A whole comparison (see the module docstring); loaded from TOML by `load_comparison`."""
 
@@ -133,9 +127,8 @@ class ComparisonSpec(_Spec):
                              f"the report shows both under one label, so give them other names")
         base = self.sensitivity.base
         if self.sensitivity.variants:
-            if base is None or not isinstance(self.agents.get(base), HierarchySpec):
-                hierarchies = sorted(k for k, a in self.agents.items()
-                                     if isinstance(a, HierarchySpec))
+            if base is None or base not in self.agents or self.agents[base].kind != "hierarchy":
+                hierarchies = sorted(k for k, a in self.agents.items() if a.kind == "hierarchy")
                 raise ValueError(f"sensitivity.base = {base!r} must name a hierarchy agent; "
                                  f"the hierarchy agents are {hierarchies}")
         return self
@@ -143,7 +136,7 @@ class ComparisonSpec(_Spec):
     def left_out(self) -> dict[str, str]:
         """Agents that cannot run here, by label, with what would install them."""
         return {label: hint for label, agent in {**self.agents, **self.baselines.agents}.items()
-                if (hint := _missing(agent)) is not None}
+                if (hint := agent.missing()) is not None}
 
     def experiments(self) -> dict[str, ExperimentSpec]:
         """Each part as an `ExperimentSpec`, by its directory name in the comparison; agents
@@ -212,7 +205,7 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
 
     def keep(config: RunConfig) -> bool:  # seed 0 of each hierarchy and flat learner of main
         return (config.experiment == parts["main"].name and config.seed == 0
-                and isinstance(config.agent, (HierarchySpec, FlatSpec)))
+                and config.agent.policy_view)
 
     labels = {c.run_id: c.label for c in expand(parts["main"]) if keep(c)}
 

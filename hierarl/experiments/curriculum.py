@@ -147,7 +147,7 @@ def _test(run: TrialRun, target: PlanarArm, starts: list[tuple], max_steps: int)
     """Test episodes by a throw-away copy of the run's learner in the target task."""
     probe = copy.deepcopy(run, memo={id(run.records): []})  # the records are not needed
     probe.retarget(copy.deepcopy(target))
-    agent = probe.executor
+    agent = probe.agent
     agent.max_steps = max_steps
     trial = len(run.records)
     steps, successes = [], 0
@@ -182,7 +182,7 @@ def curriculum_run(spec: CurriculumSpec, curriculum: str, index: int) -> dict:
                 curve.append({"transitions": used, "stage": k,
                               **_test(run, target, starts, spec.max_steps)})
                 next_test += spec.test_every
-            run.executor.max_steps = min(spec.max_steps, end - used)
+            run.agent.max_steps = min(spec.max_steps, end - used)
             used += run.step()["steps"]
         boundaries.append(used)
     curve.append({"transitions": used, "stage": len(stages) - 1,

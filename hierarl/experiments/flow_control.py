@@ -39,7 +39,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from hierarl.activities import Activity, QSpec
+from hierarl.activities import Activity, HierarchicalQ, QSpec
 from hierarl.approximators import ObliqueLinearTree, TileCoder
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import HierarlError, SpecError
@@ -171,7 +171,7 @@ def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:
         run = TrialRun(world, agent, spec.trials, [spec.seed, k], max_steps=world.episode_steps)
     else:
         agent, qspec = _learner(spec, spec.learners[label], world)
-        run = TrialRun(world, agent, spec.trials, [spec.seed, k], spec=qspec,
+        run = TrialRun(world, HierarchicalQ(agent, qspec), spec.trials, [spec.seed, k],
                        max_steps=world.episode_steps)
     error = None
     try:

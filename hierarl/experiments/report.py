@@ -584,10 +584,10 @@ def _policy_section(c: Comparison) -> list[_Block]:
     blocks: list[_Block] = []
     for label, path in c.policies.items():
         run = TrialRun.load(path)
-        hierarchy = getattr(run.executor, "hierarchy", None)
+        hierarchy = getattr(run.agent, "hierarchy", None)
         if hierarchy is not None:
             blocks += _hierarchy_policy(c, label, run, hierarchy)
-        elif isinstance(getattr(run.executor, "spec", None), FlatQ):
+        elif isinstance(getattr(run.agent, "spec", None), FlatQ):
             blocks += _flat_policy(c, label, run)
     return blocks
 
@@ -610,7 +610,7 @@ def _slug_of(label: str) -> str:
 
 def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) -> list[_Block]:
     """A hierarchy's tree, and each activity's greedy map beside the explained plan."""
-    executor, world = run.executor, run.world
+    executor, world = run.agent, run.world
     plan_start, start = _plan_start(c, run)
     slug = _slug_of(label)
     blocks: list[_Block] = [
@@ -644,7 +644,7 @@ def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) 
 
 def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[_Block]:
     """A flat tabular learner's greedy effector map beside the explained plan."""
-    executor, world = run.executor, run.world
+    executor, world = run.agent, run.world
     plan_start, start = _plan_start(c, run)
     tag = f"greedy-{_slug_of(label)}"
     m = figures.flat_greedy_map(executor, label, start)

@@ -322,7 +322,7 @@ def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: di
 
 def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
                     axes: tuple[str, str] | None = None) -> GreedyMap:
-    """The greedy effector of a flat tabular learner (`FlatQTrials`, `SarsaLambdaTrials`:
+    """The greedy effector of a flat tabular learner (`FlatQAgent`, `SarsaLambdaAgent`:
     `world`, `goal`, `values(state)`, `spec.initial_value`) over two state variables, the
     others fixed at `start`: the effector of highest Q, GOAL_HOLDS where its goal holds,
     UNLEARNED where its Q row is still the initial value and TIED where several effectors

@@ -80,7 +80,7 @@ def learned_table_curve(seed: int, held_out: int = 100, max_trials: int = 100,
     """
     import copy
 
-    from hierarl.experiments.agents import PlannerFactory
+    from hierarl.planner import Planner
     from hierarl.experiments.trials import TrialRun
 
     world = GripperBlock()
@@ -88,14 +88,14 @@ def learned_table_curve(seed: int, held_out: int = 100, max_trials: int = 100,
     tests = [world.reset(starts_rng) for _ in range(held_out)]
     goal = world.default_goal
     optimal = [world.min_steps(s, goal) for s in tests]
-    run = TrialRun(world, PlannerFactory("learned"), max_trials, seed, max_steps=max_steps)
+    run = TrialRun(world, Planner("learned"), max_trials, seed, max_steps=max_steps)
     curve, solved_at = [], None
     while not run.done and solved_at is None:
         run.step()
-        probe = copy.deepcopy(run.executor.agent)
-        steps = [probe.run_trial(world, s, goal, max_steps)[0] for s in tests]
+        probe = copy.deepcopy(run.agent)
+        steps = [probe.reach(world, s, goal, max_steps)[0] for s in tests]
         mean = float(np.mean([k / m for k, m in zip(steps, optimal)]))
-        explored = run.executor.agent.exploration_steps
+        explored = run.agent.exploration_steps
         curve.append({"trial": len(run.records), "exploration_steps": explored,
                       "held_out_efficiency": mean})
         if mean == 1.0:

@@ -92,7 +92,7 @@ QUALITIES = {q.name: q for q in (EFFICIENCY, COST_REDUCTION)}
 def quality_of(world: Any) -> Quality:
     """The world's own quality: its `quality` attribute's entry of `QUALITIES`, efficiency
     where it declares none."""
-    name = getattr(world, "quality", "efficiency")
+    name = world.quality
     if name not in QUALITIES:
         raise SpecError(f"{getattr(world, 'name', world)!r} declares quality {name!r}; known "
                         f"qualities are {sorted(QUALITIES)}")

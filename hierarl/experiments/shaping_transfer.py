@@ -128,11 +128,11 @@ def _shaping(spec: ShapingTransferSpec, form: str, fit: str) -> LearnedShaping:
 
 def _training_pairs(task: RodPositioning, run: TrialRun, fit: str) -> tuple[list, np.ndarray]:
     """The states and values `fit` regresses (see the module docstring)."""
-    states, values = run.executor.visited()
+    states, values = run.agent.visited()
     if fit == "konidaris-barto-2006":
         return states, values
-    agent = run.executor.spec
-    return greedy_values(task, run.executor.values, states, gamma=agent.gamma,
+    agent = run.agent.spec
+    return greedy_values(task, run.agent.values, states, gamma=agent.gamma,
                          step_reward=RodPositioning.step_reward,
                          goal_reward=RodPositioning.goal_reward)
 

@@ -6,7 +6,7 @@ block size, seeds and a grid of sweep axes over dotted fields -- and `expand` tu
 `RunConfig` per sweep point x agent x seed, each with a stable `run_id`, so that a run store can
 recognise finished work and a sweep driver can run each config through the existing `TrialRun`.
 
-Names come from the package's registries (`WORLDS`, `AGENTS`, `PRESETS`, `EXECUTORS`, `MODES`,
+Names come from the package's registries (`WORLDS`, `AGENTS`, `PRESETS`, `CONTROLS`, `MODES`,
 `REWARDS`, the `QSpec` field types), so a new entry there is valid in a spec without an edit
 here. An invalid spec raises one `SpecError` listing every problem -- file, dotted field, what
 was given, what is allowed, and a did-you-mean -- because fixing a long spec one error per run
@@ -24,9 +24,10 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Sequence, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator,
+                      model_validator)
 
-from hierarl.activities import Activity, FlatQ, QSpec
+from hierarl.activities import CONTROLS, FlatQ, HierarchicalQ, QSpec
 from hierarl.activities.sarsa import SarsaLambda
 from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
@@ -35,12 +36,12 @@ from hierarl.baselines.sb3 import INSTALL_HINT, SB3Agent, sb3_available
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import SpecError
 from hierarl.examples import AGENTS
-from hierarl.experiments.agents import PlannerFactory, load_agent
+from hierarl.agent import AgentFactory
+from hierarl.experiments.agents import agent_entry, hierarchy_builder
 from hierarl.experiments.store import run_id
-from hierarl.experiments.trials import EXECUTORS
-from hierarl.planner import MODES
+from hierarl.planner import MODES, Planner
 from hierarl.planner.flow import CancellingController
-from hierarl.planner.lattice import LatticePlannerFactory
+from hierarl.planner.lattice import LatticePlanner
 from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
 from hierarl.worlds import WORLDS
 from hierarl.worlds.base import World
@@ -53,7 +54,8 @@ except ModuleNotFoundError:  # Python 3.10: the same parser as a package
 
 __all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
-           "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "ExperimentSpec", "RunConfig",
+           "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
+           "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
 __all__ += ["RodSpec", "ArmSpec", "SarsaSpec"]
@@ -351,14 +353,34 @@ def _hierarchy_name(name: str) -> str:
                      f"{_did_you_mean(name, AGENTS)}")
 
 
-class HierarchySpec(_Spec):
+class _AgentSpec(_Spec):
+    """Base of the agent entries: each builds its method's `AgentFactory`, once per run."""
+
+    policy_view: ClassVar[bool] = False
+    """Whether a comparison keeps the trained agent to draw its policy (a hierarchy's or a
+    flat table's greedy choices beside the explained plan)."""
+
+    def factory(self, change: "ChangeSpec | None" = None) -> AgentFactory:
+        """The agent factory of this entry, for a run whose task changes by `change` (only
+        a hierarchy's construction depends on it: it may be rebuilt by another builder)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def missing() -> str | None:
+        """None where the agent can run on this install, else the command that installs what
+        it needs (a comparison leaves it out instead of failing)."""
+        return None
+
+
+class HierarchySpec(_AgentSpec):
     """A learning hierarchy: a builder from `AGENTS` (or `module:function`, `file.py:function`),
     run by an executor under a preset `QSpec` with some fields overridden."""
 
     kind: Literal["hierarchy"] = "hierarchy"
+    policy_view: ClassVar[bool] = True
     name: str = "obtain"
     preset: Literal[tuple(PRESETS)] = "default"
-    executor: Literal[tuple(EXECUTORS)] = "persistent"
+    executor: Literal[tuple(CONTROLS)] = "persistent"
     spec: QSpecFields = QSpecFields()
 
     @field_validator("name")
@@ -369,30 +391,27 @@ class HierarchySpec(_Spec):
     def qspec(self) -> QSpec:
         return PRESETS[self.preset]().replace(**self.spec.changes())
 
-    def load(self, world: World) -> Activity:
-        return load_agent(self.name, world)
+    def factory(self, change: "ChangeSpec | None" = None) -> HierarchicalQ:
+        then = change.hierarchy if change is not None else None
+        return HierarchicalQ(hierarchy_builder(self.name), self.qspec(), self.executor,
+                             retarget_builder=hierarchy_builder(then) if then else None)
 
-    def trial_kwargs(self) -> dict[str, Any]:
-        return {"spec": self.qspec(), "executor": self.executor}
 
-
-class PlannerSpec(_Spec):
+class PlannerSpec(_AgentSpec):
     """The planner agent in one of its modes (`planner:MODE`)."""
 
     kind: Literal["planner"] = "planner"
     mode: Literal[MODES] = "learned"
 
-    def load(self, world: World) -> PlannerFactory:
-        return load_agent(f"planner:{self.mode}", world)
-
-    def trial_kwargs(self) -> dict[str, Any]:
-        return {}
+    def factory(self, change: "ChangeSpec | None" = None) -> Planner:
+        return Planner(self.mode)
 
 
-class FlatSpec(_Spec):
+class FlatSpec(_AgentSpec):
     """The flat tabular Q-learning baseline (`FlatQ`): no hierarchy, primitive effectors."""
 
     kind: Literal["flat"] = "flat"
+    policy_view: ClassVar[bool] = True
     alpha: float = 0.1
     gamma: float = 0.99
     exploration: EpsilonGreedySpec | None = None
@@ -414,11 +433,8 @@ class FlatSpec(_Spec):
         """The learner's fields beyond FlatQ's."""
         return {}
 
-    def load(self, world: World) -> FlatQ:
+    def factory(self, change: "ChangeSpec | None" = None) -> FlatQ:
         return self.build()
-
-    def trial_kwargs(self) -> dict[str, Any]:
-        return {}
 
 
 class SarsaSpec(FlatSpec):
@@ -437,7 +453,7 @@ class SarsaSpec(FlatSpec):
         return {"lam": self.lam, "goal_reward": self.goal_reward}
 
 
-class BaselineSpec(_Spec):
+class BaselineSpec(_AgentSpec):
     """A Stable-Baselines3 agent (`SB3Agent`, the `baselines` extra): DQN or PPO through the
     Gymnasium adapter. `missing()` says what to install where the extra is absent, so that a
     comparison can leave the agent out instead of failing."""
@@ -459,11 +475,8 @@ class BaselineSpec(_Spec):
     def build(self) -> SB3Agent:
         return SB3Agent(**self.model_dump(exclude={"kind"}))
 
-    def load(self, world: World) -> SB3Agent:
+    def factory(self, change: "ChangeSpec | None" = None) -> SB3Agent:
         return self.build()
-
-    def trial_kwargs(self) -> dict[str, Any]:
-        return {}
 
     @staticmethod
     def missing() -> str | None:
@@ -471,21 +484,18 @@ class BaselineSpec(_Spec):
         return None if sb3_available() else INSTALL_HINT
 
 
-class LatticePlannerSpec(_Spec):
-    """The go-to-goal planner of `Navigation` (`LatticePlanner`): pose-lattice shortest
+class LatticePlannerSpec(_AgentSpec):
+    """The go-to-goal planner of `Navigation` (`LatticePlannerAgent`): pose-lattice shortest
     paths over the obstacles present now, replanning when one appears."""
 
     kind: Literal["lattice-planner"] = "lattice-planner"
     cell: float | None = None
 
-    def load(self, world: World) -> LatticePlannerFactory:
-        return LatticePlannerFactory(cell=self.cell)
-
-    def trial_kwargs(self) -> dict[str, Any]:
-        return {}
+    def factory(self, change: "ChangeSpec | None" = None) -> LatticePlanner:
+        return LatticePlanner(cell=self.cell)
 
 
-class CancellingControllerSpec(_Spec):
+class CancellingControllerSpec(_AgentSpec):
     """The model-based controller of `Advection` (`CancellingController`, the planner's
     counterpart there): identifies delay and gain by least squares, then cancels."""
 
@@ -497,14 +507,11 @@ class CancellingControllerSpec(_Spec):
 
     @model_validator(mode="after")
     def _constructible(self) -> "CancellingControllerSpec":
-        self.load(None)  # its SpecError is a ValueError: reported at this model's path
+        self.factory()  # its SpecError is a ValueError: reported at this model's path
         return self
 
-    def load(self, world: World | None) -> CancellingController:
+    def factory(self, change: "ChangeSpec | None" = None) -> CancellingController:
         return CancellingController(**self.model_dump(exclude={"kind"}))
-
-    def trial_kwargs(self) -> dict[str, Any]:
-        return {}
 
 
 class FlowBaselineSpec(BaselineSpec):
@@ -525,6 +532,21 @@ class FlowBaselineSpec(BaselineSpec):
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
                             LatticePlannerSpec, CancellingControllerSpec, FlowBaselineSpec],
                       Field(discriminator="kind")]
+
+_AGENT_SPEC = TypeAdapter(AgentSpec)
+
+
+def agent_spec(name: str, **hierarchy: Any) -> "AgentSpec":
+    """The validated spec entry of the agent `name` (`hierarl trials --agent NAME`: a
+    hierarchy, `planner:MODE`, `flat`, `sarsa`, `sb3:ALGORITHM`, ...), so that the command
+    line builds the factory a spec file would; `hierarchy` holds a hierarchy's `preset` and
+    `executor`. `SpecError` names the agent, the field and what is allowed."""
+    try:
+        return _AGENT_SPEC.validate_python(agent_entry(name, **hierarchy))
+    except ValidationError as exc:
+        problems = "; ".join(
+            f"{'.'.join(map(str, e['loc'][1:])) or 'kind'}: {e['msg']}" for e in exc.errors())
+        raise SpecError(f"agent {name!r}: {problems}") from None
 
 
 # --- experiments ----------------------------------------------------------------------------
@@ -624,14 +646,13 @@ class RunConfig(_Spec):
         """The run store's id of this config (with the spec version) and seed."""
         return run_id({**self.config(), "spec_version": SPEC_VERSION}, self.seed)
 
-    def build(self) -> tuple[World, Any, dict[str, Any]]:
-        """`(world, agent, kwargs)` for `TrialRun(world, agent, **kwargs)`."""
+    def build(self) -> tuple[World, AgentFactory, dict[str, Any]]:
+        """`(world, factory, kwargs)` for `TrialRun(world, factory, **kwargs)`."""
         world = self.world.build()
         kwargs = {"trials": self.trials, "seed": [self.base_seed, self.seed], "max_steps": self.max_steps,
                   "config": {"label": self.label, "run_id": self.run_id,
-                             "experiment": self.experiment, "point": dict(self.point)},
-                  **self.agent.trial_kwargs()}
-        return world, self.agent.load(world), kwargs
+                             "experiment": self.experiment, "point": dict(self.point)}}
+        return world, self.agent.factory(self.change), kwargs
 
 
 def expand(spec: ExperimentSpec) -> list[RunConfig]:

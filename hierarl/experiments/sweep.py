@@ -30,8 +30,7 @@ from typing import Callable, Iterator, Literal, Mapping, Sequence
 
 from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
-from hierarl.experiments.agents import load_agent
-from hierarl.experiments.spec import ExperimentSpec, HierarchySpec, RunConfig, expand
+from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
 from hierarl.experiments.store import RunStore, RunWriter
 from hierarl.experiments.trials import TrialRun
 
@@ -115,10 +114,7 @@ def _apply_change(run: TrialRun, config: RunConfig) -> None:
     goal = None
     if change.goal is not None:
         goal = {k: {"max": Maximize, "min": Minimize}.get(v, v) for k, v in change.goal.items()}
-    agent = None
-    if isinstance(config.agent, HierarchySpec):
-        agent = load_agent(change.hierarchy or config.agent.name, world)
-    run.retarget(world, agent, goal)
+    run.retarget(world, goal)
 
 
 def _write(store: RunStore, config: RunConfig, outcome: RunOutcome) -> None:

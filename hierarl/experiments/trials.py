@@ -25,19 +25,16 @@ import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal, Mapping, Protocol, Sequence
+from typing import Callable, Literal, Mapping, Sequence
 
 import numpy as np
 
-from hierarl.activities import (Activity, Executor, Hierarchy, Maximize, Minimize,
-                                PersistentExecutor, QSpec, StepwiseExecutor, Target,
-                                TrialOutcome)
+from hierarl.activities import Activity, HierarchicalQ, QSpec, Target
+from hierarl.agent import Agent, AgentFactory, require_support
 from hierarl.errors import SpecError
 from hierarl.worlds.base import World
 
-__all__ = ["run_trials", "TrialRun", "TrialAgent", "AgentFactory", "TrialsResult", "EXECUTORS", "block_means"]
-
-EXECUTORS = {"persistent": PersistentExecutor, "stepwise": StepwiseExecutor}
+__all__ = ["run_trials", "TrialRun", "TrialsResult", "block_means"]
 
 
 def _efficiency(steps: int, optimal: int | None) -> float | None:
@@ -61,7 +58,7 @@ class TrialsResult:
     records: list[dict]
     config: dict
     wall_seconds: float
-    executor: object = field(repr=False, default=None)
+    agent: object = field(repr=False, default=None)
 
     @property
     def efficiencies(self) -> list[float]:
@@ -118,62 +115,39 @@ class TrialsResult:
         return out
 
 
-class TrialAgent(Protocol):
-    """What a trial run needs of an agent: the root goal at a start state, and one trial.
-
-    The hierarchy executors are trial agents; so is anything else that acts in a world by
-    `World.step` (the planner agent), so that every agent is measured by the same runner.
-    """
-
-    max_steps: int
-
-    def root_goal(self, state: tuple) -> dict[str, float]: ...
-
-    def run_trial(self, start: tuple, trial: int) -> TrialOutcome: ...
-
-
-AgentFactory = Callable[[World, np.random.Generator, int], TrialAgent]
-"""Builds a trial agent from the world, its own generator and the step cap."""
-
-
 class TrialRun:
     """One learning run, advanced trial by trial, that can be checkpointed and resumed.
 
-    The agent is a root `Activity` (run by the `executor` under `spec`) or an `AgentFactory`.
-    The whole agent (every Q function or table, its generator) and the start-state generator
-    are pickled together, so a run resumed from a checkpoint continues exactly as the
-    uninterrupted run would have: same start states, same choices, same records.
+    The agent comes from an `AgentFactory` (`hierarl.agent`): `HierarchicalQ(root, spec)` for
+    a hierarchy, `FlatQ()`, `Planner("learned")`, ... The factory is asked first whether it
+    supports the world (`SpecError` with its reason if not), then builds the run's agent from
+    its own generator. The whole agent (every Q function or table, its generator) and the
+    start-state generator are pickled together, so a run resumed from a checkpoint continues
+    exactly as the uninterrupted run would have: same start states, same choices, same
+    records.
     """
 
-    def __init__(self, world: World, agent: "Activity | AgentFactory", trials: int,
-                 seed: "int | Sequence[int]" = 0, *, spec: QSpec | None = None,
-                 executor: Literal["persistent", "stepwise"] = "persistent",
-                 max_steps: int = 1000, config: dict | None = None):
+    def __init__(self, world: World, factory: AgentFactory, trials: int,
+                 seed: "int | Sequence[int]" = 0, *, max_steps: int = 1000,
+                 config: dict | None = None):
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
             raise SpecError(f"trials must be an integer >= 1, got {trials!r}")
-        if executor not in EXECUTORS:
-            raise SpecError(f"executor {executor!r} is unknown; valid executors are {sorted(EXECUTORS)}")
+        if not isinstance(factory, AgentFactory):
+            raise SpecError(f"agent must be an agent factory (hierarl.agent.AgentFactory: "
+                            f"HierarchicalQ(root), FlatQ(), Planner('learned'), ...), got "
+                            f"{factory!r}")
         if isinstance(seed, Sequence):
             seed = [int(s) for s in seed]  # entropy words, e.g. [sweep seed, seed index]
         self.world, self.trials, self.seed = world, trials, seed
         starts_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
         self._starts = np.random.default_rng(starts_ss)
-        agent_rng = np.random.default_rng(agent_ss)
-        self._spec = spec or QSpec()
-        if isinstance(agent, Activity):
-            spec = self._spec
-            self.executor: TrialAgent = EXECUTORS[executor](Hierarchy(agent, world), spec,
-                                                            agent_rng, max_steps=max_steps)
-            described = {"agent": agent.name, "executor": executor, "spec": spec.describe()}
-        elif callable(agent):
-            self.executor = agent(world, agent_rng, max_steps)
-            described = {"agent": getattr(agent, "name", repr(agent))}
-        else:
-            raise SpecError(f"agent must be a root Activity or an agent factory, got {agent!r}")
+        require_support(factory, world)
+        self.agent: Agent = factory(world, np.random.default_rng(agent_ss), max_steps)
         self.records: list[dict] = []
         self.wall_seconds = 0.0
-        self.config = {"world": world.name, "world_config": repr(world), **described,
-                       "seed": seed, "trials": trials, "max_steps": max_steps, **(config or {})}
+        self.config = {"world": world.name, "world_config": repr(world),
+                       **factory.describe(self.agent), "seed": seed, "trials": trials,
+                       "max_steps": max_steps, **(config or {})}
 
     @property
     def done(self) -> bool:
@@ -183,7 +157,7 @@ class TrialRun:
         """Run the next trial and return its record."""
         t0 = time.perf_counter()
         trial = len(self.records)
-        world, runner = self.world, self.executor
+        world, runner = self.world, self.agent
         start = world.reset(self._starts)
         goal = runner.root_goal(start)
         optimal = world.min_steps(start, goal)
@@ -205,42 +179,22 @@ class TrialRun:
         }
         if outcome.info:
             record["info"] = outcome.info
-        measure = getattr(world, "trial_measure", None)
+        measure = world.trial_measure()
         if measure is not None:  # a world whose quality is not steps (Advection's cost reduction)
-            record["measure"] = measure()
+            record["measure"] = measure
         self.records.append(record)
         return record
 
-    def retarget(self, world: World, agent: "Activity | AgentFactory | None" = None,
-                 goal: "Mapping[str, Target] | None" = None) -> list[str]:
+    def retarget(self, world: World, goal: "Mapping[str, Target] | None" = None) -> list[str]:
         """Change the task from the next trial on (the adaptation experiments): trials run on
-        `world` toward `goal`; returns what carried over.
+        `world` toward `goal` (default: the agent's own root goal, or the world's default
+        goal); returns what carried over (`Agent.retarget`).
 
-        What an agent keeps is what the experiment measures. A hierarchy is rebuilt over the
-        new world from `agent` (a root Activity: the same builder's, or another one when the
-        new goal needs activities the old hierarchy lacks), with its root's goal replaced by
-        `goal` if given, and takes over every learned Q function of an activity it still has
-        (`Executor.adopt_learners`); the names taken over are returned. A planner or a flat
-        learner keeps everything it learned and is only given the new world and goal (default:
-        the new world's default goal); ["everything"] is returned.
+        What an agent keeps is what the experiment measures: a hierarchy is rebuilt over the
+        new world and takes over every learned Q function of an activity it still has; a
+        planner or a flat learner keeps everything it learned ("everything").
         """
-        old = self.executor
-        if isinstance(old, Executor):
-            if not isinstance(agent, Activity):
-                raise SpecError(f"a hierarchy run is retargeted with a root Activity, got "
-                                f"{agent!r}")
-            root = agent if goal is None else Activity(agent.name, goal=dict(goal),
-                                                       operators=agent.operators,
-                                                       spec=agent.spec, doc=agent.doc)
-            self.executor = type(old)(Hierarchy(root, world), self._spec, old.rng,
-                                      max_steps=old.max_steps, max_decisions=old.max_decisions)
-            taken = self.executor.adopt_learners(old)
-        else:
-            target = goal if goal is not None else getattr(world, "default_goal", None)
-            if target is None:
-                raise SpecError(f"{world.name} has no default_goal; give the new goal")
-            old.world, old.goal = world, _numbers(world, target)
-            taken = ["everything"]
+        taken = self.agent.retarget(world, goal)
         self.world = world
         self.config["retargeted"] = self.config.get("retargeted", []) + [
             {"trial": len(self.records), "world": repr(world), "goal": {
@@ -249,7 +203,7 @@ class TrialRun:
 
     def result(self) -> TrialsResult:
         return TrialsResult(list(self.records), dict(self.config), self.wall_seconds,
-                            executor=self.executor)
+                            agent=self.agent)
 
     def save(self, path: "str | Path") -> None:
         """Checkpoint the whole run atomically (write, flush, rename)."""
@@ -270,41 +224,35 @@ class TrialRun:
         return run
 
 
-def _numbers(world: World, goal: "Mapping[str, Target]") -> dict[str, float]:
-    """A goal as plain values for agents that take numbers: Maximize/Minimize as the bounds."""
-    values = {}
-    for name, target in goal.items():
-        if name not in world.space:  # a goal on something else (an arm's target point)
-            values[name] = float(target)
-            continue
-        var = world.space[name]
-        values[name] = (var.high if target is Maximize else var.low if target is Minimize
-                        else float(target))
-    return values
-
-
-def run_trials(world: World, root: "Activity | AgentFactory", trials: int = 2000,
+def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 2000,
                seed: "int | Sequence[int]" = 0, *,
                spec: QSpec | None = None,
                executor: Literal["persistent", "stepwise"] = "persistent",
                max_steps: int = 1000, config: dict | None = None,
                on_trial: Callable[[dict], None] | None = None) -> TrialsResult:
-    """Run `trials` learning trials of the hierarchy under `root` (or of an agent factory)
-    on `world`.
+    """Run `trials` learning trials of the hierarchy under the root activity `agent` (or of
+    an agent factory) on `world`.
 
     Parameters
     ----------
     spec : QSpec, optional
-        For every activity that declares none (default `QSpec()`, the best measured default).
+        For a hierarchy: the spec of every activity that declares none (default `QSpec()`,
+        the best measured default); see `HierarchicalQ`.
     executor : "persistent" or "stepwise"
-        The paper's final and first control designs.
+        For a hierarchy: the paper's final and first control designs.
     max_steps : int
         Primitive-step cap per trial; a capped trial has `success = False`.
     on_trial : callable, optional
         Called with each record as it is made (progress bars, streaming to disk).
     """
-    run = TrialRun(world, root, trials, seed, spec=spec, executor=executor,
-                   max_steps=max_steps, config=config)
+    if isinstance(agent, AgentFactory):
+        if spec is not None or executor != "persistent":
+            raise SpecError(f"spec= and executor= configure a hierarchy; the agent factory "
+                            f"{agent.name!r} holds its own settings")
+        factory = agent
+    else:  # a root activity
+        factory = HierarchicalQ(agent, spec, executor)
+    run = TrialRun(world, factory, trials, seed, max_steps=max_steps, config=config)
     while not run.done:
         record = run.step()
         if on_trial is not None:

@@ -22,18 +22,24 @@ planning, from the start and after every surprise, and keeps in it every plan of
 it executed to the goal without a surprise (a library plan is kept already); `library_hits`
 counts the plans it reused.
 
-Modes (`for_world`): `declared` (the world's table from `domains.py`), `model` (derived from
-the world's model by probing its reachable states) and `learned` (an empty table, learned while
-acting).
+Modes (`for_world`, and the factory `Planner(mode)`): `declared` (the world's table from
+`domains.py`), `model` (derived from the world's model by probing its reachable states) and
+`learned` (an empty table, learned while acting).
+
+As a trial agent (`Planner(mode)` builds one for a `TrialRun`) every trial plans toward the
+agent's goal (default: the world's default goal), and its table persists across trials as a Q
+function does; `reach` is the one-shot call for any world, start and goal.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Literal, Mapping, Sequence
 
 import numpy as np
 
+from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import PlanningError, SpecError
 from hierarl.planner.domains import declared_table
 from hierarl.planner.library import PlanLibrary
@@ -43,7 +49,7 @@ from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable
 from hierarl.worlds.base import Effector, World
 
-__all__ = ["PlannerAgent", "MODES"]
+__all__ = ["Planner", "PlannerAgent", "MODES"]
 
 MODES = ("declared", "model", "learned")
 """Where a `PlannerAgent`'s table comes from."""
@@ -52,7 +58,7 @@ _COUNTERS = ("plans", "replans", "surprises", "failed_plans", "exploration_steps
              "library_hits")
 
 
-class PlannerAgent:
+class PlannerAgent(GoalAgent):
     """A means-ends planner acting in a world with execution monitoring and replanning.
 
     Parameters
@@ -69,6 +75,9 @@ class PlannerAgent:
         Mean length of an exploration run (1: a fresh effector every step).
     library : PlanLibrary, optional
         Plans to reuse, and where to keep the agent's plans that reached the goal.
+    world, goal, max_steps : optional
+        The task of its trials as a trial agent (`run_trial`): the world, the goal (default:
+        the world's default goal) and the step cap.
 
     Counters over the agent's life: `plans`, `replans` (plans made after a surprise),
     `surprises`, `failed_plans`, `exploration_steps`, `library_hits` (plans taken from the
@@ -78,7 +87,9 @@ class PlannerAgent:
 
     def __init__(self, table: DifferenceTable, rng: np.random.Generator, *,
                  mode: str = "declared", max_expansions: int = 20_000,
-                 explore_run: float = 10.0, library: PlanLibrary | None = None):
+                 explore_run: float = 10.0, library: PlanLibrary | None = None,
+                 world: World | None = None, goal: Mapping[str, float] | None = None,
+                 max_steps: int = 1000):
         if not explore_run >= 1:
             raise SpecError(f"explore_run is a mean run length and must be >= 1, got {explore_run!r}")
         self.table, self.rng, self.mode = table, rng, mode
@@ -91,14 +102,19 @@ class PlannerAgent:
         self.planning_seconds = self.replanning_seconds = 0.0
         self.last_error: PlanningError | None = None
         self._regions: dict = {}  # the last goal region, kept while world and goal stay
+        self.max_steps = max_steps
+        if world is not None:
+            self._set_task(world, goal)
 
     @classmethod
     def for_world(cls, world: World, mode: Literal["declared", "model", "learned"],
                   rng: np.random.Generator, *,
                   preconditions: Literal["intersection", "tree"] = "intersection",
                   max_expansions: int = 20_000, explore_run: float = 10.0,
-                  library: PlanLibrary | None = None) -> "PlannerAgent":
-        """An agent for `world` whose table is declared, derived from the model, or empty."""
+                  library: PlanLibrary | None = None, goal: Mapping[str, float] | None = None,
+                  max_steps: int = 1000) -> "PlannerAgent":
+        """An agent for `world` whose table is declared, derived from the model, or empty;
+        its trials (`run_trial`) reach `goal` (default: the world's default goal)."""
         if mode == "declared":
             table = declared_table(world)
         elif mode == "model":
@@ -109,7 +125,7 @@ class PlannerAgent:
         else:
             raise SpecError(f"planner mode {mode!r} is unknown; valid modes are {list(MODES)}")
         return cls(table, rng, mode=mode, max_expansions=max_expansions, explore_run=explore_run,
-                   library=library)
+                   library=library, world=world, goal=goal, max_steps=max_steps)
 
     def __repr__(self) -> str:
         return (f"PlannerAgent({self.table!r}, rng, mode={self.mode!r}, "
@@ -141,8 +157,13 @@ class PlannerAgent:
                 self.replanning_seconds += elapsed
         return plan
 
-    def run_trial(self, world: World, start: Sequence[float], goal: Mapping[str, float],
-                  max_steps: int = 1000) -> tuple[int, bool, dict]:
+    def run_trial(self, start: Sequence[float], trial: int) -> TrialOutcome:
+        """One trial of the agent's task from `start` (`reach` toward its goal)."""
+        steps, success, info = self.reach(self.world, start, self.goal, self.max_steps)
+        return TrialOutcome(steps, steps, success, info=info)
+
+    def reach(self, world: World, start: Sequence[float], goal: Mapping[str, float],
+              max_steps: int = 1000) -> tuple[int, bool, dict]:
         """Reach `goal` from `start` in `world`: (primitive steps, success, info).
 
         `info` holds this trial's counts (`plans`, `replans`, `surprises`, `failed_plans`,
@@ -223,3 +244,36 @@ class PlannerAgent:
             left = 1 if self.explore_run == 1 else int(self.rng.geometric(1 / self.explore_run))
         self._run = (index, left - 1)
         return world.effectors[index]
+
+
+@dataclass(frozen=True)
+class Planner(AgentFactory):
+    """Builds a `PlannerAgent` for a run: `TrialRun(world, Planner("learned"), trials, seed)`;
+    `goal` (default: the world's default goal) is what every trial plans toward."""
+
+    mode: str
+    goal: Mapping[str, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise SpecError(f"planner mode {self.mode!r} is unknown; valid modes are {list(MODES)}")
+
+    @property
+    def name(self) -> str:
+        return f"planner:{self.mode}"
+
+    def supports(self, world: World) -> str | None:
+        if self.goal is None and world.default_goal is None:
+            return "it has no default_goal to plan toward; give the planner a goal"
+        if self.mode == "declared":
+            try:
+                declared_table(world)
+            except SpecError as exc:
+                return str(exc)
+        elif self.mode == "model" and world.start_states() is None:
+            return (f"mode 'model' derives the table from the states reachable from the "
+                    f"world's start_states(), which {world.name} does not enumerate")
+        return None
+
+    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> PlannerAgent:
+        return PlannerAgent.for_world(world, self.mode, rng, goal=self.goal, max_steps=max_steps)

@@ -213,9 +213,9 @@ class ElementAwareAgent(PlannerAgent):
         self.elements = elements
         self.element_changes += 1
 
-    def run_trial(self, world: World, start: Sequence[float], goal: Mapping[str, float],
-                  max_steps: int = 1000) -> tuple[int, bool, dict]:
-        """`PlannerAgent.run_trial`, one segment per element list; `info` also holds the
+    def reach(self, world: World, start: Sequence[float], goal: Mapping[str, float],
+              max_steps: int = 1000) -> tuple[int, bool, dict]:
+        """`PlannerAgent.reach`, one segment per element list; `info` also holds the
         trial's `element_changes` and `element_replans`."""
         changes, replans = self.element_changes, self.element_replans
         world.set_state(start)
@@ -224,8 +224,8 @@ class ElementAwareAgent(PlannerAgent):
             elements = tuple(world.elements())
             if elements != self.elements:
                 self._adopt(elements)
-            taken, _, part = super().run_trial(_Segment(world, elements), world.state, goal,
-                                               max_steps - steps)
+            taken, _, part = super().reach(_Segment(world, elements), world.state, goal,
+                                           max_steps - steps)
             steps += taken
             if info is None:
                 info = part

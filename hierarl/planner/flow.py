@@ -36,11 +36,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hierarl.activities.control import TrialOutcome
+from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import PlanningError, SpecError
+from hierarl.worlds.advection import Advection
 from hierarl.worlds.base import World
 
-__all__ = ["CancellingController", "CancellingControllerTrials", "TransportModel"]
+__all__ = ["CancellingController", "CancellingControllerAgent", "TransportModel"]
 
 
 @dataclass(frozen=True)
@@ -53,8 +54,8 @@ class TransportModel:
 
 
 @dataclass(frozen=True)
-class CancellingController:
-    """Builds `CancellingControllerTrials` for a `TrialRun` on an `Advection` world.
+class CancellingController(AgentFactory):
+    """Builds `CancellingControllerAgent` for a `TrialRun` on an `Advection` world.
 
     fit_steps : int >= 10
         Observations per least-squares delay fit.
@@ -92,19 +93,26 @@ class CancellingController:
             raise SpecError(f"CancellingController.trial_gains: got {g!r}; valid values are two "
                             f"distinct fractions in (0, 1]")
 
+    def supports(self, world: World) -> str | None:
+        return (None if isinstance(world, Advection) else
+                "the cancelling controller needs a continuous-control flow world with probe "
+                "positions (Advection)")
+
     def __call__(self, world: World, rng: np.random.Generator,
-                 max_steps: int) -> "CancellingControllerTrials":
-        return CancellingControllerTrials(world, self, max_steps)
+                 max_steps: int) -> "CancellingControllerAgent":
+        return CancellingControllerAgent(world, self, max_steps)
 
 
-class CancellingControllerTrials:
-    """The trial agent: identifies the model in its first trial(s), then cancels."""
+class CancellingControllerAgent(GoalAgent):
+    """The trial agent: identifies the model in its first trial(s), then cancels; retargeted
+    to another channel it keeps the model it identified."""
 
     def __init__(self, world: World, spec: CancellingController, max_steps: int):
-        if not (callable(getattr(world, "apply", None)) and hasattr(world, "positions")):
-            raise SpecError(f"CancellingController needs a continuous-control flow world with "
-                            f"probe positions (Advection), got {world.name}")
-        self.world, self.spec, self.max_steps = world, spec, max_steps
+        reason = spec.supports(world)
+        if reason is not None:
+            raise SpecError(f"CancellingController: {reason}, got {world.name}")
+        self.spec, self.max_steps = spec, max_steps
+        self._set_task(world, None)
         self._max_lag = spec.max_lag or (max_steps - spec.fit_steps) // 4
         if self._max_lag < 1:
             raise SpecError(f"CancellingController: episodes of {max_steps} steps leave no lag "
@@ -120,9 +128,6 @@ class CancellingControllerTrials:
         self.interactions = 0
         self.identified_after: int | None = None
         """Interactions when the actuator gain was identified (None before)."""
-
-    def root_goal(self, state: tuple) -> dict[str, float]:
-        return dict(self.world.default_goal)
 
     # -- identification ------------------------------------------------------------------
     def _fit_transport(self, probes: np.ndarray) -> TransportModel:

@@ -1,4 +1,4 @@
-"""`LatticePlanner`: the go-to-goal planner for `Navigation`, replanning when an obstacle appears.
+"""`LatticePlannerAgent`: the go-to-goal planner for `Navigation`, replanning when an obstacle appears.
 
 The means-ends planner's difference table describes discrete operators; a round robot among
 boxes and discs is geometry, so this planner searches the geometry instead: shortest paths on
@@ -28,17 +28,18 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from hierarl.activities import TrialOutcome
+from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import PlanningError, SpecError
+from hierarl.worlds.base import World
 from hierarl.worlds.navigation import Navigation
 from hierarl.worlds.navigation_lattice import LatticePath, PoseLattice
 
-__all__ = ["LatticePlanner", "LatticePlannerFactory"]
+__all__ = ["LatticePlannerAgent", "LatticePlanner"]
 
 _COUNTERS = ("plans", "replans", "surprises", "failed_plans", "exploration_steps")
 
 
-class LatticePlanner:
+class LatticePlannerAgent(GoalAgent):
     """A trial agent (`TrialRun`'s protocol) that plans on the pose lattice toward `goal`
     (default: the world's goal point), replanning when the element list changes."""
 
@@ -46,15 +47,17 @@ class LatticePlanner:
                  goal: Mapping[str, float] | None = None, cell: float | None = None):
         if not isinstance(world, Navigation):
             raise SpecError(f"the lattice planner plans for a Navigation world, got {world!r}")
-        self.world, self.rng, self.max_steps, self.cell = world, rng, max_steps, cell
-        self.goal = dict(goal if goal is not None else world.default_goal)
+        self.rng, self.max_steps, self.cell = rng, max_steps, cell
+        self._set_task(world, goal)
         self.plans = self.replans = self.surprises = self.failed_plans = 0
         self.exploration_steps = 0
         self.planning_seconds = self.replanning_seconds = 0.0
         self.last_failure: PlanningError | None = None
 
-    def root_goal(self, state: tuple) -> dict[str, float]:
-        return dict(self.goal)
+    def retarget(self, world: Navigation, goal: Mapping[str, float] | None = None) -> list[str]:
+        if not isinstance(world, Navigation):
+            raise SpecError(f"the lattice planner plans for a Navigation world, got {world!r}")
+        return super().retarget(world, goal)
 
     def plan(self, state: Sequence[float], *, replan: bool = False) -> LatticePath | None:
         """A lattice path from `state` over the obstacles present now, timed and counted."""
@@ -113,14 +116,18 @@ class LatticePlanner:
 
 
 @dataclass(frozen=True)
-class LatticePlannerFactory:
-    """Builds a `LatticePlanner` for a run (`TrialRun`'s `AgentFactory`)."""
+class LatticePlanner(AgentFactory):
+    """Builds a `LatticePlannerAgent` for a run (`TrialRun`'s `AgentFactory`)."""
 
     goal: Mapping[str, float] | None = None
     cell: float | None = None
 
     name = "planner:lattice"
 
+    def supports(self, world: World) -> str | None:
+        return (None if isinstance(world, Navigation) else
+                "the lattice planner plans over the poses of a Navigation world")
+
     def __call__(self, world: Navigation, rng: np.random.Generator,
-                 max_steps: int) -> LatticePlanner:
-        return LatticePlanner(world, rng, max_steps, self.goal, self.cell)
+                 max_steps: int) -> LatticePlannerAgent:
+        return LatticePlannerAgent(world, rng, max_steps, self.goal, self.cell)

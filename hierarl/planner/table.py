@@ -243,10 +243,11 @@ class DifferenceTable:
         """
         table = cls(world.space, [e.name for e in world.effectors], preconditions=preconditions)
         if states is None:
-            if not hasattr(world, "start_states"):
+            starts = world.start_states()
+            if starts is None:
                 raise SpecError(f"{world.name} does not enumerate its start states; pass the "
                                 f"states to probe")
-            states = _reachable(world, world.start_states())
+            states = _reachable(world, starts)
         for state in states:
             state = tuple(state)
             for e in world.effectors:

@@ -107,9 +107,9 @@ def _check_world(world: object) -> None:
 
 def sense_ahead(world: World, state: State) -> np.ndarray:
     """The agent-space reading in each action direction at `state`: (n_effectors, k)."""
-    ahead = getattr(world, "agent_space_ahead", None)
+    ahead = world.agent_space_ahead(state)
     if ahead is not None:
-        return np.asarray(ahead(state), dtype=np.float64)
+        return np.asarray(ahead, dtype=np.float64)
     return np.array([world.agent_space(world.model(state, e.index)) for e in world.effectors],
                     dtype=np.float64)
 
@@ -283,10 +283,10 @@ class LearnedShaping:
     def fit_task(self, world: World, visited: Sequence[State], values: np.ndarray,
                  rng: np.random.Generator, goal: dict | None = None) -> int:
         """Fit to a finished task: states and their values (every visited state from
-        `SarsaLambdaTrials.visited()`, or `greedy_values`'), leaving out the goal's states;
+        `SarsaLambdaAgent.visited()`, or `greedy_values`'), leaving out the goal's states;
         returns the pairs used."""
         _check_world(world)
-        goal = dict(goal if goal is not None else getattr(world, "default_goal", {}))
+        goal = dict(goal if goal is not None else world.default_goal or {})
         keep = [i for i, s in enumerate(visited) if not (goal and world.goal_holds(s, goal))]
         if not keep:
             raise SpecError(f"LearnedShaping.fit_task: no visited non-goal state in {world!r}")

@@ -92,11 +92,27 @@ class World(ABC):
     Subclasses set `space` and `effectors` and implement `_transition`, `_sample_start` and,
     where they have one, a closed-form `min_steps`. Deterministic worlds get a breadth-first
     oracle (`bfs_min_steps`, `goal_distances`) for free.
+
+    Every optional member is declared here with its default (as Gymnasium's `Env` declares
+    `render_mode`, `spec` and `metadata`), so that learners, planners and runners ask a world
+    directly instead of probing it: `default_goal` (None), `quality` ("efficiency"),
+    `trial_measure()` (None), `start_states()` (None), `goal_states(goal)` (None),
+    `agent_space_ahead(state)` (None) and `figure()` (a `WorldError`: nothing to draw).
     """
 
     name: str = "world"
     space: StateSpace
     effectors: tuple[Effector, ...]
+
+    default_goal: GoalValues | None = None
+    """The goal of the world's own task, on its variables (or on a quantity it derives, such
+    as an arm's target point): what a flat learner or a planner pursues when given no goal.
+    None where the world has no task of its own."""
+
+    quality: str = "efficiency"
+    """How a trial is scored: "efficiency" (primitive steps / the oracle's `min_steps`), or
+    the key of `trial_measure()` that scores it where the quality is not a step count
+    (`Advection`'s "cost_reduction")."""
 
     def __init__(self) -> None:
         self.state: State = tuple(self.space.low)
@@ -161,6 +177,28 @@ class World(ABC):
         return all(abs(state[i] - v) <= variables[i].tolerance
                    for i, v in ((self.space.index(n), v) for n, v in goal.items()))
 
+    def trial_measure(self) -> dict[str, float] | None:
+        """What the trial that just ended achieved, for a world whose quality is not a step
+        count (recorded after each trial as `measure`); None for step-counting worlds."""
+        return None
+
+    def start_states(self) -> Iterable[State] | None:
+        """Every state of the start distribution, for worlds that can enumerate it (the
+        planner derives its table from the model over the states reachable from these); None
+        where it cannot be enumerated."""
+        return None
+
+    def agent_space_ahead(self, state: Sequence[float]) -> np.ndarray | None:
+        """The agent-space reading after each effector from `state` (one row per effector),
+        for a world with an agent-space that computes it faster than through `model`; None:
+        use the model."""
+        return None
+
+    def figure(self, *args: object, **kwargs: object) -> object:
+        """A matplotlib `Figure` of the world (and, where given, a trajectory); a world that
+        draws itself overrides this."""
+        raise WorldError(f"the {self.name} world has no figure to render")
+
     def goal_states(self, goal: GoalValues) -> np.ndarray | None:
         """Every state where `goal` holds, one row each, for a goal on a quantity derived from
         the state (a rod's tip, an arm's end effector): what a planner plans toward when the
@@ -174,10 +212,7 @@ class World(ABC):
         path = Path(path)
         if path.suffix.lower() not in (".svg", ".png"):
             raise WorldError(f"render path {str(path)!r} must end in .svg or .png")
-        figure = getattr(self, "figure", None)
-        if figure is None:
-            raise WorldError(f"the {self.name} world has no figure to render")
-        figure(*args, **kwargs).savefig(path, dpi=100 if path.suffix.lower() == ".png" else None)
+        self.figure(*args, **kwargs).savefig(path, dpi=100 if path.suffix.lower() == ".png" else None)
         return path
 
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:

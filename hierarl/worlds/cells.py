@@ -131,10 +131,7 @@ class CellView(World):
     @property
     def default_goal(self) -> GoalValues:
         """The world's own default goal, on its exact variables."""
-        goal = getattr(self.world, "default_goal", None)
-        if goal is None:
-            raise AttributeError(f"{self.world.name} has no default_goal")
-        return goal
+        return self.world.default_goal
 
     def goal_holds(self, state: Sequence[float], goal: GoalValues) -> bool:
         return self.world.goal_holds(self._exact(state), goal)

@@ -134,7 +134,7 @@ class WorldEnv(gymnasium.Env):
 def _check_goal(world: World, goal: GoalValues | None) -> dict[str, float]:
     """`goal` (or the world's default) validated against the world's variables and bounds."""
     if goal is None:
-        goal = getattr(world, "default_goal", None)
+        goal = world.default_goal
         if goal is None:
             raise WorldError(f"{world.name} has no default_goal; give WorldEnv a goal such as "
                              f"{{{world.space.names[0]!r}: {world.space.variables[0].low:g}}}")
