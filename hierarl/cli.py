@@ -13,7 +13,7 @@ import json
 import sys
 from enum import Enum
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Optional
 
 import typer
 from rich.console import Console
@@ -24,8 +24,11 @@ from hierarl.activities import PRESETS, HierarchicalQ, Hierarchy
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.agents import agent_names, hierarchy_builder
 from hierarl.experiments.spec import agent_spec
-from hierarl.experiments.trials import TrialRun
+from hierarl.experiments.trials import TrialRun, block_means
 from hierarl.worlds import WORLDS
+
+if TYPE_CHECKING:
+    from hierarl.experiments.results import Quality
 
 __all__ = ["app", "main"]
 
@@ -95,8 +98,10 @@ def trials(
         checkpoint.unlink(missing_ok=True)
     except HierarlError as exc:
         _fail(str(exc))
+    from hierarl.experiments.results import quality_of
+
     summary = result.summary(block)
-    _print_blocks(summary)
+    _print_blocks(summary, result.records, quality_of(run.world))
     _err.print(f"wrote {out}/trials.jsonl, summary.json, efficiency.svg, efficiency.png")
     if as_json:
         typer.echo(json.dumps(summary, sort_keys=True))
@@ -119,15 +124,18 @@ def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int) -
                 run.save(checkpoint)
 
 
-def _print_blocks(summary: dict) -> None:
-    table = RichTable(title=f"mean efficiency per block of {summary['block']}")
-    table.add_column("trials", justify="right")
-    table.add_column("efficiency", justify="right")
+def _print_blocks(summary: dict, records: list[dict], quality: "Quality") -> None:
+    """The block means of the world's quality (efficiency, or its trial measure)."""
     b = summary["block"]
-    for i, mean in enumerate(summary["blocks"]):
+    blocks = block_means([quality.of(r) for r in records], b)
+    table = RichTable(title=f"mean {quality.noun} per block of {b}")
+    table.add_column("trials", justify="right")
+    table.add_column(quality.noun, justify="right")
+    for i, mean in enumerate(blocks):
         table.add_row(f"{i * b + 1}-{min((i + 1) * b, summary['trials'])}", f"{mean:.3f}")
     _err.print(table)
-    _err.print(f"last {summary['last_blocks']} blocks: {summary['last_blocks_mean']:.3f}   "
+    tail = blocks[-summary["last_blocks"]:] if summary["last_blocks"] else blocks[-10:]
+    _err.print(f"last {len(tail)} blocks: {sum(tail) / len(tail):.3f}   "
                f"successes: {summary['successes']}/{summary['trials']}   "
                f"{summary['primitive_steps']:,} steps in {summary['wall_seconds']:.1f} s "
                f"({summary['steps_per_second']:,.0f}/s)")

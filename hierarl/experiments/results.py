@@ -94,7 +94,7 @@ def quality_of(world: Any) -> Quality:
     where it declares none."""
     name = world.quality
     if name not in QUALITIES:
-        raise SpecError(f"{getattr(world, 'name', world)!r} declares quality {name!r}; known "
+        raise SpecError(f"{world.name!r} declares quality {name!r}; known "
                         f"qualities are {sorted(QUALITIES)}")
     return QUALITIES[name]
 
