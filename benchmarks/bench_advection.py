@@ -19,7 +19,7 @@ import argparse
 
 import numpy as np
 
-from hierarl.worlds.advection import Advection
+from hierarl.domains.advection.world import Advection
 
 from _timing import best_of
 

@@ -6,7 +6,7 @@ extra; about a minute at the defaults, 20 episodes x 2 seeds on one core). On
 `Advection(n_cells=100)` (100-step episodes, the world of experiments/flow_control.toml) each
 agent runs through `TrialRun` on the same forcing sequence (seed k is `[0, k]`): PPO with a
 continuous actuator (`SB3FlowAgent`, Gaussian negative cost, 512-step rollouts), the
-one-activity Q-learner of the flow table (`hierarl.examples.flow.cancel_belief`: an
+one-activity Q-learner of the flow table (`hierarl.domains.advection.hierarchies.cancel_belief`: an
 ObliqueLinearTree per level, the belief critic) and the `CancellingController`. Printed per
 agent: world steps per CPU second of this process (torch runs on one thread, so CPU time is
 compute time whatever else loads the machine; wall-clock rates beside), its ratio to the
@@ -22,11 +22,11 @@ import argparse
 import time
 
 from hierarl.baselines import SB3FlowAgent
-from hierarl.examples.flow import cancel_belief
+from hierarl.domains.advection.hierarchies import cancel_belief
 from hierarl.experiments.trials import TrialRun
-from hierarl.planner.flow import CancellingController
+from hierarl.domains.advection.controller import CancellingController
 from hierarl.shaping import CostReward
-from hierarl.worlds.advection import Advection
+from hierarl.domains.advection.world import Advection
 
 AGENTS = {"PPO (SB3)": lambda world: SB3FlowAgent(reward=CostReward("gaussian")),
           "Q (tree, belief)": cancel_belief,

@@ -23,10 +23,10 @@ import time
 
 import numpy as np
 
-from hierarl.planner.lattice import LatticePlannerAgent
+from hierarl.domains.navigation.planner import LatticePlannerAgent
 from hierarl.worlds import Navigation
 from hierarl.worlds.base import Element
-from hierarl.worlds.navigation_lattice import PoseLattice
+from hierarl.domains.navigation.lattice import PoseLattice
 
 TARGET_MEDIAN_MS = 10.0
 

@@ -21,7 +21,8 @@ import time
 
 import numpy as np
 
-from hierarl.planner import DifferenceTable, MeansEnds, gripper_table
+from hierarl.planner import DifferenceTable, MeansEnds
+from hierarl.domains.gripper import gripper_table
 from hierarl.worlds import GripperBlock
 
 GOAL = {"gripping": 1, "block_elevation": 20}

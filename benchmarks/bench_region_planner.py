@@ -24,8 +24,10 @@ from collections import deque
 import numpy as np
 from _timing import best_of, positive_int
 
-from hierarl.planner import DifferenceTable, GoalRegion, MeansEnds, declared_table
-from hierarl.worlds import PlanarArm, generate_rod_task
+from hierarl.planner import DifferenceTable, GoalRegion, MeansEnds
+from hierarl.domains import declared_table
+from hierarl.domains.rod import generate_rod_task
+from hierarl.worlds import PlanarArm
 
 
 def _table_bfs(table: DifferenceTable, start: tuple, region: GoalRegion) -> tuple[int, int]:

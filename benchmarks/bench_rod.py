@@ -24,7 +24,8 @@ import numpy as np
 from _timing import best_of
 
 from hierarl.activities import FlatQ, SarsaLambda
-from hierarl.worlds import GripperBlock, generate_rod_task
+from hierarl.domains.rod import generate_rod_task
+from hierarl.worlds import GripperBlock
 
 N_STEPS = 500_000
 

@@ -25,7 +25,7 @@ from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.agents import agent_names, hierarchy_builder
 from hierarl.experiments.spec import agent_spec
 from hierarl.experiments.trials import TrialRun, block_means
-from hierarl.worlds import WORLDS
+from hierarl.domains import make_world, world_names
 
 if TYPE_CHECKING:
     from hierarl.experiments.results import Quality
@@ -38,7 +38,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 _err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 SpecName = Enum("SpecName", {name.replace("-", "_"): name for name in PRESETS}, type=str)
-WorldName = Enum("WorldName", {name: name for name in WORLDS}, type=str)
+_WORLD_HELP = ("A registered world: " + ", ".join(world_names())
+               + " (or a third-party domain's).")
 
 
 class ExecutorName(str, Enum):
@@ -53,7 +54,7 @@ def _fail(message: str) -> None:
 
 @app.command()
 def trials(
-    world: WorldName = typer.Argument(..., help="The world to run on."),
+    world: str = typer.Argument(..., help=f"The world to run on. {_WORLD_HELP}"),
     agent: str = typer.Option("obtain", help=f"One of {agent_names()}, or your hierarchy: "
                               "'package.module:function' or 'file.py:function' (called with "
                               "the world, returning the root Activity). Any kind a spec file "
@@ -82,7 +83,7 @@ def trials(
         else:
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
-            w = WORLDS[world.value]()
+            w = make_world(world)
             entry = agent_spec(agent, preset=spec.value, executor=executor.value)
             if entry.kind == "hierarchy":
                 config = {"spec_name": spec.value, "label": f"{agent} ({spec.value})"}
@@ -145,11 +146,11 @@ def _print_blocks(summary: dict, records: list[dict], quality: "Quality") -> Non
 def show(
     name: str = typer.Argument(..., help="A named hierarchy (obtain), or yours: "
                                "'package.module:function' or 'file.py:function'."),
-    world: WorldName = typer.Option("gripper", help="The world it is declared over."),
+    world: str = typer.Option("gripper", help=f"The world it is declared over. {_WORLD_HELP}"),
 ) -> None:
     """Print an activity hierarchy as a tree with each activity's goal."""
     try:
-        w = WORLDS[world.value]()
+        w = make_world(world)
         if agent_spec(name).kind != "hierarchy":
             _fail(f"{name!r} is not an activity hierarchy; `hierarl plan` explains a planner")
         hierarchy = Hierarchy(HierarchicalQ(hierarchy_builder(name)).build_root(w), w)
@@ -179,7 +180,7 @@ def _parse_goal(items: list[str]) -> dict[str, float]:
 
 @app.command()
 def plan(
-    world: WorldName = typer.Argument(..., help="The world to plan in."),
+    world: str = typer.Argument(..., help=f"The world to plan in. {_WORLD_HELP}"),
     seed: int = typer.Option(0, help="Draws the start state from the world's start distribution."),
     goal: list[str] = typer.Option([], help="VARIABLE=NUMBER, repeatable; overrides the "
                                    "world's default goal."),
@@ -189,12 +190,13 @@ def plan(
     """Print an explained means-ends plan: which difference each step reduces, and why."""
     import numpy as np
 
-    from hierarl.planner import DifferenceTable, MeansEnds, declared_table
+    from hierarl.planner import DifferenceTable, MeansEnds
+    from hierarl.domains import declared_table
 
     try:
-        w = WORLDS[world.value]()
+        w = make_world(world)
         start = w.reset(np.random.default_rng(seed))
-        target = {**w.default_goal, **_parse_goal(goal)}
+        target = {**(w.default_goal or {}), **_parse_goal(goal)}
         source = declared_table(w) if table is TableSource.declared else DifferenceTable.from_model(w)
         result = MeansEnds(source).plan(start, target)
     except HierarlError as exc:
@@ -227,7 +229,7 @@ def reproduce(
     goal: NewGoal = typer.Option("lift", help="goal-change only: the new goal, lift (to 10) or "
                                  "fetch (bring the block back to the start)."),
     config: str = typer.Option("room-10", help="peterson-2001 only: the named configuration, "
-                               "room-10, sparse-walls or obstacle-field (hierarl.shaping.peterson)."),
+                               "room-10, sparse-walls or obstacle-field (hierarl.experiments.peterson)."),
     first_seed: int = typer.Option(0, min=0, help="peterson-2001 only: the first seed (fresh "
                                    "seeds test a configuration chosen on earlier ones)."),
 ) -> None:
@@ -327,7 +329,7 @@ def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json
 
 def _reproduce_peterson(seeds: int, jobs: int, out: Optional[Path], as_json: bool,
                         config: str = "room-10", first_seed: int = 0) -> None:
-    from hierarl.shaping.peterson import peterson_2001, plot_peterson, summarize_peterson
+    from hierarl.experiments.peterson import peterson_2001, plot_peterson, summarize_peterson
 
     with _err.status(f"running peterson-2001 ({config}): seeds {first_seed}.."
                      f"{first_seed + seeds - 1} x 3 transfer methods"):

@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 
 import hierarl as hr
 from hierarl import SpecError, WorldError
-from hierarl.planner.flow import CancellingController
+from hierarl.domains.advection.controller import CancellingController
 from hierarl.shaping import CostReward
-from hierarl.worlds.advection import Advection
-from hierarl.worlds.advection_env import ADVECTION_ID, AdvectionEnv
+from hierarl.domains.advection.world import Advection
+from hierarl.domains.advection.env import ADVECTION_ID, AdvectionEnv
 
 
 @settings(max_examples=20, deadline=None)

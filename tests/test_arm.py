@@ -11,7 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hierarl.errors import SpecError, WorldError
-from hierarl.worlds import WORLDS, PlanarArm
+from hierarl.domains import world_class
+from hierarl.worlds import PlanarArm
 
 
 def _small(**kw) -> PlanarArm:
@@ -30,7 +31,7 @@ def _reference_tip(world: PlanarArm, q) -> tuple[float, float]:
 
 
 def test_registered_and_the_action_set_is_the_product_over_joints():
-    assert WORLDS["arm"] is PlanarArm
+    assert world_class("arm") is PlanarArm
     w = PlanarArm()
     assert len(w.effectors) == 3 ** 3
     assert w.effectors[0].name == "000"

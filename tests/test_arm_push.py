@@ -21,9 +21,10 @@ from hierarl.errors import WorldError
 from hierarl.experiments.curriculum import (CurriculumSpec, CurriculumStage, PushTask,
                                             curriculum_run)
 from hierarl.experiments.trials import TrialRun
-from hierarl.worlds import WORLDS, ArmPush, CellState, CellView
-from hierarl.worlds.arm_push import OVERLAP_TOLERANCE
-from hierarl.worlds.gym import ARM_PUSH_ID
+from hierarl.domains import world_class
+from hierarl.worlds import ArmPush, CellState, CellView
+from hierarl.domains.arm.push import OVERLAP_TOLERANCE
+from hierarl.domains.arm import ARM_PUSH_ID
 
 # the learning task of experiments/curriculum_push.toml: 2 links, 9 actions
 SMALL = dict(links=(0.4, 0.3), limit=8, block=(0.62, -0.1), target=(0.62, 0.1))
@@ -49,7 +50,7 @@ def _best_push(world: ArmPush, state, toward) -> tuple[int, tuple]:
 
 
 def test_registered_and_built_on_the_planar_arm(small):
-    assert WORLDS["arm-push"] is ArmPush
+    assert world_class("arm-push") is ArmPush
     assert list(small.space.names) == ["q0", "q1", "block_x", "block_y", "block_angle"]
     assert [e.name for e in small.effectors] == [e.name for e in small.arm.effectors]
     assert small.state == (*small.contact, *small.block_start, 0.0)

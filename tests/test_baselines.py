@@ -19,7 +19,7 @@ from hierarl.planner import Planner
 from hierarl.experiments.compare import ComparisonSpec
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.trials import TrialRun, run_trials
-from hierarl.worlds.gripper import GripperBlock
+from hierarl.domains.gripper.world import GripperBlock
 
 from _support import resumed_records, without_wall_times
 

@@ -11,9 +11,10 @@ import pytest
 from hierarl import SB3FlowAgent, SpecError
 from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, run_flow_control, summarise
 from hierarl.experiments.trials import TrialRun, run_trials
-from hierarl.shaping import BeliefCritic, CostReward, energy_belief
-from hierarl.worlds.advection import Advection
-from hierarl.worlds.gripper import GripperBlock
+from hierarl.shaping import BeliefCritic, CostReward
+from hierarl.domains.advection import energy_belief
+from hierarl.domains.advection.world import Advection
+from hierarl.domains.gripper.world import GripperBlock
 
 from _support import resumed_records, without_wall_times
 

@@ -16,13 +16,14 @@ from hierarl.errors import SpecError
 from hierarl.experiments.compare import ComparisonSpec, load_comparison, run_comparison
 from hierarl.experiments.report import learning_cost, write_report
 from hierarl.experiments.results import COST_REDUCTION, EFFICIENCY, quality_of
-from hierarl.experiments.spec import AdvectionSpec, BaselineSpec, CancellingControllerSpec
+from hierarl.domains.advection import AdvectionSpec
+from hierarl.experiments.spec import BaselineSpec, CancellingControllerSpec
 from hierarl.experiments.store import RunStore
 from hierarl.worlds import GripperBlock
-from hierarl.worlds.advection import Advection
+from hierarl.domains.advection.world import Advection
 
 AGENTS = {"controller": {"kind": "cancelling-controller"},
-          "q": {"kind": "hierarchy", "name": "hierarl.examples.flow:cancel",
+          "q": {"kind": "hierarchy", "name": "hierarl.domains.advection.hierarchies:cancel",
                 "spec": {"state": "mapped", "approximator": "ObliqueLinearTree",
                          "reward": {"kind": "cost", "shape": "gaussian"}}}}
 TINY = {"name": "tiny-advection", "world": {"kind": "advection", "n_cells": 100},

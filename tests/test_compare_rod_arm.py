@@ -16,10 +16,12 @@ from hierarl.activities.sarsa import SarsaLambda
 from hierarl.errors import SpecError
 from hierarl.experiments.compare import ComparisonSpec, load_comparison, run_comparison
 from hierarl.experiments.report import write_report
-from hierarl.experiments.spec import (ArmSpec, FlatSpec, RodSpec, SarsaSpec, ExperimentSpec,
-                                      expand, load_spec)
+from hierarl.domains.arm import ArmSpec
+from hierarl.domains.rod import RodSpec
+from hierarl.experiments.spec import FlatSpec, SarsaSpec, ExperimentSpec, expand, load_spec
 from hierarl.experiments.store import RunStore
-from hierarl.worlds import PlanarArm, RodPositioning, generate_rod_task
+from hierarl.domains.rod import generate_rod_task
+from hierarl.worlds import PlanarArm, RodPositioning
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 

@@ -13,9 +13,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hierarl.errors import PlanningError, WorldError
-from hierarl.planner import (DifferenceTable, GoalRegion, MeansEnds, PlannerAgent,
-                             declared_table)
-from hierarl.worlds import GripperBlock, PlanarArm, RodPositioning, generate_rod_task
+from hierarl.planner import DifferenceTable, GoalRegion, MeansEnds, PlannerAgent
+from hierarl.domains import declared_table
+from hierarl.domains.rod import generate_rod_task
+from hierarl.worlds import GripperBlock, PlanarArm, RodPositioning
 
 
 def _region(world, goal) -> GoalRegion:

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from hierarl.errors import SpecError, WorldError
-from hierarl.planner import PlannerAgent, gripper_table
+from hierarl.planner import PlannerAgent
+from hierarl.domains.gripper import gripper_table
 from hierarl.planner.elements import (KINDS, OBSTRUCTION, ElementAwareAgent, Guard,
                                       with_elements)
-from hierarl.worlds.gripper import GripperBlock
+from hierarl.domains.gripper.world import GripperBlock
 from hierarl.worlds import Element, ObstructedGripper
 
 GOAL = {"gripping": 1, "block_elevation": 20}

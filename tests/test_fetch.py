@@ -8,11 +8,13 @@ import pytest
 
 import hierarl as hr
 from hierarl.examples import obtain
-from hierarl.examples.fetch import fetch
+from hierarl.domains.gripper.fetch_hierarchy import fetch
 from hierarl.planner import Planner
-from hierarl.planner import DifferenceTable, PlannerAgent, declared_table
+from hierarl.planner import DifferenceTable, PlannerAgent
+from hierarl.domains import declared_table
 from hierarl.planner.table import _reachable
-from hierarl.worlds import WORLDS, FetchGripper, GripperBlock
+from hierarl.domains import world_class
+from hierarl.worlds import FetchGripper, GripperBlock
 
 from _support import goal_distances
 
@@ -146,7 +148,7 @@ def test_a_released_block_stays_where_it_was_carried():
 
 
 def test_world_is_registered_with_its_goal_space_and_repr():
-    world = WORLDS["fetch"]()
+    world = world_class("fetch")()
     assert isinstance(world, FetchGripper) and world.name == "fetch"
     assert world.space.names == GripperBlock().space.names + ["block_position"]
     assert world.default_goal == FETCH

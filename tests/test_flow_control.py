@@ -8,8 +8,8 @@ import pytest
 from hierarl import SpecError
 from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, load, run_flow_control, summarise
 from hierarl.shaping import BeliefCritic, ContinuityPenalty, CostReward, PotentialShaping
-from hierarl.shaping.flow import energy_belief
-from hierarl.worlds.advection import Advection
+from hierarl.domains.advection.belief import energy_belief
+from hierarl.domains.advection.world import Advection
 
 
 def test_energy_belief_is_zero_for_the_extrapolated_cancelling_control():

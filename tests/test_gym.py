@@ -13,7 +13,8 @@ from gymnasium.utils.env_checker import check_env
 
 from hierarl.errors import WorldError
 from hierarl.worlds import GripperBlock, World
-from hierarl.worlds.gym import GRIPPER_ID, WorldEnv, register_envs
+from hierarl.domains.gripper import GRIPPER_ID
+from hierarl.worlds.gym import WorldEnv, register_envs
 
 # Gymnasium reports API problems as warnings: here every one of them fails the test.
 pytestmark = pytest.mark.filterwarnings("error")
@@ -68,7 +69,8 @@ def test_make_gives_spaces_matching_the_world():
 def test_register_envs_twice_is_silent():
     register_envs()
     register_envs()
-    assert gymnasium.spec(GRIPPER_ID).entry_point == "hierarl.worlds.gym:_gripper_env"
+    assert gymnasium.spec(GRIPPER_ID).entry_point == "hierarl.worlds.gym:world_env"
+    assert gymnasium.spec(GRIPPER_ID).kwargs == {"hierarl_world": "gripper"}
 
 
 def test_module_prefixed_id_works_in_a_fresh_interpreter():

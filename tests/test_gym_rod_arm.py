@@ -9,9 +9,12 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from hierarl.errors import WorldError
-from hierarl.planner import DifferenceTable, GoalRegion, MeansEnds, declared_table
+from hierarl.planner import DifferenceTable, GoalRegion, MeansEnds
+from hierarl.domains import declared_table
 from hierarl.worlds import PlanarArm, RodPositioning
-from hierarl.worlds.gym import ARM_ID, ROD_ID, WorldEnv
+from hierarl.domains.arm import ARM_ID
+from hierarl.domains.rod import ROD_ID
+from hierarl.worlds.gym import WorldEnv
 
 pytestmark = pytest.mark.filterwarnings("error")
 

@@ -10,8 +10,9 @@ import pytest
 from conftest import state_of, time_limit
 from hierarl import (Activity, Delta, GripperBlock, Hierarchy, HierarchyError, Param,
                      PlanningError)
-from hierarl.examples.gripper import obtain
-from hierarl.planner import DifferenceTable, gripper_table
+from hierarl.domains.gripper.obtain import obtain
+from hierarl.planner import DifferenceTable
+from hierarl.domains.gripper import gripper_table
 from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
 
 TOP = {"Reach", "Grasp", "Arm(height=0)", "Arm(height=Maximize)"}

@@ -14,7 +14,8 @@ from hierarl.experiments.shaping_transfer import (ShapingTransferSpec, _shaping,
                                                   run_shaping_transfer,
                                                   summarize_shaping_transfer)
 from hierarl.shaping import LearnedShaping, greedy_values, sense_ahead
-from hierarl.worlds import GripperBlock, RodPositioning, World, generate_rod_task
+from hierarl.domains.rod import generate_rod_task
+from hierarl.worlds import GripperBlock, RodPositioning, World
 
 
 def test_parameter_counts_are_the_papers():

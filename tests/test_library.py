@@ -9,8 +9,8 @@ import pytest
 from conftest import time_limit
 from hierarl import GripperBlock
 from hierarl.errors import SpecError
-from hierarl.planner import (DifferenceTable, Effect, MeansEnds, PlanLibrary, PlannerAgent,
-                             Skeleton, gripper_effects, gripper_table)
+from hierarl.planner import DifferenceTable, Effect, MeansEnds, PlanLibrary, PlannerAgent, Skeleton
+from hierarl.domains.gripper import gripper_effects, gripper_table
 
 LIFT = {"gripping": 1, "block_elevation": 20}
 START = (7, -1, 12, 20, 0)  # far away, arm up, aperture wide: every macro has work to do

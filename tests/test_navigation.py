@@ -12,9 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hierarl.errors import WorldError
-from hierarl.worlds import WORLDS, Element, Navigation
-from hierarl.worlds.gym import NAVIGATION_ID, WorldEnv
-from hierarl.worlds.navigation import TURNS
+from hierarl.domains import world_class
+from hierarl.worlds import Element, Navigation
+from hierarl.domains.navigation import NAVIGATION_ID
+from hierarl.worlds.gym import WorldEnv
+from hierarl.domains.navigation.world import TURNS
 
 
 def _clearance(world: Navigation, x: float, y: float) -> float:
@@ -189,4 +191,4 @@ def test_gym_episode_ends_at_the_goal():
 
 
 def test_registered_by_cli_name():
-    assert WORLDS["navigation"] is Navigation
+    assert world_class("navigation") is Navigation

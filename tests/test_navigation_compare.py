@@ -12,9 +12,11 @@ from hierarl.approximators import LinearLMS
 from hierarl.examples import AGENTS
 from hierarl.experiments import TrialRun
 from hierarl.experiments.compare import ComparisonSpec
-from hierarl.experiments.spec import LatticePlannerSpec, NavigationSpec
-from hierarl.planner.lattice import LatticePlanner
-from hierarl.worlds import AppearingObstacles, Element, Navigation
+from hierarl.domains.navigation import NavigationSpec
+from hierarl.experiments.spec import LatticePlannerSpec
+from hierarl.domains.navigation.planner import LatticePlanner
+from hierarl.domains.navigation import AppearingObstacles
+from hierarl.worlds import Element, Navigation
 
 TOML = Path(__file__).resolve().parents[1] / "experiments" / "compare_navigation.toml"
 

@@ -8,7 +8,7 @@ import pytest
 from hierarl.errors import PlanningError, WorldError
 from hierarl.worlds import Navigation
 from hierarl.worlds.base import Element
-from hierarl.worlds.navigation_lattice import PoseLattice
+from hierarl.domains.navigation.lattice import PoseLattice
 
 
 def _execute(world, start, effectors):

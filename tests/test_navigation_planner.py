@@ -5,10 +5,10 @@ import pytest
 
 from hierarl.errors import SpecError, WorldError
 from hierarl.experiments import TrialRun
-from hierarl.planner.lattice import LatticePlannerAgent, LatticePlanner
+from hierarl.domains.navigation.planner import LatticePlannerAgent, LatticePlanner
 from hierarl.worlds import GripperBlock, Navigation
 from hierarl.worlds.base import Element
-from hierarl.worlds.navigation_obstacles import AppearingObstacles
+from hierarl.domains.navigation.obstacles import AppearingObstacles
 
 WALL = Element("box", x=5.0, y=5.0, width=0.6, height=4.0)
 

@@ -16,9 +16,10 @@ from pyperplan.heuristics.relaxation import hMaxHeuristic  # noqa: E402
 from pyperplan.planner import _ground, _parse  # noqa: E402
 from pyperplan.search.a_star import astar_search  # noqa: E402
 
-from hierarl.planner import MeansEnds, gripper_table  # noqa: E402
-from hierarl.planner.pddl import ACTIONS, effector_of, gripper_to_pddl  # noqa: E402
-from hierarl.worlds.gripper import GripperBlock  # noqa: E402
+from hierarl.planner import MeansEnds  # noqa: E402
+from hierarl.domains.gripper import gripper_table
+from hierarl.domains.gripper.pddl import ACTIONS, effector_of, gripper_to_pddl  # noqa: E402
+from hierarl.domains.gripper.world import GripperBlock  # noqa: E402
 
 pytestmark = pytest.mark.peer
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from hierarl.shaping.peterson import (peterson_2001, peterson_2001_run, plot_peterson,
+from hierarl.experiments.peterson import (peterson_2001, peterson_2001_run, plot_peterson,
                                       summarize_peterson)
 
 _SHORT = {"avoidance_steps": 1000, "following_steps": 1500, "block": 500, "window": 1}
@@ -45,7 +45,7 @@ def test_in_the_10_room_every_method_learns_wall_following_and_direct_transfer_d
 
 def test_the_named_configurations_and_a_bad_name():
     from hierarl.errors import SpecError
-    from hierarl.shaping.peterson import PETERSON_CONFIGS
+    from hierarl.experiments.peterson import PETERSON_CONFIGS
 
     assert {"room-10", "sparse-walls", "obstacle-field"} <= set(PETERSON_CONFIGS)
     assert [r["seed"] for r in peterson_2001(seeds=2, jobs=1, first_seed=7, **_SHORT)] == [7, 8]

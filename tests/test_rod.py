@@ -11,8 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hierarl.errors import WorldError
-from hierarl.worlds import WORLDS, RodPositioning, generate_rod_task
-from hierarl.worlds.rod import BEACON_RANGE, beacon_signal
+from hierarl.domains import world_class
+from hierarl.domains.rod import RodPositioning, generate_rod_task
+from hierarl.domains.rod.world import BEACON_RANGE, beacon_signal
 
 FORWARD, BACKWARD, CCW, CW = range(4)
 
@@ -226,6 +227,6 @@ def test_bad_input_names_the_field():
 
 
 def test_registered():
-    assert WORLDS["rod"] is RodPositioning
-    w = WORLDS["rod"]()
+    assert world_class("rod") is RodPositioning
+    w = world_class("rod")()
     assert w.min_steps(w.start, w.default_goal) > 0

@@ -8,7 +8,7 @@ import pytest
 from hierarl.activities import EpsilonGreedy, SarsaLambda
 from hierarl.errors import SpecError
 from hierarl.experiments.trials import TrialRun
-from hierarl.worlds import RodPositioning, generate_rod_task
+from hierarl.domains.rod import RodPositioning, generate_rod_task
 
 
 def textbook_sarsa_lambda(world, spec, rng, episodes, max_steps):

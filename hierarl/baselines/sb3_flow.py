@@ -28,8 +28,8 @@ from gymnasium import spaces
 
 from hierarl.baselines.sb3 import SB3Agent, SB3Trials, _TrialEnv
 from hierarl.errors import SpecError
-from hierarl.worlds.advection import Advection
-from hierarl.worlds.advection_env import shaped_step
+from hierarl.domains.advection.world import Advection
+from hierarl.domains.advection.env import shaped_step
 from hierarl.worlds.base import World
 
 __all__ = ["SB3FlowAgent", "SB3FlowTrials"]

@@ -1,20 +1,23 @@
-"""Named example hierarchies, usable from Python and from the CLI (`--agent NAME`)."""
+"""The registered domains' hierarchies, usable from Python and from the CLI (`--agent NAME`).
 
-from __future__ import annotations
+`AGENTS` maps each agent name to its builder (`builder(world, spec=None) -> Activity`), and
+every builder is also found by its function name (`hierarl.examples.obtain`); both come from
+the domain registry, so a third-party domain's hierarchies appear here once it is registered.
+"""
 
-from typing import Callable
+from typing import Any
 
-from hierarl.activities import Activity
-from hierarl.examples.arm import reach
-from hierarl.examples.fetch import fetch
-from hierarl.examples.gripper import obtain
-from hierarl.examples.navigation import go_to_goal, go_to_goal_flat
+__all__ = ["AGENTS"]
 
-__all__ = ["obtain", "fetch", "reach", "AGENTS"]
-__all__ += ["go_to_goal", "go_to_goal_flat"]
 
-AgentBuilder = Callable[..., Activity]
+def __getattr__(name: str) -> Any:
+    from hierarl.domains import hierarchy_builders
 
-AGENTS: dict[str, AgentBuilder] = {"obtain": obtain, "fetch": fetch, "reach": reach}
-"""Agent builders by CLI name: each is `builder(world, spec=None) -> Activity`."""
-AGENTS.update({"go-to-goal": go_to_goal, "go-to-goal-flat": go_to_goal_flat})
+    builders = hierarchy_builders()
+    if name == "AGENTS":
+        return builders
+    for builder in builders.values():
+        if builder.__name__ == name:
+            return builder
+    raise AttributeError(f"module 'hierarl.examples' has no attribute {name!r}; the "
+                         f"registered hierarchies are {sorted(builders)}")

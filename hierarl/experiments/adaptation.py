@@ -26,7 +26,7 @@ from hierarl.agent import Trained
 from hierarl.activities.hierarchy import Hierarchy
 from hierarl.errors import SpecError
 from hierarl.examples import obtain
-from hierarl.examples.fetch import fetch
+from hierarl.domains.gripper.fetch_hierarchy import fetch
 from hierarl.planner import Planner
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import FetchGripper, GripperBlock

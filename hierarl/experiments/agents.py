@@ -1,6 +1,6 @@
 """Every kind of agent found by one name: `hierarl trials --agent KIND[:ARG]` and spec files.
 
-A name is a hierarchy (a builder from `hierarl.examples.AGENTS`, or a user's own,
+A name is a hierarchy (a builder a registered domain declares, or a user's own,
 `package.module:function` or `file.py:function`, called with the world), or one of the other
 kinds a spec names by its `kind`: `planner:MODE`, `flat`, `sarsa`, `sb3:ALGORITHM`,
 `sb3-flow:ALGORITHM`, `lattice-planner`, `cancelling-controller`. `agent_spec` turns a name
@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 from hierarl.activities import Activity
 from hierarl.errors import SpecError
-from hierarl.examples import AGENTS
+from hierarl.domains import hierarchy_builders
 from hierarl.planner import MODES
 from hierarl.worlds.base import World
 
@@ -30,7 +30,7 @@ KINDS: dict[str, str | None] = {"planner": "mode", "flat": None, "sarsa": None,
 
 def agent_names() -> list[str]:
     """The built-in agent names, for help texts and error messages."""
-    return (sorted(AGENTS) + [f"planner:{m}" for m in MODES]
+    return (sorted(hierarchy_builders()) + [f"planner:{m}" for m in MODES]
             + ["flat", "sarsa", "sb3:DQN", "sb3:PPO", "sb3-flow:PPO", "lattice-planner",
                "cancelling-controller"])
 
@@ -51,8 +51,9 @@ def hierarchy_builder(name: str) -> Callable[[World], Activity]:
     """The hierarchy builder `name`: one of `AGENTS`, or `package.module:function` /
     `file.py:function` (loaded now, so that a missing file or function is refused before any
     run); `SpecError` names the agent and the valid ones."""
-    if name in AGENTS:
-        return AGENTS[name]
+    builders = hierarchy_builders()
+    if name in builders:
+        return builders[name]
     if ":" not in name:
         raise SpecError(f"unknown agent {name!r}; valid agents are {agent_names()}, "
                         f"'package.module:function' or 'file.py:function'")

@@ -54,8 +54,8 @@ from hierarl.experiments.spec import _Spec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
 from hierarl.experiments.trials import TrialRun
-from hierarl.worlds.arm import PlanarArm
-from hierarl.worlds.arm_push import ArmPush
+from hierarl.domains.arm.world import PlanarArm
+from hierarl.domains.arm.push import ArmPush
 from hierarl.worlds.cells import CellView
 
 __all__ = ["CurriculumStage", "CurriculumSpec", "run_curriculum", "curriculum_run",

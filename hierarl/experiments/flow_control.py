@@ -43,15 +43,15 @@ from hierarl.activities import Activity, HierarchicalQ, QSpec
 from hierarl.approximators import ObliqueLinearTree, TileCoder
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import HierarlError, SpecError
-from hierarl.examples.flow import cancel, flow_qspec
+from hierarl.domains.advection.hierarchies import cancel, flow_qspec
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
-from hierarl.planner.flow import CancellingController
+from hierarl.domains.advection.controller import CancellingController
 from hierarl.shaping import BeliefCritic, ContinuityPenalty, CostReward, DistancePotential, PotentialShaping
-from hierarl.shaping.flow import energy_belief
+from hierarl.domains.advection.belief import energy_belief
 from hierarl.state import MappedState
-from hierarl.worlds.advection import Advection
+from hierarl.domains.advection.world import Advection
 
 try:
     import tomllib

@@ -686,9 +686,10 @@ def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
     a flat learner's), explained (a sentence saying why not, where the world declares no
     table). A goal on a derived quantity (the arm's target point) is planned to the states
     where it holds (`World.goal_states`, a `GoalRegion`), as the planner agent does."""
-    from hierarl.planner import DECLARED_TABLES, GoalRegion, MeansEnds, declared_table
+    from hierarl.domains import declared_table, declared_tables
+    from hierarl.planner import GoalRegion, MeansEnds
 
-    if world.name not in DECLARED_TABLES:
+    if world.name not in declared_tables():
         return (f"no explained plan: the {world.name} world declares no difference table to "
                 f"explain one with (its planners search the world's model or learn a table)")
     goal = executor.root_goal(start)

@@ -63,7 +63,7 @@ from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.shaping.learned import LearnedShaping, greedy_values
-from hierarl.worlds.rod import N_BEACONS, RodPositioning, generate_rod_task
+from hierarl.domains.rod.world import N_BEACONS, RodPositioning, generate_rod_task
 
 __all__ = ["ShapingTransferSpec", "run_shaping_transfer", "summarize_shaping_transfer"]
 

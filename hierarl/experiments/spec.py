@@ -6,7 +6,7 @@ block size, seeds and a grid of sweep axes over dotted fields -- and `expand` tu
 `RunConfig` per sweep point x agent x seed, each with a stable `run_id`, so that a run store can
 recognise finished work and a sweep driver can run each config through the existing `TrialRun`.
 
-Names come from the package's registries (`WORLDS`, `AGENTS`, `PRESETS`, `CONTROLS`, `MODES`,
+Names come from the package's registries (the domains' worlds and hierarchies, `PRESETS`, `CONTROLS`, `MODES`,
 `REWARDS`, the `QSpec` field types), so a new entry there is valid in a spec without an edit
 here. An invalid spec raises one `SpecError` listing every problem -- file, dotted field, what
 was given, what is allowed, and a did-you-mean -- because fixing a long spec one error per run
@@ -16,16 +16,15 @@ is slow.
 from __future__ import annotations
 
 import difflib
-import functools
 import itertools
 import json
 import typing
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Sequence, Union
 
-import numpy as np
-from pydantic import (BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, field_validator,
-                      model_validator)
+from pydantic import (BaseModel, Field, SerializeAsAny, TypeAdapter, ValidationError,
+                      WrapValidator, field_validator, model_validator)
+from pydantic_core import PydanticCustomError
 
 from hierarl.activities import CONTROLS, FlatQ, HierarchicalQ, QSpec
 from hierarl.activities.sarsa import SarsaLambda
@@ -35,31 +34,30 @@ from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
 from hierarl.baselines.sb3 import INSTALL_HINT, SB3Agent, sb3_available
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import SpecError
-from hierarl.examples import AGENTS
+from hierarl.domains import hierarchy_builders, world_specs
 from hierarl.agent import AgentFactory
 from hierarl.experiments.agents import agent_entry, hierarchy_builder
 from hierarl.experiments.store import run_id
 from hierarl.planner import MODES, Planner
-from hierarl.planner.flow import CancellingController
-from hierarl.planner.lattice import LatticePlanner
+from hierarl.domains.advection.controller import CancellingController
+from hierarl.domains.gripper.spec import GripperSpec
+from hierarl.domains.navigation.planner import LatticePlanner
+from hierarl.domains.spec import SpecModel, WorldSpecModel
 from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
-from hierarl.worlds import WORLDS
 from hierarl.worlds.base import World
-from hierarl.worlds.rod import BEACON_LAYOUTS, RodPositioning, generate_rod_task
 
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10: the same parser as a package
     import tomli as tomllib  # type: ignore[no-redef]
 
-__all__ = ["SPEC_VERSION", "GripperSpec", "FetchSpec", "ObstructedSpec", "WorldSpec",
+__all__ = ["SPEC_VERSION", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
            "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "json_schema"]
 
-__all__ += ["RodSpec", "ArmSpec", "SarsaSpec"]
-__all__ += ["AdvectionSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
+__all__ += ["SarsaSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
 
 SPEC_VERSION = 1
 """Bumped when a change to these models would change what an existing spec file means."""
@@ -71,190 +69,31 @@ _QSPEC_TYPES = typing.get_type_hints(QSpec)
 _M = typing.TypeVar("_M", bound=BaseModel)
 
 
-class _Spec(BaseModel):
-    """Base of every spec model: immutable (a config must not change after its run id is
-    taken) and strict about keys (a misspelt key would otherwise be silently ignored)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
+_Spec = SpecModel
 
 
 # --- worlds ---------------------------------------------------------------------------------
 
-class GripperSpec(_Spec):
-    """`GripperBlock`'s constructor arguments; defaults are the paper's world."""
-
-    kind: Literal["gripper"] = "gripper"
-    block_width: int = 4
-    solid: bool = False
-    start_distance: tuple[int, int] = (1, 25)
-    start_aperture: tuple[int, int] | None = None
-    start_arm: tuple[int, int] = (0, 20)
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "GripperSpec":
-        # the world checks its own ranges; its WorldError is a ValueError, which pydantic
-        # reports at this model's path alongside every other problem
-        self.build()
-        return self
-
-    def build(self) -> World:
-        return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
+def _world_entry(value: Any, handler: Any) -> WorldSpecModel:
+    """A world entry validated by the model its `kind` names among the registered domains'
+    (`hierarl.domains.world_specs`), so that a domain registered from outside the package is
+    valid in a spec file without an edit here."""
+    if isinstance(value, WorldSpecModel):
+        return value
+    models = world_specs()
+    kind = value.get("kind") if isinstance(value, dict) else None
+    if kind is None:
+        raise PydanticCustomError("union_tag_not_found", "a world entry needs a kind, one of "
+                                  "the registered {kinds}", {"kinds": sorted(models)})
+    if kind not in models:  # reported as a bad tag of a union, with the allowed kinds
+        raise PydanticCustomError("union_tag_invalid", "unknown world kind {tag}",
+                                  {"tag": kind})
+    return models[kind].model_validate(value)
 
 
-class FetchSpec(GripperSpec):
-    """`FetchGripper`: the gripper world where a gripped block is carried along the line."""
-
-    kind: Literal["fetch"] = "fetch"
-
-
-class ObstructedSpec(GripperSpec):
-    """`ObstructedGripper`: the gripper world with a barrier on the track at `at`, of
-    `height`, present from step `appears` of each trial (None: never) to `disappears`."""
-
-    kind: Literal["obstructed"] = "obstructed"
-    at: int = 12
-    height: int = 5
-    appears: int | None = 0
-    disappears: int | None = None
-
-    def build(self) -> World:
-        # appears/disappears = None are meaningful (never), so they are passed as given
-        given = self.model_dump(exclude={"kind", "start_aperture"})
-        if self.start_aperture is not None:
-            given["start_aperture"] = self.start_aperture
-        return WORLDS[self.kind](**given)
-
-
-class NavigationSpec(_Spec):
-    """`Navigation` (go to `goal`), or `AppearingObstacles` when `obstacles` are given: boxes
-    {x, y, width, height} or discs {x, y, radius} that appear at step `appears` of each trial."""
-
-    kind: Literal["navigation"] = "navigation"
-    arena: Literal["empty", "loop", "random"] = "random"
-    size: float = 10.0
-    n_obstacles: int = 6
-    seed: int = 0
-    goal: tuple[float, float] | None = None
-    obstacles: tuple[dict[str, float], ...] = ()
-    appears: int = 0
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "NavigationSpec":
-        self.build()  # the world's WorldError is a ValueError: reported at this model's path
-        return self
-
-    def build(self) -> World:
-        from hierarl.worlds import AppearingObstacles, Element, Navigation
-
-        given = self.model_dump(exclude={"kind", "obstacles", "appears"}, exclude_none=True)
-        if not self.obstacles:
-            return Navigation(**given)
-        shapes = [Element("box" if "width" in ob else "disc", **ob) for ob in self.obstacles]
-        return AppearingObstacles(obstacles=shapes, appears=self.appears, **given)
-
-
-class RodSpec(_Spec):
-    """`RodPositioning`: the task `generate_rod_task` draws from `task_seed` (size, layout,
-    n_obstacles), or, when `obstacles` is given, that explicit task (`start`, `target`,
-    `beacons` as given, the world's defaults otherwise). On a drawn task `start`, `target`
-    and `beacons` replace the drawn ones (the beacons stay where they were drawn when only
-    the target moves); `add_obstacles` adds rectangles to either kind (an adaptation case)."""
-
-    kind: Literal["rod"] = "rod"
-    size: int = 10
-    layout: Literal[BEACON_LAYOUTS] = "homing"
-    n_obstacles: int | None = None
-    task_seed: int = Field(0, ge=0)
-    obstacles: tuple[tuple[int, int, int, int], ...] | None = None
-    start: tuple[int, int, int] | None = None
-    target: tuple[float, float] | None = None
-    beacons: tuple[tuple[float, float], ...] | None = None
-    add_obstacles: tuple[tuple[int, int, int, int], ...] = ()
-    rod_length: float = 3.0
-    goal_radius: float = 1.0
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "RodSpec":
-        self.build()  # the world's WorldError is a ValueError: reported at this model's path
-        return self
-
-    def build(self) -> World:
-        shape = {"rod_length": self.rod_length, "goal_radius": self.goal_radius}
-        given = {k: v for k, v in (("start", self.start), ("target", self.target),
-                                   ("beacons", self.beacons)) if v is not None}
-        obstacles = self.obstacles
-        if obstacles is None:
-            obstacles, start, target, beacons = _drawn_rod_task(
-                self.task_seed, self.size, self.layout, self.n_obstacles, **shape)
-            given = {"start": start, "target": target, "beacons": beacons, **given}
-        return RodPositioning(self.size, tuple(obstacles) + self.add_obstacles, **given,
-                              **shape)
-
-
-@functools.lru_cache(maxsize=64)
-def _drawn_rod_task(task_seed: int, size: int, layout: str, n_obstacles: int | None,
-                    rod_length: float, goal_radius: float) -> tuple:
-    """(obstacles, start, target, beacons) of the task `generate_rod_task` draws from
-    `task_seed`: a spec is validated and built many times per comparison, and a draw may
-    build a dozen candidate worlds (the task, not the mutable world, is what is kept)."""
-    drawn = generate_rod_task(np.random.default_rng(task_seed), size, layout,
-                              n_obstacles=n_obstacles, rod_length=rod_length,
-                              goal_radius=goal_radius)
-    return drawn.obstacles, drawn.start, drawn.target, drawn.beacons
-
-
-class ArmSpec(_Spec):
-    """`PlanarArm`'s constructor arguments; defaults are the world's (three links, 10-degree
-    lattice, the 5 cm reaching radius)."""
-
-    kind: Literal["arm"] = "arm"
-    links: tuple[float, ...] = (0.4, 0.3, 0.2)
-    resolution: float = 10.0
-    limit: int = 15
-    target: tuple[int, ...] | None = None
-    radius: float = 0.05
-    speeds: tuple[int, ...] | None = None
-    locked: tuple[int, ...] = ()
-    start_range: int | None = None
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "ArmSpec":
-        self.build()  # the world's WorldError is a ValueError: reported at this model's path
-        return self
-
-    def build(self) -> World:
-        return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
-
-
-class AdvectionSpec(_Spec):
-    """`Advection`'s forcing, grid and actuator arguments (the flow-control world; its
-    geometry is the thesis's); its quality is the fraction of the oracle's cost reduction, not
-    step efficiency. Default 100 cells (dt 0.5 s, 100-step episodes), the world of
-    experiments/flow_control.toml."""
-
-    kind: Literal["advection"] = "advection"
-    n_cells: int = 100
-    frequency: tuple[float, float] = (0.05, 0.15)
-    amplitude: tuple[float, float] = (0.5, 1.0)
-    harmonics: int = 1
-    levels: int = 11
-    max_control: float | None = None
-    episode_steps: int | None = None
-    warmup: int | None = None
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "AdvectionSpec":
-        self.build()  # the world's WorldError is a ValueError: reported at this model's path
-        return self
-
-    def build(self) -> World:
-        return WORLDS[self.kind](**self.model_dump(exclude={"kind"}, exclude_none=True))
-
-
-# a new world adds its spec here and its class to WORLDS
-WorldSpec = Annotated[Union[GripperSpec, FetchSpec, ObstructedSpec, NavigationSpec, RodSpec,
-                            ArmSpec, AdvectionSpec],
-                      Field(discriminator="kind")]
+WorldSpec = Annotated[SerializeAsAny[WorldSpecModel], WrapValidator(_world_entry)]
+"""A world entry of a spec file: the registered model of its `kind`, dumped with its own
+fields."""
 
 
 # --- agents ---------------------------------------------------------------------------------
@@ -346,11 +185,12 @@ def _qspec_value(name: str, value: Any) -> Any:
 
 def _hierarchy_name(name: str) -> str:
     """`name` if it names a hierarchy builder, else a ValueError listing the valid ones."""
-    if name in AGENTS or (":" in name and not name.startswith("planner:")):
+    builders = hierarchy_builders()
+    if name in builders or (":" in name and not name.startswith("planner:")):
         return name
-    raise ValueError(f"unknown hierarchy {name!r}; allowed are {sorted(AGENTS)}, "
+    raise ValueError(f"unknown hierarchy {name!r}; allowed are {sorted(builders)}, "
                      f"'package.module:function' or 'file.py:function'"
-                     f"{_did_you_mean(name, AGENTS)}")
+                     f"{_did_you_mean(name, builders)}")
 
 
 class _AgentSpec(_Spec):
@@ -671,8 +511,20 @@ def expand(spec: ExperimentSpec) -> list[RunConfig]:
 
 
 def json_schema() -> dict[str, Any]:
-    """The JSON schema of a spec file (`hierarl schema`), for editors and validators."""
-    return ExperimentSpec.model_json_schema()
+    """The JSON schema of a spec file (`hierarl schema`), for editors and validators: a world
+    entry is one of the registered domains' models, by its `kind`."""
+    schema = ExperimentSpec.model_json_schema()
+    defs = schema.setdefault("$defs", {})
+    models = world_specs()
+    for model in models.values():
+        own = model.model_json_schema(ref_template="#/$defs/{model}")
+        defs.update(own.pop("$defs", {}))
+        defs[model.__name__] = own
+    defs[WorldSpecModel.__name__] = {
+        "oneOf": [{"$ref": f"#/$defs/{m.__name__}"} for m in models.values()],
+        "discriminator": {"propertyName": "kind", "mapping": {
+            kind: f"#/$defs/{m.__name__}" for kind, m in models.items()}}}
+    return schema
 
 
 # --- loading --------------------------------------------------------------------------------
@@ -816,15 +668,20 @@ def _members(annotation: Any) -> list[Any]:
 def _resolve(annotation: Any, data: Any) -> Any:
     """The model (or dict type) that `data` is validated as under `annotation`."""
     members = _members(annotation)
+    kind = data.get("kind") if isinstance(data, dict) else None
     if len(members) > 1:  # a discriminated union: the member whose kind the data names
-        kind = data.get("kind") if isinstance(data, dict) else None
         return next((m for m in members if m.model_fields["kind"].default == kind), None)
+    if members == [WorldSpecModel]:  # a world entry: the registered model of its kind
+        return world_specs().get(kind)
     return members[0] if members else None
 
 
 def _choices(annotation: Any) -> list[Any]:
-    """The allowed values of a Literal field, or the kinds of a discriminated union."""
+    """The allowed values of a Literal field, or the kinds of a discriminated union or of
+    the registered world entries."""
     values: list[Any] = []
+    if _members(annotation) == [WorldSpecModel]:
+        return sorted(world_specs())
     for member in _members(annotation):
         if typing.get_origin(member) is Literal:
             values += typing.get_args(member)

@@ -132,6 +132,8 @@ class TrialRun:
                  config: dict | None = None):
         if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
             raise SpecError(f"trials must be an integer >= 1, got {trials!r}")
+        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+            raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         if not isinstance(factory, AgentFactory):
             raise SpecError(f"agent must be an agent factory (hierarl.agent.AgentFactory: "
                             f"HierarchicalQ(root), FlatQ(), Planner('learned'), ...), got "

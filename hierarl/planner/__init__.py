@@ -6,12 +6,9 @@ replans."""
 from hierarl.errors import PlanningError
 from hierarl.planner.agent import MODES, Planner, PlannerAgent
 from hierarl.planner.conditions import Precondition
-from hierarl.planner.domains import DECLARED_TABLES, declared_table, gripper_effects, gripper_table
-from hierarl.planner.flow import CancellingController, CancellingControllerAgent, TransportModel
 from hierarl.planner.elements import (KINDS, OBSTRUCTION, ElementAwareAgent, ElementKind, Guard,
                                       with_elements)
 from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
-from hierarl.planner.lattice import LatticePlannerAgent, LatticePlanner
 from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
@@ -19,12 +16,9 @@ from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable, Effect, Tally
 
 __all__ = [
-    "MODES", "Planner", "PlannerAgent", "Precondition", "DECLARED_TABLES", "declared_table",
-    "gripper_effects", "gripper_table", "PlanningError", "MeansEnds", "Difference", "Plan",
-    "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally", "Macro", "PlanLibrary", "Skeleton",
+    "MODES", "Planner", "PlannerAgent", "Precondition", "PlanningError", "MeansEnds",
+    "Difference", "Plan", "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally", "Macro", "PlanLibrary", "Skeleton",
     "HierarchicalPlan", "HierarchicalPlanner",
     "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
-    "CancellingController", "CancellingControllerAgent", "TransportModel",
-    "LatticePlannerAgent", "LatticePlanner",
     "GoalRegion",
 ]

@@ -22,8 +22,8 @@ planning, from the start and after every surprise, and keeps in it every plan of
 it executed to the goal without a surprise (a library plan is kept already); `library_hits`
 counts the plans it reused.
 
-Modes (`for_world`, and the factory `Planner(mode)`): `declared` (the world's table from
-`domains.py`), `model` (derived from the world's model by probing its reachable states) and
+Modes (`for_world`, and the factory `Planner(mode)`): `declared` (the table the world's
+domain declares, `hierarl.domains.declared_table`), `model` (derived from the world's model by probing its reachable states) and
 `learned` (an empty table, learned while acting).
 
 As a trial agent (`Planner(mode)` builds one for a `TrialRun`) every trial plans toward the
@@ -41,7 +41,6 @@ import numpy as np
 
 from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import PlanningError, SpecError
-from hierarl.planner.domains import declared_table
 from hierarl.planner.library import PlanLibrary
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Plan
@@ -116,6 +115,8 @@ class PlannerAgent(GoalAgent):
         """An agent for `world` whose table is declared, derived from the model, or empty;
         its trials (`run_trial`) reach `goal` (default: the world's default goal)."""
         if mode == "declared":
+            from hierarl.domains import declared_table  # the registry, not a world module
+
             table = declared_table(world)
         elif mode == "model":
             table = DifferenceTable.from_model(world, preconditions=preconditions)
@@ -266,10 +267,11 @@ class Planner(AgentFactory):
         if self.goal is None and world.default_goal is None:
             return "it has no default_goal to plan toward; give the planner a goal"
         if self.mode == "declared":
-            try:
-                declared_table(world)
-            except SpecError as exc:
-                return str(exc)
+            from hierarl.domains import declared_tables
+
+            if world.name not in declared_tables():
+                return (f"it declares no difference table; worlds with one are "
+                        f"{sorted(declared_tables())} (or use mode 'model' or 'learned')")
         elif self.mode == "model" and world.start_states() is None:
             return (f"mode 'model' derives the table from the states reachable from the "
                     f"world's start_states(), which {world.name} does not enumerate")

@@ -298,7 +298,7 @@ class BeliefCritic(Reward):
     reward shaping, Marom & Rosman 2018, simplified as in thesis 3.3: the belief is not
     updated). `belief(state, next_state)` is the critic's disagreement with the action that
     led from `state` to `next_state`, a finite number >= 0 (0: the action is what the belief
-    prescribes); `hierarl.shaping.flow.energy_belief` is the thesis's energy-conservation
+    prescribes); `hierarl.domains.advection.belief.energy_belief` is the thesis's energy-conservation
     belief for `Advection`.
 
     Preserves optimal policies: no, unless the belief is 0 on an optimal policy's actions and

@@ -1,28 +1,25 @@
-"""Simulated worlds behind one small protocol (`worlds.base.World`)."""
+"""Simulated worlds behind one small protocol (`worlds.base.World`).
 
-from hierarl.worlds.advection import Advection
-from hierarl.worlds.arm import PlanarArm
-from hierarl.worlds.arm_push import ArmPush
+This package holds what every world shares: the protocol, the cell view (a discretising
+wrapper), the Gymnasium adapter. The worlds themselves live in their domains
+(`hierarl.domains.<name>`); `from hierarl.worlds import GripperBlock` finds any registered
+world class by its name, through the registry, importing its domain on first use.
+"""
+
+from typing import Any
+
 from hierarl.worlds.base import Effector, Element, GoalValues, State, World
 from hierarl.worlds.cells import CellState, CellView
-from hierarl.worlds.decision_tree import DecisionTree
-from hierarl.worlds.fetch import FetchGripper
-from hierarl.worlds.gripper import GripperBlock
-from hierarl.worlds.navigation import Navigation
-from hierarl.worlds.navigation_lattice import LatticePath, PoseLattice
-from hierarl.worlds.navigation_obstacles import AppearingObstacles
-from hierarl.worlds.obstructed import ObstructedGripper
-from hierarl.worlds.rod import RodPositioning, generate_rod_task
 
-__all__ = ["Effector", "Element", "GoalValues", "State", "World", "GripperBlock",
-           "ObstructedGripper", "FetchGripper", "Navigation", "RodPositioning", "generate_rod_task",
-           "DecisionTree", "Advection", "PlanarArm", "WORLDS"]
-__all__ += ["PoseLattice", "LatticePath", "AppearingObstacles"]
-__all__ += ["ArmPush", "CellView", "CellState"]
+__all__ = ["Effector", "Element", "GoalValues", "State", "World", "CellView", "CellState"]
 
-WORLDS = {"gripper": GripperBlock, "fetch": FetchGripper, "obstructed": ObstructedGripper,
-          "navigation": Navigation, "rod": RodPositioning,
-          "decision-tree": DecisionTree, "advection": Advection,
-          "arm": PlanarArm}
-"""World classes by CLI name."""
-WORLDS["arm-push"] = ArmPush
+
+def __getattr__(name: str) -> Any:
+    from hierarl.domains import domains
+
+    for domain in domains().values():
+        for cls in domain.worlds.values():
+            if cls.__name__ == name:
+                return cls
+    raise AttributeError(f"module 'hierarl.worlds' has no attribute {name!r}; its world classes "
+                         f"are those of the registered domains (hierarl.domains.world_names())")

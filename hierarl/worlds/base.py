@@ -95,7 +95,8 @@ class World(ABC):
 
     Every optional member is declared here with its default (as Gymnasium's `Env` declares
     `render_mode`, `spec` and `metadata`), so that learners, planners and runners ask a world
-    directly instead of probing it: `default_goal` (None), `quality` ("efficiency"),
+    directly instead of probing it: `default_goal` (None), `fully_observed` (True),
+    `quality` ("efficiency"),
     `trial_measure()` (None), `start_states()` (None), `goal_states(goal)` (None),
     `agent_space_ahead(state)` (None) and `figure()` (a `WorldError`: nothing to draw).
     """
@@ -108,6 +109,11 @@ class World(ABC):
     """The goal of the world's own task, on its variables (or on a quantity it derives, such
     as an arm's target point): what a flat learner or a planner pursues when given no goal.
     None where the world has no task of its own."""
+
+    fully_observed: bool = True
+    """Whether the state vector is the whole state, so that `set_state` and `model` accept any
+    valid state; False for a world with hidden state (`Advection`'s wave field), whose
+    `set_state` accepts only the current observation."""
 
     quality: str = "efficiency"
     """How a trial is scored: "efficiency" (primitive steps / the oracle's `min_steps`), or

@@ -7,13 +7,16 @@ hierarl's efficiency: the undiscounted return of an episode is minus the steps i
 `-return / info["min_steps"]` is the efficiency of `run_trials` and `-min_steps` is the best
 return there is.
 
-Registration: `register_envs()` adds `hierarl/GripperBlock-v0` (keyword arguments of
-`gymnasium.make` go to `GripperBlock`). Importing this module calls it, so either of these works:
+Registration: every registered domain declares its Gymnasium ids (`Domain.gym`, e.g.
+`hierarl/GripperBlock-v0`; keyword arguments of `gymnasium.make` go to the world), and
+`register_envs()` registers them all. Importing this module calls it, so either of these works:
 
     import hierarl.worlds.gym
     env = gymnasium.make("hierarl/GripperBlock-v0")
 
     env = gymnasium.make("hierarl.worlds.gym:hierarl/GripperBlock-v0")   # no import needed
+
+A domain registered later (`hierarl.register_domain`) registers its ids at once.
 
 The `gymnasium.envs` entry point in `pyproject.toml` is only honoured by Gymnasium 0.26-0.29;
 Gymnasium 1.0 stopped loading plugin entry points on import, so from 1.0 on the id is known only
@@ -30,25 +33,8 @@ from gymnasium import spaces
 
 from hierarl.errors import WorldError
 from hierarl.worlds.base import GoalValues, World
-from hierarl.worlds.gripper import GripperBlock
 
-__all__ = ["WorldEnv", "register_envs", "GRIPPER_ID", "NAVIGATION_ID", "ROD_ID", "ARM_ID"]
-__all__ += ["ARM_PUSH_ID"]
-
-GRIPPER_ID = "hierarl/GripperBlock-v0"
-"""Gymnasium id of `GripperBlock` with its default (the paper's) goal."""
-
-NAVIGATION_ID = "hierarl/Navigation-v0"
-"""Gymnasium id of `Navigation` (go to its goal point; keyword arguments configure the arena)."""
-
-ROD_ID = "hierarl/RodPositioning-v0"
-"""Gymnasium id of `RodPositioning` (the tip to the task's target; keyword arguments set the task)."""
-
-ARM_ID = "hierarl/PlanarArm-v0"
-"""Gymnasium id of `PlanarArm` (reach the target point; keyword arguments configure the arm)."""
-
-ARM_PUSH_ID = "hierarl/ArmPush-v0"
-"""Gymnasium id of `ArmPush` (push the block to its target; keyword arguments configure it)."""
+__all__ = ["WorldEnv", "register_envs", "register_ids"]
 
 
 class WorldEnv(gymnasium.Env):
@@ -155,55 +141,37 @@ def _check_goal(world: World, goal: GoalValues | None) -> dict[str, float]:
     return dict(goal)
 
 
-def _gripper_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
-    """Entry point of `hierarl/GripperBlock-v0`: keyword arguments configure the world.
+def world_env(hierarl_world: str, render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
+    """Entry point of a registered world's Gymnasium id: `WorldEnv` over the world named
+    `hierarl_world` (the id's registered keyword), built from the other keyword arguments.
 
     `render_mode` is the one keyword Gymnasium itself may pass; it goes to the env, which
-    refuses any mode but None with a clear error instead of a `GripperBlock` TypeError.
+    refuses any mode but None with a clear error instead of the world's TypeError.
     """
-    return WorldEnv(GripperBlock(**world_kwargs), render_mode=render_mode)
+    from hierarl.domains import make_world
+
+    return WorldEnv(make_world(hierarl_world, **world_kwargs), render_mode=render_mode)
 
 
-def _navigation_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
-    """Entry point of `hierarl/Navigation-v0`, as `_gripper_env` for `GripperBlock`."""
-    from hierarl.worlds.navigation import Navigation
-
-    return WorldEnv(Navigation(**world_kwargs), render_mode=render_mode)
-
-
-def _rod_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
-    """Entry point of `hierarl/RodPositioning-v0`, as `_gripper_env` for `GripperBlock`."""
-    from hierarl.worlds.rod import RodPositioning
-
-    return WorldEnv(RodPositioning(**world_kwargs), render_mode=render_mode)
-
-
-def _arm_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
-    """Entry point of `hierarl/PlanarArm-v0`, as `_gripper_env` for `GripperBlock`."""
-    from hierarl.worlds.arm import PlanarArm
-
-    return WorldEnv(PlanarArm(**world_kwargs), render_mode=render_mode)
-
-
-def _arm_push_env(render_mode: None = None, **world_kwargs: Any) -> WorldEnv:
-    """Entry point of `hierarl/ArmPush-v0`, as `_gripper_env` for `GripperBlock`."""
-    from hierarl.worlds.arm_push import ArmPush
-
-    return WorldEnv(ArmPush(**world_kwargs), render_mode=render_mode)
+def register_ids(ids: Mapping[str, str]) -> None:
+    """Register Gymnasium ids -> a world name (wrapped by `world_env`) or an entry point
+    `"module:callable"`; an id already registered is left as it is (a second call is a no-op,
+    not an override)."""
+    for env_id, target in ids.items():
+        if env_id in gymnasium.registry:
+            continue
+        if ":" in target:
+            gymnasium.register(id=env_id, entry_point=target)
+        else:
+            gymnasium.register(id=env_id, entry_point=f"{__name__}:world_env",
+                               kwargs={"hierarl_world": target})
 
 
 def register_envs() -> None:
-    """Register the hierarl ids with Gymnasium; a second call is a no-op, not an override."""
-    if GRIPPER_ID not in gymnasium.registry:
-        gymnasium.register(id=GRIPPER_ID, entry_point=f"{__name__}:_gripper_env")
-    if NAVIGATION_ID not in gymnasium.registry:
-        gymnasium.register(id=NAVIGATION_ID, entry_point=f"{__name__}:_navigation_env")
-    if ROD_ID not in gymnasium.registry:
-        gymnasium.register(id=ROD_ID, entry_point=f"{__name__}:_rod_env")
-    if ARM_ID not in gymnasium.registry:
-        gymnasium.register(id=ARM_ID, entry_point=f"{__name__}:_arm_env")
-    if ARM_PUSH_ID not in gymnasium.registry:
-        gymnasium.register(id=ARM_PUSH_ID, entry_point=f"{__name__}:_arm_push_env")
+    """Register the Gymnasium ids of every registered domain (`hierarl.domains.gym_ids`)."""
+    from hierarl.domains import gym_ids
+
+    register_ids(gym_ids())
 
 
 register_envs()
