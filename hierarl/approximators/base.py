@@ -17,7 +17,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
-from sklearn.utils.validation import check_array, check_is_fitted, check_X_y
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 __all__ = ["Approximator", "ApproximatorFactory", "IncrementalRegressor"]
 
@@ -45,36 +45,71 @@ class IncrementalRegressor(RegressorMixin, BaseEstimator):
 
     Subclasses implement `_init_state(n_features)`, `learn_one` and `predict_one`; this class
     supplies validated `fit` (fresh state, `n_epochs` passes in order), `partial_fit` (one pass,
-    keeps state) and `predict`.
+    keeps state) and `predict`. Validation happens here, at the batch boundary, through
+    `sklearn.utils.validation.validate_data` (finite float64 2-D `X`, numeric 1-D `y` of the same
+    length, `n_features_in_` and `feature_names_in_` recorded by `fit` and the first
+    `partial_fit`, checked by later calls), so the hot path can trust its input.
+
+    `n_features` given to `__init__` allocates the state there (the Q-learner predicts before
+    its first update, and `predict_one` cannot afford an is-allocated test); `fit` and the
+    first `partial_fit` then refuse data of another width rather than silently re-sizing.
     """
 
     learning_rate: float
+    n_features: int | None = None
     n_epochs: int = 1
 
     def _init_state(self, n_features: int) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
     def _ensure_state(self, n_features: int) -> None:
+        """Allocate the state for `n_features` inputs unless already allocated (the
+        constructor's and `learn_one`'s lazy path; it trusts its caller's width)."""
         if getattr(self, "n_features_in_", None) is None:
             self.n_features_in_ = n_features
             self._init_state(n_features)
         elif self.n_features_in_ != n_features:
             raise ValueError(
-                f"{type(self).__name__} was fitted on {self.n_features_in_} features, "
-                f"got {n_features}"
+                f"X has {n_features} features, but {type(self).__name__} is expecting "
+                f"{self.n_features_in_} features as input"
             )
 
+    def _reset(self, X, y) -> tuple[np.ndarray, np.ndarray]:
+        """Validate a first batch and allocate fresh state for its width.
+
+        A refused batch leaves the estimator as it was: `_init_state` checks the parameters
+        before it replaces anything, and `n_features_in_` (which `validate_data` sets first)
+        is put back.
+        """
+        before = getattr(self, "n_features_in_", None)
+        X, y = validate_data(self, X, y, dtype=np.float64, y_numeric=True, reset=True)
+        width = X.shape[1]
+        try:
+            if self.n_features is not None and width != self.n_features:
+                raise ValueError(
+                    f"X has {width} features, but {type(self).__name__} was built with "
+                    f"n_features={self.n_features}"
+                )
+            self._init_state(width)
+        except Exception:
+            if before is None:
+                del self.n_features_in_
+            else:
+                self.n_features_in_ = before
+            raise
+        return X, y
+
     def partial_fit(self, X, y) -> "IncrementalRegressor":
-        X, y = check_X_y(X, y, dtype=np.float64, y_numeric=True)
-        self._ensure_state(X.shape[1])
+        if getattr(self, "n_features_in_", None) is None:
+            X, y = self._reset(X, y)
+        else:
+            X, y = validate_data(self, X, y, dtype=np.float64, y_numeric=True, reset=False)
         for xi, yi in zip(X, y):
             self.learn_one(xi, float(yi))
         return self
 
     def fit(self, X, y) -> "IncrementalRegressor":
-        X, y = check_X_y(X, y, dtype=np.float64, y_numeric=True)
-        self.n_features_in_ = None
-        self._ensure_state(X.shape[1])
+        X, y = self._reset(X, y)
         for _ in range(self.n_epochs):
             for xi, yi in zip(X, y):
                 self.learn_one(xi, float(yi))
@@ -82,9 +117,5 @@ class IncrementalRegressor(RegressorMixin, BaseEstimator):
 
     def predict(self, X) -> np.ndarray:
         check_is_fitted(self, "n_features_in_")
-        X = check_array(X, dtype=np.float64)
-        if X.shape[1] != self.n_features_in_:
-            raise ValueError(
-                f"{type(self).__name__} expects {self.n_features_in_} features, got {X.shape[1]}"
-            )
-        return np.array([self.predict_one(x) for x in X])
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        return np.array([self.predict_one(x) for x in X], dtype=np.float64)

@@ -8,7 +8,10 @@ scale of the inputs, and the step size means the same for raw and scaled mapped 
 
 from __future__ import annotations
 
+from numbers import Integral, Real
+
 import numpy as np
+from sklearn.utils._param_validation import Interval
 
 from hierarl.approximators.base import IncrementalRegressor
 
@@ -28,6 +31,12 @@ class LinearLMS(IncrementalRegressor):
         Passes over the data in `fit`.
     """
 
+    _parameter_constraints: dict = {
+        "learning_rate": [Interval(Real, 0, 2, closed="neither")],
+        "n_features": [Interval(Integral, 0, None, closed="left"), None],
+        "n_epochs": [Interval(Integral, 1, None, closed="left")],
+    }
+
     def __init__(self, learning_rate: float = 0.1, n_features: int | None = None, n_epochs: int = 1):
         self.learning_rate = learning_rate
         self.n_features = n_features
@@ -36,6 +45,7 @@ class LinearLMS(IncrementalRegressor):
             self._ensure_state(n_features)
 
     def _init_state(self, n_features: int) -> None:
+        self._validate_params()  # once per allocation, never on the hot path
         self.coef_ = np.zeros(n_features)
         self.intercept_ = 0.0
 

@@ -7,7 +7,11 @@ fits cost. Cells are keyed by the input's bytes, so equal float vectors share a 
 
 from __future__ import annotations
 
+from numbers import Integral, Real
+
 import numpy as np
+from sklearn.utils._param_validation import Interval
+from sklearn.utils.validation import check_is_fitted
 
 from hierarl.approximators.base import IncrementalRegressor
 
@@ -17,26 +21,48 @@ __all__ = ["Table"]
 class Table(IncrementalRegressor):
     """Tabular values: `Q[x] += lr * (y - Q[x])`; unseen inputs predict `initial`."""
 
+    _parameter_constraints: dict = {
+        "learning_rate": [Interval(Real, 0, 1, closed="right")],
+        "initial": [Interval(Real, None, None, closed="neither")],
+        "n_features": [Interval(Integral, 0, None, closed="left"), None],
+        "n_epochs": [Interval(Integral, 1, None, closed="left")],
+    }
+
     def __init__(self, learning_rate: float = 0.3, initial: float = 0.0,
                  n_features: int | None = None, n_epochs: int = 1):
         self.learning_rate = learning_rate
         self.initial = initial
         self.n_features = n_features
         self.n_epochs = n_epochs
-        self.cells_: dict[bytes, float] = {}
+        if n_features is not None:
+            self._ensure_state(n_features)
+
+    def __sklearn_tags__(self):
+        # Cells are keyed by the exact input, so the table is a model of discrete inputs: the
+        # estimator checks then feed it integer-valued features, as they do any categorical model.
+        tags = super().__sklearn_tags__()
+        tags.input_tags.categorical = True
+        return tags
 
     def _init_state(self, n_features: int) -> None:
-        self.cells_ = {}
+        self._validate_params()  # once per allocation, never on the hot path
+        self.cells_: dict[bytes, float] = {}
 
     def predict_one(self, x: np.ndarray) -> float:
         return self.cells_.get(x.tobytes(), self.initial)
 
     def learn_one(self, x: np.ndarray, y: float) -> None:
+        try:
+            cells = self.cells_
+        except AttributeError:  # a fresh table: allocate for this input's width
+            self._ensure_state(x.shape[0])
+            cells = self.cells_
         key = x.tobytes()
-        old = self.cells_.get(key, self.initial)
-        self.cells_[key] = old + self.learning_rate * (y - old)
+        old = cells.get(key, self.initial)
+        cells[key] = old + self.learning_rate * (y - old)
 
     @property
     def n_cells(self) -> int:
         """How many distinct inputs have been learned."""
+        check_is_fitted(self, "cells_")
         return len(self.cells_)

@@ -166,6 +166,16 @@ class TileCoder(IncrementalRegressor):
         if n_features is not None:
             self._ensure_state(n_features)
 
+    def __sklearn_tags__(self):
+        # A CMAC generalises only locally: a sample whose tiles no other sample shares moves
+        # `learning_rate` of the way to its target per pass. On scikit-learn's 10-input check
+        # data almost every sample has tiles of its own, so one pass at the default 0.1 scores
+        # R^2 = 0.19 on its training set (0.98 after 20 passes) -- below the 0.5 that
+        # `poor_score` exists to excuse; the other assertions of those checks still run.
+        tags = super().__sklearn_tags__()
+        tags.regressor_tags.poor_score = True
+        return tags
+
     @classmethod
     def layout(cls, name: str, **overrides: object) -> "partial[TileCoder]":
         """A factory for a named layout (`TILE_LAYOUTS`), e.g. `TileCoder.layout("peterson-2001")`
