@@ -12,7 +12,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import hierarl as hr
-from hierarl.examples import obtain
 from hierarl import (Activity, ActivityLearner, DivergenceError, EpsilonGreedy, LinearLMS,
                      ObliqueLinearTree, Param, QSpec, Softmax, SpecError, Table)
 
@@ -324,14 +323,64 @@ def test_divergence_in_a_real_run_names_activity_operator_and_trial(world, fast_
     assert "'Lower'" in msg and "'Arm(height=0)'" in msg and f"trial {err.trial}" in msg
 
 
-def test_a_diverging_q_function_is_reported_before_it_overflows():
+class _Recording:
+    """An approximator that keeps every target it is asked to store, then stores it."""
+
+    def __init__(self, inner):
+        self.inner, self.learning_rate, self.targets = inner, inner.learning_rate, []
+
+    def learn_one(self, x, y):
+        self.targets.append(y)
+        self.inner.learn_one(x, y)
+
+    def predict_one(self, x):
+        return self.inner.predict_one(x)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("approximator", [Table, LinearLMS])
+def test_a_diverging_q_function_is_reported_before_it_overflows(approximator, seed):
     """The paper: "non-zero values [of gamma] produced divergence in the Q function values".
-    The run must stop with a DivergenceError naming where, not fail trial after trial."""
+    The run must stop with a DivergenceError naming where, not fail trial after trial, and
+    nothing beyond `q_limit` (let alone inf or NaN) may reach the approximator.
+
+    This Q function diverges by construction, not by the chaos of one seed: the activity's goal
+    (lift the block) can never hold, since lowering the arm is its only operator; every
+    application earns r = 4096; gamma = 1 and alpha = 1. Once the arm is down (at most 20
+    steps from any start, plus one changed state when it closes on the block) the state stops
+    changing, so each update sets Q(x0) to r + Q(x0): one r more per step, whatever the seed or
+    the approximator. For the table every value is an exact multiple of r (integers far below
+    2**53), so the first target beyond q_limit = 1e6 is exactly 245 r and the last stored one
+    244 r, on every platform and BLAS; the linear unit gets there within rounding. 245 + 21
+    steps is well inside the first trial's 1000-step cap.
+    """
     world = hr.GripperBlock()
+    r, limit = 4096.0, QSpec().q_limit
+    made: list[_Recording] = []
+
+    def factory(**kwargs):
+        made.append(_Recording(approximator(**kwargs)))
+        return made[-1]
+
+    spec = QSpec(approximator=factory, reward=lambda before, after, steps: r, gamma=1.0,
+                 alpha=1.0)
+    lift = Activity("Lift", goal={world.space.block_elevation: hr.Maximize},
+                    operators=[world.effector("arm-1")], spec=spec)
+    seen = []
     with pytest.raises(DivergenceError) as e:
-        hr.run_trials(world, obtain(world), trials=400, seed=0, spec=QSpec(gamma=0.95))
-    assert abs(e.value.value) > QSpec().q_limit
-    assert f"trial {e.value.trial}" in str(e.value) and "gamma" in str(e.value)
+        hr.run_trials(world, lift, trials=3, seed=seed, spec=spec, on_trial=seen.append)
+    err = e.value
+    assert (err.activity, err.operator, err.trial) == ("Lift", "arm-1", 0) and seen == []
+    msg = str(err)
+    assert "'Lift'" in msg and "'arm-1'" in msg and "trial 0" in msg and "gamma" in msg
+    # reported at the limit, one step past it, long before the values could overflow
+    assert limit < err.value <= (limit + r) * (1 + 1e-12)
+    stored = [y for a in made for y in a.targets]
+    assert all(math.isfinite(y) and abs(y) <= limit for y in stored)
+    if approximator is Table:
+        assert err.value == 245 * r and max(stored) == 244 * r
+    else:
+        assert max(stored) > limit - r * (1 + 1e-12)   # it grew all the way to the limit
 
 
 def test_q_limit_must_be_positive():
