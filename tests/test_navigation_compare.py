@@ -55,15 +55,33 @@ def test_the_go_to_goal_hierarchies_run_trials_toward_the_goal_disc(name):
     assert all(r["steps"] <= 60 and r["min_steps"] is not None for r in records)
 
 
-def test_the_go_to_goal_hierarchy_learns_to_reach_the_goal_among_obstacles():
-    """The regression behind the redesign: the compass-move hierarchy never reached its goal."""
+def _go_to_goal_late(seed: int) -> list[dict]:
+    """Trials 31-60 of the go-to-goal hierarchy (linear units) among six obstacles."""
     world = Navigation("random", n_obstacles=6, seed=0)
-    run = TrialRun(world, AGENTS["go-to-goal"](world), trials=60, seed=0, max_steps=500,
+    run = TrialRun(world, AGENTS["go-to-goal"](world), trials=60, seed=seed, max_steps=500,
                    spec=QSpec(approximator=LinearLMS))
-    records = [run.step() for _ in range(60)]
-    late = records[30:]
-    assert sum(r["success"] for r in late) >= 27
+    return [run.step() for _ in range(60)][30:]
+
+
+def test_the_go_to_goal_hierarchy_learns_to_reach_the_goal_among_obstacles():
+    """The regression behind the redesign: the compass-move hierarchy never reached its goal.
+
+    One seed, so a bound on what any seed does, not on what seed 0 happens to do: over seeds
+    0-13, trials 31-60 succeed 25 to 30 times with a median efficiency of 1.2 to 1.9 (the old
+    bound of 27 successes failed at seeds 7 and 10). The compass-move regression succeeds 0
+    times. The typical figures are the slow test's, over eight seeds."""
+    late = _go_to_goal_late(seed=0)
+    assert sum(r["success"] for r in late) >= 20
     assert np.median([r["efficiency"] for r in late]) < 3.0
+
+
+@pytest.mark.slow
+def test_the_go_to_goal_hierarchy_reaches_the_goal_in_nine_of_ten_late_trials_over_eight_seeds():
+    """Over seeds 0-7 (measured: 95 % of trials 31-60 succeed, seed medians of efficiency
+    1.2-1.9, median of them 1.5)."""
+    lates = [_go_to_goal_late(seed) for seed in range(8)]
+    assert np.mean([r["success"] for late in lates for r in late]) >= 0.9
+    assert np.median([np.median([r["efficiency"] for r in late]) for late in lates]) < 2.0
 
 
 def test_the_lattice_planner_spec_loads_the_factory():

@@ -63,18 +63,29 @@ def test_backups_match_the_textbook_algorithm():
 
 
 def test_learns_a_near_shortest_path():
+    """Over eight seeds, not one: at a single seed the last 20 episodes average anywhere from
+    1.4 to 3.8 times the shortest path (measured over 24 seeds, 6 of them above 3), and the
+    first episode's length varies twenty-fold, so one seed's run says little. The mean over
+    seeds 0-7 is 2.5 times the shortest path (the spread of such a mean puts 3 over two of
+    its standard deviations away), and the median first episode is about 30 times the late
+    mean. Tabular, so no BLAS in its arithmetic; the eight runs take half a second."""
     world = generate_rod_task(np.random.default_rng(1), 10, "homing")
-    run = TrialRun(world, SarsaLambda(goal_reward=1000.0), trials=100, seed=0,
-                   max_steps=100_000)
-    while not run.done:
-        run.step()
-    records = run.result().records
-    assert all(r["success"] for r in records)
-    late = np.mean([r["steps"] for r in records[-20:]])
+    late, first = [], []
+    for seed in range(8):
+        run = TrialRun(world, SarsaLambda(goal_reward=1000.0), trials=100, seed=seed,
+                       max_steps=100_000)
+        while not run.done:
+            run.step()
+        records = run.result().records
+        assert all(r["success"] for r in records), seed
+        assert len({r["min_steps"] for r in records}) == 1   # one start, one shortest path
+        late.append(np.mean([r["steps"] for r in records[-20:]]))
+        first.append(records[0]["steps"])
+    shortest = records[0]["min_steps"]
     # from zeros, once the goal's +1000 has spread, untried pairs (still 0) look poor and
     # epsilon 0.01 rarely tries them: the path improves locally, not to the shortest one
-    assert late <= 3 * records[0]["min_steps"]
-    assert records[0]["steps"] > 5 * late   # the first episode explores
+    assert np.mean(late) <= 3 * shortest
+    assert np.median(first) > 5 * np.mean(late)   # the first episode explores
 
 
 def test_same_seed_same_episodes():
