@@ -48,6 +48,58 @@ mode = "declared"
 """
 
 
+# A Q function that diverges by construction, whatever the seed or the floating-point path: the
+# hierarchy's only activity must lift the block but can only lower the arm, so its goal never
+# holds and its distance stays 20, so the positive linear cost reward is the constant
+# r = 4116 - 20 = 4096. Every trial starts at distance 3 and aperture 6 (only the arm's height
+# varies, 0 to 4), so every trial ends in the same state x0, arm down, where it spends the
+# (at least 96, at most 100) steps left of its 100. With gamma 1 and alpha 1 the table's value
+# at x0 grows by exactly r at each of them, and persists from trial to trial: after trial 1 it
+# is at most 200 r, within q_limit = 250 r; trial 2 brings it past 288 r. So the run fails in
+# trial 2, with 2 trials kept, on any seed. At gamma 0 every target is r, far inside the limit.
+NEVER_LIFTS = """
+from hierarl import Activity, Maximize
+
+
+def never_lifts(world):
+    return Activity("Lift", goal={"block_elevation": Maximize},
+                    operators=[world.effector("arm-1")])
+"""
+
+DIVERGING = """
+name = "diverging"
+trials = 30
+block = 10
+seeds = 1
+max_steps = 100
+
+[world]
+kind = "gripper"
+start_distance = [3, 3]
+start_aperture = [6, 6]
+start_arm = [0, 4]
+
+[agents.q]
+kind = "hierarchy"
+name = "BUILDER:never_lifts"
+spec = { approximator = "Table", alpha = 1.0, q_limit = 1024000.0, reward = { kind = "cost", shape = "linear", sign = "positive", scale = 1.0, offset = 4116.0 } }
+
+[agents.plan]
+kind = "planner"
+mode = "declared"
+
+[sweep]
+"agents.q.spec.gamma" = [0.0, 1.0]
+"""
+
+
+def _diverging_spec(tmp_path: Path) -> Path:
+    """A sweep whose gamma-1 point diverges by construction in trial 2 (see DIVERGING)."""
+    builder = tmp_path / "never_lifts.py"
+    builder.write_text(NEVER_LIFTS)
+    return _spec(tmp_path, DIVERGING.replace("BUILDER", str(builder)), name="diverging.toml")
+
+
 def _spec(tmp_path: Path, text: str = SMALL, name: str = "spec.toml", **overrides) -> Path:
     path = tmp_path / name
     path.write_text(text)
@@ -114,19 +166,17 @@ def test_every_agent_sees_the_same_start_states_at_a_seed(tmp_path):
 
 
 def test_a_diverging_run_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path):
-    text = SMALL.replace('[sweep]\n"agents.q.spec.alpha" = [0.1, 0.3]',
-                         '[sweep]\n"agents.q.spec.gamma" = [0.0, 0.99]')
-    spec = load_spec(_spec(tmp_path, text), ["trials=400", "seeds=1", "world.start_distance=[1, 25]",
-                                             "world.start_arm=[0, 20]", "agents.q.spec={}"])
+    spec = load_spec(_diverging_spec(tmp_path))
     result = run_sweep(spec, tmp_path / "s", backend="sequential")
     assert len(result.computed) == 4 and len(result.failed) == 1
     (rid, error), = result.failed.items()
-    assert error.startswith("DivergenceError")
+    assert error.startswith("DivergenceError") and "'Lift'" in error and "trial 2" in error
+    assert "1.0281e+06" in error  # 251 r: the first target past 250 r, as constructed
     failed = RunStore(tmp_path / "s").record(rid)
-    assert failed.status == "failed" and failed.config["point"] == {"agents.q.spec.gamma": 0.99}
-    assert 0 < len(failed.trials) < 400  # the trials before the divergence are kept
+    assert failed.status == "failed" and failed.config["point"] == {"agents.q.spec.gamma": 1.0}
+    assert len(failed.trials) == 2  # the trials before the divergence are kept
     rows = {r["configuration"]: r for r in store_status(RunStore(tmp_path / "s"))}
-    diverged = rows['q @ agents.q.spec.gamma=0.99']
+    diverged = rows['q @ agents.q.spec.gamma=1.0']
     assert diverged["failed"] == 1 and diverged["last_error"].startswith("DivergenceError")
     assert sum(r["complete"] for r in rows.values()) == 3
 
@@ -194,12 +244,10 @@ def test_hierarl_run_and_status_from_the_command_line(tmp_path):
 
 
 def test_hierarl_run_exits_1_when_a_run_failed(tmp_path):
-    spec = _spec(tmp_path)
+    spec = _diverging_spec(tmp_path)
     result = runner.invoke(app, ["run", str(spec), "--out", str(tmp_path / "s"), "--backend",
-                                 "sequential", "--set", "sweep={}", "--set", "seeds=1",
-                                 "--set", "trials=400", "--set", "agents.q.spec={gamma=0.99}",
-                                 "--set", "world.start_distance=[1, 25]",
-                                 "--set", "world.start_arm=[0, 20]"])
+                                 "sequential", "--set", "sweep={}",
+                                 "--set", "agents.q.spec.gamma=1.0"])
     assert result.exit_code == 1, result.output
     assert "DivergenceError" in result.output
 
