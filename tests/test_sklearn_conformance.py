@@ -110,6 +110,9 @@ def test_a_refused_fit_leaves_the_estimator_as_it_was(make):
     fresh.set_params(learning_rate=-1.0)
     with pytest.raises(ValueError, match="learning_rate"):
         fresh.fit(x, y)
+    for _ in range(2):  # the hot path's lazy allocation refuses them the same way, every time
+        with pytest.raises(ValueError, match="learning_rate"):
+            fresh.learn_one(x[0], y[0])
     with pytest.raises(NotFittedError):
         fresh.predict(x)
 

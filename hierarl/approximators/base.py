@@ -66,8 +66,8 @@ class IncrementalRegressor(RegressorMixin, BaseEstimator):
         """Allocate the state for `n_features` inputs unless already allocated (the
         constructor's and `learn_one`'s lazy path; it trusts its caller's width)."""
         if getattr(self, "n_features_in_", None) is None:
+            self._init_state(n_features)  # first: bad parameters must leave it unallocated
             self.n_features_in_ = n_features
-            self._init_state(n_features)
         elif self.n_features_in_ != n_features:
             raise ValueError(
                 f"X has {n_features} features, but {type(self).__name__} is expecting "
