@@ -71,8 +71,18 @@ class HierarchicalQ(AgentFactory):
         return root.name if isinstance(root, Activity) else getattr(root, "__name__", repr(root))
 
     def build_root(self, world: World) -> Activity:
-        """The root activity over `world`; `SpecError` where a builder returns something else."""
-        root = self.root if isinstance(self.root, Activity) else self.root(world)
+        """The root activity over `world`. A builder that fails on `world` -- one written for
+        another world fails on whatever it lacks first, an attribute or an index -- or returns
+        something else is a `SpecError` naming the builder, the world and the failure."""
+        if isinstance(self.root, Activity):
+            return self.root
+        try:
+            root = self.root(world)
+        except HierarlError:
+            raise
+        except Exception as exc:  # noqa: BLE001 -- a user's code: reported, not propagated
+            raise SpecError(f"hierarchy builder {self.name!r} failed on the {world.name} "
+                            f"world: {type(exc).__name__}: {exc}") from exc
         if not isinstance(root, Activity):
             raise SpecError(f"hierarchy builder {self.name!r} returned {root!r}, not a root "
                             f"Activity")

@@ -22,7 +22,7 @@ from hierarl.errors import HierarchyError
 from hierarl.state import StateVar
 from hierarl.worlds.base import Effector, World
 
-__all__ = ["Hierarchy", "as_binding"]
+__all__ = ["Hierarchy", "as_binding", "require_world"]
 
 
 def as_binding(op: object, parent: str) -> "Binding | Effector":
@@ -185,3 +185,14 @@ def _fmt(t: Target) -> str:
     if isinstance(t, _Bound):
         return repr(t)
     return f"{t:g}"
+
+
+def require_world(world: object, cls: type, builder: str) -> None:
+    """`HierarchyError` unless `world` is a `cls` (or a variant of it): a hierarchy builder
+    names the variables and effectors of its own world, and on another world would fail with
+    whatever attribute it lacks first."""
+    if not isinstance(world, cls):
+        name = getattr(world, "name", type(world).__name__)
+        raise HierarchyError(f"hierarchy {builder!r} is declared over {cls.__name__} worlds "
+                             f"(and their variants); got the {name} world "
+                             f"({type(world).__name__})")

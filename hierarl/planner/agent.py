@@ -264,6 +264,10 @@ class Planner(AgentFactory):
         return f"planner:{self.mode}"
 
     def supports(self, world: World) -> str | None:
+        continuous = [v.name for v in world.space if not v.discrete]
+        if continuous:  # a table predicts exact successors, which a continuous world lacks
+            return (f"the means-ends planner's difference table is over discrete variables; "
+                    f"{world.name} has continuous variables {continuous}")
         if self.goal is None and world.default_goal is None:
             return "it has no default_goal to plan toward; give the planner a goal"
         if self.mode == "declared":

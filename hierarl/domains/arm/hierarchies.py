@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+from hierarl.activities.hierarchy import require_world
 from hierarl.activities import Activity, Param, QSpec
 from hierarl.errors import SpecError
 from hierarl.domains.arm.world import PlanarArm
@@ -38,6 +39,7 @@ def reach(world: PlanarArm, spec: QSpec | None = None,
           effectors: Literal["own", "all"] = "own") -> Activity:
     """The Reach hierarchy over `world`: Reach {q_i: target_i} over Joint{i} {q_i: angle}, each
     joint activity over its own joint's effectors (`"own"`) or all of them (`"all"`)."""
+    require_world(world, PlanarArm, "reach")
     if effectors not in ("own", "all"):
         raise SpecError(f"reach: effectors must be 'own' or 'all', got {effectors!r}")
     joints = [

@@ -18,6 +18,7 @@ block moves) it learns while acting, as it learned everything else.
 
 from __future__ import annotations
 
+from hierarl.activities.hierarchy import require_world
 from hierarl.activities import Activity, Delta, Param, QSpec, Target
 from hierarl.domains.gripper.obtain import obtain
 from hierarl.domains.gripper.fetch import FetchGripper
@@ -28,6 +29,7 @@ __all__ = ["fetch"]
 def fetch(world: FetchGripper, spec: QSpec | None = None, place: Target = 0) -> Activity:
     """The Fetch hierarchy over `world`; `place` is where the block is to be brought (0: the
     agent's start point)."""
+    require_world(world, FetchGripper, "fetch")
     v = world.space
     # Obtain's middle level, the very activities (by name) whose learners a trained Obtain
     # executor hands over; its Lift binding serves no part of fetching

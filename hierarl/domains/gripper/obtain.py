@@ -21,6 +21,7 @@ its words:
 
 from __future__ import annotations
 
+from hierarl.activities.hierarchy import require_world
 from hierarl.activities import Activity, Delta, Maximize, Param, QSpec, Target
 from hierarl.domains.gripper.world import GripperBlock
 
@@ -30,6 +31,7 @@ __all__ = ["obtain"]
 def obtain(world: GripperBlock, spec: QSpec | None = None,
            elevation: Target = Maximize) -> Activity:
     """The Obtain hierarchy over `world`; `elevation` is the goal height of the block."""
+    require_world(world, GripperBlock, "obtain")
     v = world.space
     moves = [
         Activity(f"{x.name}{d:+d}", goal={x: Delta(d)}, operators=world.effectors, spec=spec,

@@ -32,6 +32,7 @@ The flat baseline is GoTo alone over the five effectors with the same learner an
 
 from __future__ import annotations
 
+from hierarl.activities.hierarchy import require_world
 from hierarl.activities import Activity, Maximize, QSpec
 from hierarl.domains.navigation.world import Navigation
 
@@ -40,6 +41,7 @@ __all__ = ["go_to_goal", "go_to_goal_flat"]
 
 def go_to_goal(world: Navigation, spec: QSpec | None = None) -> Activity:
     """The GoTo hierarchy over `world`, toward its goal point (see the module docstring)."""
+    require_world(world, Navigation, "go-to-goal")
     v = world.space
     approach = Activity("Approach", goal={v.goal_gap: 0}, operators=world.effectors, spec=spec,
                         doc="close in on the goal point; returns when stuck (patience)")
@@ -52,5 +54,6 @@ def go_to_goal(world: Navigation, spec: QSpec | None = None) -> Activity:
 def go_to_goal_flat(world: Navigation, spec: QSpec | None = None) -> Activity:
     """The flat baseline: GoTo alone over the five effectors, with the same learner (same
     approximator, inputs and exploration) as the hierarchy's activities."""
+    require_world(world, Navigation, "go-to-goal-flat")
     return Activity("GoTo", goal={world.space.goal_gap: 0}, operators=world.effectors,
                     spec=spec, doc="reach the goal disc by the effectors directly")
