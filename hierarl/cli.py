@@ -23,6 +23,7 @@ from rich.table import Table as RichTable
 from hierarl.activities import PRESETS, Activity, Hierarchy
 from hierarl.errors import HierarlError
 from hierarl.experiments.agents import agent_names, load_agent
+from hierarl.experiments.rundir import writer_lock
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import WORLDS
 
@@ -68,7 +69,9 @@ def trials(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
 ) -> None:
     """Run learning trials and write trials.jsonl, summary.json and the efficiency curve."""
+    held = contextlib.ExitStack()  # the directory's writer lock, released on every exit
     try:
+        held.enter_context(writer_lock(out, "hierarl trials"))
         checkpoint = out / "checkpoint.pkl"
         if resume and checkpoint.exists():
             run = TrialRun.load(checkpoint)
@@ -86,6 +89,8 @@ def trials(
         checkpoint.unlink(missing_ok=True)
     except HierarlError as exc:
         _fail(str(exc))
+    finally:
+        held.close()
     summary = result.summary(block)
     _print_blocks(summary)
     _err.print(f"wrote {out}/trials.jsonl, summary.json, efficiency.svg, efficiency.png")

@@ -130,7 +130,8 @@ def test_a_resumed_run_continues_as_the_uninterrupted_one(tmp_path):
     for _ in range(15):
         half.step()
     half.save(tmp_path / "run.pkl")
-    resumed = TrialRun.load(tmp_path / "run.pkl")
+    # the world is this file's, so the loader must be told to trust its classes
+    resumed = TrialRun.load(tmp_path / "run.pkl", allow=[__name__])
     while not resumed.done:
         resumed.step()
     assert without_clock(resumed.records) == without_clock(whole.records)

@@ -37,6 +37,7 @@ from typing import Any, Callable
 from pydantic import Field, model_validator
 
 from hierarl.experiments.results import EFFICIENCY, quality_of
+from hierarl.experiments.rundir import write_atomic, writer_lock
 from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, FlatSpec,
                                       GripperSpec, HierarchySpec, QSpecFields, RunConfig,
                                       WorldSpec, _Spec, expand, load_spec)
@@ -203,8 +204,19 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
                    on_result: Callable[[RunOutcome], None] | None = None) -> dict[str, Any]:
     """Run every part of `spec` into `directory` and write its `comparison.json`; returns
     that description. Failed runs (a diverging gamma > 0 variant) are recorded in their
-    stores and reported, not raised: they are results."""
+    stores and reported, not raised: they are results. `directory` has one writer at a time
+    (`rundir.writer_lock`), and each policy file is written before its run is committed."""
     directory = Path(directory)
+    with writer_lock(directory, "hierarl compare"):
+        return _run_comparison(spec, directory, backend, n_jobs, address, resume, on_start,
+                               on_result)
+
+
+def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs: int,
+                    address: str | None, resume: bool,
+                    on_start: Callable[[int, int], None] | None,
+                    on_result: Callable[[RunOutcome], None] | None) -> dict[str, Any]:
+    """`run_comparison` with `directory` locked."""
     t0 = time.perf_counter()
     parts = spec.experiments()
     policies: dict[str, str] = {}
@@ -216,16 +228,17 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
 
     labels = {c.run_id: c.label for c in expand(parts["main"]) if keep(c)}
 
-    def arrived(outcome: RunOutcome) -> None:
+    def policy(outcome: RunOutcome) -> None:
+        # before the run is committed (`before_commit`), atomically: a kill at any moment
+        # leaves a complete run with its whole policy, or a run that a resume recomputes
         if outcome.trained is not None and outcome.run_id in labels:
-            path = directory / "policies" / f"{_slug(labels[outcome.run_id])}.pkl"
-            path.write_bytes(outcome.trained)
-        if on_result is not None:
-            on_result(outcome)
+            write_atomic(directory / "policies" / f"{_slug(labels[outcome.run_id])}.pkl",
+                         outcome.trained)
 
     results = run_sweeps({directory / name: part for name, part in parts.items()},
                          backend=backend, n_jobs=n_jobs, address=address, resume=resume,
-                         keep=keep, on_start=on_start, on_result=arrived)
+                         keep=keep, on_start=on_start, on_result=on_result,
+                         before_commit=policy)
     for label in labels.values():
         path = directory / "policies" / f"{_slug(label)}.pkl"
         if path.exists():
@@ -250,5 +263,5 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
                    "kept": sum(len(r.skipped) for r in results.values())},
         "spec": spec.model_dump(mode="json"),
     }
-    (directory / COMPARISON_FILE).write_text(json.dumps(description, indent=2) + "\n")
+    write_atomic(directory / COMPARISON_FILE, json.dumps(description, indent=2) + "\n")
     return description

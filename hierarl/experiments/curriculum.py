@@ -50,6 +50,7 @@ from pydantic import Field, model_validator
 
 from hierarl.activities import FlatQ
 from hierarl.errors import SpecError
+from hierarl.experiments.rundir import write_atomic, writer_lock
 from hierarl.experiments.spec import _Spec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
@@ -206,16 +207,17 @@ def run_curriculum(spec: CurriculumSpec, out: "str | Path", *, n_jobs: int = 2,
         for stage in stages:
             spec.stage_world(stage)
     out = Path(out)
-    store = RunStore(out)
-    todo = [(c, i) for c in spec.curricula for i in range(spec.runs)
-            if not (resume and store.complete(run_id(
-                {"experiment": spec.model_dump(), "curriculum": c, "run": i}, spec.seed)))]
-    Parallel(n_jobs=n_jobs, backend="loky")(
-        delayed(_execute)(spec, str(out), c, i) for c, i in todo)
-    summary = summarize_curriculum(spec, out)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    (out / "summary.md").write_text(_markdown(spec, summary))
-    return summary
+    with writer_lock(out, "hierarl curriculum"):  # one writer per store
+        store = RunStore(out)
+        todo = [(c, i) for c in spec.curricula for i in range(spec.runs)
+                if not (resume and store.complete(run_id(
+                    {"experiment": spec.model_dump(), "curriculum": c, "run": i}, spec.seed)))]
+        Parallel(n_jobs=n_jobs, backend="loky")(
+            delayed(_execute)(spec, str(out), c, i) for c, i in todo)
+        summary = summarize_curriculum(spec, out)
+        write_atomic(out / "summary.json", json.dumps(summary, indent=1))
+        write_atomic(out / "summary.md", _markdown(spec, summary))
+        return summary
 
 
 def summarize_curriculum(spec: CurriculumSpec, out: "str | Path") -> dict:

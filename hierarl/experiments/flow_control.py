@@ -44,6 +44,7 @@ from hierarl.approximators import ObliqueLinearTree, TileCoder
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import HierarlError, SpecError
 from hierarl.examples.flow import cancel, flow_qspec
+from hierarl.experiments.rundir import write_atomic
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
@@ -198,9 +199,7 @@ def run_flow_control(spec: FlowControlSpec, out: "str | Path | None" = None,
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        with open(out / "runs.jsonl", "w") as f:
-            for r in runs:
-                f.write(json.dumps(r) + "\n")
+        write_atomic(out / "runs.jsonl", "".join(json.dumps(r) + "\n" for r in runs))
     return runs
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hierarl.experiments.rundir import atomic_file
+
 __all__ = ["plot_efficiency"]
 
 
@@ -35,7 +37,9 @@ def plot_efficiency(curves: dict[str, list[float]], block: int, path: "str | Pat
     written = []
     for ext in ("svg", "png"):
         target = path.with_suffix(f".{ext}")
-        fig.savefig(target, dpi=120, metadata={"Date": None} if ext == "svg" else None)
+        with atomic_file(target) as f:  # never through a link planted in a run directory
+            fig.savefig(f, format=ext, dpi=120,
+                        metadata={"Date": None} if ext == "svg" else None)
         written.append(target)
     plt.close(fig)
     return written

@@ -66,6 +66,7 @@ from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
                                          group_records, group_results)
+from hierarl.experiments.rundir import inside, write_atomic
 from hierarl.experiments.stats import block_statistics, probability_of_improvement
 from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
@@ -118,8 +119,8 @@ class Comparison:
 
 
 def _store(directory: Path, sub: Any, what: str) -> RunStore:
-    path = directory / str(sub)
-    if not isinstance(sub, str) or not path.is_dir():
+    path = inside(directory, sub, directory / "comparison.json")
+    if not path.is_dir():
         raise SpecError(f"{directory} is not a complete comparison: {what} store {sub!r} (from "
                         f"comparison.json) is not a directory there; {_WRITER}")
     return RunStore(path)
@@ -152,7 +153,7 @@ def read_comparison(directory: "str | Path") -> Comparison:
             raise SpecError(f"{path}: adaptations[{i}] lacks field(s) {lacking}")
         adaptations.append(Adaptation(a["name"], _store(directory, a["dir"], "adaptation"),
                                       a.get("kind", ""), int(a["at"]), a.get("description", "")))
-    policies = {label: directory / p for label, p in meta["policies"].items()}
+    policies = {label: inside(directory, p, path) for label, p in meta["policies"].items()}
     for label, p in policies.items():
         if not p.is_file():
             raise SpecError(f"{path}: the policy of {label!r} is {p}, which does not exist; "
@@ -770,7 +771,7 @@ def _markdown(blocks: Sequence[_Block], figure_dir: Path) -> str:
                     "|" + "---|" * len(b.columns)]
             out += ["| " + " | ".join(map(_text, row)) + " |" for row in b.rows]
         elif isinstance(b, _Figure):
-            (figure_dir / f"{b.name}.svg").write_text(b.svg)
+            write_atomic(figure_dir / f"{b.name}.svg", b.svg)
             out.append(f"![{b.caption}]({figure_dir.name}/{b.name}.svg)")
         elif b.kind == "pre":
             out += ["```", b.text, "```"]
@@ -804,8 +805,8 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         *_sensitivity_section(c),
         *_policy_section(c)]
     html_path.parent.mkdir(parents=True, exist_ok=True)
-    html_path.write_text(_html(f"hierarl report: {c.name}", blocks), encoding="utf-8")
+    write_atomic(html_path, _html(f"hierarl report: {c.name}", blocks))
     figure_dir = md_path.with_name(md_path.stem + "_figures")
     figure_dir.mkdir(exist_ok=True)
-    md_path.write_text(_markdown(blocks, figure_dir), encoding="utf-8")
+    write_atomic(md_path, _markdown(blocks, figure_dir))
     return html_path, md_path

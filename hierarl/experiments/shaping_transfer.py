@@ -58,6 +58,7 @@ from pydantic import Field, model_validator
 
 from hierarl.activities.sarsa import SarsaLambda
 from hierarl.errors import SpecError
+from hierarl.experiments.rundir import write_atomic, writer_lock
 from hierarl.experiments.spec import _Spec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, RunWriter, run_id
@@ -211,18 +212,19 @@ def run_shaping_transfer(spec: ShapingTransferSpec, out: "str | Path", *, n_jobs
                          resume: bool = True) -> dict:
     """Run every job of `spec` not already complete in the store `out`, then summarise."""
     out = Path(out)
-    store = RunStore(out)
-    todo = []
-    for label, job in _jobs(spec):
-        rid = run_id({"experiment": spec.model_dump(), **label}, spec.seed)
-        if not (resume and store.complete(rid)):
-            todo.append((label, job))
-    Parallel(n_jobs=n_jobs, backend="loky")(
-        delayed(_execute)(spec, str(out), label, job) for label, job in todo)
-    summary = summarize_shaping_transfer(spec, out)
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    (out / "summary.md").write_text(_markdown(spec, summary))
-    return summary
+    with writer_lock(out, "hierarl shaping"):  # one writer per store
+        store = RunStore(out)
+        todo = []
+        for label, job in _jobs(spec):
+            rid = run_id({"experiment": spec.model_dump(), **label}, spec.seed)
+            if not (resume and store.complete(rid)):
+                todo.append((label, job))
+        Parallel(n_jobs=n_jobs, backend="loky")(
+            delayed(_execute)(spec, str(out), label, job) for label, job in todo)
+        summary = summarize_shaping_transfer(spec, out)
+        write_atomic(out / "summary.json", json.dumps(summary, indent=1))
+        write_atomic(out / "summary.md", _markdown(spec, summary))
+        return summary
 
 
 def summarize_shaping_transfer(spec: ShapingTransferSpec, out: "str | Path") -> dict:

@@ -34,6 +34,7 @@ from types import TracebackType
 from typing import Any, Literal
 
 from hierarl.errors import HierarlError, SpecError
+from hierarl.experiments.rundir import commit, create_new, write_atomic
 
 __all__ = ["SCHEMA", "RunStatus", "StoreStatus", "RunRecord", "RunWriter", "RunStore",
            "run_id", "read_run", "package_versions"]
@@ -94,31 +95,6 @@ def package_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             pass
     return versions
-
-
-def _fsync_dir(directory: Path) -> None:
-    """Make a rename in `directory` durable: without this a crash can undo it."""
-    fd = os.open(directory, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _commit(src: Path, dst: Path) -> None:
-    """Atomically rename `src` (already fsynced) to `dst` and make the rename durable."""
-    os.replace(src, dst)
-    _fsync_dir(dst.parent)
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    """Write `text` to `path` so that a reader sees the old file or the new one, never half."""
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as f:
-        f.write(text.encode())
-        f.flush()
-        os.fsync(f.fileno())
-    _commit(tmp, path)
 
 
 # ---------------------------------------------------------------------------------- reading
@@ -247,7 +223,9 @@ class RunWriter:
         self.part = self.store_dir / (run_id + _PART)
         self.trials = 0
         self.status: Literal["writing", "complete", "failed", "abandoned"] = "writing"
-        self._file = open(self.part, "wb")  # "wb" truncates whatever a dead attempt left
+        # a new file: whatever a dead attempt (or a planted link) left under the name is
+        # replaced, and the write never follows a link
+        self._file = create_new(self.part)
         try:
             self._line({"type": "header", "schema": SCHEMA, "run_id": run_id, "config": config,
                         "seed": seed, "versions": package_versions()})
@@ -313,7 +291,7 @@ class RunWriter:
         self._file.close()
         self.status = footer["status"]
         target = self.store_dir / (self.run_id + suffix)
-        _commit(self.part, target)
+        commit(self.part, target)
         return target
 
     def finish(self, summary: Any = None) -> Path:
@@ -357,7 +335,7 @@ class RunStore:
                             f"({existing.get('sweep')!r}, {len(existing.get('runs', []))} runs); "
                             f"write this one to another directory")
         self.directory.mkdir(parents=True, exist_ok=True)
-        _write_atomic(self.manifest_path, text)
+        write_atomic(self.manifest_path, text)
         return self.manifest_path
 
     def read_manifest(self) -> dict | None:

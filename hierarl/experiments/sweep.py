@@ -32,6 +32,7 @@ from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
 from hierarl.experiments.agents import load_agent
 from hierarl.experiments.spec import ExperimentSpec, HierarchySpec, RunConfig, expand
+from hierarl.experiments.rundir import writer_lock
 from hierarl.experiments.store import RunStore, RunWriter
 from hierarl.experiments.trials import TrialRun
 
@@ -208,16 +209,34 @@ def run_sweeps(sweeps: "Mapping[Path, ExperimentSpec]", *, backend: str = "loky"
                n_jobs: int = 2, address: str | None = None, resume: bool = False,
                keep: Callable[[RunConfig], bool] | None = None,
                on_start: Callable[[int, int], None] | None = None,
-               on_result: Callable[[RunOutcome], None] | None = None) -> dict[Path, SweepResult]:
+               on_result: Callable[[RunOutcome], None] | None = None,
+               before_commit: Callable[[RunOutcome], None] | None = None
+               ) -> dict[Path, SweepResult]:
     """`run_sweep` for several specs, each into its own store, on one pool of workers (so no
     worker idles at the end of one sweep while the next waits). Runs for which `keep(config)`
-    is true come back with their trained agent (`RunOutcome.trained`, a pickled `TrialRun`)."""
-    from joblib import parallel_config
+    is true come back with their trained agent (`RunOutcome.trained`, a pickled `TrialRun`).
 
+    `before_commit(outcome)` is called before a run is committed to its store: whatever it
+    writes from the outcome (a comparison's policy file) exists once the run counts as
+    complete, so a kill in between leaves the run to be recomputed, not the file missing.
+    Each store is held with `writer_lock` for the whole sweep: a second writer is refused.
+    """
     if backend not in BACKENDS:
         raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
         raise SpecError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    with contextlib.ExitStack() as locks:
+        for out in sweeps:
+            locks.enter_context(writer_lock(out, "hierarl run"))
+        return _run_sweeps(sweeps, backend, n_jobs, address, resume, keep, on_start,
+                           on_result, before_commit)
+
+
+def _run_sweeps(sweeps, backend, n_jobs, address, resume, keep, on_start, on_result,
+                before_commit) -> dict[Path, SweepResult]:
+    """`run_sweeps` once its arguments are checked and its stores locked."""
+    from joblib import parallel_config
+
     t0 = time.perf_counter()
     results: dict[Path, SweepResult] = {}
     todo: list[tuple[RunStore, RunConfig]] = []
@@ -245,6 +264,8 @@ def run_sweeps(sweeps: "Mapping[Path, ExperimentSpec]", *, backend: str = "loky"
             with parallel_config(**config):
                 for i, outcome in _outcomes(jobs, backend, n_jobs):
                     store, run = todo[i]
+                    if before_commit is not None:
+                        before_commit(outcome)
                     _write(store, run, outcome)
                     result = results[store.directory]
                     result.computed.append(outcome.run_id)

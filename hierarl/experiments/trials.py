@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +31,7 @@ from hierarl.activities import (Activity, Executor, Hierarchy, Maximize, Minimiz
                                 PersistentExecutor, QSpec, StepwiseExecutor, Target,
                                 TrialOutcome)
 from hierarl.errors import SpecError
+from hierarl.experiments.rundir import dump_pickle, load_pickle, write_atomic
 from hierarl.worlds.base import World
 
 __all__ = ["run_trials", "TrialRun", "TrialAgent", "AgentFactory", "TrialsResult", "EXECUTORS", "block_means"]
@@ -106,11 +105,10 @@ class TrialsResult:
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        with open(out / "trials.jsonl", "w") as f:
-            for r in self.records:
-                f.write(json.dumps(r, sort_keys=True) + "\n")
+        write_atomic(out / "trials.jsonl",
+                     "".join(json.dumps(r, sort_keys=True) + "\n" for r in self.records))
         summary = self.summary(block)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        write_atomic(out / "summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
         who = self.config.get("label") or self.config.get("agent", "agent")
         title = f"{who} on {self.config.get('world', 'world')}"
         plot_efficiency({self.config.get("label", "run"): summary["blocks"]}, block,
@@ -252,22 +250,15 @@ class TrialRun:
                             executor=self.executor)
 
     def save(self, path: "str | Path") -> None:
-        """Checkpoint the whole run atomically (write, flush, rename)."""
-        path = Path(path)
-        tmp = path.with_suffix(path.suffix + ".part")
-        with open(tmp, "wb") as f:
-            pickle.dump(self, f, protocol=pickle.HIGHEST_PROTOCOL)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        """Checkpoint the whole run atomically, never through a planted link (`rundir`)."""
+        dump_pickle(path, self)
 
     @staticmethod
-    def load(path: "str | Path") -> "TrialRun":
-        with open(path, "rb") as f:
-            run = pickle.load(f)
-        if not isinstance(run, TrialRun):
-            raise SpecError(f"{path} is not a hierarl trial-run checkpoint")
-        return run
+    def load(path: "str | Path", allow: "Sequence[str]" = ()) -> "TrialRun":
+        """The run checkpointed in `path`, read without running code from it: only hierarl's
+        own classes and numpy's data are rebuilt (`rundir.load_pickle`), plus classes of the
+        modules in `allow`, for a run of a world or agent defined outside hierarl."""
+        return load_pickle(path, "trial-run checkpoint", TrialRun, allow)
 
 
 def _numbers(world: World, goal: "Mapping[str, Target]") -> dict[str, float]:
