@@ -78,16 +78,23 @@ def without_wall_times(records: list[dict]) -> list[dict]:
     return [{k: v for k, v in r.items() if k != "wall_seconds"} for r in records]
 
 
-def resumed_records(make_run, steps_before: int, path) -> list[dict]:
-    """The records of `make_run()` saved to `path` after `steps_before` trials, loaded and run
-    to its end: what an interrupted run resumed produces."""
+def resumed_records(make_run, steps_before: int, path, allow=()) -> list[dict]:
+    """The records of `make_run()` saved to `path` after `steps_before` trials, loaded (with
+    the modules `allow` trusted, see `TrialRun.load`) and run to its end: what an interrupted
+    run resumed produces."""
     from hierarl.experiments.trials import TrialRun
 
     run = make_run()
     for _ in range(steps_before):
         run.step()
     run.save(path)
-    resumed = TrialRun.load(path)
+    resumed = TrialRun.load(path, allow)
     while not resumed.done:
         resumed.step()
     return resumed.records
+
+
+SB3_MODULES = ("torch", "stable_baselines3", "gymnasium", "hierarl.baselines", "builtins",
+               "collections", "copyreg", "functools")
+"""What a deep-RL baseline's checkpoint holds beyond hierarl's agents and worlds (torch tensors,
+SB3 models, gymnasium spaces): the tests that resume one trust these modules (`TrialRun.load`)."""

@@ -21,7 +21,7 @@ from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.trials import TrialRun, run_trials
 from hierarl.worlds.gripper import GripperBlock
 
-from _support import resumed_records, without_wall_times
+from _support import SB3_MODULES, resumed_records, without_wall_times
 
 TRIAL_FIELDS = {"trial", "seed", "start", "steps", "decisions", "min_steps", "efficiency",
                 "success", "invocations", "wall_seconds"}
@@ -196,7 +196,7 @@ def test_a_checkpointed_run_resumes_to_the_same_records(tmp_path):
     agent = SB3Agent("PPO", n_steps=40)
     whole = run_trials(_small(), agent, 4, 3, max_steps=30)
     resumed = resumed_records(lambda: TrialRun(_small(), agent, 4, 3, max_steps=30), 2,
-                              tmp_path / "run.pkl")
+                              tmp_path / "run.pkl", allow=SB3_MODULES)
     assert without_wall_times(resumed) == without_wall_times(whole.records)
     assert pickle.loads(pickle.dumps(agent)) == agent
 

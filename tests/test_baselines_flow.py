@@ -15,7 +15,7 @@ from hierarl.shaping import BeliefCritic, CostReward, energy_belief
 from hierarl.worlds.advection import Advection
 from hierarl.worlds.gripper import GripperBlock
 
-from _support import resumed_records, without_wall_times
+from _support import SB3_MODULES, resumed_records, without_wall_times
 
 
 def _world() -> Advection:
@@ -88,7 +88,7 @@ def test_a_belief_shaped_run_checkpoints_and_resumes_to_the_same_records(tmp_pat
     whole = run_trials(_world(), agent, 4, 2, max_steps=world.episode_steps)
     resumed = resumed_records(lambda: TrialRun(_world(), agent, 4, 2,
                                                max_steps=world.episode_steps), 2,
-                              tmp_path / "run.pkl")
+                              tmp_path / "run.pkl", allow=SB3_MODULES)
     assert without_wall_times(resumed) == without_wall_times(whole.records)
 
 

@@ -108,8 +108,9 @@ def _within(module: str, packages: Collection[str]) -> bool:
 
 
 class _RunDirUnpickler(pickle.Unpickler):
-    """`pickle.Unpickler` that resolves only the globals the module docstring lists (plus the
-    classes of modules the caller names in `allow`), checking each before importing anything."""
+    """`pickle.Unpickler` that resolves only the globals the module docstring lists (plus any
+    global of the modules the caller names in `allow`), checking each before importing
+    anything."""
 
     def __init__(self, file: IO[bytes], path: Path, allow: Collection[str]) -> None:
         super().__init__(file)
@@ -125,11 +126,10 @@ class _RunDirUnpickler(pickle.Unpickler):
             return super().find_class(module, name)
         if (module, name) == ("builtins", "getattr"):
             return self._method
-        if (module, name) in _HIERARL_VALUES:
-            return super().find_class(module, name)
-        classes_only = (_HIERARL, self._allow) if module.startswith("hierarl") else (
-            self._allow, _LIBRARY_CLASSES)
-        if not any(_within(module, group) for group in classes_only):
+        if (module, name) in _HIERARL_VALUES or _within(module, self._allow):
+            return super().find_class(module, name)  # reviewed, or vouched for by the caller
+        classes_only = _HIERARL if module.startswith("hierarl") else _LIBRARY_CLASSES
+        if not _within(module, classes_only):
             raise self._refuse(f"{module}.{name}")
         try:
             obj = super().find_class(module, name)
@@ -146,8 +146,9 @@ class _RunDirUnpickler(pickle.Unpickler):
         else (a class's or module's attribute could be any function)."""
         owner = type(obj)
         what = f"getattr({owner.__module__}.{owner.__qualname__}, {name!r})"
-        if isinstance(obj, type) or name not in _METHODS or not (
-                _within(owner.__module__, _HIERARL) or _within(owner.__module__, self._allow)):
+        ours = _within(owner.__module__, _HIERARL) and name in _METHODS
+        vouched = _within(owner.__module__, self._allow) and not name.startswith("_")
+        if isinstance(obj, type) or not (ours or vouched):
             raise self._refuse(what)
         method = getattr(obj, name)
         if not inspect.ismethod(method) or method.__self__ is not obj:
@@ -160,9 +161,12 @@ def load_pickle(path: "str | Path", what: str, expected: type,
     """The `expected` object pickled in `path` (a `what`, e.g. "trial-run checkpoint"), read
     without running anything the file names beyond the allowed globals.
 
-    `allow` names further modules (or packages) whose classes the caller trusts, for runs of a
-    world or agent defined outside hierarl; a file that needs more is refused. Every problem
-    (a refused global, a damaged or empty file, another object) is a one-line `SpecError`.
+    `allow` names further modules (or packages) the caller trusts with its process, for runs
+    of a world or agent defined outside hierarl (a test's world; `["torch",
+    "stable_baselines3", "gymnasium", "hierarl.baselines"]` for a deep-RL baseline's run):
+    any of their globals, and their objects' public methods, may be rebuilt, so name only
+    modules whose files you would run. Every problem (a refused global, a damaged or empty
+    file, another object) is a one-line `SpecError`.
     """
     path = Path(path)
     try:

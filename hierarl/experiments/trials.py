@@ -256,8 +256,8 @@ class TrialRun:
     @staticmethod
     def load(path: "str | Path", allow: "Sequence[str]" = ()) -> "TrialRun":
         """The run checkpointed in `path`, read without running code from it: only hierarl's
-        own classes and numpy's data are rebuilt (`rundir.load_pickle`), plus classes of the
-        modules in `allow`, for a run of a world or agent defined outside hierarl."""
+        own classes and numpy's data are rebuilt (`rundir.load_pickle`), plus what the modules
+        in `allow` define, for a run of a world or agent defined outside hierarl."""
         return load_pickle(path, "trial-run checkpoint", TrialRun, allow)
 
 
