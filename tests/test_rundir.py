@@ -26,7 +26,6 @@ from hierarl.experiments.report import read_comparison, write_report
 from hierarl.experiments.rundir import LOCK_FILE, load_pickle, writer_lock
 from hierarl.experiments.spec import expand, load_spec
 from hierarl.experiments.store import RunStore
-from hierarl.experiments.sweep import run_sweep
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import GripperBlock
 from test_compare import TINY, _toml

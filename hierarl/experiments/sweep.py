@@ -31,8 +31,8 @@ from typing import Callable, Iterator, Literal, Mapping, Sequence
 from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
 from hierarl.experiments.agents import load_agent
-from hierarl.experiments.spec import ExperimentSpec, HierarchySpec, RunConfig, expand
 from hierarl.experiments.rundir import writer_lock
+from hierarl.experiments.spec import ExperimentSpec, HierarchySpec, RunConfig, expand
 from hierarl.experiments.store import RunStore, RunWriter
 from hierarl.experiments.trials import TrialRun
 
