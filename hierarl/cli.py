@@ -23,6 +23,7 @@ from rich.table import Table as RichTable
 from hierarl.activities import PRESETS, HierarchicalQ, Hierarchy
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.agents import agent_names, hierarchy_builder
+from hierarl.experiments.rundir import writer_lock
 from hierarl.experiments.spec import agent_spec
 from hierarl.experiments.trials import TrialRun, block_means
 from hierarl.domains import make_world, world_names
@@ -75,9 +76,11 @@ def trials(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
 ) -> None:
     """Run learning trials and write trials.jsonl, summary.json and the efficiency curve."""
+    held = contextlib.ExitStack()  # the directory's writer lock, released on every exit
     try:
         checkpoint = out / "checkpoint.pkl"
         if resume and checkpoint.exists():
+            held.enter_context(writer_lock(out, "hierarl trials"))  # before the read
             run = TrialRun.load(checkpoint)
             _err.print(f"resuming {out} at trial {len(run.records)} of {run.trials}")
         else:
@@ -89,16 +92,21 @@ def trials(
                 config = {"spec_name": spec.value, "label": f"{agent} ({spec.value})"}
             elif spec.value != "default" or executor.value != "persistent":
                 raise SpecError(f"--spec and --executor configure a hierarchy; agent "
-                                   f"{agent!r} is a {entry.kind} with settings of its own")
+                                f"{agent!r} is a {entry.kind} with settings of its own")
             else:
                 config = {"label": agent}
+            # built (and refused, for a world the agent does not support) before anything
+            # is written to OUT
             run = TrialRun(w, entry.factory(), trials, seed, max_steps=max_steps, config=config)
+            held.enter_context(writer_lock(out, "hierarl trials"))
         _run_with_progress(run, out, checkpoint, checkpoint_every)
         result = run.result()
         result.write(out, block=block)
         checkpoint.unlink(missing_ok=True)
     except HierarlError as exc:
         _fail(str(exc))
+    finally:
+        held.close()
     from hierarl.experiments.results import quality_of
 
     summary = result.summary(block)

@@ -51,20 +51,16 @@ def hierarchy_builder(name: str) -> Callable[[World], Activity]:
     """The hierarchy builder `name`: one of `AGENTS`, or `package.module:function` /
     `file.py:function` (loaded now, so that a missing file or function is refused before any
     run); `SpecError` names the agent and the valid ones."""
-    builders = hierarchy_builders()
-    if name in builders:
-        return builders[name]
-    if ":" not in name:
-        raise SpecError(f"unknown agent {name!r}; valid agents are {agent_names()}, "
-                        f"'package.module:function' or 'file.py:function'")
     _load(name)
     return _BuilderByName(name)
 
 
 class _BuilderByName:
-    """A user's builder, kept by its name and loaded where it is called: a function from a
-    file is not importable by pickle, and a run (its checkpoint, a loky worker) must pickle
-    the builder its hierarchy is rebuilt with after a change of task."""
+    """A builder kept by its name and looked up where it is called: a run (its checkpoint, a
+    loky worker, a comparison's stored policy) pickles the builder its hierarchy is rebuilt
+    with after a change of task, and a name pickles where a function does not (one from a
+    file is not importable; and a run directory's loader admits no functions). Unpickling
+    one runs nothing; only a change of task during a run calls it."""
 
     def __init__(self, name: str):
         self.__name__ = name
@@ -77,6 +73,12 @@ class _BuilderByName:
 
 
 def _load(name: str) -> Callable[[World], Activity]:
+    builders = hierarchy_builders()
+    if name in builders:
+        return builders[name]
+    if ":" not in name:
+        raise SpecError(f"unknown agent {name!r}; valid agents are {agent_names()}, "
+                        f"'package.module:function' or 'file.py:function'")
     where, attr = name.rsplit(":", 1)
     try:
         if where.endswith(".py"):
