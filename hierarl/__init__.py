@@ -11,6 +11,7 @@ and measure efficiency (primitive steps used / minimum steps needed), after Utgo
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
@@ -50,6 +51,8 @@ __all__ = sorted(_EXPORTS)
 def __getattr__(name: str) -> Any:
     if name in _EXPORTS:
         value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    elif importlib.util.find_spec(f"{__name__}.{name}") is not None:  # a subpackage: hr.worlds
+        value = importlib.import_module(f"{__name__}.{name}")
     else:  # a registered world class (`hr.GripperBlock`), or an AttributeError naming them
         try:
             value = getattr(importlib.import_module("hierarl.worlds"), name)

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hierarl import extras
 from hierarl.baselines import SB3Agent, sb3
 from hierarl.errors import SpecError
 from hierarl.planner import Planner
@@ -22,6 +23,8 @@ from hierarl.experiments.trials import TrialRun, run_trials
 from hierarl.domains.gripper.world import GripperBlock
 
 from _support import SB3_MODULES, resumed_records, without_wall_times
+
+INSTALL = extras.EXTRAS["baselines"].install
 
 TRIAL_FIELDS = {"trial", "seed", "start", "steps", "decisions", "min_steps", "efficiency",
                 "success", "invocations", "wall_seconds"}
@@ -38,18 +41,19 @@ def _run(agent: SB3Agent, trials: int = 3, seed: int = 7, max_steps: int = 60):
 def test_missing_extra_is_a_spec_error_naming_the_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import fails, find_spec too
     monkeypatch.delitem(sys.modules, "hierarl.baselines._sb3_parts", raising=False)
-    assert not sb3.sb3_available()
+    assert extras.missing("baselines") == INSTALL
     with pytest.raises(SpecError, match=r"pip install 'hierarl\[baselines\]'"):
         SB3Agent("DQN")(_small(), np.random.default_rng(0), 10)
-    assert BaselineSpec(algorithm="PPO").missing() == sb3.INSTALL_HINT
+    assert BaselineSpec(algorithm="PPO").missing() == INSTALL
+    assert SB3Agent("DQN").supports(_small()) == f"Stable-Baselines3 is not installed ({INSTALL})"
 
 
 def test_comparison_leaves_out_agents_whose_extra_is_missing(monkeypatch):
-    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: sb3.INSTALL_HINT))
+    monkeypatch.setattr(BaselineSpec, "missing", classmethod(lambda cls: INSTALL))
     spec = ComparisonSpec(name="c", agents={"planner": {"kind": "planner", "mode": "declared"},
                                             "dqn main": {"kind": "sb3"}},
                           baselines={"agents": {"ppo": {"kind": "sb3", "algorithm": "PPO"}}})
-    assert spec.left_out() == {"dqn main": sb3.INSTALL_HINT, "ppo": sb3.INSTALL_HINT}
+    assert spec.left_out() == {"dqn main": INSTALL, "ppo": INSTALL}
     parts = spec.experiments()
     assert "baselines" not in parts
     assert list(parts["main"].agents) == ["planner"]
@@ -57,7 +61,7 @@ def test_comparison_leaves_out_agents_whose_extra_is_missing(monkeypatch):
 
 def test_baselines_part_has_its_own_trials_and_the_same_seeds(monkeypatch):
     # the part's shape, whether or not the extra is installed here
-    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: None))
+    monkeypatch.setattr(BaselineSpec, "missing", classmethod(lambda cls: None))
     spec = ComparisonSpec(name="c", trials=400, seeds=3,
                           agents={"planner": {"kind": "planner", "mode": "declared"}},
                           baselines={"trials": 20, "seeds": 2,
@@ -182,10 +186,10 @@ def test_the_report_says_which_agents_were_left_out(tmp_path, monkeypatch):
     from hierarl.experiments.compare import run_comparison
     from hierarl.experiments.report import write_report
 
-    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: sb3.INSTALL_HINT))
+    monkeypatch.setattr(BaselineSpec, "missing", classmethod(lambda cls: INSTALL))
     description = run_comparison(_tiny_comparison(), tmp_path / "c", backend="sequential")
     assert description["baselines"] is None
-    assert description["left_out"] == {"DQN (SB3)": sb3.INSTALL_HINT}
+    assert description["left_out"] == {"DQN (SB3)": INSTALL}
     page = write_report(tmp_path / "c")[0].read_text()
     assert "Left out (not installed here): DQN (SB3)" in page
     assert "final_mean:DQN (SB3)" not in page

@@ -37,7 +37,7 @@ def _metric(page: str, key: str) -> str:
 
 
 def test_a_tiny_advection_comparison_reports_what_its_run_files_hold(tmp_path, monkeypatch):
-    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: "pip install x"))
+    monkeypatch.setattr(BaselineSpec, "missing", classmethod(lambda cls: "pip install x"))
     spec = ComparisonSpec(**TINY, baselines={"agents": {"ppo": {"kind": "sb3-flow"}}})
     description = run_comparison(spec, tmp_path / "c", n_jobs=1)
     assert description["quality"] == "cost_reduction" and not description["failed"]

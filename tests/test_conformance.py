@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from hierarl.baselines import sb3_available
+from hierarl.extras import missing
 from hierarl.checks import check_agent_factory, check_world
 from hierarl.domains import hierarchy_builders, make_world, world_names
 from hierarl.domains.advection import Advection
@@ -47,7 +47,7 @@ def test_the_planners_and_flat_learners_support_the_worlds_they_were_built_for()
                 ("navigation", "planner:declared")} & supported
 
 
-@pytest.mark.skipif(not sb3_available(), reason="the baselines extra is not installed")
+@pytest.mark.skipif(missing("baselines") is not None, reason="the baselines extra is not installed")
 def test_an_sb3_network_meets_the_agent_contract():
     check_agent_factory(agent_spec("sb3:DQN").factory(), make_world("gripper"), trials=2,
                         max_steps=30)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from hierarl import SpecError
-from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, load, run_flow_control, summarise
+from hierarl.experiments.flow_control import (FlowControlSpec, ShapeSpec, load, run_flow_control,
+                                              summarise)
 from hierarl.shaping import BeliefCritic, ContinuityPenalty, CostReward, PotentialShaping
 from hierarl.domains.advection.belief import energy_belief
 from hierarl.domains.advection.world import Advection
@@ -135,10 +136,12 @@ def test_a_belief_shaped_run_pickles_and_resumes_to_identical_numbers(tmp_path):
 
 
 def test_ppo_learners_are_left_out_where_the_extra_is_missing(monkeypatch):
-    from hierarl.baselines.sb3 import INSTALL_HINT
+    from hierarl.extras import EXTRAS
+
+    INSTALL_HINT = EXTRAS["baselines"].install
     from hierarl.experiments.spec import BaselineSpec
 
-    monkeypatch.setattr(BaselineSpec, "missing", staticmethod(lambda: INSTALL_HINT))
+    monkeypatch.setattr(BaselineSpec, "missing", classmethod(lambda cls: INSTALL_HINT))
     spec = FlowControlSpec(name="no-extra", world={"n_cells": 100}, trials=2, block=1,
                            budgets=[2], seeds=1,
                            learners={"ppo": ShapeSpec(algorithm="PPO"), "q": ShapeSpec()})

@@ -11,7 +11,8 @@ import pytest
 
 from conftest import time_limit
 from hierarl import GripperBlock
-from hierarl.planner import DifferenceTable, Effect, MeansEnds, PlannerAgent, PlanningError, Precondition
+from hierarl.planner import (DifferenceTable, Effect, MeansEnds, PlannerAgent, PlanningError,
+                             Precondition)
 from hierarl.domains.gripper import gripper_effects, gripper_table
 from hierarl.planner.table import _reachable
 

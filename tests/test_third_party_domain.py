@@ -16,7 +16,6 @@ import sys
 from pathlib import Path
 
 import gymnasium
-import numpy as np
 import pytest
 
 import hierarl as hr

@@ -14,7 +14,8 @@ from hierarl.errors import SpecError
 from hierarl.examples import obtain
 from hierarl.shaping import MemoryGuided, MemoryGuidedLearner, transfer_executor, transfer_learner
 from hierarl.domains.decision_tree import train_tree, tree_episode, tree_transfer
-from hierarl.domains.navigation.tasks import WALL_AVOIDANCE, WALL_FOLLOWING, is_wall_following, navigation_learner, run_task
+from hierarl.domains.navigation.tasks import (WALL_AVOIDANCE, WALL_FOLLOWING, is_wall_following,
+                                              navigation_learner, run_task)
 from hierarl.domains.decision_tree.task import _learner
 from hierarl.worlds import DecisionTree, GripperBlock, Navigation
 

@@ -65,33 +65,24 @@ from gymnasium import spaces
 
 from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import DivergenceError, SpecError, WorldError
+from hierarl.extras import EXTRAS, missing, require
 from hierarl.worlds.base import State, World
 from hierarl.worlds.gym import WorldEnv
 
-__all__ = ["SB3Agent", "SB3Trials", "ALGORITHMS", "INSTALL_HINT", "sb3_available"]
+__all__ = ["SB3Agent", "SB3Trials", "ALGORITHMS"]
 
 ALGORITHMS = ("DQN", "PPO")
 """The Stable-Baselines3 algorithms an `SB3Agent` may name: the ones for discrete actions."""
 
-INSTALL_HINT = "pip install 'hierarl[baselines]'"
-"""What installs Stable-Baselines3 and torch for these agents."""
-
-
-def sb3_available() -> bool:
-    """Whether Stable-Baselines3 and torch are installed (found, not imported: importing
-    torch takes seconds, and a comparison asks before it starts)."""
-    return all(importlib.util.find_spec(name) is not None
-               for name in ("stable_baselines3", "torch"))
-
-
 def _sb3() -> Any:
     """`hierarl.baselines._sb3_parts` (which imports Stable-Baselines3), or a SpecError
     saying how to install it."""
+    require("baselines", "an SB3 agent")
     try:
         return importlib.import_module("hierarl.baselines._sb3_parts")
     except ImportError as exc:
-        raise SpecError(f"the SB3 baselines need Stable-Baselines3 and torch, which are not "
-                        f"installed ({exc}); install them with {INSTALL_HINT}") from None
+        raise SpecError(f"the SB3 baselines cannot import Stable-Baselines3 ({exc}); "
+                        f"reinstall them with {EXTRAS['baselines'].install}") from None
 
 
 def _real(value: object) -> bool:
@@ -161,8 +152,9 @@ class SB3Agent(AgentFactory):
         return f"sb3:{self.algorithm}"
 
     def supports(self, world: World) -> str | None:
-        if not sb3_available():
-            return f"Stable-Baselines3 is not installed ({INSTALL_HINT})"
+        install = missing("baselines")
+        if install is not None:
+            return f"Stable-Baselines3 is not installed ({install})"
         return (None if world.default_goal is not None
                 else "it has no default_goal for the network to reach")
 

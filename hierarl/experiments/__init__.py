@@ -1,6 +1,7 @@
 """Running trials and experiments, and turning their records into curves and figures."""
 
-from hierarl.experiments.compare import ComparisonSpec, builtin_spec, load_comparison, run_comparison
+from hierarl.experiments.compare import (ComparisonSpec, builtin_spec, load_comparison,
+                                         run_comparison)
 from hierarl.experiments.plots import plot_efficiency
 from hierarl.experiments.report import write_report
 from hierarl.experiments.results import ConfigResult, group_results, results_table, store_status

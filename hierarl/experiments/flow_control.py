@@ -49,7 +49,8 @@ from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import stratified_bootstrap_ci
 from hierarl.experiments.trials import TrialRun
 from hierarl.domains.advection.controller import CancellingController
-from hierarl.shaping import BeliefCritic, ContinuityPenalty, CostReward, DistancePotential, PotentialShaping
+from hierarl.shaping import (BeliefCritic, ContinuityPenalty, CostReward, DistancePotential,
+                             PotentialShaping)
 from hierarl.domains.advection.belief import energy_belief
 from hierarl.state import MappedState
 from hierarl.domains.advection.world import Advection

@@ -22,7 +22,8 @@ import numpy as np
 
 from hierarl.errors import SpecError
 from hierarl.experiments.spec import ExperimentSpec, expand
-from hierarl.experiments.stats import BlockStats, Interval, block_statistics, iqm, stratified_bootstrap_ci
+from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
+                                       stratified_bootstrap_ci)
 from hierarl.experiments.store import RunRecord, RunStatus, RunStore
 from hierarl.experiments.trials import block_means
 

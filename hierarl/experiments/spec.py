@@ -31,7 +31,8 @@ from hierarl.activities.sarsa import SarsaLambda
 from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
-from hierarl.baselines.sb3 import INSTALL_HINT, SB3Agent, sb3_available
+from hierarl import extras
+from hierarl.baselines.sb3 import SB3Agent
 from hierarl.baselines.sb3_flow import SB3FlowAgent
 from hierarl.errors import SpecError
 from hierarl.domains import hierarchy_builders, world_specs
@@ -205,11 +206,14 @@ class _AgentSpec(_Spec):
         a hierarchy's construction depends on it: it may be rebuilt by another builder)."""
         raise NotImplementedError
 
-    @staticmethod
-    def missing() -> str | None:
+    extra: ClassVar[str | None] = None
+    """The extra (`hierarl.extras`) the agent needs, if any."""
+
+    @classmethod
+    def missing(cls) -> str | None:
         """None where the agent can run on this install, else the command that installs what
         it needs (a comparison leaves it out instead of failing)."""
-        return None
+        return extras.missing(cls.extra) if cls.extra is not None else None
 
 
 class HierarchySpec(_AgentSpec):
@@ -299,6 +303,7 @@ class BaselineSpec(_AgentSpec):
     comparison can leave the agent out instead of failing."""
 
     kind: Literal["sb3"] = "sb3"
+    extra: ClassVar[str | None] = "baselines"
     algorithm: Literal["DQN", "PPO"] = "DQN"
     learning_rate: float | None = None
     gamma: float = 0.99
@@ -317,11 +322,6 @@ class BaselineSpec(_AgentSpec):
 
     def factory(self, change: "ChangeSpec | None" = None) -> SB3Agent:
         return self.build()
-
-    @staticmethod
-    def missing() -> str | None:
-        """None where Stable-Baselines3 imports, else the command that installs it."""
-        return None if sb3_available() else INSTALL_HINT
 
 
 class LatticePlannerSpec(_AgentSpec):

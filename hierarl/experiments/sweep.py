@@ -30,6 +30,7 @@ from typing import Callable, Iterator, Literal, Mapping, Sequence
 
 from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
+from hierarl.extras import require
 from hierarl.experiments.rundir import writer_lock
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
 from hierarl.experiments.store import RunStore, RunWriter
@@ -140,11 +141,8 @@ def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
                             "machine")
         yield {"backend": "loky", "n_jobs": n_jobs}
     elif backend == "dask":
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError:
-            raise SpecError("backend 'dask' needs the dask extra: pip install "
-                            "'hierarl[dask]'") from None
+        require("dask", "backend 'dask'")
+        from dask.distributed import Client, LocalCluster
         with contextlib.ExitStack() as stack:
             if address:
                 stack.enter_context(Client(address))
@@ -155,12 +153,9 @@ def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
                 stack.enter_context(Client(cluster))
             yield {"backend": "dask", "n_jobs": -1}  # joblib finds the current client
     elif backend == "ray":
-        try:
-            import ray
-            from ray.util.joblib import register_ray
-        except ImportError:
-            raise SpecError("backend 'ray' needs the ray extra: pip install "
-                            "'hierarl[ray]'") from None
+        require("ray", "backend 'ray'")
+        import ray
+        from ray.util.joblib import register_ray
         register_ray()
         started = not ray.is_initialized()
         if started:
