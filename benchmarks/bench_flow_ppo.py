@@ -5,7 +5,7 @@ Run as `python benchmarks/bench_flow_ppo.py [--episodes N] [--seeds S]` (needs t
 extra; about a minute at the defaults, 20 episodes x 2 seeds on one core). On
 `Advection(n_cells=100)` (100-step episodes, the world of experiments/flow_control.toml) each
 agent runs through `TrialRun` on the same forcing sequence (seed k is `[0, k]`): PPO with a
-continuous actuator (`SB3FlowAgent`, Gaussian negative cost, 512-step rollouts), the
+continuous actuator (`SB3Flow`, Gaussian negative cost, 512-step rollouts), the
 one-activity Q-learner of the flow table (`hierarl.domains.advection.hierarchies.cancel_belief`: an
 ObliqueLinearTree per level, the belief critic) and the `CancellingController`. Printed per
 agent: world steps per CPU second of this process (torch runs on one thread, so CPU time is
@@ -21,14 +21,14 @@ from __future__ import annotations
 import argparse
 import time
 
-from hierarl.baselines import SB3FlowAgent
+from hierarl.baselines import SB3Flow
 from hierarl.domains.advection.hierarchies import cancel_belief
 from hierarl.experiments.trials import TrialRun
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.shaping import CostReward
 from hierarl.domains.advection.world import Advection
 
-AGENTS = {"PPO (SB3)": lambda world: SB3FlowAgent(reward=CostReward("gaussian")),
+AGENTS = {"PPO (SB3)": lambda world: SB3Flow(reward=CostReward("gaussian")),
           "Q (tree, belief)": cancel_belief,
           "controller": lambda world: CancellingController()}
 

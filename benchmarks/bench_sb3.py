@@ -2,7 +2,7 @@
 
 Run as `python benchmarks/bench_sb3.py [--trials N] [--seeds S]` (needs the baselines extra:
 `pip install torch==2.13.0 && pip install '.[baselines]'`; about 3.5 minutes at the default
-50 trials x 2 seeds on one core). For each seed it runs `SB3Agent("DQN")`, `SB3Agent("PPO")`
+50 trials x 2 seeds on one core). For each seed it runs `SB3("DQN")`, `SB3("PPO")`
 and the flat tabular baseline `FlatQ(alpha=1)` (the comparison's) through `run_trials` on the
 full `GripperBlock` with the step cap of 1000, on the same start states (seed k is
 `[0, k]`, as in `hierarl compare`). Printed per agent: primitive steps per CPU second of
@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-from hierarl import FlatQ, SB3Agent, run_trials
+from hierarl import FlatQ, SB3, run_trials
 from hierarl.experiments.trials import block_means
 from hierarl.worlds import GripperBlock
 
 BLOCK = 10
-AGENTS = {"DQN (SB3)": SB3Agent("DQN"), "PPO (SB3)": SB3Agent("PPO"), "flat Q": FlatQ(alpha=1.0)}
+AGENTS = {"DQN (SB3)": SB3("DQN"), "PPO (SB3)": SB3("PPO"), "flat Q": FlatQ(alpha=1.0)}
 
 
 def main() -> None:

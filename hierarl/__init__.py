@@ -29,7 +29,7 @@ for _module, _names in {
     "hierarl.domains.advection": ("CancellingController",),
     "hierarl.domains.navigation": ("LatticePlanner",),
     "hierarl.approximators": ("LinearLMS", "ObliqueLinearTree", "Table"),
-    "hierarl.baselines": ("SB3Agent", "SB3FlowAgent"),
+    "hierarl.baselines": ("SB3", "SB3Agent", "SB3Flow", "SB3FlowAgent"),
     "hierarl.errors": ("DivergenceError", "HierarchyError", "HierarlError", "PlanningError",
                        "SpecError", "WorldError"),
     "hierarl.experiments.trials": ("TrialRun", "TrialsResult", "block_means", "run_trials"),
@@ -74,7 +74,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
                                     StepwiseExecutor)
     from hierarl.agent import Agent, AgentFactory, GoalAgent, Trained, TrialOutcome
     from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
-    from hierarl.baselines import SB3Agent, SB3FlowAgent
+    from hierarl.baselines import SB3, SB3Agent, SB3Flow, SB3FlowAgent
     from hierarl.domains import Domain, declared_table, make_world, register_domain, world_names
     from hierarl.domains.advection import CancellingController
     from hierarl.domains.gripper import GripperBlock

@@ -6,10 +6,11 @@ Stable-Baselines3 network -- is an `AgentFactory`, and what it builds for one ru
 `Agent`. A `TrialRun` knows only these two protocols, so every method runs on the same start
 states, into the same records, through one code path.
 
-Naming rule: a factory is named for its method (`FlatQ`, `SarsaLambda`, `Planner`,
-`LatticePlanner`, `CancellingController`, `HierarchicalQ`) and holds the method's settings; what
-it makes for a run is its agent (`FlatQAgent`, `PlannerAgent`, ...; a hierarchy's agents are
-its executors, `PersistentExecutor` and `StepwiseExecutor`, the paper's two control designs).
+Naming rule: a factory is named for its method (`FlatQ`, `SarsaLambda`, `Planner`, `SB3`,
+`SB3Flow`, `LatticePlanner`, `CancellingController`, `HierarchicalQ`) and holds the method's
+settings; what it makes for a run is its agent (`FlatQAgent`, `PlannerAgent`, `SB3Agent`, ...;
+a hierarchy's agents are its executors, `PersistentExecutor` and `StepwiseExecutor`, the
+paper's two control designs).
 
 Before a factory builds anything it is asked whether it `supports` the world, after Unified
 Planning's `supports(problem.kind)` check before solving: the answer is None, or the reason it

@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hierarl import extras
-from hierarl.baselines import SB3Agent, sb3
+from hierarl.baselines import SB3, sb3
 from hierarl.errors import SpecError
 from hierarl.planner import Planner
 from hierarl.experiments.compare import ComparisonSpec
@@ -34,7 +34,7 @@ def _small() -> GripperBlock:
     return GripperBlock(start_distance=(1, 3), start_arm=(0, 2))
 
 
-def _run(agent: SB3Agent, trials: int = 3, seed: int = 7, max_steps: int = 60):
+def _run(agent: SB3, trials: int = 3, seed: int = 7, max_steps: int = 60):
     return run_trials(_small(), agent, trials, seed, max_steps=max_steps)
 
 
@@ -43,9 +43,9 @@ def test_missing_extra_is_a_spec_error_naming_the_install(monkeypatch):
     monkeypatch.delitem(sys.modules, "hierarl.baselines._sb3_parts", raising=False)
     assert extras.missing("baselines") == INSTALL
     with pytest.raises(SpecError, match=r"pip install 'hierarl\[baselines\]'"):
-        SB3Agent("DQN")(_small(), np.random.default_rng(0), 10)
+        SB3("DQN")(_small(), np.random.default_rng(0), 10)
     assert BaselineSpec(algorithm="PPO").missing() == INSTALL
-    assert SB3Agent("DQN").supports(_small()) == f"Stable-Baselines3 is not installed ({INSTALL})"
+    assert SB3("DQN").supports(_small()) == f"Stable-Baselines3 is not installed ({INSTALL})"
 
 
 def test_comparison_leaves_out_agents_whose_extra_is_missing(monkeypatch):
@@ -78,21 +78,21 @@ def test_baselines_part_has_its_own_trials_and_the_same_seeds(monkeypatch):
                                           ("exploration_steps", 0), ("final_epsilon", 2.0),
                                           ("n_steps", 1)])
 def test_bad_fields_are_spec_errors_naming_the_field(field, value):
-    with pytest.raises(SpecError, match=f"SB3Agent.{field}"):
-        SB3Agent(**{field: value})
+    with pytest.raises(SpecError, match=f"SB3.{field}"):
+        SB3(**{field: value})
     with pytest.raises(ValueError, match=field):
         BaselineSpec(**{field: value})
 
 
 def test_baseline_spec_builds_the_agent():
     agent = BaselineSpec(algorithm="PPO", n_steps=64, hidden=[32]).factory()
-    assert agent == SB3Agent("PPO", n_steps=64, hidden=(32,))
+    assert agent == SB3("PPO", n_steps=64, hidden=(32,))
 
 
 @pytest.mark.parametrize("algorithm", ["DQN", "PPO"])
 def test_trials_are_episodes_from_the_runs_start_states(algorithm):
     pytest.importorskip("stable_baselines3")
-    result = _run(SB3Agent(algorithm, n_steps=32, exploration_steps=100))
+    result = _run(SB3(algorithm, n_steps=32, exploration_steps=100))
     planner = run_trials(_small(), Planner("declared"), 3, 7, max_steps=60)
     for record in result.records:
         assert TRIAL_FIELDS <= set(record)
@@ -106,7 +106,7 @@ def test_trials_are_episodes_from_the_runs_start_states(algorithm):
 @pytest.mark.parametrize("algorithm", ["DQN", "PPO"])
 def test_same_seed_same_records_whatever_ran_between(algorithm):
     pytest.importorskip("stable_baselines3")
-    agent = SB3Agent(algorithm, n_steps=32, exploration_steps=100)
+    agent = SB3(algorithm, n_steps=32, exploration_steps=100)
     first = _run(agent)
     np.random.seed(123)  # the caller's global generators must not matter ...
     other = _run(agent, seed=8)
@@ -123,7 +123,7 @@ def test_a_reached_goal_ends_the_trial_as_a_success():
     world = GripperBlock()
     start = (4, 1, 19, 0, 19)
     assert world.min_steps(start, world.default_goal) == 1
-    agent = SB3Agent("PPO", n_steps=32)(world, np.random.default_rng(0), 200)
+    agent = SB3("PPO", n_steps=32)(world, np.random.default_rng(0), 200)
     outcomes = []
     for t in range(6):
         outcomes.append(agent.run_trial(start, t))
@@ -136,7 +136,7 @@ def test_a_reached_goal_ends_the_trial_as_a_success():
 
 def test_ppo_rollouts_span_trials():
     pytest.importorskip("stable_baselines3")
-    agent = SB3Agent("PPO", n_steps=50)(_small(), np.random.default_rng(0), 30)
+    agent = SB3("PPO", n_steps=50)(_small(), np.random.default_rng(0), 30)
     world = _small()
     rng = np.random.default_rng(1)
     agent.run_trial(world.reset(rng), 0)  # 30 steps of a 50-step rollout: kept for trial 1
@@ -148,7 +148,7 @@ def test_ppo_rollouts_span_trials():
 
 def test_retarget_keeps_the_model_and_checks_the_goal():
     pytest.importorskip("stable_baselines3")
-    run = TrialRun(_small(), SB3Agent("DQN", exploration_steps=100), 2, 0, max_steps=40)
+    run = TrialRun(_small(), SB3("DQN", exploration_steps=100), 2, 0, max_steps=40)
     run.step()
     model = run.agent.model
     run.retarget(_small(), goal={"gripping": 1, "block_elevation": 10})
@@ -197,7 +197,7 @@ def test_the_report_says_which_agents_were_left_out(tmp_path, monkeypatch):
 
 def test_a_checkpointed_run_resumes_to_the_same_records(tmp_path):
     pytest.importorskip("stable_baselines3")
-    agent = SB3Agent("PPO", n_steps=40)
+    agent = SB3("PPO", n_steps=40)
     whole = run_trials(_small(), agent, 4, 3, max_steps=30)
     resumed = resumed_records(lambda: TrialRun(_small(), agent, 4, 3, max_steps=30), 2,
                               tmp_path / "run.pkl", allow=SB3_MODULES)
@@ -208,7 +208,7 @@ def test_a_checkpointed_run_resumes_to_the_same_records(tmp_path):
 def test_a_start_at_the_goal_is_a_trial_of_no_steps():
     pytest.importorskip("stable_baselines3")
     world = GripperBlock()
-    agent = SB3Agent("DQN")(world, np.random.default_rng(0), 50)
+    agent = SB3("DQN")(world, np.random.default_rng(0), 50)
     outcome = agent.run_trial((4, 1, 20, 0, 20), 0)
     assert (outcome.steps, outcome.success) == (0, True)
 
@@ -218,7 +218,7 @@ def test_non_finite_weights_are_a_divergence_error():
     pytest.importorskip("stable_baselines3")
     from hierarl.errors import DivergenceError
 
-    agent = SB3Agent("PPO", n_steps=16)(_small(), np.random.default_rng(0), 20)
+    agent = SB3("PPO", n_steps=16)(_small(), np.random.default_rng(0), 20)
     with torch.no_grad():
         next(agent.model.policy.parameters()).fill_(float("nan"))
     with pytest.raises(DivergenceError, match="network parameter"):

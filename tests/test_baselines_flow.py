@@ -1,4 +1,4 @@
-"""Stable-Baselines3 PPO on the advection world (`SB3FlowAgent`): a continuous actuator, a
+"""Stable-Baselines3 PPO on the advection world (`SB3Flow`): a continuous actuator, a
 shaped reward, one episode per trial from the run's start states, same seed same records,
 checkpoints that resume, and the flow runner's PPO learners. Skipped where the baselines extra
 is not installed (CI installs it and runs this file beside tests/test_baselines.py)."""
@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hierarl import SB3FlowAgent, SpecError
+from hierarl import SB3Flow, SpecError
 from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, run_flow_control, summarise
 from hierarl.experiments.trials import TrialRun, run_trials
 from hierarl.shaping import BeliefCritic, CostReward
@@ -40,20 +40,20 @@ class _Recording(Advection):
                                            ({"continuous": 1}, "continuous"),
                                            ({"n_steps": 1}, "n_steps")])
 def test_bad_fields_are_spec_errors_naming_the_field(kwargs, field):
-    with pytest.raises(SpecError, match=f"SB3FlowAgent.{field}|SB3Agent.{field}"):
-        SB3FlowAgent(**kwargs)
+    with pytest.raises(SpecError, match=f"SB3Flow.{field}|SB3.{field}"):
+        SB3Flow(**kwargs)
 
 
 def test_a_world_without_a_continuous_actuator_is_refused():
     pytest.importorskip("stable_baselines3")
     with pytest.raises(SpecError, match="flow world"):
-        SB3FlowAgent()(GripperBlock(), np.random.default_rng(0), 10)
+        SB3Flow()(GripperBlock(), np.random.default_rng(0), 10)
 
 
 def test_trials_are_whole_episodes_measured_by_the_cost_reduction():
     pytest.importorskip("stable_baselines3")
     world = _world()
-    result = run_trials(world, SB3FlowAgent(n_steps=64), 3, 5, max_steps=world.episode_steps)
+    result = run_trials(world, SB3Flow(n_steps=64), 3, 5, max_steps=world.episode_steps)
     for r in result.records:
         assert r["steps"] == world.episode_steps and not r["success"]
         assert np.isfinite(r["measure"]["cost_reduction"])
@@ -64,7 +64,7 @@ def test_trials_are_whole_episodes_measured_by_the_cost_reduction():
 def test_the_actuator_is_continuous_within_its_range():
     pytest.importorskip("stable_baselines3")
     world = _Recording(n_cells=100, episode_steps=40)
-    run_trials(world, SB3FlowAgent(n_steps=64), 1, 0, max_steps=world.episode_steps)
+    run_trials(world, SB3Flow(n_steps=64), 1, 0, max_steps=world.episode_steps)
     mine = world.applied[-world.episode_steps:]  # the trial's steps, after the warm-up
     assert all(abs(c) <= world.max_control * (1 + 1e-6) for c in mine)
     assert len(set(mine) - set(world.levels)) > len(world.levels)
@@ -72,7 +72,7 @@ def test_the_actuator_is_continuous_within_its_range():
 
 def test_same_seed_same_records_and_another_seed_other_records():
     pytest.importorskip("stable_baselines3")
-    agent = SB3FlowAgent(reward=CostReward("gaussian"), n_steps=64)
+    agent = SB3Flow(reward=CostReward("gaussian"), n_steps=64)
     world = _world()
     a = run_trials(_world(), agent, 2, 3, max_steps=world.episode_steps)
     b = run_trials(_world(), agent, 2, 3, max_steps=world.episode_steps)
@@ -85,7 +85,7 @@ def test_a_belief_shaped_run_checkpoints_and_resumes_to_the_same_records(tmp_pat
     pytest.importorskip("stable_baselines3")
     world = _world()
     reward = BeliefCritic(energy_belief(world), weight=5.0, base=CostReward("gaussian"))
-    agent = SB3FlowAgent(reward=reward, n_steps=64)
+    agent = SB3Flow(reward=reward, n_steps=64)
     whole = run_trials(_world(), agent, 4, 2, max_steps=world.episode_steps)
     resumed = resumed_records(lambda: TrialRun(_world(), agent, 4, 2,
                                                max_steps=world.episode_steps), 2,

@@ -136,13 +136,13 @@ def test_the_comparison_json_names_the_quality_and_old_directories_read_as_effic
 
 
 def test_the_ppo_spec_builds_the_flow_agent_with_its_shape():
-    from hierarl.baselines import SB3FlowAgent
+    from hierarl.baselines import SB3Flow
     from hierarl.experiments.spec import FlowBaselineSpec
     from hierarl.shaping import CostReward
 
     agent = FlowBaselineSpec(reward={"kind": "cost", "shape": "exponential",
                                      "sign": "positive"}, n_steps=64).build()
-    assert isinstance(agent, SB3FlowAgent) and agent.continuous and agent.n_steps == 64
+    assert isinstance(agent, SB3Flow) and agent.continuous and agent.n_steps == 64
     assert agent.reward == CostReward("exponential", "positive")
     with pytest.raises(ValueError, match="algorithm"):
         FlowBaselineSpec(algorithm="DQN")  # a continuous actuator needs PPO

@@ -1,8 +1,8 @@
 """Off-the-shelf deep RL baselines as trial agents (the `baselines` extra: Stable-Baselines3)."""
 
-from hierarl.baselines.sb3 import ALGORITHMS, SB3Agent, SB3Trials
+from hierarl.baselines.sb3 import ALGORITHMS, SB3, SB3Agent
 
-__all__ = ["SB3Agent", "SB3Trials", "ALGORITHMS"]
-from hierarl.baselines.sb3_flow import SB3FlowAgent, SB3FlowTrials
+__all__ = ["SB3", "SB3Agent", "ALGORITHMS"]
+from hierarl.baselines.sb3_flow import SB3Flow, SB3FlowAgent
 
-__all__ += ["SB3FlowAgent", "SB3FlowTrials"]
+__all__ += ["SB3Flow", "SB3FlowAgent"]

@@ -1,4 +1,4 @@
-"""The Stable-Baselines3 subclasses behind `SB3Agent`, in a module of their own because it
+"""The Stable-Baselines3 subclasses behind `SB3`, in a module of their own because it
 imports Stable-Baselines3: `hierarl.baselines.sb3` imports this only when an agent is built,
 and pickle finds these classes here when a checkpointed run is loaded."""
 

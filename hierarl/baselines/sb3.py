@@ -1,4 +1,4 @@
-"""`SB3Agent`: Stable-Baselines3 DQN and PPO as trial agents, on the same start states as
+"""`SB3`: Stable-Baselines3 DQN and PPO as trial agents, on the same start states as
 every other agent.
 
 Deep RL off the shelf, beside the flat table and the hierarchy: a neural Q function (DQN) or
@@ -7,7 +7,7 @@ through the Gymnasium adapter (`hierarl.worlds.gym.WorldEnv`). Needs the `baseli
 (`pip install 'hierarl[baselines]'`); this module imports Stable-Baselines3 and torch only
 when an agent is built, so the rest of hierarl works without them.
 
-    run = TrialRun(GripperBlock(), SB3Agent("PPO"), trials=300, seed=0)
+    run = TrialRun(GripperBlock(), SB3("PPO"), trials=300, seed=0)
 
 The task is the one `WorldEnv` defines: observation the world's state, scaled by the
 variables' bounds to [-1, 1] (an MLP learns badly from raw values between 0 and 25 beside
@@ -69,10 +69,10 @@ from hierarl.extras import EXTRAS, missing, require
 from hierarl.worlds.base import State, World
 from hierarl.worlds.gym import WorldEnv
 
-__all__ = ["SB3Agent", "SB3Trials", "ALGORITHMS"]
+__all__ = ["SB3", "SB3Agent", "ALGORITHMS"]
 
 ALGORITHMS = ("DQN", "PPO")
-"""The Stable-Baselines3 algorithms an `SB3Agent` may name: the ones for discrete actions."""
+"""The Stable-Baselines3 algorithms an `SB3` may name: the ones for discrete actions."""
 
 def _sb3() -> Any:
     """`hierarl.baselines._sb3_parts` (which imports Stable-Baselines3), or a SpecError
@@ -94,8 +94,8 @@ def _count(value: object) -> bool:
 
 
 @dataclass(frozen=True)
-class SB3Agent(AgentFactory):
-    """Builds `SB3Trials` for a run: `TrialRun(world, SB3Agent("DQN"), trials, seed)`.
+class SB3(AgentFactory):
+    """Builds `SB3Agent` for a run: `TrialRun(world, SB3("DQN"), trials, seed)`.
 
     Fields
     ------
@@ -127,7 +127,7 @@ class SB3Agent(AgentFactory):
 
     def __post_init__(self) -> None:
         def bad(name: str, valid: str) -> SpecError:
-            return SpecError(f"SB3Agent.{name}: got {getattr(self, name)!r}; valid values are "
+            return SpecError(f"SB3.{name}: got {getattr(self, name)!r}; valid values are "
                              f"{valid}")
 
         if self.algorithm not in ALGORITHMS:
@@ -158,18 +158,18 @@ class SB3Agent(AgentFactory):
         return (None if world.default_goal is not None
                 else "it has no default_goal for the network to reach")
 
-    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "SB3Trials":
-        return SB3Trials(world, self, rng, max_steps)
+    def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> "SB3Agent":
+        return SB3Agent(world, self, rng, max_steps)
 
 
-class SB3Trials(GoalAgent):
-    """The trial agent of `SB3Agent`: one SB3 model that learns across the run's trials.
+class SB3Agent(GoalAgent):
+    """The trial agent of `SB3`: one SB3 model that learns across the run's trials.
 
     `world` and `goal` may be replaced between trials (`TrialRun.retarget`): the model keeps
     everything it learned; the new world must have the same state variables.
     """
 
-    def __init__(self, world: World, spec: SB3Agent, rng: np.random.Generator, max_steps: int):
+    def __init__(self, world: World, spec: SB3, rng: np.random.Generator, max_steps: int):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         parts = _sb3()
@@ -215,7 +215,7 @@ class SB3Trials(GoalAgent):
         self._env.goal = dict(goal)
 
     def __repr__(self) -> str:
-        return f"SB3Trials({self._env.world!r}, {self.spec!r}, max_steps={self.max_steps})"
+        return f"SB3Agent({self._env.world!r}, {self.spec!r}, max_steps={self.max_steps})"
 
     def run_trial(self, start: State, trial: int) -> TrialOutcome:
         """One episode of SB3's `learn()` from `start` (see the module docstring); a start
@@ -304,7 +304,7 @@ class _TrialEnv(WorldEnv):
 
 # --- the model --------------------------------------------------------------------------
 
-def _build_model(parts: Any, spec: SB3Agent, env: _TrialEnv, seed: int) -> Any:
+def _build_model(parts: Any, spec: SB3, env: _TrialEnv, seed: int) -> Any:
     """The SB3 model of `spec` on `env`, seeded, with a silent logger set once."""
     common = {"gamma": spec.gamma, "seed": seed, "verbose": 0, "device": "cpu",
               "policy_kwargs": {"net_arch": list(spec.hidden)}}

@@ -1,15 +1,15 @@
-"""`SB3FlowAgent`: Stable-Baselines3 PPO on a flow-control world, as in the thesis: a
+"""`SB3Flow`: Stable-Baselines3 PPO on a flow-control world, as in the thesis: a
 continuous actuator level and a reward shaped from the cost.
 
-`SB3Agent` learns a world's goal task (-1 per step, terminated at the goal); a flow episode
+`SB3` learns a world's goal task (-1 per step, terminated at the goal); a flow episode
 has no goal to reach: it runs the step cap and is truncated, and the reward is a function of
 the L2 norm over the cost window (any `hierarl.shaping` shape, with its shaping terms). This
-agent is `SB3Agent` with that task: the same one-`learn()`-episode-per-trial machinery
-(`SB3Trials`: pending start, pause, resumed rollouts, swapped global generators, the
+agent is `SB3` with that task: the same one-`learn()`-episode-per-trial machinery
+(`SB3Agent`: pending start, pause, resumed rollouts, swapped global generators, the
 divergence check, one seed drawn from the run's generator), the same observation scaling to
 [-1, 1], and only the env's step replaced by `AdvectionEnv`'s (`shaped_step`):
 
-    run = TrialRun(Advection(n_cells=100), SB3FlowAgent(reward=CostReward("gaussian")),
+    run = TrialRun(Advection(n_cells=100), SB3Flow(reward=CostReward("gaussian")),
                    trials=200, seed=0, max_steps=100)
 
 Actions: a `Box` in [-1, 1] scaled to +/- `max_control` (the thesis's; PPO's Gaussian policy,
@@ -26,18 +26,18 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from hierarl.baselines.sb3 import SB3Agent, SB3Trials, _TrialEnv
+from hierarl.baselines.sb3 import SB3, SB3Agent, _TrialEnv
 from hierarl.errors import SpecError
 from hierarl.domains.advection.world import Advection
 from hierarl.domains.advection.env import shaped_step
 from hierarl.worlds.base import World
 
-__all__ = ["SB3FlowAgent", "SB3FlowTrials"]
+__all__ = ["SB3Flow", "SB3FlowAgent"]
 
 
 @dataclass(frozen=True)
-class SB3FlowAgent(SB3Agent):
-    """Builds `SB3FlowTrials`: `SB3Agent`'s fields (default algorithm PPO) and
+class SB3Flow(SB3):
+    """Builds `SB3FlowAgent`: `SB3`'s fields (default algorithm PPO) and
 
     reward : a reward function of the cost (a `hierarl.shaping` `Reward`); None (the
         default) is the thesis's linear negative -l, `CostReward("linear", "negative")`;
@@ -57,13 +57,13 @@ class SB3FlowAgent(SB3Agent):
 
             object.__setattr__(self, "reward", CostReward("linear", "negative"))
         if not callable(self.reward):
-            raise SpecError(f"SB3FlowAgent.reward: got {self.reward!r}; valid values are reward "
+            raise SpecError(f"SB3Flow.reward: got {self.reward!r}; valid values are reward "
                             f"functions such as hierarl.shaping.CostReward('gaussian')")
         if not isinstance(self.continuous, bool):
-            raise SpecError(f"SB3FlowAgent.continuous: got {self.continuous!r}; valid values "
+            raise SpecError(f"SB3Flow.continuous: got {self.continuous!r}; valid values "
                             f"are True or False")
         if self.continuous and self.algorithm != "PPO":
-            raise SpecError(f"SB3FlowAgent.algorithm: got {self.algorithm!r} with "
+            raise SpecError(f"SB3Flow.algorithm: got {self.algorithm!r} with "
                             f"continuous=True; a continuous actuator needs 'PPO' (DQN only "
                             f"with continuous=False)")
 
@@ -77,12 +77,12 @@ class SB3FlowAgent(SB3Agent):
         return super().supports(world)
 
     def __call__(self, world: World, rng: np.random.Generator,
-                 max_steps: int) -> "SB3FlowTrials":
-        return SB3FlowTrials(world, self, rng, max_steps)
+                 max_steps: int) -> "SB3FlowAgent":
+        return SB3FlowAgent(world, self, rng, max_steps)
 
 
-class SB3FlowTrials(SB3Trials):
-    """The trial agent of `SB3FlowAgent`: `SB3Trials` in a `_FlowTrialEnv`."""
+class SB3FlowAgent(SB3Agent):
+    """The trial agent of `SB3Flow`: `SB3Agent` in a `_FlowTrialEnv`."""
 
     def _trial_env(self, world: World) -> "_FlowTrialEnv":
         if not isinstance(world, Advection):
@@ -95,7 +95,7 @@ class _FlowTrialEnv(_TrialEnv):
     """`_TrialEnv` whose step is the flow task's: shaped reward, truncated at the cap, never
     terminated (a trial with every window cancelled still runs to the cap)."""
 
-    def __init__(self, world: World, spec: SB3FlowAgent, *, max_episode_steps: int):
+    def __init__(self, world: World, spec: SB3Flow, *, max_episode_steps: int):
         super().__init__(world, max_episode_steps=max_episode_steps)
         self.reward, self.continuous = spec.reward, spec.continuous
         if self.continuous:

@@ -19,7 +19,7 @@ levels), a `QSpec` Q-learner with one `ObliqueLinearTree` (or, with `approximato
 one CMAC `TileCoder`) per level over the raw mapped state (the 6 probe readings, the last
 control, the cost), so the cost l the shapes see is the L2 norm itself. A learner with
 `algorithm = "PPO"` is instead Stable-Baselines3 PPO with a continuous actuator level
-(`SB3FlowAgent`, the thesis's learner; settings in the spec's `[ppo]` table, seeded from the
+(`SB3Flow`, the thesis's learner; settings in the spec's `[ppo]` table, seeded from the
 run's generator) under the same reward; where the `baselines` extra is not installed those
 learners are left out, and the table says so. Measured per run, over the episodes of `budgets`: the best block mean of the
 cost reduction (the thesis's "best model", here measured while learning, exploration included)
@@ -41,7 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from hierarl.activities import Activity, HierarchicalQ, QSpec
 from hierarl.approximators import ObliqueLinearTree, TileCoder
-from hierarl.baselines.sb3_flow import SB3FlowAgent
+from hierarl.baselines.sb3_flow import SB3Flow
 from hierarl.errors import HierarlError, SpecError
 from hierarl.domains.advection.hierarchies import cancel, flow_qspec
 from hierarl.experiments.rundir import write_atomic
@@ -72,7 +72,7 @@ class ShapeSpec(_Spec):
     terms added."""
 
     algorithm: Literal["Q", "PPO"] = "Q"
-    """Our one-activity Q-learner, or SB3 PPO with a continuous actuator (`SB3FlowAgent`)."""
+    """Our one-activity Q-learner, or SB3 PPO with a continuous actuator (`SB3Flow`)."""
     shape: Literal["linear", "exponential", "gaussian"] = "gaussian"
     sign: Literal["negative", "positive"] = "negative"
     scale: float = 1.0
@@ -111,7 +111,7 @@ class FlowControlSpec(_Spec):
     seeds: int = Field(5, ge=1)
     seed: int = Field(0, ge=0)
     ppo: BaselineSpec = BaselineSpec(algorithm="PPO")
-    """The PPO learners' settings (`SB3Agent`'s fields: learning_rate, gamma, hidden,
+    """The PPO learners' settings (`SB3`'s fields: learning_rate, gamma, hidden,
     n_steps); their reward is the learner's shape."""
     approximator: Literal["tree", "tiles"] = "tree"
     """One `ObliqueLinearTree` per actuator level, or a hashed CMAC `TileCoder` (10 tilings x
@@ -168,7 +168,7 @@ def _one_run(spec: FlowControlSpec, label: str, k: int) -> dict:
                        max_steps=world.episode_steps)
     elif spec.learners[label].algorithm == "PPO":
         shape = spec.learners[label]
-        agent = SB3FlowAgent(**spec.ppo.model_dump(exclude={"kind"}),
+        agent = SB3Flow(**spec.ppo.model_dump(exclude={"kind"}),
                              reward=shape.build(world, spec.ppo.gamma))
         run = TrialRun(world, agent, spec.trials, [spec.seed, k], max_steps=world.episode_steps)
     else:

@@ -32,8 +32,8 @@ from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
 from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
 from hierarl import extras
-from hierarl.baselines.sb3 import SB3Agent
-from hierarl.baselines.sb3_flow import SB3FlowAgent
+from hierarl.baselines.sb3 import SB3
+from hierarl.baselines.sb3_flow import SB3Flow
 from hierarl.errors import SpecError
 from hierarl.domains import hierarchy_builders, world_specs
 from hierarl.agent import AgentFactory
@@ -298,7 +298,7 @@ class SarsaSpec(FlatSpec):
 
 
 class BaselineSpec(_AgentSpec):
-    """A Stable-Baselines3 agent (`SB3Agent`, the `baselines` extra): DQN or PPO through the
+    """A Stable-Baselines3 agent (`SB3`, the `baselines` extra): DQN or PPO through the
     Gymnasium adapter. `missing()` says what to install where the extra is absent, so that a
     comparison can leave the agent out instead of failing."""
 
@@ -314,13 +314,13 @@ class BaselineSpec(_AgentSpec):
 
     @model_validator(mode="after")
     def _constructible(self) -> "BaselineSpec":
-        self.build()  # SB3Agent's SpecError is a ValueError: reported at this model's path
+        self.build()  # SB3's SpecError is a ValueError: reported at this model's path
         return self
 
-    def build(self) -> SB3Agent:
-        return SB3Agent(**self.model_dump(exclude={"kind"}))
+    def build(self) -> SB3:
+        return SB3(**self.model_dump(exclude={"kind"}))
 
-    def factory(self, change: "ChangeSpec | None" = None) -> SB3Agent:
+    def factory(self, change: "ChangeSpec | None" = None) -> SB3:
         return self.build()
 
 
@@ -355,7 +355,7 @@ class CancellingControllerSpec(_AgentSpec):
 
 
 class FlowBaselineSpec(BaselineSpec):
-    """Stable-Baselines3 on a flow world (`SB3FlowAgent`): PPO with a continuous actuator
+    """Stable-Baselines3 on a flow world (`SB3Flow`): PPO with a continuous actuator
     (or, with `continuous = false`, DQN or PPO over the levels) rewarded by a cost `reward`
     shape; left out where the extra is missing, as `BaselineSpec`."""
 
@@ -364,8 +364,8 @@ class FlowBaselineSpec(BaselineSpec):
     reward: RewardShapeSpec = RewardShapeSpec()
     continuous: bool = True
 
-    def build(self) -> SB3FlowAgent:
-        return SB3FlowAgent(**self.model_dump(exclude={"kind", "reward"}),
+    def build(self) -> SB3Flow:
+        return SB3Flow(**self.model_dump(exclude={"kind", "reward"}),
                             reward=self.reward.build())
 
 
