@@ -202,3 +202,33 @@ def test_schema_prints_the_experiment_spec_schema():
     assert result.exit_code == 0
     schema = json.loads(result.stdout)
     assert {"name", "agents"} <= set(schema["required"])
+
+
+@pytest.mark.parametrize("agent", ["flat", "sarsa", "planner:learned", "planner:declared"])
+def test_every_agent_kind_runs_from_trials_and_writes_the_hierarchy_runs_files(tmp_path, agent):
+    out = tmp_path / "run"
+    result = runner.invoke(app, ["trials", "gripper", "--agent", agent, "--trials", "6",
+                                 "--max-steps", "200", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert {"trials.jsonl", "summary.json", "efficiency.svg", "efficiency.png"} <= \
+        {p.name for p in out.iterdir()}
+    records = [json.loads(line) for line in (out / "trials.jsonl").read_text().splitlines()]
+    assert len(records) == 6 and all(r["goal"] == {"gripping": 1.0, "block_elevation": 20.0}
+                                     for r in records)
+    assert json.loads((out / "summary.json").read_text())["config"]["label"] == agent
+
+
+@pytest.mark.parametrize("agent, reason", [("lattice-planner", "Navigation"),
+                                           ("cancelling-controller", "Advection")])
+def test_an_agent_that_does_not_support_the_world_is_refused_before_the_first_trial(
+        tmp_path, agent, reason):
+    result = runner.invoke(app, ["trials", "gripper", "--agent", agent, "--out",
+                                 str(tmp_path / "run")])
+    assert result.exit_code == 2 and reason in result.output
+    assert "Traceback" not in result.output and not (tmp_path / "run").exists()
+
+
+def test_hierarchy_flags_are_refused_for_other_agents(tmp_path):
+    result = runner.invoke(app, ["trials", "gripper", "--agent", "flat", "--spec",
+                                 "utgoff-cohen-1998", "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2 and "--spec and --executor configure a hierarchy" in result.output
