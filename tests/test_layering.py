@@ -18,7 +18,7 @@ import hierarl
 
 ROOT = Path(hierarl.__file__).parent
 
-LAYERS = {"errors": 0, "state": 1, "approximators": 1, "worlds": 2, "agent": 3,
+LAYERS = {"errors": 0, "extras": 1, "state": 1, "approximators": 1, "worlds": 2, "agent": 3,
           "activities": 4, "planner": 5, "shaping": 5, "domains": 6, "examples": 7,
           "baselines": 7, "experiments": 8, "checks": 9, "cli": 9}
 """Rank of each top-level part: a module imports parts of its own rank or below."""
@@ -61,6 +61,11 @@ def _part(module: str) -> str | None:
     return parts[1] if len(parts) > 1 else None
 
 
+def test_every_part_of_the_package_has_a_rank():
+    parts = {_part(module) for module in _modules()} - {None}
+    assert parts <= set(LAYERS), f"rank {sorted(parts - set(LAYERS))} in LAYERS"
+
+
 def test_imports_run_downward():
     wrong = []
     for module, path in _modules().items():
@@ -73,7 +78,7 @@ def test_imports_run_downward():
                 continue
             if lazy and imported == "hierarl.domains":
                 continue
-            if LAYERS[other] > LAYERS[own]:
+            if LAYERS.get(other, 99) > LAYERS.get(own, 99):
                 wrong.append(f"{module} imports {imported}" + (" (lazily)" if lazy else ""))
     assert not wrong, "upward imports:\n" + "\n".join(sorted(wrong))
 
