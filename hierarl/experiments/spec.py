@@ -481,10 +481,15 @@ class RunConfig(_Spec):
                                include={"label", "agent", "world", "trials", "max_steps", "base_seed",
                                         "change", "point"})
 
+    def stored_config(self) -> dict[str, Any]:
+        """The config as a run file's header records it: `config()` with the spec version, so
+        that the header's config and seed hash to the run's id (which a reader checks)."""
+        return {**self.config(), "spec_version": SPEC_VERSION}
+
     @property
     def run_id(self) -> str:
         """The run store's id of this config (with the spec version) and seed."""
-        return run_id({**self.config(), "spec_version": SPEC_VERSION}, self.seed)
+        return run_id(self.stored_config(), self.seed)
 
     def build(self) -> tuple[World, AgentFactory, dict[str, Any]]:
         """`(world, factory, kwargs)` for `TrialRun(world, factory, **kwargs)`."""

@@ -16,7 +16,17 @@ started show as pending rather than being silently absent.
 
 Readers never trust a file to be whole: a torn last line (the process was killed mid-write)
 reads as partial, anything else out of place (a garbled line, a missing header, a trial count
-that disagrees with the footer) as corrupt, and neither raises.
+that disagrees with the footer, an unreadable file or a directory under a run's name) as
+corrupt, and neither raises.
+
+Nor do they trust a file to be this store's. The footer carries the SHA-256 of the trial lines
+as written, so a trial edited afterwards makes the run corrupt. A header whose `run_id` is not
+its file's name, or (for runs with that digest) not the hash of its own config and seed, makes
+the run foreign: a copy of another run, or of another configuration's. In a store with a
+manifest only the manifest's runs are read; any other run file is reported by `audit` as
+foreign and never counted. Runs written before the digest existed read as complete but
+unverified (`RunRecord.verified` is False): their headers' config was not always the one
+hashed, so neither check can be made, and refusing them would orphan every older store.
 """
 
 from __future__ import annotations
@@ -37,13 +47,14 @@ from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.rundir import commit, create_new, write_atomic
 
 __all__ = ["SCHEMA", "RunStatus", "StoreStatus", "RunRecord", "RunWriter", "RunStore",
+           "StoreAudit",
            "run_id", "read_run", "package_versions"]
 
 SCHEMA = 1
 """Version of the run-file and manifest layout; readers reject any other as corrupt."""
 
-RunStatus = Literal["complete", "partial", "failed", "corrupt"]
-StoreStatus = Literal["complete", "partial", "failed", "corrupt", "pending"]
+RunStatus = Literal["complete", "partial", "failed", "corrupt", "foreign"]
+StoreStatus = Literal["complete", "partial", "failed", "corrupt", "foreign", "pending"]
 
 _MANIFEST = "manifest.json"
 _COMPLETE, _PART, _FAILED = ".jsonl", ".jsonl.part", ".failed.jsonl"
@@ -105,7 +116,9 @@ class RunRecord:
 
     `trials` are the records as they were passed to `RunWriter.write_trial` (every whole trial
     line before the first problem); `problem` says why the run is not complete — the failed
-    run's error, or what is wrong with the file — and is None for a complete run.
+    run's error, or what is wrong with the file — and is None for a complete run. `verified`
+    is whether the footer's SHA-256 of the trial lines was there and matched (False for a run
+    written before footers carried it, and for any run without a footer).
     """
 
     path: Path
@@ -115,6 +128,7 @@ class RunRecord:
     trials: list[dict]
     footer: dict | None
     problem: str | None = None
+    verified: bool = False
 
     @property
     def config(self) -> dict | None:
@@ -129,60 +143,91 @@ def _parse_line(raw: bytes) -> dict | None:
     """A line as a dict with a `type`, or None when it is not one (garbled, torn, not UTF-8)."""
     try:
         obj = json.loads(raw)
-    except ValueError:  # JSONDecodeError and UnicodeDecodeError are both ValueErrors
+    # JSONDecodeError and UnicodeDecodeError are ValueErrors; a deeply nested line recurses
+    except (ValueError, RecursionError):
         return None
     return obj if isinstance(obj, dict) and "type" in obj else None
 
 
-def _scan(lines: list[bytes], torn: bool) -> tuple[RunStatus, dict | None, list[dict],
-                                                    dict | None, str | None]:
-    """Status, header, trials, footer and problem of a run file's lines.
+_Scan = tuple[RunStatus, "dict | None", "list[dict]", "dict | None", "str | None", bool]
+
+
+def _scan(lines: list[bytes], torn: bool) -> _Scan:
+    """Status, header, trials, footer, problem and verified of a run file's lines.
 
     `torn` is whether the last line lacks its newline: only that line may fail to parse and
     still mean "killed mid-write" (partial) rather than "damaged" (corrupt).
     """
     header: dict | None = None
     trials: list[dict] = []
+    digest = hashlib.sha256()  # of the trial lines as written, to check the footer's
     for n, raw in enumerate(lines, start=1):
         obj = _parse_line(raw)
         if obj is None:
             if torn and n == len(lines):
-                return "partial", header, trials, None, f"line {n} was cut off mid-write"
-            return "corrupt", header, trials, None, f"line {n} is not a JSON record"
+                return "partial", header, trials, None, f"line {n} was cut off mid-write", False
+            return "corrupt", header, trials, None, f"line {n} is not a JSON record", False
         kind = obj.pop("type")
         if n == 1:
             if kind != "header":
-                return "corrupt", None, trials, None, f"line 1 is a {kind!r} line, not the header"
+                return ("corrupt", None, trials, None, f"line 1 is a {kind!r} line, not the "
+                        f"header", False)
             if obj.get("schema") != SCHEMA:
                 return ("corrupt", None, trials, None,
                         f"schema {obj.get('schema')!r} is not supported (this hierarl reads "
-                        f"schema {SCHEMA})")
+                        f"schema {SCHEMA})", False)
             header = obj
         elif kind == "trial":
             trials.append(obj)
+            digest.update(raw + b"\n")
         elif kind == "footer":
-            return _close(obj, n, len(lines), header, trials)
+            return _close(obj, n, len(lines), header, trials, digest.hexdigest())
         else:
-            return "corrupt", header, trials, None, f"line {n} has unknown type {kind!r}"
-    return "partial", header, trials, None, "the run has no footer (it was interrupted)"
+            return "corrupt", header, trials, None, f"line {n} has unknown type {kind!r}", False
+    return "partial", header, trials, None, "the run has no footer (it was interrupted)", False
 
 
-def _close(footer: dict, n: int, total: int, header: dict | None,
-           trials: list[dict]) -> tuple[RunStatus, dict | None, list[dict], dict | None,
-                                        str | None]:
+def _close(footer: dict, n: int, total: int, header: dict | None, trials: list[dict],
+           digest: str) -> _Scan:
     """Judge a run by its footer (on line `n` of `total`): it must be last, count the trials
-    read, and carry a known status."""
+    read, match their SHA-256 `digest` where it records one, and carry a known status."""
+    def corrupt(problem: str) -> _Scan:
+        return "corrupt", header, trials, footer, problem, False
+
     if n != total:
-        return "corrupt", header, trials, footer, f"the footer on line {n} is not the last line"
+        return corrupt(f"the footer on line {n} is not the last line")
     if footer.get("trials") != len(trials):
-        return ("corrupt", header, trials, footer,
-                f"the footer counts {footer.get('trials')!r} trials, the file holds {len(trials)}")
+        return corrupt(f"the footer counts {footer.get('trials')!r} trials, the file holds "
+                       f"{len(trials)}")
+    recorded = footer.get("trials_sha256")
+    if recorded is not None and recorded != digest:
+        return corrupt("its trial lines do not match the footer's SHA-256 (a trial was "
+                       "changed after it was written)")
+    verified = recorded is not None
     status = footer.get("status")
     if status == "complete":
-        return "complete", header, trials, footer, None
+        return "complete", header, trials, footer, None, verified
     if status == "failed":
-        return "failed", header, trials, footer, str(footer.get("error"))
-    return "corrupt", header, trials, footer, f"the footer has unknown status {status!r}"
+        return "failed", header, trials, footer, str(footer.get("error")), verified
+    return corrupt(f"the footer has unknown status {status!r}")
+
+
+def _foreign(name: str, header: dict, verified: bool) -> str | None:
+    """Why a run file with this header is not the run its file `name` says, or None: its
+    header's `run_id` must be the name's, and (where the run is verified, so written by a
+    hierarl whose header holds exactly the config it hashed) the hash of its config and seed."""
+    rid = header.get("run_id")
+    if rid != name:
+        return f"its header's run_id {rid!r} is not its file name's {name!r} (a copied run?)"
+    if verified:
+        try:
+            expected = run_id(header.get("config"), header.get("seed"))
+        except SpecError:
+            expected = None
+        if expected != rid:
+            return (f"its header's run_id {rid!r} is not the hash of its own config and seed "
+                    f"({expected!r}); the header was edited or written for another run")
+    return None
 
 
 def read_run(path: "str | Path") -> RunRecord:
@@ -192,17 +237,28 @@ def read_run(path: "str | Path") -> RunRecord:
     footer and the rename, which is the commit), so that a resumed sweep reruns it.
     """
     path = Path(path)
-    data = path.read_bytes()
+    name = path.name.split(".", 1)[0]
+    try:
+        data = path.read_bytes()
+    except IsADirectoryError:
+        return RunRecord(path, name, "corrupt", None, [], None, "it is a directory, not a run file")
+    except OSError as e:  # unreadable (permissions, I/O error): damage to report, not raise
+        return RunRecord(path, name, "corrupt", None, [], None,
+                         f"it cannot be read ({e.strerror or type(e).__name__})")
     lines = data.split(b"\n")
     torn = lines[-1] != b""
     if not torn:
         lines.pop()
-    status, header, trials, footer, problem = _scan(lines, torn)
+    status, header, trials, footer, problem, verified = _scan(lines, torn)
+    if header is not None and status != "corrupt":
+        why = _foreign(name, header, verified)
+        if why is not None:
+            status, problem, verified = "foreign", why, False
     if path.name.endswith(_PART) and status in ("complete", "failed"):
         status, problem = "partial", "the run was not committed (its file is still .part)"
     rid = header.get("run_id") if header else None
-    return RunRecord(path, rid if isinstance(rid, str) else path.name.split(".", 1)[0],
-                     status, header, trials, footer, problem)
+    return RunRecord(path, rid if isinstance(rid, str) else name,
+                     status, header, trials, footer, problem, verified)
 
 
 # ---------------------------------------------------------------------------------- writing
@@ -222,6 +278,7 @@ class RunWriter:
         self.store_dir.mkdir(parents=True, exist_ok=True)
         self.part = self.store_dir / (run_id + _PART)
         self.trials = 0
+        self._digest = hashlib.sha256()  # of the trial lines, for the footer: edits show
         self.status: Literal["writing", "complete", "failed", "abandoned"] = "writing"
         # a new file: whatever a dead attempt (or a planted link) left under the name is
         # replaced, and the write never follows a link
@@ -253,9 +310,9 @@ class RunWriter:
     def _line(self, obj: dict) -> None:
         self._lines([obj])
 
-    def _lines(self, objs: list[dict]) -> None:
+    def _lines(self, objs: list[dict]) -> bytes:
         """Append records, one line each, then flush and fsync once, so a kill tears at most
-        the last line written."""
+        the last line written; returns the bytes written."""
         if self.status != "writing":
             raise HierarlError(f"run {self.run_id!r} is {self.status}; nothing more can be "
                                f"written to it (start a new RunWriter to rerun it)")
@@ -266,9 +323,11 @@ class RunWriter:
             except (TypeError, ValueError) as e:
                 raise SpecError(f"run {self.run_id!r}: {obj['type']} is not JSON-serialisable: "
                                 f"{e}") from None
-        self._file.write(b"".join(data))
+        written = b"".join(data)
+        self._file.write(written)
         self._file.flush()
         os.fsync(self._file.fileno())
+        return written
 
     def write_trial(self, record: dict) -> None:
         """Append one trial record (a `TrialRun.step` record, or any JSON-able dict), durable
@@ -283,11 +342,12 @@ class RunWriter:
                 raise SpecError(f"run {self.run_id!r}: a trial record may not have a 'type' "
                                 f"key (the store uses it to tell header, trials and footer "
                                 f"apart)")
-        self._lines([{"type": "trial", **record} for record in records])
+        self._digest.update(self._lines([{"type": "trial", **record} for record in records]))
         self.trials += len(records)
 
     def _end(self, footer: dict, suffix: str) -> Path:
-        self._line({"type": "footer", "trials": self.trials, **footer})
+        self._line({"type": "footer", "trials": self.trials,
+                    "trials_sha256": self._digest.hexdigest(), **footer})
         self._file.close()
         self.status = footer["status"]
         target = self.store_dir / (self.run_id + suffix)
@@ -344,9 +404,13 @@ class RunStore:
             manifest = json.loads(self.manifest_path.read_text())
         except FileNotFoundError:
             return None
-        except ValueError as e:
+        except (ValueError, RecursionError) as e:
             raise SpecError(f"{self.manifest_path} is not a hierarl manifest: {e}") from None
-        if not isinstance(manifest, dict) or manifest.get("schema") != SCHEMA:
+        except OSError as e:
+            raise SpecError(f"{self.manifest_path} cannot be read "
+                            f"({e.strerror or type(e).__name__})") from None
+        if not isinstance(manifest, dict) or manifest.get("schema") != SCHEMA or \
+                not isinstance(manifest.get("runs"), list):
             raise SpecError(f"{self.manifest_path} is not a schema-{SCHEMA} hierarl manifest")
         return manifest
 
@@ -364,13 +428,24 @@ class RunStore:
         path = self._latest(_check_run_id(rid))
         return read_run(path) if path is not None else None
 
+    def _run_files(self) -> list[Path]:
+        """Every entry of the directory named like a run file, sorted (a missing directory has
+        none)."""
+        try:
+            return sorted(p for p in self.directory.iterdir()
+                          if p.name.endswith((_COMPLETE, _PART)))
+        except OSError:
+            return []
+
     def _run_ids(self) -> list[str]:
-        """The manifest's runs in sweep order, then any other run files found, sorted."""
+        """The runs this store counts: the manifest's in sweep order, or, in a store without a
+        manifest (the shaping and curriculum runners write none), every run file's, sorted.
+        A store with a manifest never reads another file: a run copied in from elsewhere must
+        not change its results (`audit` reports them as foreign)."""
         manifest = self.read_manifest()
-        listed = list(manifest["runs"]) if manifest else []
-        found = {p.name.split(".", 1)[0] for p in self.directory.glob("*.jsonl*")
-                 if p.name.endswith((_COMPLETE, _PART))}
-        return listed + sorted(found - set(listed))
+        if manifest is not None:
+            return [str(r) for r in manifest["runs"]]
+        return sorted({p.name.split(".", 1)[0] for p in self._run_files()})
 
     def _records(self) -> dict[str, RunRecord | None]:
         return {rid: self.record(rid) for rid in self._run_ids()}
@@ -388,6 +463,30 @@ class RunStore:
         """The complete runs, in sweep order."""
         return [rec for rec in self._records().values() if rec and rec.status == "complete"]
 
+    def audit(self) -> "StoreAudit":
+        """What keeps this store's results from being the whole sweep: runs missing, partial,
+        failed, foreign or damaged, and complete runs that could not be verified. Never raises
+        on a damaged run file (a damaged manifest is a `SpecError`)."""
+        counted = self._run_ids()
+        records = {rid: self.record(rid) for rid in counted}
+        listed = set(counted) if self.read_manifest() is not None else None
+        by_status: dict[str, list[RunRecord]] = {}
+        for rec in records.values():
+            if rec is not None:
+                by_status.setdefault(rec.status, []).append(rec)
+        foreign = [(rec.path, rec.problem or "") for rec in by_status.get("foreign", [])]
+        if listed is not None:
+            foreign += [(p, "its run is not listed in manifest.json (not counted)")
+                        for p in self._run_files() if p.name.split(".", 1)[0] not in listed]
+        return StoreAudit(
+            directory=self.directory,
+            missing=[rid for rid, rec in records.items() if rec is None],
+            partial=[(r.path, r.problem or "") for r in by_status.get("partial", [])],
+            failed=[(r.path, r.problem or "") for r in by_status.get("failed", [])],
+            foreign=sorted(foreign),
+            damaged=[(r.path, r.problem or "") for r in by_status.get("corrupt", [])],
+            unverified=[r.path for r in by_status.get("complete", []) if not r.verified])
+
     def digest(self) -> str:
         """SHA-256 over every complete run's trial records, wall-clock fields (`*_seconds`)
         left out and runs ordered by id: equal for equal results however and in whatever order
@@ -395,6 +494,27 @@ class RunStore:
         runs = sorted((rec.run_id, [_without_wall(t) for t in rec.trials])
                       for rec in self.results())
         return hashlib.sha256(_canonical(runs).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class StoreAudit:
+    """`RunStore.audit`: run ids with no file yet (`missing`), and (file, what is wrong) for
+    partial, failed, foreign and damaged (corrupt) runs; `unverified` are complete runs
+    written before footers carried a SHA-256 of their trials (counted, but not checkable)."""
+
+    directory: Path
+    missing: list[str]
+    partial: list[tuple[Path, str]]
+    failed: list[tuple[Path, str]]
+    foreign: list[tuple[Path, str]]
+    damaged: list[tuple[Path, str]]
+    unverified: list[Path]
+
+    @property
+    def incomplete(self) -> bool:
+        """Whether results read from the store leave runs of its sweep out, or found files
+        that are not its runs: a report built from it must say so."""
+        return bool(self.missing or self.partial or self.foreign or self.damaged)
 
 
 def _without_wall(obj: Any) -> Any:

@@ -121,7 +121,8 @@ def _apply_change(run: TrialRun, config: RunConfig) -> None:
 
 def _write(store: RunStore, config: RunConfig, outcome: RunOutcome) -> None:
     """Commit one outcome to the store (complete or failed)."""
-    with RunWriter(store.directory, config.run_id, config.config(), config.seed) as writer:
+    with RunWriter(store.directory, config.run_id, config.stored_config(),
+                   config.seed) as writer:
         writer.write_trials(outcome.records)
         if outcome.failed:
             writer.fail(outcome.error)
