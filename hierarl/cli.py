@@ -467,8 +467,9 @@ def status(
     as_json: bool = typer.Option(False, "--json", help="Print the table as JSON on stdout."),
 ) -> None:
     """Complete, partial, failed and pending runs per configuration, with each failed
-    configuration's last error."""
-    from hierarl.experiments.results import store_status
+    configuration's last error; then one line each for missing, partial, foreign, damaged and
+    unverified run files."""
+    from hierarl.experiments.results import store_problems, store_status
     from hierarl.experiments.store import RunStore
 
     if not store.is_dir():
@@ -478,6 +479,7 @@ def status(
         p for p in store.iterdir() if (p / "manifest.json").exists())
     try:
         tables = {str(p): store_status(RunStore(p)) for p in parts or [store]}
+        problems = {str(p): store_problems(RunStore(p)) for p in parts or [store]}
     except HierarlError as exc:
         _fail(str(exc))
     if not any(tables.values()):
@@ -489,6 +491,8 @@ def status(
             table.add_row(r["configuration"], *(str(r[k]) for k in (
                 "complete", "partial", "failed", "corrupt", "pending")), r["last_error"] or "")
         _err.print(table)
+        for line in problems[where]:  # file names are the store's, not markup
+            _err.print(line, markup=False, highlight=False, soft_wrap=True)
     if as_json:
         typer.echo(json.dumps(tables[str(store)] if parts == [store] else tables))
 
@@ -538,16 +542,20 @@ def report(
     out: Optional[Path] = typer.Option(None, help="The HTML report (default: RUNS without "
                                        "_runs, plus .html)."),
 ) -> None:
-    """Rebuild a comparison's HTML report and Markdown summary from its saved runs."""
-    from hierarl.experiments.report import write_report
+    """Rebuild a comparison's HTML report and Markdown summary from its saved runs; missing,
+    partial, foreign or damaged runs are named, here and at the top of the report."""
+    from hierarl.experiments.report import comparison_problems, write_report
 
     if not runs.is_dir():
         _fail(f"{runs} is not a directory; give the run directory of `hierarl compare`")
     out = out or runs.with_name(runs.name.removesuffix("_runs") + ".html")
     try:
         html, md = write_report(runs, out)
+        problems = comparison_problems(runs)
     except HierarlError as exc:
         _fail(str(exc))
+    for line in problems:  # file names are the store's, not markup
+        _err.print(line, markup=False, highlight=False, soft_wrap=True)
     _err.print(f"wrote {html} and {md}")
 
 

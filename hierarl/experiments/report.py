@@ -65,7 +65,7 @@ from hierarl.activities.flat import FlatQ
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
-                                         group_records, group_results)
+                                         group_records, group_results, store_problems)
 from hierarl.experiments.rundir import inside, write_atomic
 from hierarl.experiments.stats import block_statistics, probability_of_improvement
 from hierarl.experiments.store import RunRecord, RunStore
@@ -73,6 +73,7 @@ from hierarl.experiments.trials import TrialRun, block_means
 
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "ComputeTime", "compute_time", "root_goals", "adaptation_metrics", "write_report",
+           "comparison_problems",
            "SETTLED", "RNG_SEED"]
 
 SETTLED = EFFICIENCY.settled
@@ -783,6 +784,27 @@ def _markdown(blocks: Sequence[_Block], figure_dir: Path) -> str:
     return "\n".join(out)
 
 
+def comparison_problems(c: "Comparison | str | Path") -> list[str]:
+    """`store_problems` of every store of the comparison `c` (or of the comparison in that
+    directory): what `hierarl report` prints and the page says at its top."""
+    c = c if isinstance(c, Comparison) else read_comparison(c)
+    stores = [c.main, c.sensitivity, c.baselines, *(a.store for a in c.adaptations)]
+    return [line for store in stores if store is not None for line in store_problems(store)]
+
+
+def _store_warnings(c: Comparison) -> list[_Block]:
+    """What the report's stores lack or hold that is not theirs, first thing on the page: a
+    page built from missing, partial, foreign or damaged runs must not read as the whole
+    comparison."""
+    lines = comparison_problems(c)
+    if not lines:
+        return []
+    return [_Text("p", "Warning: this report is built from stores that are incomplete or hold "
+                       "files that are not their runs; the numbers below count only the "
+                       "complete runs of each store's manifest."),
+            *(_Text("p", line) for line in lines)]
+
+
 def write_report(directory: "str | Path", out_html: "str | Path | None" = None) -> tuple[Path, Path]:
     """Write the comparison report of `directory` as `out_html` (default
     `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
@@ -797,7 +819,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     md_path = html_path.with_suffix(".md")
     timing = f"; computing it took {c.wall_seconds:,.0f} s" if c.wall_seconds else ""
     blocks: list[_Block] = [
-        _Text("h1", f"Planning versus policy learning: {c.name}"),
+        _Text("h1", f"Planning versus policy learning: {c.name}"), *_store_warnings(c),
         _Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
                    f"in {c.directory.resolve()}."),
         *([_Text("p", c.description)] if c.description else []),

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,8 @@ from hierarl.experiments.store import RunRecord, RunStatus, RunStore
 from hierarl.experiments.trials import block_means
 
 __all__ = ["ConfigResult", "Quality", "QUALITIES", "EFFICIENCY", "COST_REDUCTION", "quality_of",
-           "config_key", "group_records", "group_results", "results_table", "store_status"]
+           "config_key", "group_records", "group_results", "results_table", "store_status",
+           "store_problems"]
 
 
 @dataclass(frozen=True)
@@ -208,21 +210,70 @@ def results_table(results: list[ConfigResult], rng: "np.random.Generator | int" 
 def store_status(store: RunStore) -> list[dict]:
     """Per configuration: how many runs are complete, partial, failed, corrupt and pending,
     and the last error of its failed runs. Runs not yet started are named through the
-    manifest's spec."""
+    manifest's spec. A foreign file under one of the sweep's run ids counts as corrupt under
+    the configuration the manifest names (its own header is not believed); a foreign file in
+    a store without a manifest belongs to no configuration and is left to `store_problems`."""
     labels = _manifest_labels(store)
+    has_manifest = store.read_manifest() is not None
     rows: dict[str, dict] = {}
     for rid, status in store.status().items():
         record = store.record(rid)
-        config = record.config if record is not None and record.config else None
+        believed = record is not None and record.config and status != "foreign"
+        if status == "foreign":
+            if not has_manifest:
+                continue
+            status = "corrupt"
+        config = record.config if believed else None
         key = config_key(config.get("label", rid), config.get("point", {})) if config \
             else labels.get(rid, rid)
         row = rows.setdefault(key, {"configuration": key, "complete": 0, "partial": 0,
                                     "failed": 0, "corrupt": 0, "pending": 0, "last_error": None})
         row[status] += 1
-        if status in ("failed", "corrupt") and record is not None:
-            row["last_error"] = (record.problem or "").strip().splitlines()[0] if record.problem \
-                else None
+        if status in ("failed", "corrupt") and record is not None and record.problem:
+            row["last_error"] = record.problem.strip().splitlines()[0]
     return list(rows.values())
+
+
+_LISTED = 5  # file names a problem line names before "and N more"
+
+
+def _files(entries: list[tuple[Path, str]] | list[Path] | list[str]) -> str:
+    """A problem line's file names (with what is wrong with each, where known), at most
+    `_LISTED` of them."""
+    named = []
+    for entry in entries[:_LISTED]:
+        if isinstance(entry, tuple):
+            path, why = entry
+            named.append(f"{path.name} ({why})" if why else path.name)
+        else:
+            named.append(entry.name if isinstance(entry, Path) else str(entry))
+    more = f"; and {len(entries) - _LISTED} more" if len(entries) > _LISTED else ""
+    return "; ".join(named) + more
+
+
+def store_problems(store: RunStore) -> list[str]:
+    """One line per kind of trouble in `store` (missing, partial, foreign, damaged and
+    unverified runs), each with its count and file names, empty for a store of complete,
+    verified runs only: what `hierarl status` prints under its table and a report puts at
+    its top, so results from an incomplete or tampered store never pass as whole."""
+    audit = store.audit()
+    where = store.directory
+    lines = []
+    if audit.missing:
+        lines.append(f"{where}: {len(audit.missing)} run(s) of manifest.json missing (not "
+                     f"started): {_files([f'{rid}.jsonl' for rid in audit.missing])}")
+    for what, entries, note in (
+            ("partial", audit.partial, "not counted"),
+            ("foreign", audit.foreign, "not this store's runs, not counted"),
+            ("damaged", audit.damaged, "not counted")):
+        if entries:
+            lines.append(f"{where}: {len(entries)} {what} run file(s), {note}: "
+                         f"{_files(entries)}")
+    if audit.unverified:
+        lines.append(f"{where}: {len(audit.unverified)} complete run file(s) unverified "
+                     f"(written before run footers carried a SHA-256 of their trials; "
+                     f"counted): {_files(audit.unverified)}")
+    return lines
 
 
 def _manifest_labels(store: RunStore) -> dict[str, str]:
