@@ -167,3 +167,22 @@ def test_status_prints_a_line_for_foreign_and_damaged_runs(store, tmp_path):
     assert len(foreign) == len(damaged) == len(missing) == 1
     assert other.name in foreign[0] and edited.name in damaged[0]
     assert f"{run_id(OWN, 0)}.jsonl" in missing[0]
+
+
+def test_a_report_from_an_incomplete_store_says_so_at_its_top(tmp_path):
+    from test_report import build_comparison  # the small comparison test_report builds
+
+    runs = build_comparison(tmp_path / "comparison")
+    main = RunStore(runs / "main")
+    clean = CliRunner().invoke(app, ["report", str(runs), "--out", str(tmp_path / "clean.html")])
+    assert clean.exit_code == 0, clean.output
+    assert "Warning" not in (tmp_path / "clean.md").read_text()
+
+    first = next(main.directory.glob("*.jsonl"))
+    shutil.copy(first, main.directory / "copy.jsonl")
+    result = CliRunner().invoke(app, ["report", str(runs), "--out", str(tmp_path / "r.html")])
+    assert result.exit_code == 0, result.output
+    assert "1 foreign run file(s)" in result.output and "copy.jsonl" in result.output
+    top = (tmp_path / "r.md").read_text().split("## ", 1)[0]  # before the first section
+    assert "Warning: this report is built from stores that are incomplete" in top
+    assert "copy.jsonl" in top
