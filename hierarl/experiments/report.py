@@ -73,7 +73,8 @@ from hierarl.experiments.trials import TrialRun, block_means
 
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "ComputeTime", "compute_time", "root_goals", "adaptation_metrics", "write_report",
-           "SETTLED", "RNG_SEED"]
+           "MainRow", "main_rows", "main_results", "SensitivityRow", "sensitivity_rows",
+           "adaptation_results", "diverged", "findings", "SETTLED", "RNG_SEED"]
 
 SETTLED = EFFICIENCY.settled
 """Efficiency a learner must stay at or under for its learning cost to end (issue #5)."""
@@ -249,6 +250,180 @@ def adaptation_metrics(trials: Sequence[dict], at: int, window: int,
                             int(back[0]) if back.size else None, len(after))
 
 
+# ------------------------------------------------------------- the main table, as data
+
+@dataclass(frozen=True)
+class MainRow:
+    """One agent's row of the report's main table, as numbers (the page renders them; so does
+    the verdict `hierarl compare` prints, which must never disagree with the page).
+
+    `final` is the IQM of the seeds' final quality with its 95 % bootstrap interval (seeded by
+    `RNG_SEED`); `costs` the learning cost of each seed (None: it never settled), of which the
+    table shows the median (`learning_cost`, None when at least half never settled)."""
+
+    key: str
+    seeds: int
+    final_mean: float
+    final: Any  # stats.Interval
+    first_block_mean: float
+    failures: int
+    costs: tuple
+    timing: ComputeTime
+
+    @property
+    def learning_cost(self) -> float | None:
+        """Median learning cost over seeds, a never-settled seed counting as infinite; None
+        when the median is infinite."""
+        finite = [math.inf if v is None else v for v in self.costs]
+        med = float(np.median(finite)) if finite else math.inf
+        return None if math.isinf(med) else med
+
+    @property
+    def never(self) -> int:
+        """Seeds that never settled."""
+        return sum(v is None for v in self.costs)
+
+    @property
+    def final_text(self) -> str:
+        """The final IQM and its interval as the table prints it, e.g. "1.070 [1.050, 1.090]"."""
+        return _ci(self.final.estimate, self.final.low, self.final.high)
+
+    @property
+    def learning_cost_text(self) -> str:
+        """The learning cost as the table prints it, e.g. "45,751" or "never (2 of 3 ...)"."""
+        return _median_of(list(self.costs), "never")
+
+
+def main_rows(c: Comparison, main: Sequence[ConfigResult] | None = None,
+              records: dict[str, list[RunRecord]] | None = None) -> list[MainRow]:
+    """The main table's rows, one per agent of `main` (default: the main and baseline stores'
+    complete runs), in the page's order."""
+    if main is None:
+        main = main_results(c)
+    if records is None:
+        records = {**group_records(c.main),
+                   **(group_records(c.baselines) if c.baselines else {})}
+    q = c.quality
+    rows = []
+    for r in main:
+        runs = records[r.key]
+        rows.append(MainRow(
+            r.key, len(r.seeds), float(r.final.mean()), r.final_interval(rng=_rng()),
+            float(r.curves[:, 0].mean()), int(r.failures.sum()),
+            tuple(learning_cost(rec.trials, c.block, q.settled, q) for rec in runs),
+            compute_time(runs)))
+    return rows
+
+
+def main_results(c: Comparison) -> list[ConfigResult]:
+    """The agents of the main table: the main store's configurations, then the baselines'."""
+    return group_results(c.main, c.block, quality=c.quality) + (
+        group_results(c.baselines, c.block, quality=c.quality) if c.baselines else [])
+
+
+def diverged(problem: str | None) -> bool:
+    """Whether a failed run's recorded error is a divergence (its Q function left
+    `QSpec.q_limit`): an expected outcome of a specification, not a fault of the run."""
+    return (problem or "").startswith("DivergenceError")
+
+
+@dataclass(frozen=True)
+class SensitivityRow:
+    """One sweep point of the sensitivity store: its complete seeds' final interval (None when
+    every seed failed) and its failed runs (`diverged` of them by divergence)."""
+
+    key: str
+    name: str
+    complete: int
+    final: Any  # stats.Interval | None
+    failed: tuple
+    diverged: int
+
+    @property
+    def total(self) -> int:
+        return self.complete + len(self.failed)
+
+
+def sensitivity_rows(c: Comparison) -> list[SensitivityRow]:
+    """The sensitivity table's rows (empty without a sensitivity store), complete points first,
+    then the points where every seed failed."""
+    if c.sensitivity is None:
+        return []
+    done = {r.key: r for r in group_results(c.sensitivity, c.block, quality=c.quality)}
+    failed = group_records(c.sensitivity, "failed")
+    rows = []
+    for key in list(done) + [k for k in failed if k not in done]:
+        bad = failed.get(key, [])
+        config = done.get(key)
+        point = config.point if config else bad[0].config.get("point", {})
+        label = config.label if config else bad[0].config.get("label", key)
+        rows.append(SensitivityRow(
+            key, _short(label, point), len(config.seeds) if config else 0,
+            config.final_interval(rng=_rng()) if config else None, tuple(bad),
+            sum(diverged(r.problem) for r in bad)))
+    return rows
+
+
+def adaptation_results(c: Comparison, a: Adaptation) -> dict[str, list[AdaptationResult]]:
+    """Each agent's adaptation metrics in case `a`, one per complete seed."""
+    out = {}
+    for key, runs in group_records(a.store).items():
+        at = (runs[0].config.get("change") or {}).get("at", a.at)
+        out[key] = [adaptation_metrics(r.trials, at, c.block) for r in runs]
+    return out
+
+
+def findings(c: Comparison, rows: Sequence[MainRow] | None = None, limit: int = 6) -> list[str]:
+    """At most `limit` sentences that answer the comparison's question, each stated from the
+    measured numbers: every agent's final quality and learning cost (best first), what the
+    first adaptation case cost each agent, and which sensitivity variants diverged or failed.
+    Generated, never written by hand, so they cannot drift from the tables they summarise."""
+    q = c.quality
+    rows = list(main_rows(c) if rows is None else rows)
+    tail: list[str] = []
+    if c.adaptations:
+        a = c.adaptations[0]
+        lost = adaptation_results(c, a)
+        if lost:
+            parts = sorted(((float(np.mean([m.steps_lost for m in ms])), key)
+                            for key, ms in lost.items()))
+            tail.append(f"after the change '{a.name}' (trial {a.at}) "
+                        + ", ".join(f"{key} loses {v:,.0f} steps" for v, key in parts)
+                        + " (mean over seeds)")
+    sens = sensitivity_rows(c)
+    if sens:
+        bad = [s for s in sens if s.failed]
+        if bad:
+            tail.append("; ".join(
+                f"{s.name}: diverged in {s.diverged} of {s.total} seeds" if s.diverged ==
+                len(s.failed) else f"{s.name}: failed in {len(s.failed)} of {s.total} seeds"
+                + (f" ({s.diverged} diverged)" if s.diverged else "") for s in bad))
+        else:
+            best = min((s for s in sens if s.final is not None),
+                       key=lambda s: q.oriented(np.array([s.final.estimate]))[0])
+            tail.append(f"every sensitivity variant completed; the best is {best.name} "
+                        f"(final {_ci(best.final.estimate, best.final.low, best.final.high)})")
+    ranked = sorted(rows, key=lambda r: q.oriented(np.array([r.final.estimate]))[0])
+    room = max(limit - len(tail), min(3, len(ranked)))
+    return [_agent_finding(r, q) for r in ranked[:room]] + tail[:max(0, limit - room)]
+
+
+def _agent_finding(r: MainRow, q: Quality) -> str:
+    """One agent's sentence: optimal from its first block, or where it ends and what its
+    learning cost."""
+    optimum = 1.0
+    if q is EFFICIENCY and abs(r.first_block_mean - optimum) < 1e-9 \
+            and abs(r.final.high - optimum) < 1e-9:
+        return f"{r.key} is optimal from trial 1 (final {r.final_text})"
+    if r.learning_cost is None:
+        return (f"{r.key} ends at {r.final_text} and never stays at {q.bound} "
+                f"({r.never} of {r.seeds} seeds never settled)")
+    if r.learning_cost == 0:
+        return f"{r.key} is at {q.bound} from its first block on (final {r.final_text})"
+    return (f"{r.key} ends at {r.final_text} after {r.learning_cost:,.0f} primitive steps "
+            f"of learning")
+
+
 # --------------------------------------------------------------------- document blocks
 
 @dataclass(frozen=True)
@@ -357,21 +532,18 @@ def _main_section(c: Comparison, main: list[ConfigResult],
                     "failed trials", f"learning cost (steps until {q.bound} for good)",
                     "time per decision (µs)", "time per trial, mean (ms)",
                     "time per trial, median (ms)"])
-    for r in main:
-        ci = r.final_interval(rng=_rng())
-        timing = compute_time(records[r.key])
-        costs = [learning_cost(rec.trials, c.block, q.settled, q) for rec in records[r.key]]
+    for r, row in zip(main, main_rows(c, main, records)):
         table.rows.append([
             r.key, *([_Cell(_goal_text(goals[r.key]), f"goal:{r.key}"),
                       _f(_mean_min_steps(records[r.key]), 1)] if differ else []),
-            str(len(r.seeds)), _Cell(_f(float(r.final.mean())), f"final_mean:{r.key}"),
-            _Cell(_ci(ci.estimate, ci.low, ci.high), f"final_iqm:{r.key}"),
-            _f(float(r.curves[:, 0].mean())),
-            str(int(r.failures.sum())) if q is EFFICIENCY else "—",  # no goal to fail: episodes
-            _Cell(_median_of(costs, "never"), f"learning_cost:{r.key}"),
-            _f(timing.per_decision * 1e6, 1),
-            _Cell(_f(timing.per_trial_mean * 1e3, 2), f"time_mean:{r.key}"),
-            _Cell(_f(timing.per_trial_median * 1e3, 2), f"time_median:{r.key}")])
+            str(row.seeds), _Cell(_f(row.final_mean), f"final_mean:{r.key}"),
+            _Cell(row.final_text, f"final_iqm:{r.key}"),
+            _f(row.first_block_mean),
+            str(row.failures) if q is EFFICIENCY else "—",  # no goal to fail: episodes
+            _Cell(row.learning_cost_text, f"learning_cost:{r.key}"),
+            _f(row.timing.per_decision * 1e6, 1),
+            _Cell(_f(row.timing.per_trial_mean * 1e3, 2), f"time_mean:{r.key}"),
+            _Cell(_f(row.timing.per_trial_median * 1e3, 2), f"time_median:{r.key}")])
     blocks.append(table)
     blocks.append(_Text("p", "Time per trial: the mean is the runs' wall time over their "
                              "trials, what they cost; the median is the typical trial, which a "
@@ -472,9 +644,10 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
         curves = []
         for key in [k for k in failed if k not in groups]:  # every seed failed
             table.rows.append([key, "0", "—", "—", "—", "—", _failures(failed[key])])
+        results = adaptation_results(c, a)
         for key, runs in groups.items():
             at = (runs[0].config.get("change") or {}).get("at", a.at)
-            metrics = [adaptation_metrics(r.trials, at, c.block) for r in runs]
+            metrics = results[key]
             lost = [m.steps_lost for m in metrics]
             table.rows.append([
                 key, str(len(runs)), _f(float(np.mean([m.before for m in metrics]))),
@@ -534,30 +707,23 @@ def _sensitivity_section(c: Comparison) -> list[_Block]:
     if c.sensitivity is None:
         return []
     q = c.quality
-    done = {r.key: r for r in group_results(c.sensitivity, c.block, quality=q)}
-    failed = group_records(c.sensitivity, "failed")
     table = _Table(f"Specification sensitivity: final {q.noun} per sweep point",
                    ["configuration", "complete seeds", "final IQM [95% CI]", "failed runs",
                     "diverged (DivergenceError)", "first error"])
     labels, est, low, high, notes = [], [], [], [], []
-    for key in list(done) + [k for k in failed if k not in done]:
-        bad = failed.get(key, [])
-        config = done[key] if key in done else None
-        point = config.point if config else bad[0].config.get("point", {})
-        label = config.label if config else bad[0].config.get("label", key)
-        diverged = sum((r.problem or "").startswith("DivergenceError") for r in bad)
-        ci = done[key].final_interval(rng=_rng()) if key in done else None
-        table.rows.append([_short(label, point), str(len(done[key].seeds)) if key in done else "0",
+    for row in sensitivity_rows(c):
+        ci = row.final
+        table.rows.append([row.name, str(row.complete),
                            _Cell(_ci(ci.estimate, ci.low, ci.high) if ci else "—",
-                                 f"sensitivity:{key}"),
-                           str(len(bad)), _Cell(str(diverged), f"diverged:{key}"),
-                           (bad[0].problem or "").splitlines()[0][:120] if bad else ""])
-        labels.append(_short(label, point))
+                                 f"sensitivity:{row.key}"),
+                           str(len(row.failed)), _Cell(str(row.diverged), f"diverged:{row.key}"),
+                           (row.failed[0].problem or "").splitlines()[0][:120]
+                           if row.failed else ""])
+        labels.append(row.name)
         est.append(ci.estimate if ci else math.nan)
         low.append(ci.low if ci else math.nan)
         high.append(ci.high if ci else math.nan)
-        total = len(bad) + (len(done[key].seeds) if key in done else 0)
-        notes.append(f"{diverged} of {total} runs diverged" if diverged else "")
+        notes.append(f"{row.diverged} of {row.total} runs diverged" if row.diverged else "")
     return [_Text("h2", "Specification sensitivity (tinkering)"), _Text(
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
@@ -788,8 +954,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
     figures as SVG files in `<name>_figures/`); returns (HTML path, Markdown path)."""
     c = read_comparison(directory)
-    main = group_results(c.main, c.block, quality=c.quality) + (
-        group_results(c.baselines, c.block, quality=c.quality) if c.baselines else [])
+    main = main_results(c)
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
     colors = figures.agent_colors([r.key for r in main])
