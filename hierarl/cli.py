@@ -10,13 +10,16 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import sys
+import time
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Optional
+from typing import TYPE_CHECKING, Annotated, Callable, Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table as RichTable
 
@@ -41,6 +44,10 @@ _err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 SpecName = Enum("SpecName", {name.replace("-", "_"): name for name in PRESETS}, type=str)
 _WORLD_HELP = ("A registered world: " + ", ".join(world_names())
                + " (or a third-party domain's).")
+
+
+_QUIET_HELP = ("No progress (a bar on a terminal, otherwise a line per finished run or 10 % of "
+               "trials); errors still print.")
 
 
 class ExecutorName(str, Enum):
@@ -74,8 +81,10 @@ def trials(
                                 "checkpoint instead of starting afresh."),
     checkpoint_every: int = typer.Option(100, min=1, help="Trials between checkpoints."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
 ) -> None:
-    """Run learning trials and write trials.jsonl, summary.json and the efficiency curve."""
+    """Run learning trials and write trials.jsonl, summary.json and the efficiency curve.
+    Progress: a bar on a terminal; in a log, one line every 10 % of the trials."""
     held = contextlib.ExitStack()  # the directory's writer lock, released on every exit
     try:
         checkpoint = out / "checkpoint.pkl"
@@ -99,7 +108,7 @@ def trials(
             # is written to OUT
             run = TrialRun(w, entry.factory(), trials, seed, max_steps=max_steps, config=config)
             held.enter_context(writer_lock(out, "hierarl trials"))
-        _run_with_progress(run, out, checkpoint, checkpoint_every)
+        _run_with_progress(run, out, checkpoint, checkpoint_every, quiet)
         result = run.result()
         result.write(out, block=block)
         checkpoint.unlink(missing_ok=True)
@@ -116,21 +125,105 @@ def trials(
         typer.echo(json.dumps(summary, sort_keys=True))
 
 
-def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int) -> None:
+def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int,
+                       quiet: bool = False) -> None:
+    """Step `run` to its end, checkpointing every `every` trials, with the trials' progress
+    (`_Progress`: every 10 % of them off a terminal) and the mean efficiency of the last 50."""
     out.mkdir(parents=True, exist_ok=True)
-    columns = (TextColumn("[progress.description]{task.description}"), BarColumn(),
-               MofNCompleteColumn(), TextColumn("eff {task.fields[eff]}"), TimeRemainingColumn())
-    with Progress(*columns, console=_err, transient=False) as progress:
-        task = progress.add_task("trials", total=run.trials, completed=len(run.records), eff="-")
+    with _Progress("trials", quiet, fraction=0.1) as progress:
+        progress.start(run.trials, len(run.records), status="eff -")
         window: list[float] = []
         while not run.done:
             record = run.step()
             if record["efficiency"] is not None:  # None: a world without a step oracle
                 window = (window + [record["efficiency"]])[-50:]
-            progress.update(task, advance=1,
-                            eff=f"{sum(window) / len(window):.2f}" if window else "-")
+            eff = f"eff {sum(window) / len(window):.2f}" if window else "eff -"
+            progress.advance(eff, status=eff)
             if len(run.records) % every == 0 and not run.done:
                 run.save(checkpoint)
+
+
+def _duration(seconds: float) -> str:
+    """A duration as a log reader reads it: 45s, 1m12s, 2h05m."""
+    seconds = max(0, int(round(seconds)))
+    if seconds < 60:
+        return f"{seconds}s"
+    if seconds < 3600:
+        return f"{seconds // 60}m{seconds % 60:02d}s"
+    return f"{seconds // 3600}h{seconds % 3600 // 60:02d}m"
+
+
+class _Progress:
+    """The progress of a long command, whatever stderr is.
+
+    On a terminal, a rich bar (done/total, a status text, time left). Off a terminal -- a log,
+    CI, a pipe, where a bar prints nothing until the end -- one plain line per finished item,
+    or, with `fraction`, one each time another `fraction` of the total is done (and at the end),
+    so a log shows the command is alive and when it will finish: count done/total, what
+    finished, elapsed time and an ETA (from this session's rate, so resumed items do not make
+    it optimistic). With `quiet`, nothing; `note(..., problem=True)` still prints (errors)."""
+
+    def __init__(self, noun: str, quiet: bool = False, fraction: float | None = None):
+        self.noun, self.quiet, self.fraction = noun, quiet, fraction
+        self.total: int | None = None
+        self.done = self.first = 0
+        self._t0 = time.monotonic()
+        self._bar: Progress | None = None
+        self._task = None
+
+    def __enter__(self) -> "_Progress":
+        if not self.quiet and _err.is_terminal:
+            self._bar = Progress(TextColumn(escape(self.noun)), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("{task.fields[status]}"), TimeRemainingColumn(),
+                                 console=_err)
+            self._bar.__enter__()
+            self._task = self._bar.add_task(self.noun, total=None, status="")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+
+    def start(self, total: int, done: int = 0, status: str = "") -> None:
+        """`total` items, `done` of them already finished (a resumed run)."""
+        self.total, self.done, self.first = total, done, done
+        self._t0 = time.monotonic()
+        if self._bar is not None:
+            self._bar.update(self._task, total=total, completed=done, status=escape(status))
+
+    def advance(self, detail: str = "", verb: str = "done", status: str | None = None) -> None:
+        """One more item finished: `detail` names it in the plain line (markup is escaped),
+        `verb` says how it ended, `status` replaces the bar's status text."""
+        self.done += 1
+        if self._bar is not None:
+            self._bar.update(self._task, advance=1,
+                             **({"status": escape(status)} if status is not None else {}))
+        elif not self.quiet and self._due():
+            _err.print(self.line(detail, verb), markup=False, highlight=False, soft_wrap=True)
+
+    def _due(self) -> bool:
+        if self.fraction is None or not self.total or self.done >= self.total:
+            return True
+        step = max(1, math.ceil(self.total * self.fraction))
+        return self.done % step == 0
+
+    def line(self, detail: str = "", verb: str = "done") -> str:
+        """The plain progress line, e.g. "run 7/42 done (q, seed 3) 1m12s elapsed, ETA 6m30s"."""
+        elapsed = time.monotonic() - self._t0
+        ran = self.done - self.first
+        total = self.total if self.total is not None else self.done
+        eta = _duration(elapsed / ran * (total - self.done)) if ran else "unknown"
+        what = f" ({detail})" if detail else ""
+        return (f"{self.noun} {self.done}/{total} {verb}{what} {_duration(elapsed)} elapsed, "
+                f"ETA {eta}")
+
+    def note(self, text: str, problem: bool = False) -> None:
+        """A line of its own (rich markup allowed; escape what a user wrote): above the bar on a
+        terminal, suppressed by --quiet unless it is a `problem`."""
+        if self.quiet and not problem:
+            return
+        (self._bar.console if self._bar is not None else _err).print(text, highlight=False,
+                                                                     soft_wrap=True)
 
 
 def _print_blocks(summary: dict, records: list[dict], quality: "Quality") -> None:
@@ -387,6 +480,7 @@ def run(
                                         "(default: the spec's `block`)."),
     as_json: bool = typer.Option(False, "--json", help="Print the results table as JSON on "
                                  "stdout."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
 ) -> None:
     """Run every configuration x seed of a spec into a resumable run store; print the world's
     quality (efficiency, or e.g. Advection's cost reduction) with confidence intervals per
@@ -401,7 +495,7 @@ def run(
         overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
         experiment = load_spec(spec, overrides)
         out = out or Path("runs") / _slug(experiment.name)
-        with _run_progress() as (started, arrived):
+        with _run_progress(quiet) as (started, arrived):
             result = run_sweep(experiment, out, backend=backend.value, n_jobs=jobs,
                                address=address, resume=resume, on_start=started,
                                on_result=arrived)
@@ -432,25 +526,32 @@ def run(
 
 
 @contextlib.contextmanager
-def _run_progress():
-    """A progress bar of runs (done / total, failed, time left); yields the `on_start` and
-    `on_result` callbacks of the sweep driver."""
-    columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("{task.fields[failed]} failed"), TimeRemainingColumn())
-    with Progress(*columns, console=_err) as progress:
-        task = progress.add_task("runs", total=None, failed=0)
+def _run_progress(quiet: bool = False, expected: Callable[[str], bool] | None = None):
+    """The progress of a sweep's runs (`_Progress`, one line per finished run off a terminal);
+    yields the sweep driver's `on_start` and `on_result` callbacks. A failed run prints its
+    error (even with --quiet) unless `expected(error)` says the failure is a result of the run's
+    specification (a diverging variant), which the caller reports among the results."""
+    with _Progress("run", quiet) as progress:
+        failed = 0
 
         def started(total: int, done: int) -> None:
-            progress.update(task, total=total, completed=done)
+            progress.start(total, done, status="0 failed")
             if done:
-                progress.console.print(f"resuming: {done} of {total} runs already complete")
+                progress.note(f"resuming: {done} of {total} runs already complete")
 
         def arrived(outcome) -> None:
-            failed = progress.tasks[0].fields["failed"] + outcome.failed
-            progress.update(task, advance=1, failed=failed)
-            if outcome.failed:
-                progress.console.print(f"[red]run {outcome.run_id} ({outcome.label}) "
-                                       f"failed:[/] {outcome.error.splitlines()[0]}")
+            nonlocal failed
+            result = outcome.failed and expected is not None and expected(outcome.error)
+            failed += outcome.failed and not result
+            seed = f", seed {outcome.seed}" if outcome.seed is not None else ""
+            verb = ("diverged" if result else "failed") if outcome.failed else "done"
+            if result:
+                verb += f" after {len(outcome.records)} trials"
+            progress.advance(f"{outcome.label}{seed}", verb, status=f"{failed} failed")
+            if outcome.failed and not result:
+                progress.note(f"[red]run {escape(outcome.run_id)} ({escape(outcome.label)}) "
+                              f"failed:[/] {escape(outcome.error.splitlines()[0])}",
+                              problem=True)
 
         yield started, arrived
 
@@ -507,28 +608,62 @@ def compare(
     resume: bool = typer.Option(False, help="Keep the finished runs in RUNS and run the rest."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: --set seeds=5 "
                                    "(repeatable)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
 ) -> None:
     """Run learners and planners on the same world, goals, start states and seeds, then
     write a self-contained HTML report and a Markdown summary (rebuild it with `hierarl
-    report RUNS`)."""
+    report RUNS`), and print the verdict: the report's main table and its findings."""
     from hierarl.experiments.compare import builtin_spec, load_comparison, run_comparison
-    from hierarl.experiments.report import write_report
+    from hierarl.experiments.report import diverged, read_comparison, write_report
 
     try:
         comparison = builtin_spec(set_) if spec is None else load_comparison(spec, set_)
         runs = runs or out.with_name(out.stem + "_runs")
-        with _run_progress() as (started, arrived):
+        with _run_progress(quiet, expected=diverged) as (started, arrived):
             description = run_comparison(comparison, runs, backend=backend.value, n_jobs=jobs,
                                          address=address, resume=resume, on_start=started,
                                          on_result=arrived)
         html, md = write_report(runs, out)
+        _print_verdict(read_comparison(runs))
     except HierarlError as exc:
         _fail(str(exc))
     timing = description["timing"]
-    failed = sum(len(f) for f in description["failed"].values())
-    _err.print(f"{timing['computed']} run(s) computed, {timing['kept']} kept, {failed} failed "
-               f"(recorded in their stores) in {timing['wall_seconds']:.0f} s")
-    _err.print(f"wrote {html} and {md}; runs in {runs}")
+    errors = [e for part in description["failed"].values() for e in part.values()]
+    gone = sum(diverged(e) for e in errors)
+    _err.print(f"{timing['computed']} run(s) computed, {timing['kept']} kept, {gone} diverged "
+               f"(results of their variants, above), {len(errors) - gone} failed (recorded in "
+               f"their stores) in {timing['wall_seconds']:.0f} s", highlight=False)
+    _err.print(f"wrote {html} and {md}; runs in {runs}", highlight=False)
+
+
+def _print_verdict(c) -> None:
+    """The answer of a comparison where its user is looking: the report's main table (the same
+    rows, `report.main_rows`, so the terminal never disagrees with the page) and the report's
+    findings (`report.findings`). A rich table on a terminal; plain aligned text in a log,
+    where a boxed table is noise."""
+    from hierarl.experiments.report import findings, main_rows
+
+    rows = main_rows(c)
+    q = c.quality
+    title = f"{c.name}: final {q.noun} and learning cost (main runs)"
+    columns = ("agent", "seeds", "final mean", "final IQM [95% CI]",
+               f"learning cost (steps until {q.bound} for good)")
+    cells = [(r.key, str(r.seeds), f"{r.final_mean:.3f}", r.final_text, r.learning_cost_text)
+             for r in rows]
+    if _err.is_terminal:
+        table = _table(escape(title), columns)
+        for row in cells:
+            table.add_row(*map(escape, row))
+        _err.print(table)
+    else:
+        widths = [max(len(x) for x in col) for col in zip(columns, *cells)]
+        lines = [title] + ["  ".join(x.ljust(w) if i == 0 else x.rjust(w)
+                                     for i, (x, w) in enumerate(zip(row, widths)))
+                           for row in (columns, *cells)]
+        _err.print("\n".join(lines), markup=False, highlight=False, soft_wrap=True)
+    _err.print("findings:", markup=False, highlight=False)
+    for text in findings(c, rows):
+        _err.print(f"- {text}", markup=False, highlight=False, soft_wrap=True)
 
 
 @app.command()

@@ -387,9 +387,10 @@ def findings(c: Comparison, rows: Sequence[MainRow] | None = None, limit: int = 
         if lost:
             parts = sorted(((float(np.mean([m.steps_lost for m in ms])), key)
                             for key, ms in lost.items()))
-            tail.append(f"after the change '{a.name}' (trial {a.at}) "
-                        + ", ".join(f"{key} loses {v:,.0f} steps" for v, key in parts)
-                        + " (mean over seeds)")
+            tail.append(f"after the change '{a.name}' at trial {a.at}, steps lost (mean over "
+                        f"seeds): " + ", ".join(f"{key} {v:,.0f}" for v, key in parts)
+                        + (" (negative: better than before the change)"
+                           if parts[0][0] < 0 else ""))
     sens = sensitivity_rows(c)
     if sens:
         bad = [s for s in sens if s.failed]

@@ -26,7 +26,7 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator, Literal, Mapping, Sequence
+from typing import Any, Callable, Iterator, Literal, Mapping, Sequence
 
 from hierarl.activities import Maximize, Minimize
 from hierarl.errors import SpecError
@@ -59,6 +59,7 @@ class RunOutcome:
     error: str | None = None
     wall_seconds: float = 0.0
     trained: bytes | None = field(default=None, repr=False)
+    seed: Any = None  # the config's seed, for a progress line that names the run
 
     @property
     def failed(self) -> bool:
@@ -100,13 +101,13 @@ def execute_run(config: RunConfig, keep: bool = False) -> RunOutcome:
                 record["phase"] = "before" if record["trial"] < change.at else "after"
         summary = run.result().summary(config.block)
         return RunOutcome(config.run_id, config.label, run.records, summary,
-                          wall_seconds=time.perf_counter() - t0,
+                          wall_seconds=time.perf_counter() - t0, seed=config.seed,
                           trained=pickle.dumps(run, pickle.HIGHEST_PROTOCOL) if keep else None)
     except Exception as exc:  # noqa: BLE001 -- recorded with its traceback, never swallowed
         tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
         error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
         return RunOutcome(config.run_id, config.label, run.records if run else [], None,
-                          error=error, wall_seconds=time.perf_counter() - t0)
+                          error=error, wall_seconds=time.perf_counter() - t0, seed=config.seed)
 
 
 def _apply_change(run: TrialRun, config: RunConfig) -> None:
