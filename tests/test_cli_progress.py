@@ -118,7 +118,7 @@ def test_the_findings_are_stated_from_the_measured_numbers(compared):
     assert 3 <= len(verdict["findings"]) <= 6
     rows = {r.key: r for r in main_rows(read_comparison(runs))}
     plan, q = rows["plan"], rows["q"]
-    assert plan.first_block_mean == pytest.approx(1.0)  # the declared planner is exact
+    assert plan.worst_block == pytest.approx(1.0)  # the declared planner is exact throughout
     assert f"plan is optimal from trial 1 (final {plan.final_text})" in verdict["findings"]
     about_q = next(f for f in verdict["findings"] if f.startswith("q "))
     assert q.final_text in about_q
@@ -182,3 +182,27 @@ def test_run_off_a_terminal_prints_a_line_per_run(tmp_path):
                                   ["run", "x.toml", "--quiet", "--loud"]])
 def test_bad_flags_are_refused_with_exit_2(args):
     assert runner.invoke(app, args).exit_code == 2
+
+
+def test_findings_rank_agents_and_state_their_learning_cost(compared):
+    """Rows made by hand, so every kind of sentence is checked: the best agent first, a learning
+    cost as the median over seeds, "never" when at least half the seeds never settled."""
+    from hierarl.experiments.report import MainRow, compute_time, findings
+    from hierarl.experiments.stats import Interval
+
+    c = read_comparison(compared[1])
+    timing = compute_time([])
+
+    def row(key, est, half, costs, worst):
+        return MainRow(key, len(costs), est, Interval(est, est - half, est + half, 0.95), worst,
+                       0, tuple(costs), timing, worst)
+
+    rows = [row("slow", 4.963, 0.02, [None, None, 9], 30.0), row("exact", 1.0, 0, [0] * 3, 1.0),
+            row("learner", 1.07, 0.02, [45_751, 40_000, 50_000], 4.3)]
+    said = findings(c, rows, limit=6)
+    assert said[:3] == [
+        "exact is optimal from trial 1 (final 1.000 [1.000, 1.000])",
+        "learner ends at 1.070 [1.050, 1.090] after 45,751 primitive steps of learning",
+        "slow ends at 4.963 [4.943, 4.983] and never stays at ≤ 1.5 (2 of 3 seeds never "
+        "settled)"]
+    assert len(findings(c, rows, limit=3)) == 3

@@ -269,6 +269,7 @@ class MainRow:
     failures: int
     costs: tuple
     timing: ComputeTime
+    worst_block: float = math.nan  # the worst block mean of any seed (for "optimal throughout")
 
     @property
     def learning_cost(self) -> float | None:
@@ -311,7 +312,7 @@ def main_rows(c: Comparison, main: Sequence[ConfigResult] | None = None,
             r.key, len(r.seeds), float(r.final.mean()), r.final_interval(rng=_rng()),
             float(r.curves[:, 0].mean()), int(r.failures.sum()),
             tuple(learning_cost(rec.trials, c.block, q.settled, q) for rec in runs),
-            compute_time(runs)))
+            compute_time(runs), float(q.oriented(r.curves).max())))
     return rows
 
 
@@ -412,9 +413,7 @@ def findings(c: Comparison, rows: Sequence[MainRow] | None = None, limit: int = 
 def _agent_finding(r: MainRow, q: Quality) -> str:
     """One agent's sentence: optimal from its first block, or where it ends and what its
     learning cost."""
-    optimum = 1.0
-    if q is EFFICIENCY and abs(r.first_block_mean - optimum) < 1e-9 \
-            and abs(r.final.high - optimum) < 1e-9:
+    if q is EFFICIENCY and abs(r.worst_block - 1.0) < 1e-9:  # every block of every seed
         return f"{r.key} is optimal from trial 1 (final {r.final_text})"
     if r.learning_cost is None:
         return (f"{r.key} ends at {r.final_text} and never stays at {q.bound} "
