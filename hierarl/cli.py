@@ -192,7 +192,7 @@ class _Progress:
             self._bar.update(self._task, total=total, completed=done, status=escape(status))
 
     def advance(self, detail: str = "", verb: str = "done", status: str | None = None) -> None:
-        """One more item finished: `detail` names it in the plain line (markup is escaped),
+        """One more item finished: `detail` names it in the plain line (printed literally),
         `verb` says how it ended, `status` replaces the bar's status text."""
         self.done += 1
         if self._bar is not None:
