@@ -119,10 +119,9 @@ def register_domain(domain: "Domain | str") -> Domain:
     _load()
     if _domains.get(domain.name) is domain:
         return domain
-    for kind, names in (("domain", [domain.name]), ("world", domain.worlds),
-                        ("hierarchy", domain.hierarchies), ("Gymnasium id", domain.gym)):
+    for kind, names in _claims(domain).items():
         for name in names:
-            owner = next((d.name for d in _domains.values() if name in _names(d, kind)), None)
+            owner = next((d.name for d in _domains.values() if name in _claims(d)[kind]), None)
             if owner is not None:
                 raise SpecError(f"domain {domain.name!r}: {kind} {name!r} is already "
                                 f"registered by domain {owner!r}; choose another name")
@@ -134,9 +133,10 @@ def register_domain(domain: "Domain | str") -> Domain:
     return domain
 
 
-def _names(domain: Domain, kind: str) -> Sequence[str]:
-    return {"domain": [domain.name], "world": domain.worlds,
-            "hierarchy": domain.hierarchies, "Gymnasium id": domain.gym}[kind]
+def _claims(domain: Domain) -> dict[str, Sequence[str]]:
+    """The names a domain takes, by kind: unique across the registered domains."""
+    return {"domain": [domain.name], "world": list(domain.worlds),
+            "hierarchy": list(domain.hierarchies), "Gymnasium id": list(domain.gym)}
 
 
 def domains() -> dict[str, Domain]:
@@ -207,5 +207,5 @@ def gym_ids() -> dict[str, str]:
 
 def did_you_mean(word: Any, choices: Any) -> str:
     """`"; did you mean 'x'?"` for the closest of `choices`, or ""."""
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1, cutoff=0.6)
+    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1)
     return f"; did you mean {close[0]!r}?" if close else ""

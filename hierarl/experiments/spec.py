@@ -15,7 +15,6 @@ is slow.
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import json
 import typing
@@ -36,6 +35,7 @@ from hierarl.baselines.sb3 import SB3
 from hierarl.baselines.sb3_flow import SB3Flow
 from hierarl.errors import SpecError
 from hierarl.domains import hierarchy_builders, world_specs
+from hierarl.domains.registry import did_you_mean as _did_you_mean
 from hierarl.agent import AgentFactory
 from hierarl.experiments.agents import agent_entry, hierarchy_builder
 from hierarl.experiments.store import run_id
@@ -695,6 +695,3 @@ def _choices(annotation: Any) -> list[Any]:
     return values
 
 
-def _did_you_mean(word: Any, choices: Any) -> str:
-    close = difflib.get_close_matches(str(word), [str(c) for c in choices], n=1)
-    return f"; did you mean {close[0]!r}?" if close else ""
