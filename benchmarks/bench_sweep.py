@@ -2,7 +2,7 @@
 
 Run as `python benchmarks/bench_sweep.py [--runs N] [--trials T] [--jobs J]` (about a minute
 at the defaults: 24 runs of 300 Obtain trials). Both sweeps run the same spec through
-`run_sweep` into fresh stores, so the ratio includes everything a user pays for: expanding the
+`run_experiment` into fresh stores, so the ratio includes everything a user pays for: expanding the
 spec, starting the loky workers, shipping results back and committing every run file. The
 digests of the two stores are compared too: parallel execution must not change a number.
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 from hierarl.experiments.spec import ExperimentSpec
 from hierarl.experiments.store import RunStore
-from hierarl.experiments.sweep import run_sweep
+from hierarl.experiments.procedures import run_experiment
 
 TARGET_SPEEDUP = 1.7
 
@@ -36,7 +36,7 @@ def _spec(runs: int, trials: int) -> ExperimentSpec:
 
 def _timed(spec: ExperimentSpec, backend: str, jobs: int, out: Path) -> float:
     t0 = time.perf_counter()
-    result = run_sweep(spec, out, backend=backend, n_jobs=jobs)
+    result = run_experiment(spec, out, backend=backend, n_jobs=jobs)
     wall = time.perf_counter() - t0
     assert result.ok and len(result.computed) == len(result.runs), result.failed
     return wall

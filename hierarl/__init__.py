@@ -35,7 +35,9 @@ for _module, _names in {
     "hierarl.experiments.trials": ("TrialRun", "TrialsResult", "block_means", "run_trials"),
     "hierarl.experiments.plots": ("plot_efficiency",),
     "hierarl.experiments.spec": ("ExperimentSpec", "load_spec", "expand"),
-    "hierarl.experiments.sweep": ("run_sweep",),
+    "hierarl.experiments.procedures": ("Procedure", "load_experiment", "run_experiment"),
+    "hierarl.experiments.document": ("Document",),
+    "hierarl.experiments.callbacks": ("Callback",),
     "hierarl.experiments.compare": ("ComparisonSpec", "load_comparison", "run_comparison"),
     "hierarl.experiments.report": ("write_report",),
     "hierarl.planner": ("DifferenceTable", "GoalRegion", "HierarchicalPlanner", "MeansEnds",
@@ -85,7 +87,9 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
     from hierarl.experiments.plots import plot_efficiency
     from hierarl.experiments.report import write_report
     from hierarl.experiments.spec import ExperimentSpec, expand, load_spec
-    from hierarl.experiments.sweep import run_sweep
+    from hierarl.experiments.callbacks import Callback
+    from hierarl.experiments.document import Document
+    from hierarl.experiments.procedures import Procedure, load_experiment, run_experiment
     from hierarl.experiments.trials import TrialRun, TrialsResult, block_means, run_trials
     from hierarl.planner import (DifferenceTable, GoalRegion, HierarchicalPlanner, MeansEnds,
                                  Plan, Planner, PlanLibrary, PlannerAgent)

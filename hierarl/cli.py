@@ -482,78 +482,69 @@ def run(
                                  "stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
 ) -> None:
-    """Run every configuration x seed of a spec into a resumable run store; print the world's
-    quality (efficiency, or e.g. Advection's cost reduction) with confidence intervals per
-    configuration. Exits 1 if any run failed."""
-    from hierarl.experiments.results import (EFFICIENCY, group_results, quality_of,
-                                             results_table)
-    from hierarl.experiments.spec import load_spec
-    from hierarl.experiments.store import RunStore
-    from hierarl.experiments.sweep import run_sweep
+    """Run every cell of an experiment spec (any procedure: trials, curricula, transfer, ...)
+    into a resumable run store, then print its summary and write it beside the runs
+    (summary.md, summary.html, summary.json). Exits 1 if any run failed."""
+    from hierarl.experiments.procedures import load_experiment, run_experiment, write_summary
 
     try:
         overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
-        experiment = load_spec(spec, overrides)
+        experiment = load_experiment(spec, overrides)
+        if block is not None and experiment.procedure != "trials":
+            raise SpecError(f"--block re-blocks the curves of a trials experiment; "
+                            f"{spec} is a {experiment.procedure!r} experiment")
         out = out or Path("runs") / _slug(experiment.name)
-        with _run_progress(quiet) as (started, arrived):
-            result = run_sweep(experiment, out, backend=backend.value, n_jobs=jobs,
-                               address=address, resume=resume, on_start=started,
-                               on_result=arrived)
-        quality = quality_of(experiment.world.build())
-        rows = results_table(group_results(RunStore(out), block or experiment.block,
-                                           quality=quality))
+        with _run_progress(quiet) as callback:
+            result = run_experiment(experiment, out, backend=backend.value, n_jobs=jobs,
+                                    address=address, resume=resume, callback=callback)
+        summary = write_summary(experiment, out,
+                                **({"block": block} if block is not None else {}))
     except HierarlError as exc:
         _fail(str(exc))
-    table = _table(f"{experiment.name}: {quality.noun} over the last 10 blocks ({out})",
-                   ("configuration", "seeds", "mean", "IQM [95% CI]", "first block",
-                    "failed trials", "steps/s"))
-    for r in rows:
-        table.add_row(r["configuration"], str(r["seeds"]), f"{r['final_mean']:.3f}",
-                      f"{r['final_iqm']:.3f} [{r['final_low']:.3f}, {r['final_high']:.3f}]",
-                      f"{r['first_block_mean']:.2f}",
-                      str(r["failures"]) if quality is EFFICIENCY else "-",  # no goal to fail
-                      f"{r['steps_per_second']:,.0f}" if r["steps_per_second"] else "-")
-    table.caption = (f"{len(result.computed)} run(s) computed, {len(result.skipped)} kept, "
-                     f"{len(result.failed)} failed, in {result.wall_seconds:.1f} s "
-                     f"({backend.value}, {jobs} job(s))")
-    _err.print(table)
+    summary.document.print(_err)
+    _err.print(f"{len(result.computed)} run(s) computed, {len(result.skipped)} kept, "
+               f"{len(result.failed)} failed, in {result.wall_seconds:.1f} s "
+               f"({backend.value}, {jobs} job(s)); summary in {out}", highlight=False)
     if as_json:
         typer.echo(json.dumps({"out": str(out), "computed": len(result.computed),
                                "skipped": len(result.skipped), "failed": result.failed,
-                               "wall_seconds": result.wall_seconds, "results": rows}))
+                               "wall_seconds": result.wall_seconds, **summary.data},
+                              default=str))
     if not result.ok:
         raise typer.Exit(1)
 
 
 @contextlib.contextmanager
 def _run_progress(quiet: bool = False, expected: Callable[[str], bool] | None = None):
-    """The progress of a sweep's runs (`_Progress`, one line per finished run off a terminal);
-    yields the sweep driver's `on_start` and `on_result` callbacks. A failed run prints its
-    error (even with --quiet) unless `expected(error)` says the failure is a result of the run's
-    specification (a diverging variant), which the caller reports among the results."""
-    with _Progress("run", quiet) as progress:
+    """The progress of an experiment's runs (`_Progress`, one line per finished run off a
+    terminal), as the engine's `Callback`. A failed run prints its error (even with --quiet)
+    unless `expected(error)` says the failure is a result of the run's specification (a
+    diverging variant), which the caller reports among the results."""
+    from hierarl.experiments.callbacks import Callback
+
+    class _Lines(Callback):
         failed = 0
 
-        def started(total: int, done: int) -> None:
-            progress.start(total, done, status="0 failed")
-            if done:
-                progress.note(f"resuming: {done} of {total} runs already complete")
+        def on_start(self, total: int, complete: int) -> None:
+            progress.start(total, complete, status="0 failed")
+            if complete:
+                progress.note(f"resuming: {complete} of {total} runs already complete")
 
-        def arrived(outcome) -> None:
-            nonlocal failed
+        def on_result(self, outcome) -> None:
             result = outcome.failed and expected is not None and expected(outcome.error)
-            failed += outcome.failed and not result
+            self.failed += outcome.failed and not result
             seed = f", seed {outcome.seed}" if outcome.seed is not None else ""
             verb = ("diverged" if result else "failed") if outcome.failed else "done"
             if result:
                 verb += f" after {len(outcome.records)} trials"
-            progress.advance(f"{outcome.label}{seed}", verb, status=f"{failed} failed")
+            progress.advance(f"{outcome.label}{seed}", verb, status=f"{self.failed} failed")
             if outcome.failed and not result:
                 progress.note(f"[red]run {escape(outcome.run_id)} ({escape(outcome.label)}) "
                               f"failed:[/] {escape(outcome.error.splitlines()[0])}",
                               problem=True)
 
-        yield started, arrived
+    with _Progress("run", quiet) as progress:
+        yield _Lines()
 
 
 def _slug(name: str) -> str:
@@ -623,10 +614,9 @@ def compare(
     try:
         comparison = builtin_spec(set_) if spec is None else load_comparison(spec, set_)
         runs = runs or out.with_name(out.stem + "_runs")
-        with _run_progress(quiet, expected=diverged) as (started, arrived):
+        with _run_progress(quiet, expected=diverged) as callback:
             description = run_comparison(comparison, runs, backend=backend.value, n_jobs=jobs,
-                                         address=address, resume=resume, on_start=started,
-                                         on_result=arrived)
+                                         address=address, resume=resume, callback=callback)
         html, md = write_report(runs, out)
         _print_verdict(read_comparison(runs))
     except HierarlError as exc:

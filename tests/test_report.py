@@ -22,7 +22,7 @@ from hierarl.experiments.report import write_report
 from hierarl.experiments.results import group_results
 from hierarl.experiments.spec import ExperimentSpec
 from hierarl.experiments.store import RunStore, RunWriter, run_id
-from hierarl.experiments.sweep import run_sweep
+from hierarl.experiments.procedures import run_experiment
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds import GripperBlock
 
@@ -71,12 +71,12 @@ def _adaptation_store(directory: Path, seeds: int = 2, after: int = 20) -> None:
 def build_comparison(root: Path) -> Path:
     """A whole comparison directory as `hierarl compare` writes it, small enough for a test."""
     base = {"world": WORLD, "agents": AGENTS, "trials": TRIALS, "block": BLOCK, "seeds": 2}
-    run_sweep(ExperimentSpec.model_validate({"name": "main", **base}), root / "main",
+    run_experiment(ExperimentSpec.model_validate({"name": "main", **base}), root / "main",
               backend="sequential")
     # q_limit 0.5 is below one step's distance reduction: those runs diverge at once
     sens = {**base, "agents": {"q": AGENTS["q"]},
             "sweep": {"agents.q.spec.alpha": [0.1, 0.3], "agents.q.spec.q_limit": [1e6, 0.5]}}
-    run_sweep(ExperimentSpec.model_validate({"name": "sensitivity", **sens}), root / "sensitivity",
+    run_experiment(ExperimentSpec.model_validate({"name": "sensitivity", **sens}), root / "sensitivity",
               backend="sequential")
     _adaptation_store(root / "adapt-lift")
     world = _world()

@@ -240,6 +240,16 @@ def test_manifest_rewrite_is_idempotent_but_another_sweep_is_refused(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["manifest.json"]
 
 
+def test_an_edited_manifest_of_the_same_sweep_replaces_it_but_not_another_sweeps(tmp_path):
+    store = RunStore(tmp_path)
+    store.write_manifest("s", ["a", "b"], {"seeds": 2})
+    store.write_manifest("s", ["a", "b", "c"], {"seeds": 3}, edit=True)  # more seeds
+    assert store.read_manifest()["runs"] == ["a", "b", "c"]
+    with pytest.raises(SpecError, match="another sweep"):
+        store.write_manifest("t", ["a"], {"seeds": 1}, edit=True)
+    assert store.read_manifest()["sweep"] == "s"
+
+
 def test_damaged_manifest_is_an_error_naming_it(tmp_path):
     (tmp_path / "manifest.json").write_text("{")
     with pytest.raises(SpecError, match="manifest.json"):

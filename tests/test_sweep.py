@@ -20,7 +20,7 @@ from hierarl.errors import SpecError
 from hierarl.experiments.results import group_results, results_table, store_status
 from hierarl.experiments.spec import ExperimentSpec, expand, load_spec
 from hierarl.experiments.store import RunStore, read_run
-from hierarl.experiments.sweep import run_sweep
+from hierarl.experiments.procedures import run_experiment
 
 runner = CliRunner()
 
@@ -121,8 +121,8 @@ def _trials_without_wall(store: Path) -> dict[str, list[dict]]:
 
 def test_sequential_and_loky_give_identical_stores(tmp_path):
     spec = load_spec(_spec(tmp_path))
-    seq = run_sweep(spec, tmp_path / "seq", backend="sequential")
-    par = run_sweep(spec, tmp_path / "loky", backend="loky", n_jobs=2)
+    seq = run_experiment(spec, tmp_path / "seq", backend="sequential")
+    par = run_experiment(spec, tmp_path / "loky", backend="loky", n_jobs=2)
     assert len(seq.computed) == len(par.computed) == 8 and seq.ok and par.ok
     assert RunStore(tmp_path / "seq").digest() == RunStore(tmp_path / "loky").digest()
     assert _trials_without_wall(tmp_path / "seq") == _trials_without_wall(tmp_path / "loky")
@@ -131,8 +131,8 @@ def test_sequential_and_loky_give_identical_stores(tmp_path):
 def test_a_dask_local_cluster_gives_the_same_store_as_sequential(tmp_path):
     pytest.importorskip("distributed", reason="the dask extra is not installed")
     spec = load_spec(_spec(tmp_path), ["sweep={}"])
-    run_sweep(spec, tmp_path / "seq", backend="sequential")
-    dask = run_sweep(spec, tmp_path / "dask", backend="dask", n_jobs=2)
+    run_experiment(spec, tmp_path / "seq", backend="sequential")
+    dask = run_experiment(spec, tmp_path / "dask", backend="dask", n_jobs=2)
     assert dask.ok and len(dask.computed) == 4
     assert RunStore(tmp_path / "dask").digest() == RunStore(tmp_path / "seq").digest()
 
@@ -141,8 +141,8 @@ def test_a_dask_local_cluster_gives_the_same_store_as_sequential(tmp_path):
 def test_ray_gives_the_same_store_as_sequential(tmp_path):
     pytest.importorskip("ray", reason="the ray extra is not installed")
     spec = load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"])
-    run_sweep(spec, tmp_path / "seq", backend="sequential")
-    ray = run_sweep(spec, tmp_path / "ray", backend="ray", n_jobs=2)
+    run_experiment(spec, tmp_path / "seq", backend="sequential")
+    ray = run_experiment(spec, tmp_path / "ray", backend="ray", n_jobs=2)
     assert ray.ok and RunStore(tmp_path / "ray").digest() == RunStore(tmp_path / "seq").digest()
 
 
@@ -150,8 +150,8 @@ def test_a_runs_numbers_depend_on_its_config_not_its_place_in_the_sweep(tmp_path
     alone = load_spec(_spec(tmp_path), ["sweep={}",
                                            'agents={q={kind="hierarchy", spec={approximator="LinearLMS"}}}'])
     beside = load_spec(_spec(tmp_path), ["sweep={}"])
-    run_sweep(alone, tmp_path / "alone", backend="sequential")
-    run_sweep(beside, tmp_path / "beside", backend="sequential")
+    run_experiment(alone, tmp_path / "alone", backend="sequential")
+    run_experiment(beside, tmp_path / "beside", backend="sequential")
     a, b = _trials_without_wall(tmp_path / "alone"), _trials_without_wall(tmp_path / "beside")
     # the q runs (same config, same seeds) sit at other indices in the two sweeps
     q_ids = [c.run_id for c in expand(alone)]
@@ -160,14 +160,14 @@ def test_a_runs_numbers_depend_on_its_config_not_its_place_in_the_sweep(tmp_path
 
 def test_every_agent_sees_the_same_start_states_at_a_seed(tmp_path):
     spec = load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"])
-    run_sweep(spec, tmp_path / "s", backend="sequential")
+    run_experiment(spec, tmp_path / "s", backend="sequential")
     starts = [[t["start"] for t in r.trials] for r in RunStore(tmp_path / "s").results()]
     assert len(starts) == 2 and starts[0] == starts[1]
 
 
 def test_a_diverging_run_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path):
     spec = load_spec(_diverging_spec(tmp_path))
-    result = run_sweep(spec, tmp_path / "s", backend="sequential")
+    result = run_experiment(spec, tmp_path / "s", backend="sequential")
     assert len(result.computed) == 4 and len(result.failed) == 1
     (rid, error), = result.failed.items()
     assert error.startswith("DivergenceError") and "'Lift'" in error and "trial 2" in error
@@ -183,34 +183,46 @@ def test_a_diverging_run_is_recorded_as_failed_and_the_sweep_goes_on(tmp_path):
 
 def test_a_store_with_finished_runs_is_refused_without_resume(tmp_path):
     spec = load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"])
-    run_sweep(spec, tmp_path / "s", backend="sequential")
+    run_experiment(spec, tmp_path / "s", backend="sequential")
     with pytest.raises(SpecError, match="--resume"):
-        run_sweep(spec, tmp_path / "s", backend="sequential")
-    again = run_sweep(spec, tmp_path / "s", backend="sequential", resume=True)
+        run_experiment(spec, tmp_path / "s", backend="sequential")
+    again = run_experiment(spec, tmp_path / "s", backend="sequential", resume=True)
     assert again.computed == [] and len(again.skipped) == 2
 
 
 def test_another_sweep_is_refused_in_the_same_store(tmp_path):
-    run_sweep(load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"]), tmp_path / "s",
-              backend="sequential")
+    run_experiment(load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"]), tmp_path / "s",
+                   backend="sequential")
     with pytest.raises(SpecError, match="another sweep"):
-        run_sweep(load_spec(_spec(tmp_path), ["sweep={}", "seeds=2"]), tmp_path / "s",
-                  backend="sequential", resume=True)
+        run_experiment(load_spec(_spec(tmp_path), ["sweep={}", "seeds=2", "name=other"]),
+                       tmp_path / "s", backend="sequential", resume=True)
+
+
+def test_raising_seeds_on_resume_computes_only_the_new_seeds(tmp_path):
+    one = run_experiment(load_spec(_spec(tmp_path), ["sweep={}", "seeds=1"]), tmp_path / "s",
+                         backend="sequential")
+    before = {p.name: p.read_bytes() for p in (tmp_path / "s").glob("*.jsonl")}
+    two = run_experiment(load_spec(_spec(tmp_path), ["sweep={}", "seeds=2"]), tmp_path / "s",
+                         backend="sequential", resume=True)
+    assert sorted(two.skipped) == sorted(one.computed) and len(two.computed) == len(one.computed)
+    assert {p.name: p.read_bytes() for p in (tmp_path / "s").glob("*.jsonl")
+            if p.name in before} == before
+    assert RunStore(tmp_path / "s").read_manifest()["runs"] == [c.run_id for c in two.runs]
 
 
 def test_bad_backend_and_jobs_are_refused(tmp_path):
     spec = load_spec(_spec(tmp_path))
     with pytest.raises(SpecError, match="valid backends are"):
-        run_sweep(spec, tmp_path / "s", backend="spark")
+        run_experiment(spec, tmp_path / "s", backend="spark")
     with pytest.raises(SpecError, match="n_jobs"):
-        run_sweep(spec, tmp_path / "s", n_jobs=0)
+        run_experiment(spec, tmp_path / "s", n_jobs=0)
     with pytest.raises(SpecError, match="--address is for the dask and ray"):
-        run_sweep(spec, tmp_path / "s", backend="loky", address="tcp://x:1")
+        run_experiment(spec, tmp_path / "s", backend="loky", address="tcp://x:1")
 
 
 def test_results_table_numbers_are_the_run_files_numbers(tmp_path):
     spec = load_spec(_spec(tmp_path), ["seeds=3"])
-    run_sweep(spec, tmp_path / "s", backend="sequential")
+    run_experiment(spec, tmp_path / "s", backend="sequential")
     results = group_results(RunStore(tmp_path / "s"), block=10, last_blocks=2)
     assert len(results) == 4 and all(len(r.seeds) == 3 for r in results)
     rows = {r["configuration"]: r for r in results_table(results)}
@@ -300,13 +312,13 @@ def test_a_sweep_killed_with_sigkill_resumes_to_identical_results(tmp_path):
     assert all(after[name] == stamp for name, stamp in kept.items())  # not computed again
 
     fresh = tmp_path / "fresh"
-    run_sweep(load_spec(spec, ["seeds=3"]), fresh, backend="sequential")
+    run_experiment(load_spec(spec, ["seeds=3"]), fresh, backend="sequential")
     assert RunStore(out).digest() == RunStore(fresh).digest()
     assert not list(out.glob("*.part"))
 
 
 def test_a_change_retargets_every_agent_and_tags_the_phase(tmp_path):
-    from hierarl.experiments.sweep import execute_run
+    from hierarl.experiments.engine import execute
 
     spec = ExperimentSpec.model_validate({
         "name": "change", "trials": 12, "world": {"kind": "gripper", "start_distance": [1, 6]},
@@ -315,7 +327,7 @@ def test_a_change_retargets_every_agent_and_tags_the_phase(tmp_path):
         "change": {"name": "lift only to 3", "at": 8,
                    "goal": {"gripping": 1, "block_elevation": 3}}})
     for config in expand(spec):
-        outcome = execute_run(config)
+        outcome = execute(config)
         assert outcome.error is None, outcome.error
         assert [r["phase"] for r in outcome.records] == ["before"] * 8 + ["after"] * 4
         # the oracle measures the new goal after the change: lift to 3, not to the top
@@ -340,7 +352,7 @@ def test_a_change_at_or_after_the_last_trial_is_refused(tmp_path):
 
 
 def test_a_learned_planner_survives_a_world_change_that_refutes_what_it_learned():
-    from hierarl.experiments.sweep import execute_run
+    from hierarl.experiments.engine import execute
 
     # at width 3 the grip happens at aperture 3, not 4: the learned grip effect loses every
     # pre-state that supported it, and must be dropped and relearned, not crash the run
@@ -352,7 +364,7 @@ def test_a_learned_planner_survives_a_world_change_that_refutes_what_it_learned(
                    "world": {"kind": "gripper", "block_width": 3, "start_distance": [1, 4],
                              "start_arm": [0, 2]}}})
     (config,) = expand(spec)
-    outcome = execute_run(config)
+    outcome = execute(config)
     assert outcome.error is None, outcome.error
     after = [r for r in outcome.records if r["phase"] == "after"]
     assert all(r["success"] for r in after[-10:])

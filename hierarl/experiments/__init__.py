@@ -9,7 +9,13 @@ from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, i
                                        probability_of_improvement, stratified_bootstrap_ci)
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand, json_schema, load_spec
 from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, run_id
-from hierarl.experiments.sweep import RunOutcome, SweepResult, run_sweep, run_sweeps
+from hierarl.experiments.callbacks import Callback, CallbackList
+from hierarl.experiments.document import Document
+from hierarl.experiments.engine import Cell, RunOutcome, SweepResult, execute
+from hierarl.experiments.procedures import (PROCEDURES, Procedure, Summary, load_experiment,
+                                            procedure, run_experiment, run_experiments,
+                                            summarize, write_summary)
+from hierarl.experiments.seeds import generator, stream
 from hierarl.experiments.trials import TrialRun, TrialsResult, block_means, run_trials
 from hierarl.experiments.curriculum import CurriculumSpec, CurriculumStage, run_curriculum
 
@@ -20,7 +26,9 @@ __all__ = [
     "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",
     "ComparisonSpec", "builtin_spec", "load_comparison", "run_comparison", "write_report",
     "ConfigResult", "group_results", "results_table", "store_status",
-    "RunOutcome", "SweepResult", "run_sweep", "run_sweeps",
+    "Callback", "CallbackList", "Document", "Cell", "RunOutcome", "SweepResult", "execute",
+    "PROCEDURES", "Procedure", "Summary", "load_experiment", "procedure", "run_experiment",
+    "run_experiments", "summarize", "write_summary", "generator", "stream",
     "CurriculumSpec", "CurriculumStage", "run_curriculum",
 ]
 

@@ -21,7 +21,7 @@ report without rerunning anything:
   judged by: step efficiency, or on a world without a step oracle its own `quality` (the
   `Advection` world's fraction of the oracle's cost reduction; `results.quality_of`).
 
-All runs go to one pool of workers (`run_sweeps`), and the whole comparison resumes like a
+All runs go to one pool of workers (`procedures.run_experiments`), and the whole comparison resumes like a
 sweep: `resume=True` keeps every finished run.
 """
 
@@ -32,7 +32,7 @@ import re
 import time
 from importlib import resources
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from pydantic import Field, model_validator
 
@@ -41,7 +41,9 @@ from hierarl.experiments.rundir import write_atomic, writer_lock
 from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, GripperSpec,
                                       QSpecFields, RunConfig, WorldSpec, _Spec, expand,
                                       load_spec)
-from hierarl.experiments.sweep import RunOutcome, run_sweeps
+from hierarl.experiments.callbacks import Callback, CallbackList
+from hierarl.experiments.engine import RunOutcome
+from hierarl.experiments.procedures import run_experiments
 
 __all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "BaselinesSpec", "ComparisonSpec",
            "builtin_spec", "load_comparison", "run_comparison", "COMPARISON_FILE"]
@@ -193,22 +195,19 @@ def load_comparison(path: "str | Path", overrides: list[str] | tuple[str, ...] =
 
 def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: str = "loky",
                    n_jobs: int = 2, address: str | None = None, resume: bool = False,
-                   on_start: Callable[[int, int], None] | None = None,
-                   on_result: Callable[[RunOutcome], None] | None = None) -> dict[str, Any]:
+                   callback: Callback | None = None) -> dict[str, Any]:
     """Run every part of `spec` into `directory` and write its `comparison.json`; returns
     that description. Failed runs (a diverging gamma > 0 variant) are recorded in their
     stores and reported, not raised: they are results. `directory` has one writer at a time
     (`rundir.writer_lock`), and each policy file is written before its run is committed."""
     directory = Path(directory)
     with writer_lock(directory, "hierarl compare"):
-        return _run_comparison(spec, directory, backend, n_jobs, address, resume, on_start,
-                               on_result)
+        return _run_comparison(spec, directory, backend, n_jobs, address, resume, callback)
 
 
 def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs: int,
                     address: str | None, resume: bool,
-                    on_start: Callable[[int, int], None] | None,
-                    on_result: Callable[[RunOutcome], None] | None) -> dict[str, Any]:
+                    callback: Callback | None) -> dict[str, Any]:
     """`run_comparison` with `directory` locked."""
     t0 = time.perf_counter()
     parts = spec.experiments()
@@ -221,17 +220,18 @@ def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs:
 
     labels = {c.run_id: c.label for c in expand(parts["main"]) if keep(c)}
 
-    def policy(outcome: RunOutcome) -> None:
-        # before the run is committed (`before_commit`), atomically: a kill at any moment
-        # leaves a complete run with its whole policy, or a run that a resume recomputes
-        if outcome.trained is not None and outcome.run_id in labels:
-            write_atomic(directory / "policies" / f"{_slug(labels[outcome.run_id])}.pkl",
-                         outcome.trained)
+    class _Policies(Callback):
+        def before_commit(self, outcome: RunOutcome) -> None:
+            # before the run is committed, atomically: a kill at any moment leaves a complete
+            # run with its whole policy, or a run that a resume recomputes
+            if outcome.trained is not None and outcome.run_id in labels:
+                write_atomic(directory / "policies" / f"{_slug(labels[outcome.run_id])}.pkl",
+                             outcome.trained)
 
-    results = run_sweeps({directory / name: part for name, part in parts.items()},
-                         backend=backend, n_jobs=n_jobs, address=address, resume=resume,
-                         keep=keep, on_start=on_start, on_result=on_result,
-                         before_commit=policy)
+    results = run_experiments({directory / name: part for name, part in parts.items()},
+                              backend=backend, n_jobs=n_jobs, address=address, resume=resume,
+                              keep=keep, callback=CallbackList(
+                                  [_Policies(), *([callback] if callback else [])]))
     for label in labels.values():
         path = directory / "policies" / f"{_slug(label)}.pkl"
         if path.exists():

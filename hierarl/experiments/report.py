@@ -50,20 +50,20 @@ policy maps (an explained plan needs a difference table).
 
 from __future__ import annotations
 
-import html
 import itertools
 import json
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple, Sequence, Union
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
 from hierarl.activities.flat import FlatQ
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
+from hierarl.experiments.document import (Block, Document, Figure, Row, Table, TableCell,
+                                          Text)
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
                                          group_records, group_results, store_problems)
 from hierarl.experiments.rundir import inside, write_atomic
@@ -82,7 +82,6 @@ SETTLED = EFFICIENCY.settled
 RNG_SEED = 20250101
 """Seed of every bootstrap in the report, so the same runs give the same page."""
 _RECOVERED = 0.10  # trials to recover: back within 10 % of the level before the change
-_NUMERIC = re.compile(r"^(—|-?[\d,]+(\.\d+)?)( \[.*\])?$")
 _WRITER = ("`hierarl compare` writes comparison.json, main/ (a run store), sensitivity/, one "
            "store per adaptation and policies/*.pkl")
 
@@ -425,46 +424,6 @@ def _agent_finding(r: MainRow, q: Quality) -> str:
             f"of learning")
 
 
-# --------------------------------------------------------------------- document blocks
-
-@dataclass(frozen=True)
-class _Cell:
-    """A table cell; `key` tags it (`data-metric`) so a reader or a test can find the number."""
-
-    text: str
-    key: str | None = None
-
-
-@dataclass
-class _Table:
-    caption: str
-    columns: list[str]
-    rows: list[list[Union[str, _Cell]]] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class _Figure:
-    name: str
-    svg: str
-    caption: str
-
-
-@dataclass(frozen=True)
-class _Text:
-    kind: str  # "h1", "h2", "h3", "p" or "pre"
-    text: str
-
-
-@dataclass(frozen=True)
-class _Row:
-    """Blocks side by side in the page (one after the other in the Markdown)."""
-
-    blocks: list
-
-
-_Block = Union[_Table, _Figure, _Text, _Row]
-
-
 def _f(x: float | None, digits: int = 3) -> str:
     return "—" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
@@ -506,7 +465,7 @@ def _plural(noun: str) -> str:
 
 
 def _main_section(c: Comparison, main: list[ConfigResult],
-                  colors: dict[str, str]) -> list[_Block]:
+                  colors: dict[str, str]) -> list[Block]:
     records = {**group_records(c.main), **(group_records(c.baselines) if c.baselines else {})}
     curves = []
     for r in main:
@@ -517,9 +476,9 @@ def _main_section(c: Comparison, main: list[ConfigResult],
                                     np.array([s.iqm_high for s in stats]), colors.get(r.key)))
     seeds = sorted({len(r.seeds) for r in main})
     q = c.quality
-    blocks: list[_Block] = [
-        _Text("h2", f"{q.noun.capitalize()} curves"),
-        _Figure("efficiency", figures.efficiency_figure(
+    blocks: list[Block] = [
+        Text("h2", f"{q.noun.capitalize()} curves"),
+        Figure("efficiency", figures.efficiency_figure(
             curves, "efficiency", f"{c.name}: IQM {q.noun} per block of {c.block} trials over "
             f"{'/'.join(map(str, seeds))} seeds", f"trial (end of each block of {c.block})",
             ylabel=q.axis, reference=q.reference, log=q.lower_is_better),
@@ -527,7 +486,7 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             "trials, with its 95 % bootstrap band; the dashed line is optimal.")]
     goals = {r.key: root_goals(records[r.key]) for r in main}
     differ = len({json.dumps(g) for g in goals.values()}) > 1
-    table = _Table(f"Final {q.noun}, learning cost and compute time (main runs)",
+    table = Table(f"Final {q.noun}, learning cost and compute time (main runs)",
                    ["agent", *(["root goal", "oracle: mean min steps"] if differ else []),
                     "seeds", "final mean", "final IQM [95% CI]", "first block mean",
                     "failed trials", f"learning cost (steps until {q.bound} for good)",
@@ -535,24 +494,24 @@ def _main_section(c: Comparison, main: list[ConfigResult],
                     "time per trial, median (ms)"])
     for r, row in zip(main, main_rows(c, main, records)):
         table.rows.append([
-            r.key, *([_Cell(_goal_text(goals[r.key]), f"goal:{r.key}"),
+            r.key, *([TableCell(_goal_text(goals[r.key]), f"goal:{r.key}"),
                       _f(_mean_min_steps(records[r.key]), 1)] if differ else []),
-            str(row.seeds), _Cell(_f(row.final_mean), f"final_mean:{r.key}"),
-            _Cell(row.final_text, f"final_iqm:{r.key}"),
+            str(row.seeds), TableCell(_f(row.final_mean), f"final_mean:{r.key}"),
+            TableCell(row.final_text, f"final_iqm:{r.key}"),
             _f(row.first_block_mean),
             str(row.failures) if q is EFFICIENCY else "—",  # no goal to fail: episodes
-            _Cell(row.learning_cost_text, f"learning_cost:{r.key}"),
+            TableCell(row.learning_cost_text, f"learning_cost:{r.key}"),
             _f(row.timing.per_decision * 1e6, 1),
-            _Cell(_f(row.timing.per_trial_mean * 1e3, 2), f"time_mean:{r.key}"),
-            _Cell(_f(row.timing.per_trial_median * 1e3, 2), f"time_median:{r.key}")])
+            TableCell(_f(row.timing.per_trial_mean * 1e3, 2), f"time_mean:{r.key}"),
+            TableCell(_f(row.timing.per_trial_median * 1e3, 2), f"time_median:{r.key}")])
     blocks.append(table)
-    blocks.append(_Text("p", "Time per trial: the mean is the runs' wall time over their "
+    blocks.append(Text("p", "Time per trial: the mean is the runs' wall time over their "
                              "trials, what they cost; the median is the typical trial, which a "
                              "one-off cost (a planner's model table, built on its first "
                              "prediction) does not move."))
     blocks.extend(_baselines_note(c))
     if len(main) > 1:
-        pairs = _Table(f"Probability of improvement: P(A ends {q.comparative} than B), over "
+        pairs = Table(f"Probability of improvement: P(A ends {q.comparative} than B), over "
                        f"seeds' final {_plural(q.noun)} (0.5 = no difference)",
                        ["A", "B", "P(A better than B) [95% CI]"])
         for a, b in itertools.combinations(main, 2):
@@ -560,7 +519,7 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             pairs.rows.append([a.key, b.key, _ci(p.estimate, p.low, p.high)])
         blocks.append(pairs)
         if differ:
-            blocks.append(_Text("p", _different_tasks(main, goals)))
+            blocks.append(Text("p", _different_tasks(main, goals)))
     return blocks
 
 
@@ -600,7 +559,7 @@ def _different_tasks(main: Sequence[ConfigResult], goals: dict[str, list[dict]])
             f"the optimum of its own task, not which is better at one task.")
 
 
-def _baselines_note(c: Comparison) -> list[_Block]:
+def _baselines_note(c: Comparison) -> list[Block]:
     """Which agents ran fewer trials (the baselines part) and which were left out."""
     notes = []
     if c.baselines is not None:
@@ -618,14 +577,14 @@ def _baselines_note(c: Comparison) -> list[_Block]:
     if c.left_out:
         notes.append("Left out (not installed here): " + "; ".join(
             f"{label} (`{hint}`)" for label, hint in c.left_out.items()) + ".")
-    return [_Text("p", " ".join(notes))] if notes else []
+    return [Text("p", " ".join(notes))] if notes else []
 
 
-def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
+def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[Block]:
     if not c.adaptations:
         return []
     w = max(1, c.block // 5)
-    blocks: list[_Block] = [_Text("h2", "Adaptation: the goal or the world changes"), _Text(
+    blocks: list[Block] = [Text("h2", "Adaptation: the goal or the world changes"), Text(
         "p", f"Each agent was trained, then the change was made at the trial shown, and it went "
         f"on. Level before: mean efficiency of the last {c.block} trials before the change. "
         f"Steps lost: steps used after the change beyond the agent's own level before, summed "
@@ -638,7 +597,7 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
     for a in c.adaptations:
         groups = group_records(a.store)
         failed = group_records(a.store, "failed")
-        table = _Table(f"{a.name}: {a.description}".rstrip(": "),
+        table = Table(f"{a.name}: {a.description}".rstrip(": "),
                        ["agent", "seeds", "level before", f"first {c.block} after (mean)",
                         "steps lost (mean [min, max] over seeds)", "trials to recover",
                         "failed runs (first error)"])
@@ -653,13 +612,13 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[_Block]:
             table.rows.append([
                 key, str(len(runs)), _f(float(np.mean([m.before for m in metrics]))),
                 _f(float(np.mean([m.after_first for m in metrics]))),
-                _Cell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
+                TableCell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
                       f"steps_lost:{a.name}:{key}"),
                 _median_of([m.recovery for m in metrics],
                            f"not within {metrics[0].after_trials - w + 1}"),
                 _failures(failed.get(key, []))])
             curves.append(_around_change(key, runs, at, c.block, colors.get(key)))
-        blocks += [_Text("h3", a.name), table, _Figure(
+        blocks += [Text("h3", a.name), table, Figure(
             f"adapt-{a.store.directory.name}", figures.efficiency_figure(
                 curves, f"adapt-{a.store.directory.name}",
                 f"{a.name}: efficiency around the change ({w}-trial trailing mean)", "trial",
@@ -704,20 +663,20 @@ def _trailing(trials: Sequence[dict], w: int) -> np.ndarray:
     return (eff[n] - eff[lo]) / (n - lo)
 
 
-def _sensitivity_section(c: Comparison) -> list[_Block]:
+def _sensitivity_section(c: Comparison) -> list[Block]:
     if c.sensitivity is None:
         return []
     q = c.quality
-    table = _Table(f"Specification sensitivity: final {q.noun} per sweep point",
+    table = Table(f"Specification sensitivity: final {q.noun} per sweep point",
                    ["configuration", "complete seeds", "final IQM [95% CI]", "failed runs",
                     "diverged (DivergenceError)", "first error"])
     labels, est, low, high, notes = [], [], [], [], []
     for row in sensitivity_rows(c):
         ci = row.final
         table.rows.append([row.name, str(row.complete),
-                           _Cell(_ci(ci.estimate, ci.low, ci.high) if ci else "—",
+                           TableCell(_ci(ci.estimate, ci.low, ci.high) if ci else "—",
                                  f"sensitivity:{row.key}"),
-                           str(len(row.failed)), _Cell(str(row.diverged), f"diverged:{row.key}"),
+                           str(len(row.failed)), TableCell(str(row.diverged), f"diverged:{row.key}"),
                            (row.failed[0].problem or "").splitlines()[0][:120]
                            if row.failed else ""])
         labels.append(row.name)
@@ -725,11 +684,11 @@ def _sensitivity_section(c: Comparison) -> list[_Block]:
         low.append(ci.low if ci else math.nan)
         high.append(ci.high if ci else math.nan)
         notes.append(f"{row.diverged} of {row.total} runs diverged" if row.diverged else "")
-    return [_Text("h2", "Specification sensitivity (tinkering)"), _Text(
+    return [Text("h2", "Specification sensitivity (tinkering)"), Text(
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
         "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
-        _Figure("sensitivity", figures.interval_figure(
+        Figure("sensitivity", figures.interval_figure(
             labels, est, low, high, notes, "sensitivity",
             f"final {q.noun} per sweep point (no point: every run failed)",
             xlabel="final " + q.axis, reference=q.reference),
@@ -746,10 +705,10 @@ def _short(label: str, point: dict) -> str:
     return label + (": " + ", ".join(f"{n}={v}" for n, v in zip(names, values)) if point else "")
 
 
-def _policy_section(c: Comparison) -> list[_Block]:
+def _policy_section(c: Comparison) -> list[Block]:
     if c.quality is not EFFICIENCY:  # no step oracle: no difference table to explain a plan
         return []
-    blocks: list[_Block] = []
+    blocks: list[Block] = []
     for label, path in c.policies.items():
         run = TrialRun.load(path)
         hierarchy = getattr(run.agent, "hierarchy", None)
@@ -776,18 +735,18 @@ def _slug_of(label: str) -> str:
     return "".join(ch if ch.isalnum() else "-" for ch in label)
 
 
-def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) -> list[_Block]:
+def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) -> list[Block]:
     """A hierarchy's tree, and each activity's greedy map beside the explained plan."""
     executor, world = run.agent, run.world
     plan_start, start = _plan_start(c, run)
     slug = _slug_of(label)
-    blocks: list[_Block] = [
-        _Text("h2", f"The policy of {label}: its activity tree and what it learned"),
-        _Figure(f"tree-{slug}", figures.tree_figure(
+    blocks: list[Block] = [
+        Text("h2", f"The policy of {label}: its activity tree and what it learned"),
+        Figure(f"tree-{slug}", figures.tree_figure(
             hierarchy, f"tree-{slug}", f"activity tree of {label}"),
             "Each arrow is an operator of the activity above it; an activity "
             "persists until its goal holds or it stops making progress."),
-        _Text("h3", "ϕ-machine view beside an explained plan"), _Text(
+        Text("h3", "ϕ-machine view beside an explained plan"), Text(
             "p", f"Left: for each activity, the operator its learned Q function "
             f"chooses greedily (no exploration) over two state variables, the "
             f"others fixed at the start state {figures.assignments(plan_start)} "
@@ -797,20 +756,20 @@ def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) 
             f"from the same start state to the same goal, with the difference "
             f"each step reduces."),
     ]
-    panels: list[_Block] = []
+    panels: list[Block] = []
     op_colors = figures.agent_colors([op.name for node in executor.nodes.values()
                                       for op in node.ops], palette="tab20")
     for k, (name, binding) in enumerate(_invocations(hierarchy)):
         m = figures.greedy_map(executor, name, start, binding)
         tag = f"phi-{slug}-{k}"
         bound = f" ({figures.assignments(binding)})" if binding else ""
-        panels.append(_Figure(tag, figures.greedy_figure(m, plan_start, tag, op_colors),
+        panels.append(Figure(tag, figures.greedy_figure(m, plan_start, tag, op_colors),
                               f"{name}{bound}: greedy operator over {m.x_var} × {m.y_var}"))
-    return blocks + [_Row([panels[0], _Text("pre", _explained_plan(executor, world, start))]),
+    return blocks + [Row([panels[0], Text("pre", _explained_plan(executor, world, start))]),
                      *panels[1:]]
 
 
-def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[_Block]:
+def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[Block]:
     """A flat tabular learner's greedy effector map beside the explained plan."""
     executor, world = run.agent, run.world
     plan_start, start = _plan_start(c, run)
@@ -819,7 +778,7 @@ def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[_Block]:
     learned = [m.operators[k] for k in sorted(set(m.ops[m.ops >= 0].tolist()))]
     colors = figures.agent_colors(learned + m.operators, palette="tab20")
     return [
-        _Text("h2", f"The policy of {label}: its greedy effector"), _Text(
+        Text("h2", f"The policy of {label}: its greedy effector"), Text(
             "p", f"Left: the effector its Q table chooses greedily (no exploration) over "
             f"{m.x_var} × {m.y_var}, the other state variables fixed at the start state "
             f"{figures.assignments(plan_start)} (★), after its seed-0 run; white: its goal "
@@ -829,9 +788,9 @@ def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[_Block]:
             f"short ways on; the learner breaks the tie at random). Beside it: the "
             f"means-ends plan from the same start state to the same goal, with the difference "
             f"each step reduces."),
-        _Row([_Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
+        Row([Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
                       f"{label}: greedy effector over {m.x_var} × {m.y_var}"),
-              _Text("pre", _explained_plan(executor, world, start))])]
+              Text("pre", _explained_plan(executor, world, start))])]
 
 
 def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
@@ -872,84 +831,6 @@ def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
             + plan.explain())
 
 
-# ---------------------------------------------------------------------------- rendering
-
-_CSS = """
-body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1100px;margin:2em auto;
-padding:0 1em;color:#222;line-height:1.45}
-h1{font-size:1.6em}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
-table{border-collapse:collapse;margin:1em 0;font-size:.9em}
-caption{text-align:left;font-weight:600;padding:.3em 0}
-th,td{border:1px solid #ccc;padding:.3em .6em;text-align:left;vertical-align:top}
-td.num{text-align:right;white-space:nowrap}th{background:#f2f2f2}
-.row{display:flex;gap:1.5em;align-items:flex-start;flex-wrap:wrap}.row pre{flex:1;min-width:28em;white-space:pre-wrap}
-figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
-figure svg{max-width:100%;height:auto}figcaption{font-size:.85em;color:#555;max-width:60em}
-pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-size:.8em}
-.meta{color:#555}
-"""
-
-
-def _cell_html(cell: Union[str, _Cell], tag: str = "td") -> str:
-    """A cell; numbers (and "—") right-aligned, text left-aligned."""
-    text = cell.text if isinstance(cell, _Cell) else cell
-    key = f' data-metric="{html.escape(cell.key)}"' if isinstance(cell, _Cell) and cell.key else ""
-    num = ' class="num"' if tag == "td" and _NUMERIC.match(text) else ""
-    return f"<{tag}{key}{num}>{html.escape(text)}</{tag}>"
-
-
-def _html_blocks(blocks: Sequence[_Block]) -> list[str]:
-    out = []
-    for b in blocks:
-        if isinstance(b, _Row):
-            out += ['<div class="row">', *_html_blocks(b.blocks), "</div>"]
-        elif isinstance(b, _Table):
-            out.append(f"<table><caption>{html.escape(b.caption)}</caption><tr>"
-                       + "".join(_cell_html(h, "th") for h in b.columns) + "</tr>")
-            out += ["<tr>" + "".join(map(_cell_html, row)) + "</tr>" for row in b.rows]
-            out.append("</table>")
-        elif isinstance(b, _Figure):
-            out.append(f'<figure id="{b.name}">{b.svg}<figcaption>{html.escape(b.caption)}'
-                       f"</figcaption></figure>")
-        elif b.kind == "pre":
-            out.append(f"<pre>{html.escape(b.text)}</pre>")
-        else:
-            cls = ' class="meta"' if b.kind == "p" and b.text.startswith("World:") else ""
-            out.append(f"<{b.kind}{cls}>{html.escape(b.text)}</{b.kind}>")
-    return out
-
-
-def _html(title: str, blocks: Sequence[_Block]) -> str:
-    return "\n".join(["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-                      f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>",
-                      *_html_blocks(blocks), "</body></html>\n"])
-
-
-def _text(cell: Union[str, _Cell]) -> str:
-    return (cell.text if isinstance(cell, _Cell) else cell).replace("|", "\\|")
-
-
-def _markdown(blocks: Sequence[_Block], figure_dir: Path) -> str:
-    out = []
-    for b in blocks:
-        if isinstance(b, _Row):
-            out.append(_markdown(b.blocks, figure_dir))
-        elif isinstance(b, _Table):
-            out += [f"**{b.caption}**", "", "| " + " | ".join(map(_text, b.columns)) + " |",
-                    "|" + "---|" * len(b.columns)]
-            out += ["| " + " | ".join(map(_text, row)) + " |" for row in b.rows]
-        elif isinstance(b, _Figure):
-            write_atomic(figure_dir / f"{b.name}.svg", b.svg)
-            out.append(f"![{b.caption}]({figure_dir.name}/{b.name}.svg)")
-        elif b.kind == "pre":
-            out += ["```", b.text, "```"]
-        else:
-            prefix = {"h1": "# ", "h2": "## ", "h3": "### "}.get(b.kind, "")
-            out.append(prefix + b.text)
-        out.append("")
-    return "\n".join(out)
-
-
 def comparison_problems(c: "Comparison | str | Path") -> list[str]:
     """`store_problems` of every store of the comparison `c` (or of the comparison in that
     directory): what `hierarl report` prints and the page says at its top."""
@@ -958,17 +839,17 @@ def comparison_problems(c: "Comparison | str | Path") -> list[str]:
     return [line for store in stores if store is not None for line in store_problems(store)]
 
 
-def _store_warnings(c: Comparison) -> list[_Block]:
+def _store_warnings(c: Comparison) -> list[Block]:
     """What the report's stores lack or hold that is not theirs, first thing on the page: a
     page built from missing, partial, foreign or damaged runs must not read as the whole
     comparison."""
     lines = comparison_problems(c)
     if not lines:
         return []
-    return [_Text("p", "Warning: this report is built from stores that are incomplete or hold "
+    return [Text("p", "Warning: this report is built from stores that are incomplete or hold "
                        "files that are not their runs; the numbers below count only the "
                        "complete runs of each store's manifest."),
-            *(_Text("p", line) for line in lines)]
+            *(Text("p", line) for line in lines)]
 
 
 def write_report(directory: "str | Path", out_html: "str | Path | None" = None) -> tuple[Path, Path]:
@@ -983,18 +864,19 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     html_path = Path(out_html) if out_html is not None else c.directory / "report.html"
     md_path = html_path.with_suffix(".md")
     timing = f"; computing it took {c.wall_seconds:,.0f} s" if c.wall_seconds else ""
-    blocks: list[_Block] = [
-        _Text("h1", f"Planning versus policy learning: {c.name}"), *_store_warnings(c),
-        _Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
+    blocks: list[Block] = [
+        Text("h1", f"Planning versus policy learning: {c.name}"), *_store_warnings(c),
+        Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
                    f"in {c.directory.resolve()}."),
-        *([_Text("p", c.description)] if c.description else []),
-        _Text("h2", "How to read this report"), _Text("p", _how_to_read(c.quality)),
+        *([Text("p", c.description)] if c.description else []),
+        Text("h2", "How to read this report"), Text("p", _how_to_read(c.quality)),
         *_main_section(c, main, colors), *_adaptation_section(c, colors),
         *_sensitivity_section(c),
         *_policy_section(c)]
     html_path.parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(html_path, _html(f"hierarl report: {c.name}", blocks))
+    document = Document(f"hierarl report: {c.name}", blocks)
+    write_atomic(html_path, document.html())
     figure_dir = md_path.with_name(md_path.stem + "_figures")
     figure_dir.mkdir(exist_ok=True)
-    write_atomic(md_path, _markdown(blocks, figure_dir))
+    write_atomic(md_path, document.markdown(figure_dir))
     return html_path, md_path

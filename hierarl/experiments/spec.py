@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import pickle
 import typing
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Sequence, Union
@@ -25,7 +26,7 @@ from pydantic import (BaseModel, Field, SerializeAsAny, TypeAdapter, ValidationE
                       WrapValidator, field_validator, model_validator)
 from pydantic_core import PydanticCustomError
 
-from hierarl.activities import CONTROLS, FlatQ, HierarchicalQ, QSpec
+from hierarl.activities import CONTROLS, FlatQ, HierarchicalQ, Maximize, Minimize, QSpec
 from hierarl.activities.sarsa import SarsaLambda
 from hierarl.activities.exploration import EpsilonGreedy
 from hierarl.activities.learner import PRESETS, REWARDS
@@ -39,6 +40,7 @@ from hierarl.domains.registry import did_you_mean as _did_you_mean
 from hierarl.agent import AgentFactory
 from hierarl.experiments.agents import agent_entry, hierarchy_builder
 from hierarl.experiments.store import run_id
+from hierarl.experiments.trials import TrialRun
 from hierarl.planner import MODES, Planner
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.gripper.spec import GripperSpec
@@ -432,6 +434,7 @@ class ExperimentSpec(_Spec):
     takes; the grid is their product.
     """
 
+    procedure: Literal["trials"] = "trials"
     name: str
     world: WorldSpec = GripperSpec()
     agents: dict[str, AgentSpec] = Field(min_length=1)
@@ -498,6 +501,27 @@ class RunConfig(_Spec):
                   "config": {"label": self.label, "run_id": self.run_id,
                              "experiment": self.experiment, "point": dict(self.point)}}
         return world, self.agent.factory(self.change), kwargs
+
+    def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, bytes | None]:
+        """Run this config to the end, appending each trial's record to `records` (the
+        engine's `Cell`); at `change.at` the run is retargeted to the changed task, and each
+        record of a changed run says its phase. With `keep`, the trained run comes back
+        pickled, for what only a trained agent can show (its policy, its tree)."""
+        world, factory, kwargs = self.build()
+        run = TrialRun(world, factory, **kwargs)
+        run.records = records
+        change = self.change
+        while not run.done:
+            if change is not None and len(run.records) == change.at:
+                run.retarget(change.world.build() if change.world is not None else run.world,
+                             None if change.goal is None else {
+                                 k: {"max": Maximize, "min": Minimize}.get(v, v)
+                                 for k, v in change.goal.items()})
+            record = run.step()
+            if change is not None:
+                record["phase"] = "before" if record["trial"] < change.at else "after"
+        summary = run.result().summary(self.block)
+        return summary, pickle.dumps(run, pickle.HIGHEST_PROTOCOL) if keep else None
 
 
 def expand(spec: ExperimentSpec) -> list[RunConfig]:

@@ -382,15 +382,20 @@ class RunStore:
     def manifest_path(self) -> Path:
         return self.directory / _MANIFEST
 
-    def write_manifest(self, sweep_name: str, run_ids: list[str], spec: dict) -> Path:
+    def write_manifest(self, sweep_name: str, run_ids: list[str], spec: dict, *,
+                       edit: bool = False) -> Path:
         """Record the sweep's runs before the first starts (atomically). Writing the same
         manifest again (a resume) is fine; a different one is refused, so that one store never
-        mixes two sweeps' runs."""
+        mixes two sweeps' runs -- unless `edit` is true and the manifest is of the same sweep
+        (a resumed experiment with more seeds, or another entry): it then replaces the old one,
+        every run of both keeps its file, and runs the new manifest no longer lists are
+        reported as not this store's (`audit`) and never counted."""
         manifest = {"schema": SCHEMA, "sweep": sweep_name,
                     "runs": [_check_run_id(r) for r in run_ids], "spec": spec}
         text = json.dumps(manifest, indent=2, sort_keys=True, default=_plain) + "\n"
         existing = self.read_manifest()
-        if existing is not None and existing != json.loads(text):
+        edited = edit and existing is not None and existing.get("sweep") == sweep_name
+        if existing is not None and existing != json.loads(text) and not edited:
             raise SpecError(f"{self.manifest_path} holds another sweep "
                             f"({existing.get('sweep')!r}, {len(existing.get('runs', []))} runs); "
                             f"write this one to another directory")

@@ -1,0 +1,294 @@
+"""The experiment engine: an experiment's cells, in parallel, into run stores that lose nothing.
+
+The engine knows no kind of experiment. A *procedure* (`hierarl.experiments.procedures`)
+expands a spec into *cells* -- one config and seed each, the unit that is computed, stored and
+resumed -- and the engine does the rest, the same way for every procedure: it writes each
+store's manifest before the first cell starts, skips the cells already complete, hands the
+others to joblib (`Parallel(return_as="generator_unordered")` under `parallel_config`, so the
+same code runs serially, on local processes (loky), on a Dask cluster or on Ray), and writes
+each cell to its store the moment it arrives. Workers never touch a store, so a remote worker
+needs no shared filesystem and one process owns every file.
+
+Why results do not depend on the backend: a cell's numbers depend only on its config and seed,
+from which it derives every random stream (`seeds`), never on which worker ran it or in what
+order it finished.
+
+Why a killed run loses no finished cell: a cell is committed by the store's rename once its
+footer is on disk; `resume=True` skips every committed cell and reruns the rest (partial,
+failed, pending). A cell that raises is recorded as failed, with its error and the records it
+made before, and the others go on.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Literal, Protocol, Sequence, runtime_checkable
+
+from hierarl.errors import SpecError
+from hierarl.extras import require
+from hierarl.experiments.callbacks import Callback
+from hierarl.experiments.rundir import writer_lock
+from hierarl.experiments.store import RunStore, RunWriter
+
+__all__ = ["BACKENDS", "Backend", "Cell", "Batch", "RunOutcome", "SweepResult", "execute",
+           "run_batches"]
+
+Backend = Literal["loky", "sequential", "dask", "ray"]
+BACKENDS: tuple[str, ...] = ("loky", "sequential", "dask", "ray")
+
+# Ray's joblib backend cannot yield results as they come (joblib accepts only
+# return_as="list" for it), so Ray runs go in waves of one cell per worker, each wave written
+# when it ends: the same results, a finished cell waits at most for its wave before it is saved.
+_WAVES = {"ray"}
+
+
+@runtime_checkable
+class Cell(Protocol):
+    """One unit of an experiment: a config and a seed, computed in a worker, stored as one run.
+
+    `run_id` must be the store's hash of `stored_config()` and `seed` (`store.run_id`), so a
+    reader can check that a run file is the cell it claims to be. `execute` appends each record
+    to `records` as it is made -- what a failed cell keeps -- and returns the run's summary and,
+    when `keep` is true, the trained run pickled (for what only a trained agent can show).
+    """
+
+    label: str
+    seed: Any
+
+    @property
+    def run_id(self) -> str: ...
+
+    def stored_config(self) -> dict: ...
+
+    def execute(self, records: list[dict], keep: bool) -> tuple[dict, bytes | None]: ...
+
+
+@dataclass(frozen=True)
+class Batch:
+    """The cells of one store: `out`, the experiment's `name`, its cells and its spec as plain
+    data (the manifest records it)."""
+
+    out: Path
+    name: str
+    cells: Sequence[Cell]
+    spec: dict
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a worker sends back for one cell: its records, and its summary or its error."""
+
+    run_id: str
+    label: str
+    records: list[dict]
+    summary: dict | None
+    error: str | None = None
+    wall_seconds: float = 0.0
+    trained: bytes | None = field(default=None, repr=False)
+    seed: Any = None  # the cell's seed, for a progress line that names the run
+
+    @property
+    def failed(self) -> bool:
+        return self.error is not None
+
+
+@dataclass
+class SweepResult:
+    """What the engine did with one store: which cells it computed, skipped (already complete)
+    and saw fail."""
+
+    out: Path
+    runs: list[Cell]
+    computed: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    wall_seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+def execute(cell: Cell, keep: bool = False) -> RunOutcome:
+    """Run one cell to the end (in a worker); any exception becomes a failed outcome that keeps
+    the records made before it, so one bad cell never stops an experiment."""
+    t0 = time.perf_counter()
+    records: list[dict] = []
+    try:
+        summary, trained = cell.execute(records, keep)
+        return RunOutcome(cell.run_id, cell.label, records, summary,
+                          wall_seconds=time.perf_counter() - t0, seed=cell.seed,
+                          trained=trained)
+    except Exception as exc:  # noqa: BLE001 -- recorded with its traceback, never swallowed
+        tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
+        error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
+        return RunOutcome(cell.run_id, cell.label, records, None, error=error,
+                          wall_seconds=time.perf_counter() - t0, seed=cell.seed)
+
+
+def _write(store: RunStore, cell: Cell, outcome: RunOutcome) -> None:
+    """Commit one outcome to the store (complete or failed)."""
+    with RunWriter(store.directory, cell.run_id, cell.stored_config(), cell.seed) as writer:
+        writer.write_trials(outcome.records)
+        if outcome.failed:
+            writer.fail(outcome.error)
+        else:
+            writer.finish(outcome.summary)
+
+
+@contextlib.contextmanager
+def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
+    """Set up the named joblib backend (and its cluster, for Dask and Ray) for the block; yield
+    the `parallel_config` arguments."""
+    if backend == "sequential":
+        yield {"backend": "sequential", "n_jobs": 1}
+    elif backend == "loky":
+        if address:
+            raise SpecError("--address is for the dask and ray backends; loky runs on this "
+                            "machine")
+        yield {"backend": "loky", "n_jobs": n_jobs}
+    elif backend == "dask":
+        require("dask", "backend 'dask'")
+        from dask.distributed import Client, LocalCluster
+        with contextlib.ExitStack() as stack:
+            if address:
+                stack.enter_context(Client(address))
+            else:  # a local cluster of single-threaded worker processes, like loky's
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=n_jobs, threads_per_worker=1, processes=True,
+                    dashboard_address=None))
+                stack.enter_context(Client(cluster))
+            yield {"backend": "dask", "n_jobs": -1}  # joblib finds the current client
+    elif backend == "ray":
+        require("ray", "backend 'ray'")
+        import ray
+        from ray.util.joblib import register_ray
+        register_ray()
+        started = not ray.is_initialized()
+        if started:
+            ray.init(address=address, num_cpus=None if address else n_jobs,
+                     include_dashboard=False, log_to_driver=False)
+        try:
+            yield {"backend": "ray", "n_jobs": n_jobs}
+        finally:
+            if started:
+                ray.shutdown()
+    else:
+        raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
+
+
+def run_batches(batches: Sequence[Batch], *, backend: str = "loky", n_jobs: int = 2,
+                address: str | None = None, resume: bool = False, keep: Any = None,
+                callback: Callback | None = None, command: str = "hierarl run"
+                ) -> dict[Path, SweepResult]:
+    """Compute every cell of `batches`, each batch into its own store, on one pool of workers
+    (so no worker idles at the end of one batch while the next waits).
+
+    Parameters
+    ----------
+    backend : "loky", "sequential", "dask" or "ray"
+        Where cells execute; results are identical on each.
+    n_jobs : int
+        Worker processes (loky; a local Dask cluster; a local Ray instance).
+    address : str, optional
+        A running Dask scheduler (`tcp://host:8786`) or Ray cluster (`ray://host:10001`).
+    resume : bool
+        Continue in stores that already hold cells: complete ones are kept and skipped, every
+        other cell (partial, failed, never started) is computed. Without it a store that holds
+        finished cells of the batch is refused, so nothing finished is overwritten by accident.
+    keep : callable, optional
+        Cells for which `keep(cell)` is true come back with their trained run
+        (`RunOutcome.trained`).
+    callback : Callback, optional
+        Told when the cells are counted, before and after each cell is committed.
+
+    Each store is held with `writer_lock` for the whole run: a second writer is refused.
+    """
+    if backend not in BACKENDS:
+        raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+        raise SpecError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    callback = callback or Callback()
+    with contextlib.ExitStack() as locks:
+        for batch in batches:
+            locks.enter_context(writer_lock(batch.out, command))
+        return _run_batches(batches, backend, n_jobs, address, resume, keep, callback)
+
+
+def _run_batches(batches, backend, n_jobs, address, resume, keep,
+                 callback: Callback) -> dict[Path, SweepResult]:
+    """`run_batches` once its arguments are checked and its stores locked."""
+    from joblib import parallel_config
+
+    t0 = time.perf_counter()
+    results: dict[Path, SweepResult] = {}
+    todo: list[tuple[RunStore, Cell]] = []
+    for batch in batches:
+        cells = list(batch.cells)
+        _check_unique(cells)
+        store = RunStore(batch.out)
+        done = {c.run_id for c in cells if store.complete(c.run_id)}
+        if done and not resume:
+            raise SpecError(f"{store.directory} already holds {len(done)} finished run(s) of "
+                            f"this experiment; pass --resume to keep them and run the rest, "
+                            f"or choose another --out")
+        results[Path(batch.out)] = SweepResult(Path(batch.out), cells,
+                                               skipped=[c.run_id for c in cells
+                                                        if c.run_id in done])
+        todo += [(store, c) for c in cells if c.run_id not in done]
+    for batch in batches:  # every manifest before the first cell starts
+        RunStore(batch.out).write_manifest(
+            batch.name, [c.run_id for c in results[Path(batch.out)].runs], batch.spec,
+            edit=resume)
+    callback.on_start(sum(len(r.runs) for r in results.values()),
+                      sum(len(r.skipped) for r in results.values()))
+    if todo:
+        jobs = [(c, keep is not None and bool(keep(c))) for _, c in todo]
+        with _backend(backend, n_jobs, address) as config:
+            with parallel_config(**config):
+                for i, outcome in _outcomes(jobs, backend, n_jobs):
+                    store, cell = todo[i]
+                    callback.before_commit(outcome)
+                    _write(store, cell, outcome)
+                    result = results[store.directory]
+                    result.computed.append(outcome.run_id)
+                    if outcome.failed:
+                        result.failed[outcome.run_id] = outcome.error
+                    callback.on_result(outcome)
+    for result in results.values():
+        result.wall_seconds = time.perf_counter() - t0
+    return results
+
+
+def _task(i: int, cell: Cell, keep: bool) -> tuple[int, RunOutcome]:
+    return i, execute(cell, keep)
+
+
+def _outcomes(jobs: list[tuple[Cell, bool]], backend: str,
+              n_jobs: int) -> Iterator[tuple[int, RunOutcome]]:
+    """(index into `jobs`, outcome) in completion order under the current `parallel_config`."""
+    from joblib import Parallel, delayed
+
+    tasks = [delayed(_task)(i, c, k) for i, (c, k) in enumerate(jobs)]
+    if backend not in _WAVES:
+        yield from Parallel(return_as="generator_unordered")(tasks)
+        return
+    for i in range(0, len(tasks), n_jobs):
+        yield from Parallel(return_as="list")(tasks[i:i + n_jobs])
+
+
+def _check_unique(cells: Sequence[Cell]) -> None:
+    """Two cells with one id would share one file: refuse (two sweep values that validate to
+    the same config can)."""
+    seen: dict[str, Cell] = {}
+    for c in cells:
+        if c.run_id in seen:
+            first = seen[c.run_id]
+            raise SpecError(f"runs {first.label!r} at {getattr(first, 'point', {})} and "
+                            f"{c.label!r} at {getattr(c, 'point', {})} are the same run (seed "
+                            f"{c.seed}); make their sweep values differ")
+        seen[c.run_id] = c

@@ -1,0 +1,142 @@
+"""Procedures: what a cell of an experiment is, how one runs, how a finished store is summarised.
+
+Every experiment is a spec file with a `procedure = "..."` key (default "trials") and runs on
+the one engine (`hierarl.experiments.engine`) the same way: `hierarl run FILE.toml` expands it
+into cells, skips the complete ones, runs the rest on the chosen backend into a run store, and
+writes the procedure's summary. A procedure is three things:
+
+* `spec_model`: the pydantic model of its spec files (validated once, at load);
+* `cells(spec)`: the spec's cells, each with an id that depends on its own config and seed only;
+* `summarize(spec, out)`: a `Summary` of the store at `out` -- a `Document` (rendered to the
+  terminal, Markdown and HTML) and the same numbers as plain data (`summary.json`).
+
+The procedures are registered by name below and imported when first named, so loading a spec
+imports only its own procedure's code.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Sequence
+
+from pydantic import BaseModel
+
+from hierarl.errors import SpecError
+from hierarl.experiments.callbacks import Callback
+from hierarl.experiments.document import Document
+from hierarl.experiments.engine import Batch, Cell, SweepResult, run_batches
+from hierarl.experiments.rundir import write_atomic
+
+__all__ = ["Procedure", "Summary", "PROCEDURES", "procedure", "procedure_of", "load_experiment",
+           "run_experiment", "run_experiments", "summarize", "write_summary"]
+
+PROCEDURES: dict[str, str] = {
+    "trials": "hierarl.experiments.procedures.trials:TRIALS",
+}
+"""Procedure name (a spec's `procedure` key) -> `module:attribute` of its `Procedure`."""
+
+
+@dataclass(frozen=True)
+class Summary:
+    """A finished store summarised: the document to show and its numbers as plain data."""
+
+    document: Document
+    data: dict
+
+
+class Procedure:
+    """Base of the procedures; see the module docstring for what each part is."""
+
+    name: ClassVar[str]
+    spec_model: ClassVar[type[BaseModel]]
+
+    def cells(self, spec: Any) -> Sequence[Cell]:
+        raise NotImplementedError
+
+    def summarize(self, spec: Any, out: Path) -> Summary:
+        raise NotImplementedError
+
+
+def procedure(name: str) -> Procedure:
+    """The procedure registered as `name`; `SpecError` with the valid names if none is."""
+    from hierarl.domains.registry import did_you_mean
+
+    if name not in PROCEDURES:
+        raise SpecError(f"procedure {name!r} is unknown; valid procedures are "
+                        f"{sorted(PROCEDURES)}{did_you_mean(name, PROCEDURES)}")
+    module, _, attribute = PROCEDURES[name].partition(":")
+    return getattr(importlib.import_module(module), attribute)
+
+
+def procedure_of(spec: BaseModel) -> Procedure:
+    """The procedure whose spec `spec` is (by its `procedure` field)."""
+    return procedure(getattr(spec, "procedure", "trials"))
+
+
+def _procedure_key(path: Path, overrides: Sequence[str]) -> str:
+    """The `procedure` a spec file names (after `--set procedure=...`), default "trials"."""
+    from hierarl.experiments.spec import parse_overrides, tomllib
+
+    given = parse_overrides(overrides).get("procedure")
+    if given is None:
+        try:
+            given = tomllib.loads(path.read_text()).get("procedure", "trials")
+        except OSError as exc:
+            raise SpecError(f"{path}: cannot read spec ({exc.strerror})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise SpecError(f"{path}: not valid TOML ({exc})") from None
+    if not isinstance(given, str):
+        raise SpecError(f"{path.name}: procedure: given {given!r}; a procedure is one of "
+                        f"{sorted(PROCEDURES)}")
+    return given
+
+
+def load_experiment(path: "str | Path", overrides: Sequence[str] = ()) -> BaseModel:
+    """The spec in TOML file `path`, validated by the model of the procedure it names, with
+    `overrides` (`a.b=v`) applied first; one `SpecError` lists every problem."""
+    from hierarl.experiments.spec import load_spec
+
+    path = Path(path)
+    return load_spec(path, overrides, model=procedure(_procedure_key(path, overrides)).spec_model)
+
+
+def _batch(spec: BaseModel, out: "str | Path") -> Batch:
+    return Batch(Path(out), spec.name, list(procedure_of(spec).cells(spec)),
+                 spec.model_dump(mode="json"))
+
+
+def run_experiments(specs: "dict[Path, BaseModel]", *, backend: str = "loky", n_jobs: int = 2,
+                    address: str | None = None, resume: bool = False, keep: Any = None,
+                    callback: Callback | None = None) -> dict[Path, SweepResult]:
+    """Every cell of each spec into its own store, on one pool of workers (`run_batches`)."""
+    return run_batches([_batch(spec, out) for out, spec in specs.items()], backend=backend,
+                       n_jobs=n_jobs, address=address, resume=resume, keep=keep,
+                       callback=callback)
+
+
+def run_experiment(spec: BaseModel, out: "str | Path", *, backend: str = "loky",
+                   n_jobs: int = 2, address: str | None = None, resume: bool = False,
+                   callback: Callback | None = None) -> SweepResult:
+    """Every cell of `spec` not yet complete in the store `out` (see `run_batches`)."""
+    return run_experiments({Path(out): spec}, backend=backend, n_jobs=n_jobs,
+                           address=address, resume=resume, callback=callback)[Path(out)]
+
+
+def summarize(spec: BaseModel, out: "str | Path", **options: Any) -> Summary:
+    """The procedure's summary of the store `out` (`options`: the procedure's own, such as
+    the trials procedure's `block`)."""
+    return procedure_of(spec).summarize(spec, Path(out), **options)
+
+
+def write_summary(spec: BaseModel, out: "str | Path", **options: Any) -> Summary:
+    """Summarise the store `out` and write `summary.json`, `summary.md` and `summary.html`
+    beside its runs."""
+    out = Path(out)
+    result = summarize(spec, out, **options)
+    write_atomic(out / "summary.json", json.dumps(result.data, indent=1, sort_keys=True,
+                                                  default=str) + "\n")
+    result.document.write(out / "summary")
+    return result
