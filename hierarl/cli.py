@@ -710,20 +710,6 @@ def shaping(
                     as_json)
 
 
-@app.command()
-def curriculum(
-    spec: Path = typer.Argument(..., help="A curriculum spec (TOML), e.g. "
-                                "experiments/curriculum_arm.toml."),
-    out: _StoreOption = None, jobs: _JobsOption = 2, fresh: _FreshOption = False,
-    set_: _SetOption = [], as_json: _JsonOption = False,
-) -> None:
-    """Curricula on the planar arm at an equal budget of transitions: success rate and steps
-    of test episodes in the target task per curriculum; writes summary.md."""
-    from hierarl.experiments.curriculum import CurriculumSpec, run_curriculum
-
-    _run_experiment(CurriculumSpec, run_curriculum, spec, set_, out, jobs, fresh, as_json)
-
-
 def _run_experiment(model, runner, spec: Path, set_: list[str], out: Optional[Path], jobs: int,
                     fresh: bool, as_json: bool) -> None:
     """Load a runner's own spec `model` from `spec`, run it into `out` (resuming unless

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from hierarl.activities import FlatQ
 from hierarl.errors import WorldError
-from hierarl.experiments.curriculum import (CurriculumSpec, CurriculumStage, PushTask,
+from hierarl.experiments.procedures.curriculum import (CurriculumSpec, CurriculumStage, PushTask,
                                             curriculum_run)
 from hierarl.experiments.trials import TrialRun
 from hierarl.domains import world_class
@@ -351,7 +351,7 @@ def test_flat_q_learns_through_the_cell_view():
 def test_curriculum_runner_pushes_with_equal_shares_and_one_seed_one_result():
     spec = CurriculumSpec(links=[0.4, 0.3], limit=8, push=PushTask(), budget=1200,
                           test_every=600, test_episodes=3, max_steps=40, initial_value=-10.0,
-                          runs=1, curricula={"joints": [CurriculumStage(locked=[1]),
+                          seeds=1, curricula={"joints": [CurriculumStage(locked=[1]),
                                                         CurriculumStage()]})
     a, b = (curriculum_run(spec, "joints", 0) for _ in range(2))
     assert a == b
@@ -384,7 +384,7 @@ def test_the_published_spec_builds_its_pushing_sub_tasks():
 @pytest.mark.slow
 def test_no_curriculum_learns_to_push_and_beats_increasing_joints_at_an_equal_budget():
     """experiments/curriculum_push.toml, 3 of its 10 runs (experiments/README.md: 0.95 / 0.79)."""
-    spec = _push_spec(runs=3)
+    spec = _push_spec(seeds=3)
     final = {c: [curriculum_run(spec, c, i)["curve"][-1]["success_rate"] for i in range(3)]
              for c in ("none", "increasing_joints")}
     assert np.mean(final["none"]) >= 0.9

@@ -1,13 +1,21 @@
-"""The curriculum runner: equal shares of the budget, tests that never change the learner,
-one seed giving the same numbers, and the store and summary it writes."""
+"""The curriculum procedure: equal shares of the budget, tests that never change the learner,
+one seed giving the same numbers, and the store and summary the engine writes."""
 
 from __future__ import annotations
 
 import pytest
 
 from hierarl.errors import SpecError, WorldError
-from hierarl.experiments.curriculum import (CurriculumSpec, CurriculumStage, curriculum_run,
-                                            run_curriculum)
+from hierarl.experiments.procedures import run_experiment, write_summary
+from hierarl.experiments.procedures.curriculum import (CurriculumSpec, CurriculumStage,
+                                                       curriculum_run)
+
+
+def run_curriculum(spec: CurriculumSpec, out, n_jobs: int = 1) -> dict:
+    """Run `spec` into the store `out` on the engine (resuming), then its summary's data."""
+    run_experiment(spec, out, backend="sequential" if n_jobs == 1 else "loky", n_jobs=n_jobs,
+                   resume=True)
+    return write_summary(spec, out).data
 
 
 def _spec(**kw) -> CurriculumSpec:
@@ -16,7 +24,7 @@ def _spec(**kw) -> CurriculumSpec:
                              "joints": [CurriculumStage(locked=[1]), CurriculumStage()],
                              "speed": [CurriculumStage(speeds=[2, 2]), CurriculumStage()],
                              "closer": [CurriculumStage(start_range=1), CurriculumStage()]},
-                  budget=3000, test_every=1000, test_episodes=5, max_steps=50, runs=2,
+                  budget=3000, test_every=1000, test_episodes=5, max_steps=50, seeds=2,
                   initial_value=-20.0)
     fields.update(kw)
     return CurriculumSpec(**fields)

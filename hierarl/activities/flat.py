@@ -213,3 +213,18 @@ class FlatQAgent(GoalAgent):
                 q_next[a] = value
             state, s, q = after, s_next, q_next
         return TrialOutcome(steps, steps, done, info={"states_seen": seen.count(1)})
+
+    def evaluate(self, start: State, rng: np.random.Generator) -> TrialOutcome:
+        """One greedy episode from `start` with learning paused: the table, the record of
+        states seen and the agent's own generator are left as they were (`rng` breaks ties
+        between equal values), so a test never changes what the learner knows."""
+        world, goal, table = self.world, self.goal, self.q
+        state = world.set_state(start)
+        steps, done = 0, world.goal_holds(state, goal)
+        while not done and steps < self.max_steps:
+            row = table[self._row(state)]
+            best = np.flatnonzero(row == row.max())
+            state = world.step(int(best[0] if len(best) == 1 else rng.choice(best)))
+            steps += 1
+            done = world.goal_holds(state, goal)
+        return TrialOutcome(steps, steps, done)

@@ -17,7 +17,6 @@ from hierarl.experiments.procedures import (PROCEDURES, Procedure, Summary, load
                                             summarize, write_summary)
 from hierarl.experiments.seeds import generator, stream
 from hierarl.experiments.trials import TrialRun, TrialsResult, block_means, run_trials
-from hierarl.experiments.curriculum import CurriculumSpec, CurriculumStage, run_curriculum
 
 __all__ = [
     "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
@@ -29,7 +28,6 @@ __all__ = [
     "Callback", "CallbackList", "Document", "Cell", "RunOutcome", "SweepResult", "execute",
     "PROCEDURES", "Procedure", "Summary", "load_experiment", "procedure", "run_experiment",
     "run_experiments", "summarize", "write_summary", "generator", "stream",
-    "CurriculumSpec", "CurriculumStage", "run_curriculum",
 ]
 
 from hierarl.experiments.results import COST_REDUCTION, EFFICIENCY, QUALITIES, Quality, quality_of

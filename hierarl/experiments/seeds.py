@@ -17,7 +17,7 @@ import numpy as np
 
 from hierarl.errors import SpecError
 
-__all__ = ["Name", "stream", "generator"]
+__all__ = ["Name", "entropy", "stream", "generator"]
 
 Name = Union[int, str]
 
@@ -32,9 +32,14 @@ def _word(name: Name) -> int:
     return int(name)
 
 
+def entropy(seed: int, *names: Name) -> list[int]:
+    """The entropy words of the stream `names` under `seed` (what `TrialRun` takes as seed)."""
+    return [_word(seed), *map(_word, names)]
+
+
 def stream(seed: int, *names: Name) -> np.random.SeedSequence:
     """The `SeedSequence` of the stream `names` under the experiment seed `seed`."""
-    return np.random.SeedSequence([_word(seed), *map(_word, names)])
+    return np.random.SeedSequence(entropy(seed, *names))
 
 
 def generator(seed: int, *names: Name) -> np.random.Generator:

@@ -35,6 +35,7 @@ __all__ = ["Procedure", "Summary", "PROCEDURES", "procedure", "procedure_of", "l
 
 PROCEDURES: dict[str, str] = {
     "trials": "hierarl.experiments.procedures.trials:TRIALS",
+    "curriculum": "hierarl.experiments.procedures.curriculum:CURRICULUM",
 }
 """Procedure name (a spec's `procedure` key) -> `module:attribute` of its `Procedure`."""
 

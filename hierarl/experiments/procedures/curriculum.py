@@ -1,0 +1,296 @@
+"""The curriculum procedure: curricula on `PlanarArm` at an equal budget of transitions
+(the curriculum thesis, seed 002).
+
+The thesis compares learning the target task directly with three curricula (increasing the
+number of moving joints, decreasing the joint speed, starting closer to the target), at an
+equal number of environment transitions, by periodic test episodes in the target task's
+conditions. A cell is one run of one curriculum (`CurriculumCell`: the curriculum's name and
+stages, the task, a seed index); `experiments/curriculum_arm.toml` and
+`experiments/curriculum_push.toml` are its published specs (`hierarl run FILE`).
+
+One run (per curriculum, per seed index):
+
+1. The sub-tasks are the target arm with each stage's overrides (`speeds`, `locked`,
+   `start_range`: the three curricula's knobs); the last stage is normally the target task
+   itself (`{}`). Each stage gets an equal share, `budget // stages`, of the transitions (the
+   last one the remainder); a trial that would cross its stage's share is cut at it.
+2. The learner is `FlatQ` (tabular Q-learning over the 3^n combined actions, the thesis's
+   "one output head per joint" flattened into one table), one Q table kept across stages.
+3. Every `test_every` transitions (at the first trial boundary after it), and at the end, the
+   learner is tested by the evaluation probe (`evaluation.probe`): a copy of it in the target
+   task runs `test_episodes` greedy episodes with learning paused and is thrown away, so
+   testing never changes what the learner knows (`test_learning = true`: the copy explores
+   and learns within its episodes instead, as the learner would at that point).
+
+Seed streams are named (`seeds`): the test starts are drawn from `(seed, k, "test-starts")`
+and the learner from `(seed, k, "learner")` for seed index k, the same for every curriculum
+(common random numbers), so adding, removing or reordering a curriculum leaves every other
+curriculum's records unchanged.
+
+Pushing (`push = {...}`, a `PushTask`; `experiments/curriculum_push.toml`): every sub-task is
+an `ArmPush` (the same curricula's knobs, relative to its contact configuration) seen through
+a `CellView` of the block's position, since FlatQ needs a discrete state; there is no oracle,
+so the summary's oracle column says so.
+
+Summary: success rate and mean steps of the test episodes (failures counted at `max_steps`)
+per test point, over seeds with 95 % bootstrap intervals, at the end of the budget and
+averaged over every test point (how fast the learner got there).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal, Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from hierarl.activities import FlatQ
+from hierarl.domains.arm.push import ArmPush
+from hierarl.domains.arm.world import PlanarArm
+from hierarl.domains.spec import SpecModel as _Spec
+from hierarl.errors import SpecError
+from hierarl.experiments.document import Document, Table, TableCell, Text
+from hierarl.experiments.evaluation import probe
+from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.seeds import entropy, generator
+from hierarl.experiments.stats import mean_interval
+from hierarl.experiments.store import RunStore, run_id
+from hierarl.experiments.trials import TrialRun
+from hierarl.worlds.cells import CellView
+
+__all__ = ["CurriculumStage", "CurriculumSpec", "PushTask", "CurriculumCell",
+           "CurriculumProcedure", "CURRICULUM", "curriculum_run"]
+
+PositiveInt = Annotated[int, Field(ge=1)]
+
+
+class CurriculumStage(_Spec):
+    """One sub-task: what differs from the target task (nothing: the target task itself)."""
+
+    speeds: Optional[list[PositiveInt]] = None
+    locked: Optional[list[Annotated[int, Field(ge=0)]]] = None
+    start_range: Optional[PositiveInt] = None
+
+
+class PushTask(_Spec):
+    """Pushing instead of reaching: `ArmPush` seen through a `CellView` (FlatQ needs cells).
+
+    The arm fields of the spec are the pushing arm's (`target`, if given, is its contact
+    configuration); `radius` is the success radius around `goal`.
+    """
+
+    block: list[float] = Field(default=[0.62, -0.1], min_length=2, max_length=2)
+    goal: list[float] = Field(default=[0.62, 0.1], min_length=2, max_length=2)
+    cells: dict[str, Annotated[list[float], Field(min_length=3, max_length=3)]] = Field(
+        default={"block_x": [0.445, 0.795, 7], "block_y": [-0.175, 0.175, 7],
+                 "block_angle": [-45.0, 45.0, 1]})
+
+    def world(self, spec: "CurriculumSpec", stage: "CurriculumStage") -> CellView:
+        """The pushing sub-task `stage` of `spec`, as FlatQ sees it."""
+        cells = {k: (lo, hi, int(n) if float(n).is_integer() else n)  # CellView checks n
+                 for k, (lo, hi, n) in self.cells.items()}
+        return CellView(ArmPush(spec.links, resolution=spec.resolution, limit=spec.limit,
+                                block=self.block, target=self.goal, radius=spec.radius,
+                                contact=spec.target, speeds=stage.speeds,
+                                locked=stage.locked or (), start_range=stage.start_range),
+                        cells)
+
+
+class CurriculumSpec(_Spec):
+    """A curriculum comparison on one target arm (see the module docstring for the procedure)."""
+
+    procedure: Literal["curriculum"] = "curriculum"
+    name: str = "curriculum_arm"
+    links: list[Annotated[float, Field(gt=0)]] = Field(default=[0.4, 0.3, 0.2], min_length=1)
+    resolution: Annotated[float, Field(gt=0, le=90)] = 10.0
+    limit: PositiveInt = 8
+    target: Optional[list[int]] = None
+    radius: Annotated[float, Field(gt=0)] = 0.05
+    curricula: dict[str, list[CurriculumStage]] = Field(
+        default={"none": [CurriculumStage()]}, min_length=1)
+    budget: PositiveInt = 150_000
+    test_every: PositiveInt = 10_000
+    test_episodes: PositiveInt = 20
+    max_steps: PositiveInt = 200
+    initial_value: float = 0.0
+    seeds: PositiveInt = 10
+    seed: Annotated[int, Field(ge=0)] = 0
+    test_learning: bool = False
+    push: Optional[PushTask] = None
+
+    @model_validator(mode="after")
+    def _stages(self) -> "CurriculumSpec":
+        for name, stages in self.curricula.items():
+            if not stages:
+                raise ValueError(f"curricula.{name} has no stages; give at least the target "
+                                 f"task, [{{}}]")
+            if len(stages) > self.budget:
+                raise ValueError(f"curricula.{name}: {len(stages)} stages cannot share a "
+                                 f"budget of {self.budget} transitions")
+        return self
+
+    def target_world(self) -> "PlanarArm | CellView":
+        """The target task."""
+        if self.push is not None:
+            return self.push.world(self, CurriculumStage())
+        return PlanarArm(self.links, resolution=self.resolution, limit=self.limit,
+                         target=self.target, radius=self.radius)
+
+    def stage_world(self, stage: CurriculumStage) -> "PlanarArm | CellView":
+        """A sub-task: the target task with the stage's overrides (`WorldError` if invalid)."""
+        if self.push is not None:
+            return self.push.world(self, stage)
+        return PlanarArm(self.links, resolution=self.resolution, limit=self.limit,
+                         target=self.target, radius=self.radius, speeds=stage.speeds,
+                         locked=stage.locked or (), start_range=stage.start_range)
+
+
+
+
+def curriculum_run(spec: CurriculumSpec, curriculum: str, index: int) -> dict:
+    """One run of `curriculum` (seed index `index`): its test curve and stage boundaries."""
+    if curriculum not in spec.curricula:
+        raise SpecError(f"curriculum {curriculum!r} is not in the spec; valid curricula are "
+                        f"{sorted(spec.curricula)}")
+    return CurriculumCell.of(spec, curriculum, index).execute([], False)[0]
+
+
+class CurriculumCell(_Spec):
+    """One run of one curriculum: the task (`spec` without its other curricula), this
+    curriculum's name and stages, and the seed index."""
+
+    task: CurriculumSpec
+    curriculum: str
+    index: int
+
+    @classmethod
+    def of(cls, spec: CurriculumSpec, curriculum: str, index: int) -> "CurriculumCell":
+        task = spec.model_copy(update={"curricula": {curriculum: spec.curricula[curriculum]},
+                                       "name": "", "seeds": 1})
+        return cls(task=task, curriculum=curriculum, index=index)
+
+    @property
+    def label(self) -> str:
+        return self.curriculum
+
+    @property
+    def seed(self) -> int:
+        return self.task.seed
+
+    def stored_config(self) -> dict:
+        return {"procedure": "curriculum", "task": self.task.model_dump(mode="json"),
+                "curriculum": self.curriculum, "run": self.index}
+
+    @property
+    def run_id(self) -> str:
+        return run_id(self.stored_config(), self.seed)
+
+    def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
+        spec, k = self.task, self.index
+        stages = [spec.stage_world(s) for s in spec.curricula[self.curriculum]]
+        target = spec.target_world()
+        start_rng = generator(spec.seed, k, "test-starts")
+        starts = [target.reset(start_rng) for _ in range(spec.test_episodes)]
+        optimal = [target.min_steps(s, target.default_goal) for s in starts]
+        run = TrialRun(stages[0], FlatQ(initial_value=spec.initial_value), trials=spec.budget,
+                       seed=entropy(spec.seed, k, "learner"), max_steps=spec.max_steps,
+                       config={"curriculum": self.curriculum})
+        ties = generator(spec.seed, k, "test-ties")
+
+        def test(stage: int) -> None:
+            records.append({"transitions": used, "stage": stage, **probe(
+                run.agent, target, starts, max_steps=spec.max_steps, rng=ties,
+                trial=len(run.records), learn=spec.test_learning)})
+
+        share = spec.budget // len(stages)
+        used, next_test, boundaries = 0, 0, []
+        for s, world in enumerate(stages):
+            if s:
+                run.retarget(world)
+            end = spec.budget if s == len(stages) - 1 else share * (s + 1)
+            while used < end:
+                if used >= next_test:
+                    test(s)
+                    next_test += spec.test_every
+                run.agent.max_steps = min(spec.max_steps, end - used)
+                used += run.step()["steps"]
+            boundaries.append(used)
+        test(len(stages) - 1)
+        return {"curve": list(records), "stage_ends": boundaries, "trials": len(run.records),
+                "test_min_steps_mean": None if None in optimal else float(np.mean(optimal))}, None
+
+
+class CurriculumProcedure(Procedure):
+    """`CurriculumSpec` -> one `CurriculumCell` per curriculum x seed index."""
+
+    name = "curriculum"
+    spec_model = CurriculumSpec
+
+    def cells(self, spec: CurriculumSpec) -> list[CurriculumCell]:
+        for stages in spec.curricula.values():  # a bad stage fails here, not in a worker
+            for stage in stages:
+                spec.stage_world(stage)
+        return [CurriculumCell.of(spec, c, k) for c in spec.curricula for k in range(spec.seeds)]
+
+    def summarize(self, spec: CurriculumSpec, out: Path) -> Summary:
+        """Per curriculum: success rate and mean test steps at the end of the budget and
+        averaged over the test points (95 % bootstrap CI over seeds), and the mean curve."""
+        ids = {c.run_id: c.curriculum for c in self.cells(spec)}
+        groups: dict[str, list[dict]] = {}
+        for record in RunStore(out).results():
+            if record.status == "complete" and record.run_id in ids:
+                groups.setdefault(ids[record.run_id], []).append(record.summary)
+        if not groups:
+            raise SpecError(f"no complete run of {spec.name!r} in {out}")
+        data = {}
+        for name in spec.curricula:
+            runs = groups.get(name, [])
+            if runs:
+                data[name] = _entry(runs, spec.seed)
+        return Summary(_document(spec, data), data)
+
+
+def _entry(runs: list[dict], seed: int) -> dict:
+    entry = {}
+    for key in ("success_rate", "mean_steps"):
+        entry[f"final_{key}"] = mean_interval([r["curve"][-1][key] for r in runs], seed)
+        entry[f"average_{key}"] = mean_interval([np.mean([p[key] for p in r["curve"]])
+                                                 for r in runs], seed)
+    points = min(len(r["curve"]) for r in runs)
+    entry["curve"] = [{"transitions": runs[0]["curve"][j]["transitions"],
+                       "success_rate": float(np.mean([r["curve"][j]["success_rate"]
+                                                      for r in runs])),
+                       "mean_steps": float(np.mean([r["curve"][j]["mean_steps"] for r in runs]))}
+                      for j in range(points)]
+    optimal = [r["test_min_steps_mean"] for r in runs]
+    entry["test_min_steps_mean"] = None if None in optimal else float(np.mean(optimal))
+    return entry
+
+
+def _document(spec: CurriculumSpec, summary: dict) -> Document:
+    def cell(i: dict, fmt: str, key: str) -> TableCell:
+        return TableCell(f"{i['mean']:{fmt}} [{i['low']:{fmt}}, {i['high']:{fmt}}]", key)
+
+    how = "greedy, learning paused" if not spec.test_learning else "exploring and learning"
+    intro = (f"FlatQ on a {len(spec.links)}-link arm"
+             f"{' pushing a block (ArmPush, cells of its position)' if spec.push else ''}, "
+             f"{spec.budget:,} transitions per run shared equally by each curriculum's stages; "
+             f"{spec.test_episodes} test episodes ({how}) in the target task every "
+             f"{spec.test_every:,} transitions (steps capped at {spec.max_steps}, a failure "
+             f"counted at the cap). Mean over seeds [95 % bootstrap CI].")
+    table = Table(f"{spec.name}: test episodes in the target task",
+                  ["curriculum", "seeds", "success at the end", "steps at the end",
+                   "mean success over the run", "mean steps over the run", "oracle steps"])
+    for name, s in summary.items():
+        table.rows.append([name, str(s["final_success_rate"]["n"]),
+                           cell(s["final_success_rate"], ".2f", f"{name}.final_success_rate"),
+                           cell(s["final_mean_steps"], ".1f", f"{name}.final_mean_steps"),
+                           cell(s["average_success_rate"], ".2f", f"{name}.average_success_rate"),
+                           cell(s["average_mean_steps"], ".1f", f"{name}.average_mean_steps"),
+                           "none (pushing)" if s["test_min_steps_mean"] is None
+                           else f"{s['test_min_steps_mean']:.1f}"])
+    return Document(spec.name, [Text("h1", spec.name), Text("p", intro), table])
+
+
+CURRICULUM = CurriculumProcedure()

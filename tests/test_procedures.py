@@ -1,0 +1,125 @@
+"""Every procedure on the one engine, by the same tests: each published spec runs reduced, a
+SIGKILL part-way then `--resume` gives the uninterrupted run's records, every backend gives the
+same store, and adding or reordering an entry leaves the other entries' records unchanged.
+
+A procedure joins these tests with one `Case`: its published spec, the `--set` overrides that
+make it take seconds, and the dotted field of its entries (agents, curricula, methods, ...).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+from hierarl.experiments.procedures import (PROCEDURES, load_experiment, procedure_of,
+                                            run_experiment, write_summary)
+from hierarl.experiments.store import RunStore
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+
+
+@dataclass(frozen=True)
+class Case:
+    spec: str  # a file in experiments/
+    small: tuple[str, ...]  # --set overrides that make it take seconds
+    entries: str  # the dotted field whose keys are the spec's entries
+
+
+CASES = [
+    Case("utgoff_cohen_1998.toml", ("trials=60", "seeds=2", "block=20"), "agents"),
+    Case("curriculum_arm.toml", ("budget=1500", "test_every=500", "test_episodes=3",
+                                 "seeds=2", "max_steps=60"), "curricula"),
+    Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",
+                                  "seeds=1", "max_steps=30"), "curricula"),
+]
+IDS = [c.spec.removesuffix(".toml") for c in CASES]
+
+
+def _load(case: Case, *more: str):
+    return load_experiment(EXPERIMENTS / case.spec, [*case.small, *more])
+
+
+def _records(out: Path) -> dict[str, list[dict]]:
+    """Each complete run's records, wall-clock fields aside."""
+    def plain(record: dict) -> dict:
+        return {k: v for k, v in record.items() if "wall" not in k}
+
+    return {r.run_id: [plain(t) for t in r.trials] for r in RunStore(out).results()}
+
+
+# published specs whose runner is being moved onto the engine (issue 13)
+_NOT_YET = {"konidaris_barto_2006.toml", "flow_control.toml", "flow_control_ppo.toml"}
+
+
+def test_every_procedure_has_a_case_and_every_published_spec_names_one():
+    named = {load_experiment(p, []).procedure for p in EXPERIMENTS.glob("*.toml")
+             if not p.name.startswith("compare_") and p.name not in _NOT_YET}
+    assert named <= set(PROCEDURES)
+    assert {_load(c).procedure for c in CASES} == named
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_a_reduced_published_spec_runs_and_summarises(case, tmp_path):
+    spec = _load(case)
+    result = run_experiment(spec, tmp_path, backend="sequential")
+    assert result.ok and len(result.computed) == len(procedure_of(spec).cells(spec))
+    summary = write_summary(spec, tmp_path)
+    assert summary.data and (tmp_path / "summary.md").read_text().strip()
+    assert "<table>" in (tmp_path / "summary.html").read_text()
+    json.loads((tmp_path / "summary.json").read_text())
+    assert not RunStore(tmp_path).audit().incomplete
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_backends_give_identical_records(case, tmp_path):
+    spec = _load(case)
+    run_experiment(spec, tmp_path / "seq", backend="sequential")
+    run_experiment(spec, tmp_path / "loky", backend="loky", n_jobs=2)
+    assert _records(tmp_path / "seq") == _records(tmp_path / "loky")
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_adding_or_reordering_an_entry_leaves_the_others_unchanged(case, tmp_path):
+    spec = _load(case)
+    entries = getattr(spec, case.entries)
+    first = next(iter(entries))
+    grown = {"zz_added": entries[first], **dict(reversed(list(entries.items())))}
+    other = spec.model_copy(update={case.entries: grown})
+    run_experiment(spec, tmp_path / "a", backend="sequential")
+    run_experiment(other, tmp_path / "b", backend="sequential")
+    a, b = _records(tmp_path / "a"), _records(tmp_path / "b")
+    assert a and all(b[rid] == records for rid, records in a.items())
+
+
+@pytest.mark.parametrize("case", CASES, ids=IDS)
+def test_a_killed_run_resumes_to_the_uninterrupted_records(case, tmp_path):
+    """SIGKILL once the first cell is committed, then `--resume`: the same records as a run
+    never interrupted, and no committed cell recomputed."""
+    command = [sys.executable, "-m", "hierarl.cli", "run", str(EXPERIMENTS / case.spec),
+               "--backend", "sequential", "--quiet", "--out", str(tmp_path / "killed"),
+               *(f"--set={s}" for s in case.small)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((tmp_path / "killed").glob("*[0-9a-f].jsonl")):
+        assert process.poll() is None, process.stderr.read().decode()
+        assert time.monotonic() < deadline, "no cell was committed within 120 s"
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    committed = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "killed").glob("*.jsonl")
+                 if not p.name.endswith(".failed.jsonl")}
+    resumed = subprocess.run([*command, "--resume"], capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    run_experiment(_load(case), tmp_path / "whole", backend="sequential")
+    assert _records(tmp_path / "killed") == _records(tmp_path / "whole")
+    assert all((tmp_path / "killed" / name).stat().st_mtime_ns == mtime
+               for name, mtime in committed.items())
