@@ -663,16 +663,23 @@ def _print_verdict(c) -> None:
 @app.command()
 def report(
     runs: Path = typer.Argument(..., help="A comparison's run directory (`hierarl compare "
-                                "--runs`)."),
-    out: Optional[Path] = typer.Option(None, help="The HTML report (default: RUNS without "
-                                       "_runs, plus .html)."),
+                                "--runs`) or the run store of any `hierarl run` experiment."),
+    out: Optional[Path] = typer.Option(None, help="The HTML report (default: for a "
+                                       "comparison RUNS without _runs, plus .html; for a "
+                                       "store RUNS/summary.html)."),
 ) -> None:
-    """Rebuild a comparison's HTML report and Markdown summary from its saved runs; missing,
-    partial, foreign or damaged runs are named, here and at the top of the report."""
+    """Rebuild a report from saved runs without rerunning anything: a comparison's HTML page
+    and Markdown summary, or any experiment store's summary (its procedure's tables, as
+    summary.html, .md and .json). Missing, partial, foreign or damaged runs are named, here
+    and at the top of a comparison's report."""
     from hierarl.experiments.report import comparison_problems, write_report
 
     if not runs.is_dir():
-        _fail(f"{runs} is not a directory; give the run directory of `hierarl compare`")
+        _fail(f"{runs} is not a directory; give the run directory of `hierarl compare` or "
+              f"the --out store of `hierarl run`")
+    if not (runs / "comparison.json").exists() and (runs / "manifest.json").exists():
+        _store_report(runs, out)
+        return
     out = out or runs.with_name(runs.name.removesuffix("_runs") + ".html")
     try:
         html, md = write_report(runs, out)
@@ -682,6 +689,29 @@ def report(
     for line in problems:  # file names are the store's, not markup
         _err.print(line, markup=False, highlight=False, soft_wrap=True)
     _err.print(f"wrote {html} and {md}")
+
+
+def _store_report(store: Path, out: Optional[Path]) -> None:
+    """`hierarl report STORE` for an experiment store: its procedure's summary."""
+    from hierarl.experiments.procedures import spec_of_store, summarize
+    from hierarl.experiments.results import store_problems
+    from hierarl.experiments.store import RunStore
+
+    try:
+        spec = spec_of_store(store)
+        if spec is None:
+            raise SpecError(f"{store}/manifest.json records no spec this version of hierarl "
+                            f"reads; rerun its experiment with `hierarl run SPEC --out "
+                            f"{store} --resume`")
+        summary = summarize(spec, store)
+        problems = store_problems(RunStore(store))
+        md, html = summary.document.write((out or store / "summary.html").with_suffix(""))
+    except HierarlError as exc:
+        _fail(str(exc))
+    summary.document.print(_err)
+    for line in problems:
+        _err.print(line, markup=False, highlight=False, soft_wrap=True)
+    _err.print(f"wrote {html} and {md}", highlight=False)
 
 
 # the options every runner-specific experiment command takes (`_run_experiment`)

@@ -18,7 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
+from hierarl.cli import app
 from hierarl.experiments.procedures import (PROCEDURES, load_experiment, procedure_of,
                                             run_experiment, write_summary)
 from hierarl.experiments.store import RunStore
@@ -76,6 +78,16 @@ def test_a_reduced_published_spec_runs_and_summarises(case, tmp_path):
     assert "<table>" in (tmp_path / "summary.html").read_text()
     json.loads((tmp_path / "summary.json").read_text())
     assert not RunStore(tmp_path).audit().incomplete
+    (tmp_path / "summary.md").unlink()
+    cli = CliRunner()
+    rebuilt = cli.invoke(app, ["report", str(tmp_path)])
+    assert rebuilt.exit_code == 0, rebuilt.output
+    assert (tmp_path / "summary.md").read_text().strip()
+    status = cli.invoke(app, ["status", str(tmp_path), "--json"])
+    assert status.exit_code == 0, status.output
+    rows = json.loads(status.stdout)
+    assert sum(r["complete"] for r in rows) == len(result.computed)
+    assert not any(r["pending"] or r["failed"] for r in rows)
 
 
 @pytest.mark.parametrize("case", CASES, ids=IDS)

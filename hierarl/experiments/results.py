@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 
 from hierarl.errors import SpecError
-from hierarl.experiments.spec import ExperimentSpec, expand
 from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
                                        stratified_bootstrap_ci)
 from hierarl.experiments.store import RunRecord, RunStatus, RunStore
@@ -224,8 +223,8 @@ def store_status(store: RunStore) -> list[dict]:
                 continue
             status = "corrupt"
         config = record.config if believed else None
-        key = config_key(config.get("label", rid), config.get("point", {})) if config \
-            else labels.get(rid, rid)
+        key = labels.get(rid) or (config_key(config.get("label", rid), config.get("point", {}))
+                                  if config else rid)
         row = rows.setdefault(key, {"configuration": key, "complete": 0, "partial": 0,
                                     "failed": 0, "corrupt": 0, "pending": 0, "last_error": None})
         row[status] += 1
@@ -277,13 +276,15 @@ def store_problems(store: RunStore) -> list[str]:
 
 
 def _manifest_labels(store: RunStore) -> dict[str, str]:
-    """Run id -> configuration name, from the manifest's spec (empty when it has none or it
-    no longer validates under this version of hierarl)."""
-    manifest = store.read_manifest()
-    if not manifest or "spec" not in manifest:
+    """Run id -> configuration name, from the manifest's spec, whatever its procedure (empty
+    when it has none or it no longer validates under this version of hierarl)."""
+    from hierarl.experiments.procedures import cell_key, procedure_of, spec_of_store
+
+    spec = spec_of_store(store.directory)
+    if spec is None:
         return {}
     try:
-        runs = expand(ExperimentSpec.model_validate(manifest["spec"]))
+        cells = procedure_of(spec).cells(spec)
     except (SpecError, ValueError):
         return {}
-    return {c.run_id: config_key(c.label, c.point) for c in runs}
+    return {c.run_id: cell_key(c) for c in cells}

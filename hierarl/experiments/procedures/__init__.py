@@ -31,7 +31,8 @@ from hierarl.experiments.engine import Batch, Cell, SweepResult, run_batches
 from hierarl.experiments.rundir import write_atomic
 
 __all__ = ["Procedure", "Summary", "PROCEDURES", "procedure", "procedure_of", "load_experiment",
-           "run_experiment", "run_experiments", "summarize", "write_summary"]
+           "run_experiment", "run_experiments", "summarize", "write_summary", "spec_of_store",
+           "cell_key"]
 
 PROCEDURES: dict[str, str] = {
     "trials": "hierarl.experiments.procedures.trials:TRIALS",
@@ -102,6 +103,32 @@ def load_experiment(path: "str | Path", overrides: Sequence[str] = ()) -> BaseMo
 
     path = Path(path)
     return load_spec(path, overrides, model=procedure(_procedure_key(path, overrides)).spec_model)
+
+
+def spec_of_store(out: "str | Path") -> BaseModel | None:
+    """The spec a store's manifest records, validated by its procedure's model; None for a
+    store without one (or one this version of hierarl no longer reads). Validating runs no
+    code of the store's: a spec names builders and worlds by name, resolved only when a run
+    is built."""
+    from hierarl.experiments.store import RunStore
+
+    manifest = RunStore(out).read_manifest()
+    if not manifest or not isinstance(manifest.get("spec"), dict):
+        return None
+    name = manifest["spec"].get("procedure", "trials")
+    if name not in PROCEDURES:
+        return None
+    try:
+        return procedure(name).spec_model.model_validate(manifest["spec"])
+    except ValueError:  # a pydantic ValidationError, or a SpecError from a model validator
+        return None
+
+
+def cell_key(cell: Cell) -> str:
+    """The name of a cell's configuration in tables: its label, with its sweep point."""
+    from hierarl.experiments.results import config_key
+
+    return config_key(cell.label, getattr(cell, "point", None) or {})
 
 
 def _batch(spec: BaseModel, out: "str | Path") -> Batch:
