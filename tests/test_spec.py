@@ -173,7 +173,7 @@ def test_built_run_config_runs_through_trial_run(spec_file: Path) -> None:
 
 def test_json_schema_is_json_with_the_top_level_fields() -> None:
     schema = json.loads(json.dumps(json_schema()))
-    assert set(schema["properties"]) == {"name", "world", "agents", "trials", "block",
+    assert set(schema["properties"]) == {"procedure", "name", "world", "agents", "trials", "block",
                                          "max_steps", "seeds", "seed", "change", "sweep"}
     assert schema["required"] == ["name", "agents"]
     assert schema["additionalProperties"] is False
@@ -193,3 +193,23 @@ def test_a_flat_baseline_agent_is_declared_like_any_other(tmp_path) -> None:
     path.write_text('name = "flat"\n[agents.flat]\nkind = "flat"\nalpha = 0\n')
     with pytest.raises(SpecError, match=r"agents\.flat: .*alpha"):
         load_spec(path)
+
+
+def test_a_sweep_keeps_an_explicit_none_that_differs_from_the_default() -> None:
+    """`appears = None` (the barrier never appears) must not become the default 0 (from the
+    first step) at any sweep point: points are applied to the model, not to a dump of it."""
+    spec = ExperimentSpec.model_validate({
+        "name": "never", "world": {"kind": "obstructed", "appears": None},
+        "agents": {"q": {"kind": "hierarchy", "name": "obtain"}},
+        "trials": 10, "sweep": {"agents.q.spec.alpha": [0.1, 0.2]}})
+    runs = expand(spec)
+    assert {r.agent.spec.alpha for r in runs} == {0.1, 0.2}
+    assert all(r.world.appears is None for r in runs)
+
+
+def test_a_sweep_path_that_names_nothing_is_refused_with_the_fields() -> None:
+    spec = ExperimentSpec.model_validate({
+        "name": "bad", "agents": {"q": {"kind": "hierarchy", "name": "obtain"}},
+        "trials": 10, "sweep": {"agents.q.spec.alhpa": [0.1]}})
+    with pytest.raises(SpecError, match="'alhpa' is not a field here.*did you mean 'alpha'"):
+        expand(spec)

@@ -58,7 +58,7 @@ __all__ = ["SPEC_VERSION", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
            "ExperimentSpec", "RunConfig",
-           "load_spec", "parse_overrides", "expand", "json_schema"]
+           "load_spec", "parse_overrides", "expand", "updated", "json_schema"]
 
 __all__ += ["SarsaSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
 
@@ -524,12 +524,46 @@ class RunConfig(_Spec):
         return summary, pickle.dumps(run, pickle.HIGHEST_PROTOCOL) if keep else None
 
 
+def updated(model: _M, changes: dict[str, Any]) -> _M:
+    """`model` with each dotted field of `changes` set (`"agents.q.spec.alpha": 0.1`), each
+    model on the way validated with its other fields as they are -- objects, not a dump of
+    them, so a value such as an explicit None never turns into a default on the way. Raises
+    `SpecError` naming the field for a path that does not exist or a value its field refuses."""
+    for dotted, value in changes.items():
+        try:
+            model = _set(model, dotted.split("."), value)
+        except ValidationError as exc:
+            problems = "; ".join(f"{'.'.join(map(str, e['loc'])) or dotted}: "
+                                 f"{e['msg'].removeprefix('Value error, ')}"
+                                 for e in exc.errors())
+            raise SpecError(f"{dotted} = {value!r}: {problems}") from None
+    return model
+
+
+def _set(node: Any, path: list[str], value: Any) -> Any:
+    """`node` (a model or a dict of them) with `path` inside it set to `value`, revalidated."""
+    head, rest = path[0], path[1:]
+    if isinstance(node, dict):
+        if head not in node:
+            raise SpecError(f"{head!r} is not an entry here; entries are {sorted(node)}"
+                            f"{_did_you_mean(head, node)}")
+        return {**node, head: _set(node[head], rest, value) if rest else value}
+    if not isinstance(node, BaseModel) or head not in type(node).model_fields:
+        fields = sorted(type(node).model_fields) if isinstance(node, BaseModel) else []
+        raise SpecError(f"{head!r} is not a field here; fields are {fields}"
+                        f"{_did_you_mean(head, fields)}")
+    child = _set(getattr(node, head), rest, value) if rest else value
+    fields = {name: getattr(node, name) for name in node.model_fields_set | {head}}
+    return type(node).model_validate({**fields, head: child})
+
+
 def expand(spec: ExperimentSpec) -> list[RunConfig]:
-    """One `RunConfig` per sweep point x agent x seed, in that nesting order."""
-    base = spec.model_dump(exclude_none=True, exclude={"sweep"})
+    """One `RunConfig` per sweep point x agent x seed, in that nesting order; each point is
+    applied to the validated spec (`updated`), never through a dict round trip."""
+    base = spec.model_copy(update={"sweep": {}})
     runs = []
     for point in spec.points():
-        at = _validate(_apply(base, point), f"sweep point {point}")
+        at = updated(base, point)
         for label, agent in at.agents.items():
             runs.extend(RunConfig(experiment=at.name, label=label, agent=agent, world=at.world,
                                   trials=at.trials, block=at.block, max_steps=at.max_steps,
@@ -598,14 +632,6 @@ def load_spec(path: str | Path, overrides: Sequence[str] = (),
     if problems:
         raise SpecError(f"{len(problems)} problem(s) in spec {path}:\n  " + "\n  ".join(problems))
     return model.model_validate(data)
-
-
-def _validate(data: dict[str, Any], source: str) -> ExperimentSpec:
-    """`data` as a spec, or one `SpecError` with every problem."""
-    problems = _problems(data, source)
-    if problems:
-        raise SpecError(f"{len(problems)} problem(s) in {source}:\n  " + "\n  ".join(problems))
-    return ExperimentSpec.model_validate(data)
 
 
 def _apply(data: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
