@@ -23,16 +23,11 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table as RichTable
 
-from hierarl.activities import PRESETS, HierarchicalQ, Hierarchy
 from hierarl.errors import HierarlError, SpecError
-from hierarl.experiments.agents import agent_names, hierarchy_builder
-from hierarl.experiments.rundir import writer_lock
-from hierarl.experiments.spec import agent_spec
-from hierarl.experiments.trials import TrialRun, block_means
-from hierarl.domains import make_world, world_names
 
 if TYPE_CHECKING:
     from hierarl.experiments.results import Quality
+    from hierarl.experiments.trials import TrialRun
 
 __all__ = ["app", "main"]
 
@@ -41,9 +36,10 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 # on a terminal, its width; in a log or a pipe, wide enough that tables do not fold
 _err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
-SpecName = Enum("SpecName", {name.replace("-", "_"): name for name in PRESETS}, type=str)
-_WORLD_HELP = ("A registered world: " + ", ".join(world_names())
-               + " (or a third-party domain's).")
+# help texts name examples, not the registries' contents: listing them would import every
+# domain (and scikit-learn) before `--help` could print; an unknown name lists the valid ones
+_WORLD_HELP = ("A registered world: gripper, navigation, rod, arm, advection, ... or a "
+               "third-party domain's (an unknown name lists them all).")
 
 
 _QUIET_HELP = ("No progress (a bar on a terminal, otherwise a line per finished run or 10 % of "
@@ -63,7 +59,9 @@ def _fail(message: str) -> None:
 @app.command()
 def trials(
     world: str = typer.Argument(..., help=f"The world to run on. {_WORLD_HELP}"),
-    agent: str = typer.Option("obtain", help=f"One of {agent_names()}, or your hierarchy: "
+    agent: str = typer.Option("obtain", help="A registered hierarchy (obtain, fetch, reach, "
+                              "...), planner:declared|model|learned, flat, sarsa, sb3:DQN|PPO, "
+                              "... (an unknown name lists them all), or your hierarchy: "
                               "'package.module:function' or 'file.py:function' (called with "
                               "the world, returning the root Activity). Any kind a spec file "
                               "names runs here; one that does not support the world is "
@@ -71,8 +69,9 @@ def trials(
     trials: int = typer.Option(2000, min=1, help="Number of learning trials."),
     seed: int = typer.Option(0, help="The one seed every random choice derives from."),
     out: Path = typer.Option(Path("runs/obtain"), help="Output directory."),
-    spec: SpecName = typer.Option("default", help="A hierarchy's named QSpec: the best "
-                                  "measured default or the paper's faithful configuration."),
+    spec: str = typer.Option("default", help="A hierarchy's named QSpec: default (the best "
+                             "measured) or utgoff-cohen-1998 (the paper's), ... (an unknown "
+                             "name lists them all)."),
     executor: ExecutorName = typer.Option("persistent", help="A hierarchy's control: "
                                           "persistent, the paper's final; stepwise, its first."),
     block: int = typer.Option(50, min=1, help="Trials per block of the efficiency curve."),
@@ -85,6 +84,11 @@ def trials(
 ) -> None:
     """Run learning trials and write trials.jsonl, summary.json and the efficiency curve.
     Progress: a bar on a terminal; in a log, one line every 10 % of the trials."""
+    from hierarl.domains import make_world
+    from hierarl.experiments.rundir import writer_lock
+    from hierarl.experiments.spec import agent_spec
+    from hierarl.experiments.trials import TrialRun
+
     held = contextlib.ExitStack()  # the directory's writer lock, released on every exit
     try:
         checkpoint = out / "checkpoint.pkl"
@@ -96,10 +100,10 @@ def trials(
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
             w = make_world(world)
-            entry = agent_spec(agent, preset=spec.value, executor=executor.value)
+            entry = agent_spec(agent, preset=spec, executor=executor.value)
             if entry.kind == "hierarchy":
-                config = {"spec_name": spec.value, "label": f"{agent} ({spec.value})"}
-            elif spec.value != "default" or executor.value != "persistent":
+                config = {"spec_name": spec, "label": f"{agent} ({spec})"}
+            elif spec != "default" or executor.value != "persistent":
                 raise SpecError(f"--spec and --executor configure a hierarchy; agent "
                                 f"{agent!r} is a {entry.kind} with settings of its own")
             else:
@@ -228,6 +232,8 @@ class _Progress:
 
 def _print_blocks(summary: dict, records: list[dict], quality: "Quality") -> None:
     """The block means of the world's quality (efficiency, or its trial measure)."""
+    from hierarl.experiments.trials import block_means
+
     b = summary["block"]
     blocks = block_means([quality.of(r) for r in records], b)
     table = RichTable(title=f"mean {quality.noun} per block of {b}")
@@ -250,6 +256,11 @@ def show(
     world: str = typer.Option("gripper", help=f"The world it is declared over. {_WORLD_HELP}"),
 ) -> None:
     """Print an activity hierarchy as a tree with each activity's goal."""
+    from hierarl.activities import HierarchicalQ, Hierarchy
+    from hierarl.domains import make_world
+    from hierarl.experiments.agents import hierarchy_builder
+    from hierarl.experiments.spec import agent_spec
+
     try:
         w = make_world(world)
         if agent_spec(name).kind != "hierarchy":
@@ -291,8 +302,8 @@ def plan(
     """Print an explained means-ends plan: which difference each step reduces, and why."""
     import numpy as np
 
+    from hierarl.domains import declared_table, make_world
     from hierarl.planner import DifferenceTable, MeansEnds
-    from hierarl.domains import declared_table
 
     try:
         w = make_world(world)

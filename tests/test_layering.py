@@ -10,9 +10,12 @@ Gymnasium resolves entry points).
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import networkx as nx
+import pytest
 
 import hierarl
 
@@ -107,3 +110,21 @@ def test_module_level_imports_form_no_cycle():
                              and b.startswith(a + ".")])
     cycles = list(nx.simple_cycles(graph))
     assert not cycles, cycles[:5]
+
+
+@pytest.mark.parametrize("code", ["import hierarl",
+                                  "import hierarl.cli",
+                                  "import sys; sys.argv = ['hierarl', '--help']\n"
+                                  "from hierarl.cli import main\n"
+                                  "try: main()\nexcept SystemExit: pass"],
+                         ids=["import hierarl", "import hierarl.cli", "hierarl --help"])
+def test_start_up_loads_nothing_heavy(code):
+    """`import hierarl` and `hierarl --help` must not pay for what only running needs (their
+    wall time is measured in benchmarks/bench_import.py), nor switch matplotlib's backend."""
+    heavy = ("sklearn", "matplotlib", "scipy", "gymnasium", "pymunk", "torch", "numpy",
+             "pydantic", "joblib", "networkx")
+    probe = (f"{code}\nimport sys\n"
+             f"print(sorted({{m.split('.')[0] for m in sys.modules}} & {set(heavy)!r}))")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"

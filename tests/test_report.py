@@ -204,3 +204,19 @@ def test_not_a_comparison_names_what_is_missing(tmp_path, comparison):
     (bad / "comparison.json").write_text(json.dumps(meta))
     with pytest.raises(SpecError, match="main store 'main'.*not a directory.*hierarl compare"):
         write_report(bad)
+
+
+def test_figures_never_switch_the_callers_matplotlib_backend(tmp_path):
+    """A notebook's backend stays its own: figures are drawn without pyplot."""
+    import subprocess
+    import sys
+
+    code = ("import matplotlib\nmatplotlib.use('svg')\n"
+            "from hierarl.experiments.plots import plot_efficiency\n"
+            "from hierarl.experiments import report_figures\n"
+            f"plot_efficiency({{'a': [2.0, 1.5]}}, 10, {str(tmp_path / 'e')!r})\n"
+            "import sys\nprint(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == ["svg", "False"]
+    assert (tmp_path / "e.svg").read_text().lstrip().startswith("<?xml")

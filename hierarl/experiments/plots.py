@@ -15,12 +15,10 @@ def plot_efficiency(curves: dict[str, list[float]], block: int, path: "str | Pat
 
     The y axis starts at 1 (optimal) so that the distance from optimal reads directly.
     """
-    import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: the caller's backend is left alone
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.subplots()
     for label, blocks in curves.items():
         x = [block * (i + 1) for i in range(len(blocks))]
         ax.plot(x, blocks, marker="o", markersize=2.5, linewidth=1.2, label=label)
@@ -41,5 +39,4 @@ def plot_efficiency(curves: dict[str, list[float]], block: int, path: "str | Pat
             fig.savefig(f, format=ext, dpi=120,
                         metadata={"Date": None} if ext == "svg" else None)
         written.append(target)
-    plt.close(fig)
     return written

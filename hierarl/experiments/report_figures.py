@@ -2,7 +2,8 @@
 layered layout of an activity tree and the greedy operator of a learned activity (or of a flat
 tabular learner) over a grid of states (the paper's phi-machine view).
 
-Every figure is drawn with matplotlib's Agg backend and returned as an SVG string (text as SVG
+Every figure is a `matplotlib.figure.Figure` drawn without pyplot (so the caller's backend is
+never switched and no figure is left open) and returned as an SVG string (text as SVG
 text, no embedded date, ids salted by the figure's name so that two figures inlined in one page
 never share an id), so the same runs always give the same bytes.
 """
@@ -15,13 +16,12 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+from matplotlib.ticker import MaxNLocator
 
 __all__ = ["Curve", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
            "greedy_map", "flat_greedy_map", "greedy_figure", "tree_layers"]
@@ -43,11 +43,10 @@ _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
 
 def _svg(fig: Any, name: str) -> str:
-    """The figure as SVG text, closed afterwards."""
+    """The figure as SVG text."""
     buf = io.StringIO()
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"hierarl-{name}"}):
         fig.savefig(buf, format="svg", metadata={"Date": None})
-    plt.close(fig)
     text = buf.getvalue()
     # inline: no XML declaration or DOCTYPE, and no RDF metadata block (nothing a reader needs)
     return re.sub(r"\s*<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)
@@ -67,7 +66,7 @@ class Curve:
 
 def agent_colors(labels: Sequence[str], palette: str = "tab10") -> dict[str, str]:
     """One colour per name (agent, or operator), the same in every figure of a report."""
-    colors = [matplotlib.colors.to_hex(c) for c in plt.get_cmap(palette).colors]
+    colors = [matplotlib.colors.to_hex(c) for c in matplotlib.colormaps[palette].colors]
     return {label: colors[i % len(colors)] for i, label in enumerate(dict.fromkeys(labels))}
 
 
@@ -93,7 +92,8 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     `reference`; a log axis only where `log`) against trials, one line per agent with its
     band shaded; a dashed line at the optimum and, for an adaptation, a vertical line at the
     trial of the change."""
-    fig, ax = plt.subplots(figsize=(9.0, 4.2), layout="constrained")
+    fig = Figure(figsize=(9.0, 4.2), layout="constrained")
+    ax = fig.subplots()
     values: list[float] = []
     for c in curves:
         line, = ax.plot(c.x, c.y, linewidth=1.6, marker="o" if len(c.x) < 60 else None,
@@ -118,7 +118,8 @@ def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Seque
     """One row per configuration: its estimate with the interval as an error bar, and a note
     at the right edge (e.g. "2 of 2 runs diverged") for rows that have one."""
     n = len(labels)
-    fig, ax = plt.subplots(figsize=(9.0, 1.6 + 0.35 * n), layout="constrained")
+    fig = Figure(figsize=(9.0, 1.6 + 0.35 * n), layout="constrained")
+    ax = fig.subplots()
     y = np.arange(n)[::-1]
     est = np.asarray(estimate, dtype=float)
     ok = np.isfinite(est)
@@ -198,8 +199,9 @@ def tree_figure(hierarchy: Any, name: str, title: str) -> str:
     layers = tree_layers(graph, root)
     pos = _positions(graph, layers)
     widest = max(list(layers.values()).count(d) for d in set(layers.values()))
-    fig, ax = plt.subplots(figsize=(max(9.0, 1.7 * widest), 1.2 + 1.25 * (max(layers.values()) + 1)),
-                           layout="constrained")
+    fig = Figure(figsize=(max(9.0, 1.7 * widest), 1.2 + 1.25 * (max(layers.values()) + 1)),
+                 layout="constrained")
+    ax = fig.subplots()
     labels: dict[tuple[Any, Any], list[str]] = {}
     for parent, child, data in graph.edges(data=True):
         labels.setdefault((parent, child), []).append(assignments(data.get("binding")))
@@ -363,7 +365,8 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
         codes[m.ops == code] = len(m.operators) + k
     colors = [operator_colors[op] for op in m.operators] + [c for _, _, c in special]
     present = sorted(set(codes.ravel().tolist()))
-    fig, ax = plt.subplots(figsize=(5.6, 3.6), layout="constrained")
+    fig = Figure(figsize=(5.6, 3.6), layout="constrained")
+    ax = fig.subplots()
     (x0, x1), (y0, y1) = _extent(m.xs), _extent(m.ys)
     ax.imshow(codes, cmap=ListedColormap(colors), vmin=-0.5, vmax=len(colors) - 0.5,
               origin="lower", extent=(x0, x1, y0, y1), aspect="auto", interpolation="nearest")
@@ -376,7 +379,7 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
     bound = f" ({assignments(m.binding)})" if m.binding else ""
     ax.set_title(f"{m.activity}{bound}: greedy operator", fontsize=9)
     handles = [Patch(fc=colors[k], ec="0.4", label=names[k]) for k in present]
-    handles.append(plt.Line2D([], [], marker="*", color="black", linestyle="none",
+    handles.append(Line2D([], [], marker="*", color="black", linestyle="none",
                               markersize=9, label="plan start"))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1),
               borderaxespad=0, title="operator", title_fontsize=7)
