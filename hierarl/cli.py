@@ -84,7 +84,9 @@ def trials(
 ) -> None:
     """Run learning trials and write trials.jsonl, summary.json and the efficiency curve.
     Progress: a bar on a terminal; in a log, one line every 10 % of the trials."""
+    from hierarl.activities import PRESETS
     from hierarl.domains import make_world
+    from hierarl.domains.registry import did_you_mean
     from hierarl.experiments.rundir import writer_lock
     from hierarl.experiments.spec import agent_spec
     from hierarl.experiments.trials import TrialRun
@@ -99,6 +101,9 @@ def trials(
         else:
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
+            if spec not in PRESETS:
+                raise SpecError(f"--spec {spec!r} is unknown; valid specs are "
+                                f"{sorted(PRESETS)}{did_you_mean(spec, PRESETS)}")
             w = make_world(world)
             entry = agent_spec(agent, preset=spec, executor=executor.value)
             if entry.kind == "hierarchy":
@@ -131,20 +136,26 @@ def trials(
 
 def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int,
                        quiet: bool = False) -> None:
-    """Step `run` to its end, checkpointing every `every` trials, with the trials' progress
-    (`_Progress`: every 10 % of them off a terminal) and the mean efficiency of the last 50."""
+    """Run `run` to its end with a `Checkpoint` every `every` trials and the trials' progress
+    (`_Progress`: every 10 % of them off a terminal) with the mean efficiency of the last 50."""
+    from hierarl.experiments.callbacks import Callback, CallbackList, Checkpoint
+
+    class _Lines(Callback):
+        window: list[float] = []
+
+        def on_run_start(self, run: TrialRun) -> None:
+            progress.start(run.trials, len(run.records), status="eff -")
+
+        def on_trial(self, run: TrialRun, record: dict) -> None:
+            if record["efficiency"] is not None:  # None: a world without a step oracle
+                self.window = (self.window + [record["efficiency"]])[-50:]
+            eff = (f"eff {sum(self.window) / len(self.window):.2f}" if self.window
+                   else "eff -")
+            progress.advance(eff, status=eff)
+
     out.mkdir(parents=True, exist_ok=True)
     with _Progress("trials", quiet, fraction=0.1) as progress:
-        progress.start(run.trials, len(run.records), status="eff -")
-        window: list[float] = []
-        while not run.done:
-            record = run.step()
-            if record["efficiency"] is not None:  # None: a world without a step oracle
-                window = (window + [record["efficiency"]])[-50:]
-            eff = f"eff {sum(window) / len(window):.2f}" if window else "eff -"
-            progress.advance(eff, status=eff)
-            if len(run.records) % every == 0 and not run.done:
-                run.save(checkpoint)
+        run.run(CallbackList([_Lines(), Checkpoint(checkpoint, every)]))
 
 
 def _duration(seconds: float) -> str:

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import hierarl as hr
 from hierarl import (Activity, ActivityLearner, DivergenceError, EpsilonGreedy, LinearLMS,
                      ObliqueLinearTree, Param, QSpec, Softmax, SpecError, Table)
+from hierarl.experiments.callbacks import OnTrial
 
 # ---------------------------------------------------------------------------------- QSpec
 
@@ -314,7 +315,8 @@ def test_divergence_in_a_real_run_names_activity_operator_and_trial(world, fast_
                     spec=fast_spec.replace(reward=nan_on_third))
     seen = []
     with pytest.raises(DivergenceError) as e:
-        hr.run_trials(world, root, trials=50, seed=0, spec=fast_spec, on_trial=seen.append)
+        hr.run_trials(world, root, trials=50, seed=0, spec=fast_spec,
+                      callback=OnTrial(seen.append))
     err = e.value
     assert err.activity == "Lower" and err.operator == "Arm(height=0)"
     assert err.trial == len(seen) >= 2      # the trial that was running when it diverged
@@ -368,7 +370,8 @@ def test_a_diverging_q_function_is_reported_before_it_overflows(approximator, se
                     operators=[world.effector("arm-1")], spec=spec)
     seen = []
     with pytest.raises(DivergenceError) as e:
-        hr.run_trials(world, lift, trials=3, seed=seed, spec=spec, on_trial=seen.append)
+        hr.run_trials(world, lift, trials=3, seed=seed, spec=spec,
+                      callback=OnTrial(seen.append))
     err = e.value
     assert (err.activity, err.operator, err.trial) == ("Lift", "arm-1", 0) and seen == []
     msg = str(err)

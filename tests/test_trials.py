@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 import hierarl as hr
 from hierarl import Activity, HierarchicalQ, SpecError, TrialsResult, block_means
 from hierarl.examples import obtain
+from hierarl.experiments.callbacks import OnTrial
 
 RECORD_FIELDS = {"trial", "seed", "start", "steps", "decisions", "goal", "min_steps",
                  "efficiency", "success", "invocations", "wall_seconds"}
@@ -51,7 +52,7 @@ def test_records_have_the_documented_fields(result):
 def test_on_trial_sees_every_record_as_it_is_made(world, fast_spec):
     seen = []
     res = hr.run_trials(world, obtain(world), trials=7, seed=0, spec=fast_spec, max_steps=200,
-                        on_trial=seen.append)
+                        callback=OnTrial(seen.append))
     assert seen == res.records
 
 

@@ -39,6 +39,8 @@ from hierarl.domains import hierarchy_builders, world_specs
 from hierarl.domains.registry import did_you_mean as _did_you_mean
 from hierarl.agent import AgentFactory
 from hierarl.experiments.agents import agent_entry, hierarchy_builder
+from hierarl.experiments.callbacks import Callback, CallbackList, Evaluation
+from hierarl.experiments.seeds import generator
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner import MODES, Planner
@@ -57,7 +59,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser as a package
 __all__ = ["SPEC_VERSION", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
-           "ExperimentSpec", "RunConfig",
+           "EvaluationSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "updated", "json_schema"]
 
 __all__ += ["SarsaSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
@@ -420,6 +422,17 @@ class ChangeSpec(_Spec):
 
 
 
+class EvaluationSpec(_Spec):
+    """Periodic tests during a run (`callbacks.Evaluation`): every `every` trials, `episodes`
+    test episodes from start states drawn once per run, by a copy of the agent -- greedy with
+    learning paused, or exploring and learning within each episode with `learn = true` (for an
+    agent without a greedy mode) -- recorded in that trial's record as `evaluation`."""
+
+    every: int = Field(ge=1)
+    episodes: int = Field(20, ge=1)
+    learn: bool = False
+
+
 class ExperimentSpec(_Spec):
     """A whole experiment: every agent runs `trials` trials on `world` for each of `seeds`
     seeds (0 .. seeds-1) at every point of the `sweep` grid.
@@ -444,6 +457,7 @@ class ExperimentSpec(_Spec):
     seeds: int = Field(1, ge=1)
     seed: int = Field(0, ge=0)
     change: ChangeSpec | None = None
+    evaluate: EvaluationSpec | None = None
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = {}
 
     @model_validator(mode="after")
@@ -473,6 +487,7 @@ class RunConfig(_Spec):
     seed: int
     base_seed: int = 0
     change: ChangeSpec | None = None
+    evaluate: EvaluationSpec | None = None
     point: dict[str, Any] = {}
 
     def config(self) -> dict[str, Any]:
@@ -482,7 +497,7 @@ class RunConfig(_Spec):
         point has a run of every agent to compare."""
         return self.model_dump(mode="json", exclude_none=True,
                                include={"label", "agent", "world", "trials", "max_steps", "base_seed",
-                                        "change", "point"})
+                                        "change", "evaluate", "point"})
 
     def stored_config(self) -> dict[str, Any]:
         """The config as a run file's header records it: `config()` with the spec version, so
@@ -504,24 +519,38 @@ class RunConfig(_Spec):
 
     def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, bytes | None]:
         """Run this config to the end, appending each trial's record to `records` (the
-        engine's `Cell`); at `change.at` the run is retargeted to the changed task, and each
-        record of a changed run says its phase. With `keep`, the trained run comes back
-        pickled, for what only a trained agent can show (its policy, its tree)."""
+        engine's `Cell`), with the task changed at `change.at` and the periodic tests of
+        `evaluate`. With `keep`, the trained run comes back pickled, for what only a trained
+        agent can show (its policy, its tree)."""
         world, factory, kwargs = self.build()
         run = TrialRun(world, factory, **kwargs)
         run.records = records
-        change = self.change
-        while not run.done:
-            if change is not None and len(run.records) == change.at:
-                run.retarget(change.world.build() if change.world is not None else run.world,
-                             None if change.goal is None else {
-                                 k: {"max": Maximize, "min": Minimize}.get(v, v)
-                                 for k, v in change.goal.items()})
-            record = run.step()
-            if change is not None:
-                record["phase"] = "before" if record["trial"] < change.at else "after"
-        summary = run.result().summary(self.block)
+        callbacks: list[Callback] = []
+        if self.change is not None:
+            callbacks.append(_TaskChange(self.change))
+        if self.evaluate is not None:
+            callbacks.append(Evaluation(
+                self.evaluate.every, self.evaluate.episodes,
+                generator(self.base_seed, self.seed, "evaluation"), learn=self.evaluate.learn))
+        summary = run.run(CallbackList(callbacks)).summary(self.block)
         return summary, pickle.dumps(run, pickle.HIGHEST_PROTOCOL) if keep else None
+
+
+class _TaskChange(Callback):
+    """Retargets the run to the changed task once `change.at` trials are done, and marks each
+    record's phase ("before" or "after")."""
+
+    def __init__(self, change: ChangeSpec):
+        self.change = change
+
+    def on_trial(self, run: TrialRun, record: dict) -> None:
+        change = self.change
+        record["phase"] = "before" if record["trial"] < change.at else "after"
+        if len(run.records) == change.at:
+            run.retarget(change.world.build() if change.world is not None else run.world,
+                         None if change.goal is None else {
+                             k: {"max": Maximize, "min": Minimize}.get(v, v)
+                             for k, v in change.goal.items()})
 
 
 def updated(model: _M, changes: dict[str, Any]) -> _M:
@@ -568,7 +597,7 @@ def expand(spec: ExperimentSpec) -> list[RunConfig]:
             runs.extend(RunConfig(experiment=at.name, label=label, agent=agent, world=at.world,
                                   trials=at.trials, block=at.block, max_steps=at.max_steps,
                                   seed=seed, base_seed=at.seed, change=at.change,
-                                  point=point)
+                                  evaluate=at.evaluate, point=point)
                         for seed in range(at.seeds))
     return runs
 

@@ -23,7 +23,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Literal, Mapping, Sequence
+from typing import TYPE_CHECKING, Literal, Mapping, Sequence
 
 import numpy as np
 
@@ -32,6 +32,9 @@ from hierarl.agent import Agent, AgentFactory, require_support
 from hierarl.errors import SpecError
 from hierarl.experiments.rundir import dump_pickle, load_pickle, write_atomic
 from hierarl.worlds.base import World
+
+if TYPE_CHECKING:
+    from hierarl.experiments.callbacks import Callback
 
 __all__ = ["run_trials", "TrialRun", "TrialsResult", "block_means"]
 
@@ -185,6 +188,17 @@ class TrialRun:
         self.records.append(record)
         return record
 
+    def run(self, callback: "Callback | None" = None) -> TrialsResult:
+        """Run the remaining trials, telling `callback` (`hierarl.experiments.callbacks`)
+        before the first and after each; the result."""
+        if callback is not None:
+            callback.on_run_start(self)
+        while not self.done:
+            record = self.step()
+            if callback is not None:
+                callback.on_trial(self, record)
+        return self.result()
+
     def retarget(self, world: World, goal: "Mapping[str, Target] | None" = None) -> list[str]:
         """Change the task from the next trial on (the adaptation experiments): trials run on
         `world` toward `goal` (default: the agent's own root goal, or the world's default
@@ -222,7 +236,7 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
                spec: QSpec | None = None,
                executor: Literal["persistent", "stepwise"] = "persistent",
                max_steps: int = 1000, config: dict | None = None,
-               on_trial: Callable[[dict], None] | None = None) -> TrialsResult:
+               callback: "Callback | None" = None) -> TrialsResult:
     """Run `trials` learning trials of the hierarchy under the root activity `agent` (or of
     an agent factory) on `world`.
 
@@ -235,8 +249,9 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
         For a hierarchy: the paper's final and first control designs.
     max_steps : int
         Primitive-step cap per trial; a capped trial has `success = False`.
-    on_trial : callable, optional
-        Called with each record as it is made (progress bars, streaming to disk).
+    callback : Callback, optional
+        Told before the first trial and after each (`hierarl.experiments.callbacks`:
+        `OnTrial(function)` for a function of each record, `Checkpoint`, `Evaluation`).
     """
     if isinstance(agent, AgentFactory):
         if spec is not None or executor != "persistent":
@@ -245,9 +260,4 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
         factory = agent
     else:  # a root activity
         factory = HierarchicalQ(agent, spec, executor)
-    run = TrialRun(world, factory, trials, seed, max_steps=max_steps, config=config)
-    while not run.done:
-        record = run.step()
-        if on_trial is not None:
-            on_trial(record)
-    return run.result()
+    return TrialRun(world, factory, trials, seed, max_steps=max_steps, config=config).run(callback)
