@@ -615,32 +615,34 @@ def status(
 def compare(
     spec: Optional[Path] = typer.Argument(None, help="A comparison spec (TOML); without it "
                                           "the built-in gripper comparison."),
-    out: Path = typer.Option(Path("reports/gripper.html"), help="The HTML report; the "
-                             "Markdown summary is written beside it."),
-    runs: Optional[Path] = typer.Option(None, help="The comparison's run directory "
-                                        "(default: OUT without .html, plus _runs)."),
+    out: Path = typer.Option(Path("reports/gripper"), help="The comparison's directory: its "
+                             "runs (one store per part, comparison.json) and its report, "
+                             "report.html with report.md beside it."),
     backend: BackendName = typer.Option("loky", help="Where runs execute."),
     address: Optional[str] = typer.Option(None, help="A running Dask scheduler or Ray cluster."),
     jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
-    resume: bool = typer.Option(False, help="Keep the finished runs in RUNS and run the rest."),
+    seeds: Optional[int] = typer.Option(None, min=1, help="Seeds per agent (overrides the "
+                                        "spec's `seeds`)."),
+    resume: bool = typer.Option(False, help="Keep the finished runs in OUT and run the rest."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: --set seeds=5 "
                                    "(repeatable)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
 ) -> None:
     """Run learners and planners on the same world, goals, start states and seeds, then
-    write a self-contained HTML report and a Markdown summary (rebuild it with `hierarl
-    report RUNS`), and print the verdict: the report's main table and its findings."""
+    write a self-contained HTML report and a Markdown summary into OUT (rebuild them with
+    `hierarl report OUT`), and print the verdict: the report's main table and its findings."""
     from hierarl.experiments.compare import builtin_spec, load_comparison, run_comparison
     from hierarl.experiments.report import diverged, read_comparison, write_report
 
     try:
-        comparison = builtin_spec(set_) if spec is None else load_comparison(spec, set_)
-        runs = runs or out.with_name(out.stem + "_runs")
+        overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
+        comparison = (builtin_spec(overrides) if spec is None
+                      else load_comparison(spec, overrides))
         with _run_progress(quiet, expected=diverged) as callback:
-            description = run_comparison(comparison, runs, backend=backend.value, n_jobs=jobs,
+            description = run_comparison(comparison, out, backend=backend.value, n_jobs=jobs,
                                          address=address, resume=resume, callback=callback)
-        html, md = write_report(runs, out)
-        _print_verdict(read_comparison(runs))
+        html, md = write_report(out, out / "report.html")
+        _print_verdict(read_comparison(out))
     except HierarlError as exc:
         _fail(str(exc))
     timing = description["timing"]
@@ -649,7 +651,7 @@ def compare(
     _err.print(f"{timing['computed']} run(s) computed, {timing['kept']} kept, {gone} diverged "
                f"(results of their variants, above), {len(errors) - gone} failed (recorded in "
                f"their stores) in {timing['wall_seconds']:.0f} s", highlight=False)
-    _err.print(f"wrote {html} and {md}; runs in {runs}", highlight=False)
+    _err.print(f"wrote {html} and {md}; runs in {out}", highlight=False)
 
 
 def _print_verdict(c) -> None:
@@ -684,27 +686,26 @@ def _print_verdict(c) -> None:
 
 @app.command()
 def report(
-    runs: Path = typer.Argument(..., help="A comparison's run directory (`hierarl compare "
-                                "--runs`) or the run store of any `hierarl run` experiment."),
-    out: Optional[Path] = typer.Option(None, help="The HTML report (default: for a "
-                                       "comparison RUNS without _runs, plus .html; for a "
-                                       "store RUNS/summary.html)."),
+    runs: Path = typer.Argument(..., help="A comparison's directory (`hierarl compare "
+                                "--out`) or the run store of any `hierarl run` experiment."),
+    out: Optional[Path] = typer.Option(None, help="Where to write the report (default: "
+                                       "RUNS itself): report.html and report.md for a "
+                                       "comparison, summary.html, .md and .json for a store."),
 ) -> None:
     """Rebuild a report from saved runs without rerunning anything: a comparison's HTML page
-    and Markdown summary, or any experiment store's summary (its procedure's tables, as
-    summary.html, .md and .json). Missing, partial, foreign or damaged runs are named, here
-    and at the top of a comparison's report."""
+    and Markdown summary, or any experiment store's summary (its procedure's tables). Missing,
+    partial, foreign or damaged runs are named, here and at the top of a comparison's
+    report."""
     from hierarl.experiments.report import comparison_problems, write_report
 
     if not runs.is_dir():
-        _fail(f"{runs} is not a directory; give the run directory of `hierarl compare` or "
-              f"the --out store of `hierarl run`")
+        _fail(f"{runs} is not a directory; give the --out directory of `hierarl compare` or "
+              f"of `hierarl run`")
     if not (runs / "comparison.json").exists() and (runs / "manifest.json").exists():
-        _store_report(runs, out)
+        _store_report(runs, out or runs)
         return
-    out = out or runs.with_name(runs.name.removesuffix("_runs") + ".html")
     try:
-        html, md = write_report(runs, out)
+        html, md = write_report(runs, (out or runs) / "report.html")
         problems = comparison_problems(runs)
     except HierarlError as exc:
         _fail(str(exc))
@@ -713,9 +714,9 @@ def report(
     _err.print(f"wrote {html} and {md}")
 
 
-def _store_report(store: Path, out: Optional[Path]) -> None:
+def _store_report(store: Path, out: Path) -> None:
     """`hierarl report STORE` for an experiment store: its procedure's summary."""
-    from hierarl.experiments.procedures import spec_of_store, summarize
+    from hierarl.experiments.procedures import spec_of_store, write_summary
     from hierarl.experiments.results import store_problems
     from hierarl.experiments.store import RunStore
 
@@ -725,15 +726,14 @@ def _store_report(store: Path, out: Optional[Path]) -> None:
             raise SpecError(f"{store}/manifest.json records no spec this version of hierarl "
                             f"reads; rerun its experiment with `hierarl run SPEC --out "
                             f"{store} --resume`")
-        summary = summarize(spec, store)
+        summary = write_summary(spec, store, to=out)
         problems = store_problems(RunStore(store))
-        md, html = summary.document.write((out or store / "summary.html").with_suffix(""))
     except HierarlError as exc:
         _fail(str(exc))
     summary.document.print(_err)
     for line in problems:
         _err.print(line, markup=False, highlight=False, soft_wrap=True)
-    _err.print(f"wrote {html} and {md}", highlight=False)
+    _err.print(f"wrote {out}/summary.html, summary.md and summary.json", highlight=False)
 
 
 # the options every runner-specific experiment command takes (`_run_experiment`)

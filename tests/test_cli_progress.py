@@ -38,11 +38,11 @@ def _spec(tmp_path, **agents):
 
 
 def _compare(tmp_path, *extra):
-    out = tmp_path / "r" / "tiny.html"
-    result = runner.invoke(app, ["compare", str(_spec(tmp_path)), "--out", str(out),
+    runs = tmp_path / "r" / "tiny"
+    result = runner.invoke(app, ["compare", str(_spec(tmp_path)), "--out", str(runs),
                                  "--backend", "sequential", *extra])
     assert result.exit_code == 0, result.output
-    return result, tmp_path / "r" / "tiny_runs", out
+    return result, runs, runs / "report.html"
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +142,7 @@ def test_on_a_terminal_a_bar_and_a_rich_table_with_labels_taken_literally(tmp_pa
     screen = io.StringIO()
     monkeypatch.setattr(cli, "_err", Console(file=screen, force_terminal=True, width=200))
     path = _spec(tmp_path, **{"plan [bold]x[/bold]": {"kind": "planner", "mode": "declared"}})
-    result = runner.invoke(app, ["compare", str(path), "--out", str(tmp_path / "t.html"),
+    result = runner.invoke(app, ["compare", str(path), "--out", str(tmp_path / "t"),
                                  "--backend", "sequential"])
     assert result.exit_code == 0, result.output
     text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())

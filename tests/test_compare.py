@@ -114,12 +114,12 @@ def test_hierarl_compare_and_report_from_the_command_line(tmp_path):
 
     spec = tmp_path / "tiny.toml"
     spec.write_text(_toml(TINY))
-    out = tmp_path / "reports" / "tiny.html"
+    runs = tmp_path / "reports" / "tiny"
+    out = runs / "report.html"
     runner = CliRunner()
-    result = runner.invoke(app, ["compare", str(spec), "--out", str(out), "--backend",
+    result = runner.invoke(app, ["compare", str(spec), "--out", str(runs), "--backend",
                                  "sequential"])
     assert result.exit_code == 0, result.output
-    runs = tmp_path / "reports" / "tiny_runs"
     assert (runs / "comparison.json").exists() and out.exists()
     assert out.with_suffix(".md").exists()
     first = out.read_text()
@@ -128,7 +128,7 @@ def test_hierarl_compare_and_report_from_the_command_line(tmp_path):
     rebuilt = runner.invoke(app, ["report", str(runs)])
     assert rebuilt.exit_code == 0, rebuilt.output
     assert out.read_text() == first  # rebuilt from the store alone, nothing rerun
-    bad = runner.invoke(app, ["compare", str(spec), "--out", str(out), "--set", "seeds=0"])
+    bad = runner.invoke(app, ["compare", str(spec), "--out", str(runs), "--set", "seeds=0"])
     assert bad.exit_code == 2 and "seeds" in bad.output
 
 

@@ -176,9 +176,13 @@ def test_markdown_has_the_tables(report):
 
 def test_report_is_deterministic(report, comparison, tmp_path):
     again, _ = write_report(comparison, tmp_path / "again.html")
-    strip = lambda t: re.sub(r"(Built from the runs in )\S+", r"\1", t)  # noqa: E731
+    strip = lambda t: re.sub(r"(Built from the runs in )[^<\n]*", r"\1", t)  # noqa: E731
     # wall-clock numbers come from the files too, so even they agree
     assert strip(again.read_text()) == strip(report[0].read_text())
+    # where the runs are is said relative to the page, never as this machine's path
+    assert str(tmp_path.resolve()) not in again.read_text()
+    assert "Built from the runs in this directory" in write_report(
+        comparison, comparison / "here.html")[0].read_text()
 
 
 def test_group_records_keeps_seed_order(comparison):

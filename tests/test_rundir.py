@@ -148,8 +148,8 @@ def test_a_planted_policy_never_runs_under_compare_resume(comparison, tmp_path, 
     (runs / "policies" / "q.pkl").write_bytes(data)
     spec = tmp_path / "tiny.toml"
     spec.write_text(_toml(TINY))
-    result = runner.invoke(app, ["compare", str(spec), "--out", str(tmp_path / "tiny.html"),
-                                 "--runs", str(runs), "--backend", "sequential", "--resume"])
+    result = runner.invoke(app, ["compare", str(spec), "--out", str(runs), "--backend",
+                                 "sequential", "--resume"])
     _one_error(result)
     assert not marker.exists()
 
@@ -290,20 +290,20 @@ def test_a_planted_link_at_a_policy_temp_file_is_never_written_through(tmp_path)
 def test_a_kill_right_after_a_policy_run_is_committed_keeps_its_policy(tmp_path, monkeypatch):
     """The policy is written before its run is committed: killed just after the commit, a
     resumed comparison still has the policy (written after it, the policy was lost)."""
-    from hierarl.experiments import sweep
+    from hierarl.experiments import engine
 
     spec = ComparisonSpec.model_validate(TINY)
-    write = sweep._write
+    write = engine._write
 
     def killed_after_commit(store, config, outcome):
         write(store, config, outcome)
         if outcome.trained is not None:
             raise KeyboardInterrupt  # as SIGKILL would, before anything else runs
 
-    monkeypatch.setattr(sweep, "_write", killed_after_commit)
+    monkeypatch.setattr(engine, "_write", killed_after_commit)
     with pytest.raises(KeyboardInterrupt):
         run_comparison(spec, tmp_path / "c", backend="sequential")
-    monkeypatch.setattr(sweep, "_write", write)
+    monkeypatch.setattr(engine, "_write", write)
     description = run_comparison(spec, tmp_path / "c", backend="sequential", resume=True)
     assert set(description["policies"]) == {"q"}
     policy = TrialRun.load(tmp_path / "c" / description["policies"]["q"])
@@ -370,8 +370,7 @@ def test_every_writing_command_is_refused_while_another_process_holds_the_lock(t
     try:
         _wait_for_lock(out, holder.pid, holder)
         args = {"run": ["run", str(spec), "--out", str(out), "--backend", "sequential"],
-                "compare": ["compare", str(spec), "--out", str(tmp_path / "d.html"), "--runs",
-                            str(out), "--backend", "sequential"],
+                "compare": ["compare", str(spec), "--out", str(out), "--backend", "sequential"],
                 "trials": ["trials", "gripper", "--trials", "5", "--out", str(out)]}[command]
         result = runner.invoke(app, args)
     finally:

@@ -104,8 +104,9 @@ def test_the_command_line_runs_trials_plans_and_compares_on_it(tmp_path):
                        str(tmp_path / "x"), cwd=tmp_path)
     assert refused.returncode == 2 and "Navigation" in refused.stderr
     assert "Traceback" not in refused.stderr and not (tmp_path / "x" / "trials.jsonl").exists()
-    report = tmp_path / "door.html"
-    compared = _hierarl("compare", str(THIRD_PARTY / "door_compare.toml"), "--out", str(report),
+    report = tmp_path / "door" / "report.html"
+    compared = _hierarl("compare", str(THIRD_PARTY / "door_compare.toml"), "--out",
+                        str(report.parent),
                         "-j", "1", cwd=tmp_path)
     assert compared.returncode == 0, compared.stderr
     assert report.stat().st_size > 0 and "<svg" in report.read_text()

@@ -53,6 +53,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple, Sequence
@@ -852,6 +853,13 @@ def _store_warnings(c: Comparison) -> list[Block]:
             *(Text("p", line) for line in lines)]
 
 
+def _runs_from(directory: Path, page: Path) -> str:
+    """Where the runs are, said from the page: relative (the page moves with its directory;
+    a machine's absolute path means nothing to whoever the page is sent to)."""
+    where = os.path.relpath(directory.resolve(), page.parent.resolve())
+    return "this directory" if where == "." else where
+
+
 def write_report(directory: "str | Path", out_html: "str | Path | None" = None) -> tuple[Path, Path]:
     """Write the comparison report of `directory` as `out_html` (default
     `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
@@ -867,7 +875,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     blocks: list[Block] = [
         Text("h1", f"Planning versus policy learning: {c.name}"), *_store_warnings(c),
         Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
-                   f"in {c.directory.resolve()}."),
+                   f"in {_runs_from(c.directory, html_path)}."),
         *([Text("p", c.description)] if c.description else []),
         Text("h2", "How to read this report"), Text("p", _how_to_read(c.quality)),
         *_main_section(c, main, colors), *_adaptation_section(c, colors),

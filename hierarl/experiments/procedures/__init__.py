@@ -159,12 +159,14 @@ def summarize(spec: BaseModel, out: "str | Path", **options: Any) -> Summary:
     return procedure_of(spec).summarize(spec, Path(out), **options)
 
 
-def write_summary(spec: BaseModel, out: "str | Path", **options: Any) -> Summary:
+def write_summary(spec: BaseModel, out: "str | Path", to: "str | Path | None" = None,
+                  **options: Any) -> Summary:
     """Summarise the store `out` and write `summary.json`, `summary.md` and `summary.html`
-    beside its runs."""
-    out = Path(out)
+    into `to` (default: beside the store's runs)."""
     result = summarize(spec, out, **options)
-    write_atomic(out / "summary.json", json.dumps(result.data, indent=1, sort_keys=True,
-                                                  default=str) + "\n")
-    result.document.write(out / "summary")
+    to = Path(out if to is None else to)
+    to.mkdir(parents=True, exist_ok=True)
+    write_atomic(to / "summary.json", json.dumps(result.data, indent=1, sort_keys=True,
+                                                 default=str) + "\n")
+    result.document.write(to / "summary")
     return result
