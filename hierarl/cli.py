@@ -680,8 +680,8 @@ def _print_verdict(c) -> None:
                            for row in (columns, *cells)]
         _err.print("\n".join(lines), markup=False, highlight=False, soft_wrap=True)
     _err.print("findings:", markup=False, highlight=False)
-    for text in findings(c, rows):
-        _err.print(f"- {text}", markup=False, highlight=False, soft_wrap=True)
+    for finding in findings(c, rows):
+        _err.print(f"- {finding.text}", markup=False, highlight=False, soft_wrap=True)
 
 
 @app.command()

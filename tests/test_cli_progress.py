@@ -199,7 +199,7 @@ def test_findings_rank_agents_and_state_their_learning_cost(compared):
 
     rows = [row("slow", 4.963, 0.02, [None, None, 9], 30.0), row("exact", 1.0, 0, [0] * 3, 1.0),
             row("learner", 1.07, 0.02, [45_751, 40_000, 50_000], 4.3)]
-    said = findings(c, rows, limit=6)
+    said = [f.text for f in findings(c, rows, limit=6)]
     assert said[:3] == [
         "exact is optimal from trial 1 (final 1.000 [1.000, 1.000])",
         "learner ends at 1.070 [1.050, 1.090] after 45,751 primitive steps of learning",

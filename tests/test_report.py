@@ -224,3 +224,17 @@ def test_figures_never_switch_the_callers_matplotlib_backend(tmp_path):
                          check=True).stdout.split()
     assert out == ["svg", "False"]
     assert (tmp_path / "e.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_the_page_opens_with_findings_and_contents_whose_links_resolve(report):
+    page = report[0].read_text()
+    assert page.index(">Findings</h2>") < page.index("<nav class=\"toc\">") < page.index(
+        ">How to read this report</h2>")
+    targets = set(re.findall(r'href="#([^"]+)"', page))
+    ids = set(re.findall(r'id="([^"]+)"', page))
+    assert {"findings", "curves", "adaptation", "sensitivity"} <= targets <= ids
+    findings_list = page[page.index(">Findings</h2>"):page.index('<nav class="toc">')]
+    assert findings_list.count("<li>") >= 3
+    md = report[1].read_text()
+    assert md.index("## Findings") < md.index("## How to read this report")
+    assert all(f'<a id="{t}"></a>' in md for t in re.findall(r"\]\(#([^)]+)\)", md))

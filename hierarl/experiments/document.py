@@ -19,7 +19,8 @@ from typing import Any, Sequence, Union
 
 from hierarl.experiments.rundir import write_atomic
 
-__all__ = ["TableCell", "Table", "Figure", "Text", "Row", "Block", "Document"]
+__all__ = ["TableCell", "Table", "Figure", "Text", "Bullets", "Contents", "Row", "Block",
+           "Document", "anchor_of"]
 
 _NUMERIC = re.compile(r"^(—|-?[\d,]+(\.\d+)?)( \[.*\])?$")
 
@@ -52,10 +53,24 @@ class Figure:
 
 @dataclass(frozen=True)
 class Text:
-    """A heading ("h1", "h2", "h3"), a paragraph ("p") or preformatted text ("pre")."""
+    """A heading ("h1", "h2", "h3"), a paragraph ("p") or preformatted text ("pre"). A
+    heading's `anchor` is its link target (default: made from its text)."""
 
     kind: str
     text: str
+    anchor: str | None = None
+
+
+@dataclass(frozen=True)
+class Bullets:
+    """A list; an item is its text, or (text, anchor) to link it to a heading's section."""
+
+    items: list
+
+
+@dataclass(frozen=True)
+class Contents:
+    """The table of contents: a linked list of the document's h2 headings, where it stands."""
 
 
 @dataclass(frozen=True)
@@ -65,7 +80,13 @@ class Row:
     blocks: list
 
 
-Block = Union[Table, Figure, Text, Row]
+Block = Union[Table, Figure, Text, Bullets, Contents, Row]
+
+
+def anchor_of(heading: Text) -> str:
+    """A heading's link target: its `anchor`, or its text lowercased with every run of other
+    characters than letters and digits turned into one "-"."""
+    return heading.anchor or re.sub(r"[^0-9a-z]+", "-", heading.text.lower()).strip("-")
 
 
 def _text_of(cell: Union[str, TableCell]) -> str:
@@ -83,13 +104,17 @@ class Document:
         """A self-contained HTML page (no script, font or style from anywhere else)."""
         return "\n".join(["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
                           f"<title>{html.escape(self.title)}</title><style>{css or _CSS}"
-                          f"</style></head><body>", *_html_blocks(self.blocks),
+                          f"</style></head><body>", *_html_blocks(self.blocks, self._sections()),
                           "</body></html>\n"])
+
+    def _sections(self) -> list[Text]:
+        return [b for b in _flat(self.blocks) if isinstance(b, Text) and b.kind == "h2"]
 
     def markdown(self, figure_dir: "str | Path | None" = None) -> str:
         """Markdown; figures are written as SVG files into `figure_dir` and linked (left out,
         with their caption said, without one)."""
-        return _markdown(self.blocks, None if figure_dir is None else Path(figure_dir))
+        return _markdown(self.blocks, None if figure_dir is None else Path(figure_dir),
+                         self._sections())
 
     def print(self, console: Any) -> None:
         """Print on a rich `Console`: headings as rules, tables as rich tables, figures by
@@ -125,11 +150,16 @@ def _cell_html(cell: Union[str, TableCell], tag: str = "td") -> str:
     return f"<{tag}{key}{num}>{html.escape(text)}</{tag}>"
 
 
-def _html_blocks(blocks: Sequence[Block]) -> list[str]:
+def _link(text: str, anchor: str | None) -> str:
+    body = html.escape(text)
+    return f'<a href="#{html.escape(anchor)}">{body}</a>' if anchor else body
+
+
+def _html_blocks(blocks: Sequence[Block], sections: Sequence[Text]) -> list[str]:
     out = []
     for b in blocks:
         if isinstance(b, Row):
-            out += ['<div class="row">', *_html_blocks(b.blocks), "</div>"]
+            out += ['<div class="row">', *_html_blocks(b.blocks, sections), "</div>"]
         elif isinstance(b, Table):
             out.append(f"<table><caption>{html.escape(b.caption)}</caption><tr>"
                        + "".join(_cell_html(h, "th") for h in b.columns) + "</tr>")
@@ -138,23 +168,38 @@ def _html_blocks(blocks: Sequence[Block]) -> list[str]:
         elif isinstance(b, Figure):
             out.append(f'<figure id="{b.name}">{b.svg}<figcaption>{html.escape(b.caption)}'
                        f"</figcaption></figure>")
+        elif isinstance(b, Bullets):
+            out.append("<ul>" + "".join(f"<li>{_link(*_item(i))}</li>" for i in b.items)
+                       + "</ul>")
+        elif isinstance(b, Contents):
+            out.append('<nav class="toc"><ul>' + "".join(
+                f"<li>{_link(h.text, anchor_of(h))}</li>" for h in sections) + "</ul></nav>")
         elif b.kind == "pre":
             out.append(f"<pre>{html.escape(b.text)}</pre>")
         else:
             cls = ' class="meta"' if b.kind == "p" and b.text.startswith("World:") else ""
-            out.append(f"<{b.kind}{cls}>{html.escape(b.text)}</{b.kind}>")
+            anchor = f' id="{html.escape(anchor_of(b))}"' if b.kind == "h2" else ""
+            out.append(f"<{b.kind}{anchor}{cls}>{html.escape(b.text)}</{b.kind}>")
     return out
+
+
+def _item(item: Any) -> tuple[str, str | None]:
+    return (item, None) if isinstance(item, str) else (item[0], item[1])
 
 
 def _md_cell(cell: Union[str, TableCell]) -> str:
     return _text_of(cell).replace("|", "\\|")
 
 
-def _markdown(blocks: Sequence[Block], figure_dir: Path | None) -> str:
+def _markdown(blocks: Sequence[Block], figure_dir: Path | None,
+              sections: Sequence[Text]) -> str:
+    def link(text: str, anchor: str | None) -> str:
+        return f"[{text}](#{anchor})" if anchor else text
+
     out = []
     for b in blocks:
         if isinstance(b, Row):
-            out.append(_markdown(b.blocks, figure_dir))
+            out.append(_markdown(b.blocks, figure_dir, sections))
         elif isinstance(b, Table):
             out += [f"**{b.caption}**", "", "| " + " | ".join(map(_md_cell, b.columns)) + " |",
                     "|" + "---|" * len(b.columns)]
@@ -165,10 +210,16 @@ def _markdown(blocks: Sequence[Block], figure_dir: Path | None) -> str:
             else:
                 write_atomic(figure_dir / f"{b.name}.svg", b.svg)
                 out.append(f"![{b.caption}]({figure_dir.name}/{b.name}.svg)")
+        elif isinstance(b, Bullets):
+            out += [f"- {link(*_item(i))}" for i in b.items]
+        elif isinstance(b, Contents):
+            out += [f"- {link(h.text, anchor_of(h))}" for h in sections]
         elif b.kind == "pre":
             out += ["```", b.text, "```"]
+        elif b.kind == "h2":  # an explicit anchor, so the links work in any Markdown viewer
+            out.append(f'<a id="{anchor_of(b)}"></a>\n\n## {b.text}')
         else:
-            prefix = {"h1": "# ", "h2": "## ", "h3": "### "}.get(b.kind, "")
+            prefix = {"h1": "# ", "h3": "### "}.get(b.kind, "")
             out.append(prefix + b.text)
         out.append("")
     return "\n".join(out)
@@ -189,6 +240,11 @@ def _print_blocks(blocks: Sequence[Block], console: Any) -> None:
             console.print(table)
         elif isinstance(b, Figure):
             console.print(f"[figure: {b.caption}]", markup=False, highlight=False)
+        elif isinstance(b, Bullets):
+            for item in b.items:
+                console.print(f"- {_item(item)[0]}", markup=False, highlight=False)
+        elif isinstance(b, Contents):
+            continue  # a terminal scrolls; it has no links to follow
         elif b.kind in ("h1", "h2", "h3"):
             console.rule(b.text, align="left", characters="=" if b.kind == "h1" else "-")
         else:
@@ -208,4 +264,6 @@ figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
 figure svg{max-width:100%;height:auto}figcaption{font-size:.85em;color:#555;max-width:60em}
 pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-size:.8em}
 .meta{color:#555}
+nav.toc{border:1px solid #ddd;background:#fafafa;padding:.4em 1em;display:inline-block}
+nav.toc ul{margin:.2em 0;padding-left:1.2em}
 """

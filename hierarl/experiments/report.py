@@ -63,8 +63,8 @@ import numpy as np
 from hierarl.activities.flat import FlatQ
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
-from hierarl.experiments.document import (Block, Document, Figure, Row, Table, TableCell,
-                                          Text)
+from hierarl.experiments.document import (Block, Bullets, Contents, Document, Figure, Row,
+                                          Table, TableCell, Text)
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
                                          group_records, group_results, store_problems)
 from hierarl.experiments.rundir import inside, write_atomic
@@ -75,7 +75,7 @@ from hierarl.experiments.trials import TrialRun, block_means
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "ComputeTime", "compute_time", "root_goals", "adaptation_metrics", "write_report",
            "comparison_problems", "MainRow", "main_rows", "main_results", "SensitivityRow",
-           "sensitivity_rows", "adaptation_results", "diverged", "findings", "SETTLED",
+           "sensitivity_rows", "adaptation_results", "diverged", "Finding", "findings", "SETTLED",
            "RNG_SEED"]
 
 SETTLED = EFFICIENCY.settled
@@ -375,40 +375,53 @@ def adaptation_results(c: Comparison, a: Adaptation) -> dict[str, list[Adaptatio
     return out
 
 
-def findings(c: Comparison, rows: Sequence[MainRow] | None = None, limit: int = 6) -> list[str]:
+@dataclass(frozen=True)
+class Finding:
+    """One sentence of the verdict, and the report section (its anchor) that shows it."""
+
+    text: str
+    section: str
+
+
+def findings(c: Comparison, rows: Sequence[MainRow] | None = None,
+             limit: int = 6) -> list[Finding]:
     """At most `limit` sentences that answer the comparison's question, each stated from the
     measured numbers: every agent's final quality and learning cost (best first), what the
     first adaptation case cost each agent, and which sensitivity variants diverged or failed.
     Generated, never written by hand, so they cannot drift from the tables they summarise."""
     q = c.quality
     rows = list(main_rows(c) if rows is None else rows)
-    tail: list[str] = []
+    tail: list[Finding] = []
     if c.adaptations:
         a = c.adaptations[0]
         lost = adaptation_results(c, a)
         if lost:
             parts = sorted(((float(np.mean([m.steps_lost for m in ms])), key)
                             for key, ms in lost.items()))
-            tail.append(f"after the change '{a.name}' at trial {a.at}, steps lost (mean over "
-                        f"seeds): " + ", ".join(f"{key} {v:,.0f}" for v, key in parts)
-                        + (" (negative: better than before the change)"
-                           if parts[0][0] < 0 else ""))
+            tail.append(Finding(
+                f"after the change '{a.name}' at trial {a.at}, steps lost (mean over seeds): "
+                + ", ".join(f"{key} {v:,.0f}" for v, key in parts)
+                + (" (negative: better than before the change)" if parts[0][0] < 0 else ""),
+                "adaptation"))
     sens = sensitivity_rows(c)
     if sens:
         bad = [s for s in sens if s.failed]
         if bad:
-            tail.append("; ".join(
+            tail.append(Finding("; ".join(
                 f"{s.name}: diverged in {s.diverged} of {s.total} seeds" if s.diverged ==
                 len(s.failed) else f"{s.name}: failed in {len(s.failed)} of {s.total} seeds"
-                + (f" ({s.diverged} diverged)" if s.diverged else "") for s in bad))
+                + (f" ({s.diverged} diverged)" if s.diverged else "") for s in bad),
+                "sensitivity"))
         else:
             best = min((s for s in sens if s.final is not None),
                        key=lambda s: q.oriented(np.array([s.final.estimate]))[0])
-            tail.append(f"every sensitivity variant completed; the best is {best.name} "
-                        f"(final {_ci(best.final.estimate, best.final.low, best.final.high)})")
+            tail.append(Finding(
+                f"every sensitivity variant completed; the best is {best.name} (final "
+                f"{_ci(best.final.estimate, best.final.low, best.final.high)})", "sensitivity"))
     ranked = sorted(rows, key=lambda r: q.oriented(np.array([r.final.estimate]))[0])
     room = max(limit - len(tail), min(3, len(ranked)))
-    return [_agent_finding(r, q) for r in ranked[:room]] + tail[:max(0, limit - room)]
+    return ([Finding(_agent_finding(r, q), "curves") for r in ranked[:room]]
+            + tail[:max(0, limit - room)])
 
 
 def _agent_finding(r: MainRow, q: Quality) -> str:
@@ -478,7 +491,7 @@ def _main_section(c: Comparison, main: list[ConfigResult],
     seeds = sorted({len(r.seeds) for r in main})
     q = c.quality
     blocks: list[Block] = [
-        Text("h2", f"{q.noun.capitalize()} curves"),
+        Text("h2", f"{q.noun.capitalize()} curves", anchor="curves"),
         Figure("efficiency", figures.efficiency_figure(
             curves, "efficiency", f"{c.name}: IQM {q.noun} per block of {c.block} trials over "
             f"{'/'.join(map(str, seeds))} seeds", f"trial (end of each block of {c.block})",
@@ -585,7 +598,8 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[Block]:
     if not c.adaptations:
         return []
     w = max(1, c.block // 5)
-    blocks: list[Block] = [Text("h2", "Adaptation: the goal or the world changes"), Text(
+    blocks: list[Block] = [Text("h2", "Adaptation: the goal or the world changes",
+                                anchor="adaptation"), Text(
         "p", f"Each agent was trained, then the change was made at the trial shown, and it went "
         f"on. Level before: mean efficiency of the last {c.block} trials before the change. "
         f"Steps lost: steps used after the change beyond the agent's own level before, summed "
@@ -685,7 +699,7 @@ def _sensitivity_section(c: Comparison) -> list[Block]:
         low.append(ci.low if ci else math.nan)
         high.append(ci.high if ci else math.nan)
         notes.append(f"{row.diverged} of {row.total} runs diverged" if row.diverged else "")
-    return [Text("h2", "Specification sensitivity (tinkering)"), Text(
+    return [Text("h2", "Specification sensitivity (tinkering)", anchor="sensitivity"), Text(
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
         "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
@@ -877,6 +891,8 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         Text("p", f"World: {c.world}. Blocks of {c.block} trials{timing}. Built from the runs "
                    f"in {_runs_from(c.directory, html_path)}."),
         *([Text("p", c.description)] if c.description else []),
+        Text("h2", "Findings", anchor="findings"),
+        Bullets([(f.text, f.section) for f in findings(c)]), Contents(),
         Text("h2", "How to read this report"), Text("p", _how_to_read(c.quality)),
         *_main_section(c, main, colors), *_adaptation_section(c, colors),
         *_sensitivity_section(c),
