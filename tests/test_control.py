@@ -47,11 +47,13 @@ def test_a_child_that_never_improves_returns_after_patience_applications(world, 
 def test_patience_counts_failures_to_reach_a_new_minimum_not_to_improve_on_the_last(
         world, fast_spec):
     """Away, then back, then away, ...: every second step improves on the step before, but none
-    reaches a new minimum, so the child must still return after `patience` (4) steps."""
+    reaches a new minimum, so the child must still return after `patience` (4) steps (under
+    the paper's no_progress="retry", which lets the script revisit a state with an operator)."""
     v = world.space
     wobble = Activity("Wobble", goal={v.distance: 0},
                       operators=[world.effector("loc-1"), world.effector("loc+1")],
-                      spec=fast_spec.replace(patience=4, operators="all", exploration=Scripted([0, 1])))
+                      spec=fast_spec.replace(patience=4, operators="all",
+                                             no_progress="retry", exploration=Scripted([0, 1])))
     root = Activity("Root", goal={v.distance: 0}, operators=[wobble])
     ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=40)
     out = ex.run_trial(_start(world, distance=10), trial=0)
@@ -65,7 +67,8 @@ def test_a_new_minimum_resets_the_failure_count(world, fast_spec):
     v = world.space
     wobble = Activity("Wobble", goal={v.distance: 0},
                       operators=[world.effector("loc-1"), world.effector("loc+1")],
-                      spec=fast_spec.replace(patience=3, operators="all", exploration=Scripted([0, 1, 1, 0, 1, 0])))
+                      spec=fast_spec.replace(patience=3, operators="all", no_progress="retry",
+                                             exploration=Scripted([0, 1, 1, 0, 1, 0])))
     root = Activity("Root", goal={v.distance: 0}, operators=[wobble])
     ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=18)
     out = ex.run_trial(_start(world, distance=10), trial=0)
@@ -105,6 +108,94 @@ def test_the_root_never_gives_up(world, fast_spec):
     ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=50)
     out = ex.run_trial(_start(world, distance=3), trial=0)
     assert out.steps == 50 and out.decisions == 50 and not out.success
+
+
+# ------------------------------------------------------------------------------ no progress
+
+
+class _Cycle(hr.Exploration):
+    """Picks `choices[k] % len(q)` at the k-th decision: a fixed policy that, left to itself,
+    repeats a no-progress cycle, and still picks something when exclusions shrink the
+    candidates."""
+
+    def __init__(self, choices):
+        self.choices, self.calls = list(choices), 0
+
+    def select(self, q, rng, trial):
+        i = self.choices[self.calls % len(self.choices)] % len(q)
+        self.calls += 1
+        return i
+
+
+@pytest.mark.parametrize("rule", ["retry", "exclude"])
+def test_a_root_stops_re_invoking_a_child_whose_goal_already_holds(world, fast_spec, rule):
+    """The root's policy always prefers Lower, whose goal holds at the start (no step, no
+    progress). Retrying it is the paper's decision-cap livelock; excluding it at that state
+    hands the next decision to Reach, which finishes the trial."""
+    v = world.space
+    lower = Activity("Lower", goal={v.arm_height: 0}, operators=[world.effector("arm-1")])
+    reach = Activity("Reach", goal={v.distance: 0}, operators=[world.effector("loc+1")])
+    root = Activity("Root", goal={v.distance: 0}, operators=[lower, reach],
+                    spec=fast_spec.replace(operators="all", no_progress=rule,
+                                           exploration=_Cycle([0])))
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=30)
+    with time_limit(20):
+        out = ex.run_trial(_start(world, distance=6, arm=0), trial=0)
+    if rule == "retry":
+        assert not out.success and out.steps == 0 and out.decisions == 300
+    else:
+        assert out.success and out.steps == 6
+        assert out.invocations["Lower"] == 1 and out.invocations["Reach"] == 1
+
+
+@pytest.mark.parametrize("rule", ["retry", "exclude"])
+def test_a_root_breaks_a_cycle_back_to_a_state_it_made_no_progress_from(world, fast_spec, rule):
+    """Up, Down, Up, Down, ...: each application changes the state and none brings the root
+    closer to its goal, which is the default's Lift/Lower oscillation. Under "exclude" Up is
+    not applied again where the cycle started; Down there holds, then only Reach is left."""
+    v = world.space
+    up = Activity("Up", goal={v.arm_height: 20}, operators=[world.effector("arm+1")])
+    down = Activity("Down", goal={v.arm_height: 0}, operators=[world.effector("arm-1")])
+    reach = Activity("Reach", goal={v.distance: 0}, operators=[world.effector("loc+1")])
+    root = Activity("Root", goal={v.distance: 0}, operators=[up, down, reach],
+                    spec=fast_spec.replace(operators="all", no_progress=rule,
+                                           exploration=_Cycle([0, 1])))
+    ex = _executor(PersistentExecutor, root, world, fast_spec, max_steps=200)
+    with time_limit(20):
+        out = ex.run_trial(_start(world, distance=5, arm=0), trial=0)
+    if rule == "retry":
+        assert not out.success and out.steps == 200
+        assert out.invocations["Up"] == 5 and out.invocations["Down"] == 5
+    else:
+        assert out.success and out.steps == 20 + 20 + 5
+        assert dict(out.invocations) == {"Root": 1, "Up": 1, "Down": 2, "Reach": 1}
+
+
+def test_exclusions_are_lifted_when_every_candidate_was_tried(world, fast_spec):
+    """One operator, no progress possible: "exclude" must not strand the root without a
+    choice; it keeps deciding until the decision cap, as "retry" does."""
+    v = world.space
+    down = Activity("Down", goal={v.arm_height: Delta(-1)}, operators=[world.effector("arm-1")])
+    root = Activity("Root", goal={v.distance: 0}, operators=[down])
+    spec = fast_spec.replace(operators="all", no_progress="exclude")
+    ex = _executor(PersistentExecutor, root, world, spec, max_steps=25)
+    out = ex.run_trial(_start(world, arm=0), trial=0)
+    assert out.steps == 0 and out.decisions == 250 and out.invocations["Down"] == 250
+
+
+def test_exclusion_changes_nothing_while_an_activity_progresses(world, fast_spec):
+    """A child that reaches a new minimum at every step is never steered by the rule: the
+    same seed gives the same trial under both rules."""
+    v = world.space
+    reach = Activity("Reach", goal={v.distance: 0}, operators=[world.effector("loc+1")])
+    lower = Activity("Lower", goal={v.arm_height: 0}, operators=[world.effector("arm-1")])
+    outs = []
+    for rule in ("retry", "exclude"):
+        spec = fast_spec.replace(no_progress=rule)
+        root = Activity("Root", goal={v.distance: 0, v.arm_height: 0}, operators=[reach, lower])
+        ex = _executor(PersistentExecutor, root, world, spec, seed=3, max_steps=100)
+        outs.append(ex.run_trial(_start(world, distance=8, arm=4), trial=0))
+    assert outs[0] == outs[1] and outs[0].success and outs[0].steps == 12
 
 
 # ---------------------------------------------------------------------------------- the caps

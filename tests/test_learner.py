@@ -41,6 +41,8 @@ from hierarl import (Activity, ActivityLearner, DivergenceError, EpsilonGreedy, 
     ("patience", -3),
     ("patience", 2.5),
     ("patience", True),
+    ("no_progress", "never"),
+    ("no_progress", None),
 ])
 def test_each_invalid_field_raises_spec_error_naming_it(field, value):
     with pytest.raises(SpecError) as e:
@@ -110,8 +112,34 @@ def test_describe_is_plain_and_json_serialisable():
         d = spec.describe()
         json.dumps(d)
         assert set(d) == {"state", "operators", "approximator", "reward", "terminal_reward",
-                          "alpha", "gamma", "exploration", "patience", "q_limit"}
+                          "alpha", "gamma", "exploration", "patience", "no_progress",
+                          "q_limit"}
     assert QSpec.utgoff_cohen_1998().describe()["approximator"] == "ObliqueLinearTree"
+    assert QSpec.paper_as_run().describe()["approximator"] == "ObliqueLinearTree(max_leaves=1)"
+
+
+def test_paper_as_run_is_the_paper_spec_with_single_leaf_trees():
+    from hierarl.activities import PRESETS
+    from hierarl.approximators import Configured
+
+    paper, as_run = QSpec.utgoff_cohen_1998(), PRESETS["paper-as-run"]()
+    assert as_run.replace(approximator=ObliqueLinearTree) == paper
+    assert as_run.approximator == Configured(ObliqueLinearTree, max_leaves=1)
+    assert paper.no_progress == as_run.no_progress == "retry"  # the paper's control
+    tree = as_run.approximator(learning_rate=as_run.alpha, n_features=3)
+    assert isinstance(tree, ObliqueLinearTree) and tree.max_leaves == 1
+    assert tree.learning_rate == 0.3
+
+
+def test_paper_as_run_trees_stay_single_leaves_in_a_run():
+    """A few hundred trials of Obtain under the paper-as-run spec: every Q function of every
+    activity is still one leaf (the paper's "always remained a leaf")."""
+    from hierarl.domains.gripper import GripperBlock, obtain
+
+    result = hr.run_trials(GripperBlock(), obtain, 150, seed=0, spec=QSpec.paper_as_run())
+    learners = [node.learner for node in result.agent.nodes.values()]
+    assert sum(len(l.approximators) for l in learners) == 58
+    assert all(a.n_leaves_ == 1 for l in learners for a in l.approximators)
 
 
 # ---------------------------------------------------------------------------- EpsilonGreedy
@@ -386,3 +414,22 @@ def test_a_diverging_q_function_is_reported_before_it_overflows(approximator, se
 def test_q_limit_must_be_positive():
     with pytest.raises(SpecError, match="QSpec.q_limit"):
         QSpec(q_limit=0)
+
+
+def test_a_paper_as_run_checkpoint_loads_and_resumes_identically(tmp_path):
+    """The single-leaf factory is a hierarl class, so a run directory's restricted unpickler
+    takes it (it refuses `functools.partial`), and the resumed run is the uninterrupted one."""
+    from hierarl.domains.gripper import GripperBlock, obtain
+    from hierarl.experiments.trials import TrialRun
+
+    factory = hr.HierarchicalQ(obtain(GripperBlock()), QSpec.paper_as_run())
+    whole = TrialRun(GripperBlock(), factory, 6, seed=2)
+    part = TrialRun(GripperBlock(), factory, 6, seed=2)
+    for _ in range(3):
+        part.step()
+    part.save(tmp_path / "run.pkl")
+    resumed = TrialRun.load(tmp_path / "run.pkl")
+    strip = lambda recs: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in recs]  # noqa: E731
+    mine = [whole.step() for _ in range(6)]
+    theirs = part.records[:3] + [resumed.step() for _ in range(3)]
+    assert strip(theirs) == strip(mine)

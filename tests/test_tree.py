@@ -76,6 +76,40 @@ def test_single_leaf_is_exactly_linear_lms():
     np.testing.assert_array_equal(tree.predict(x[:200]), lms.predict(x[:200]))
 
 
+def test_max_leaves_one_never_splits_where_the_default_tree_does():
+    """A kinked target the default tree splits within a few thousand samples: held at one leaf
+    the tree takes every sample into its single NLMS unit and stays exactly `LinearLMS`."""
+    rng = np.random.default_rng(4)
+    x = rng.uniform(-1, 1, (20_000, 3))
+    y = 3 * np.abs(x @ _unit(np.array([1.0, -1.0, 0.5])))
+    free = ObliqueLinearTree(learning_rate=0.3, n_features=3)
+    held = ObliqueLinearTree(learning_rate=0.3, n_features=3, max_leaves=1)
+    lms = LinearLMS(learning_rate=0.3, n_features=3)
+    for model in (free, held, lms):
+        _stream(model, x, y)
+    assert free.n_leaves_ >= 2
+    assert held.n_leaves_ == 1 and held.depth_ == 0 and held.splits_ == []
+    np.testing.assert_array_equal(held.predict(x[:300]), lms.predict(x[:300]))
+
+
+def test_configured_fixes_parameters_checks_them_and_pickles():
+    from hierarl.approximators import Configured
+
+    factory = Configured(ObliqueLinearTree, max_leaves=1, buffer_size=150)
+    tree = factory(learning_rate=0.3, n_features=4)
+    assert isinstance(tree, ObliqueLinearTree)
+    assert (tree.learning_rate, tree.max_leaves, tree.buffer_size) == (0.3, 1, 150)
+    assert tree.predict_one(np.zeros(4)) == 0.0  # allocated for 4 features
+    assert repr(factory) == "ObliqueLinearTree(max_leaves=1, buffer_size=150)"
+    assert factory == Configured(ObliqueLinearTree, buffer_size=150, max_leaves=1)
+    assert factory != Configured(ObliqueLinearTree, max_leaves=2)
+    assert pickle.loads(pickle.dumps(factory)) == factory
+    with pytest.raises(ValueError, match="max_leaves"):
+        Configured(ObliqueLinearTree, max_leaves=0)
+    with pytest.raises(TypeError, match="learning_rate"):
+        Configured(ObliqueLinearTree, learning_rate=0.5)
+
+
 # ---------------------------------------------------------------------- oblique targets split
 
 

@@ -3,7 +3,10 @@
 `PersistentExecutor` is the design Utgoff & Cohen settled on: a selected sub-activity keeps
 control until its goal holds or `patience` consecutive applications of its own operators fail to
 reach a new minimum distance to its goal; then the parent backs up Q for that operator with the
-reward accumulated over the child's whole execution. `StepwiseExecutor` is their first design,
+reward accumulated over the child's whole execution. Under `QSpec.no_progress="exclude"` an
+activity does not apply an operator again at a state where it already applied it since its last
+new minimum distance (unless every candidate there was), which ends the cycles of no-progress
+applications a root that never gives up can otherwise repeat until a cap. `StepwiseExecutor` is their first design,
 kept to reproduce why it failed: the whole path of activities is re-selected from the root at
 every primitive step, so an activity's experience is a string of one-step fragments with
 "unexplained jumps" between them.
@@ -180,15 +183,26 @@ class Executor:
     def _run_root(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _choose(self, node: _Node, q: list[float], state: State, params: dict) -> int | None:
-        """The operator `node` applies next, among its candidates (QSpec.operators); None when
-        no candidate is left (every sub-activity's goal already holds)."""
+    def _choose(self, node: _Node, q: list[float], state: State, params: dict,
+                excluded: "set[int] | None" = None) -> int | None:
+        """The operator `node` applies next, among its candidates (QSpec.operators) less
+        `excluded` (unless that excludes them all); None when no candidate is left (every
+        sub-activity's goal already holds)."""
         if node.spec.operators == "all":
+            candidates = list(range(len(node.ops)))
+        else:
+            candidates = [k for k, op in enumerate(node.ops) if op.effector is not None
+                          or not op.child.holds(state, op.child_params(params))]
+            if not candidates:
+                return None
+        if excluded:
+            allowed = [k for k in candidates if k not in excluded]
+            if allowed:
+                candidates = allowed
+            else:
+                excluded.clear()  # every candidate was tried without progress: start over
+        if len(candidates) == len(node.ops):
             return node.learner.select(q, self.rng, self._trial)
-        candidates = [k for k, op in enumerate(node.ops)
-                      if op.effector is not None or not op.child.holds(state, op.child_params(params))]
-        if not candidates:
-            return None
         return candidates[node.learner.select([q[k] for k in candidates], self.rng, self._trial)]
 
     def _primitive(self, effector: int) -> State:
@@ -219,6 +233,8 @@ class PersistentExecutor(Executor):
         ops, reward, patience = node.ops, node.reward, node.patience
         reward_states = node.reward_states
         gamma_on = node.spec.gamma > 0.0
+        # no_progress="exclude": {state: operators applied there} since the last new minimum
+        tried: dict[State, set[int]] | None = {} if node.spec.no_progress == "exclude" else None
         state = world.state
         dist = distance(state, goal)
         best, fails = dist, 0
@@ -226,7 +242,9 @@ class PersistentExecutor(Executor):
                and self._decisions < max_decisions):
             x = features(state, goal)
             q = values(x)
-            i = select(q, rng, trial) if every_operator else self._choose(node, q, state, params)
+            here = tried.get(state) if tried else None
+            i = (select(q, rng, trial) if every_operator and not here
+                 else self._choose(node, q, state, params, here))
             if i is None:
                 return
             op = ops[i]
@@ -251,7 +269,12 @@ class PersistentExecutor(Executor):
             dist = new
             if new < best:
                 best, fails = new, 0
-            elif not root:
+                if tried:
+                    tried.clear()
+                continue
+            if tried is not None:
+                tried.setdefault(state_before, set()).add(i)
+            if not root:
                 fails += 1
                 if fails >= patience:
                     return

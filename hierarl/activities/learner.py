@@ -85,6 +85,18 @@ class QSpec:
     patience : int >= 1
         Persistence: an invoked sub-activity returns after this many consecutive applications
         of its operators that fail to reach a new minimum distance to its goal.
+    no_progress : "retry" or "exclude"
+        What an activity may choose where it has been before without progress (persistent
+        control). "retry" (the paper): any candidate. "exclude": not an operator it already
+        applied at this same state since its last new minimum distance to its goal, unless it
+        applied every candidate there (then that state's exclusions are lifted). With gamma 0
+        and distance-reduction rewards an application that makes no progress is worth about
+        nothing, like every other one that does not finish the goal, so a greedy activity can
+        cycle: a root that never gives up re-invokes a sub-activity whose goal already holds
+        (no step, same state) until the decision cap, or alternates Lower and Lift (back to
+        the same state) until the step cap. Excluding ends every such cycle within one round
+        of the candidates at a state, and changes nothing where the activity does not return
+        to a state without progress.
     q_limit : float > 0
         A Q value or target beyond +/- this is reported as divergence (`DivergenceError`),
         like a non-finite one: a diverging Q function grows for thousands of updates before it
@@ -102,6 +114,7 @@ class QSpec:
     exploration: Exploration = field(
         default_factory=lambda: EpsilonGreedy(0.02, final_epsilon=0.002, decay_trials=1000))
     patience: int = 4
+    no_progress: Literal["retry", "exclude"] = "exclude"
     q_limit: float = 1e6
 
     def __post_init__(self) -> None:
@@ -131,6 +144,8 @@ class QSpec:
             raise bad("exploration", self.exploration, "an Exploration such as EpsilonGreedy(0.02)")
         if isinstance(self.patience, bool) or not isinstance(self.patience, int) or self.patience < 1:
             raise bad("patience", self.patience, "an integer >= 1")
+        if self.no_progress not in ("retry", "exclude"):
+            raise bad("no_progress", self.no_progress, "'retry' or 'exclude'")
         if not (real(self.q_limit) and self.q_limit > 0):
             raise bad("q_limit", self.q_limit, "a positive number")
 
@@ -138,12 +153,26 @@ class QSpec:
     def utgoff_cohen_1998(cls) -> "QSpec":
         """The paper's configuration: raw mapped state, every operator a candidate, one ATI per
         operator, distance-reduction reward, terminal reward 0, alpha 0.3, gamma 0, 98 %
-        greedy, patience 4."""
+        greedy, patience 4, and an operator that made no progress may be chosen again at once
+        (`no_progress="retry"`: the paper names no rule against it)."""
         from hierarl.approximators import ObliqueLinearTree
 
         return cls(state="mapped", operators="all", approximator=ObliqueLinearTree,
                    reward="distance-reduction", terminal_reward=0.0, alpha=0.3, gamma=0.0,
-                   exploration=EpsilonGreedy(0.02), patience=4)
+                   exploration=EpsilonGreedy(0.02), patience=4, no_progress="retry")
+
+    @classmethod
+    def paper_as_run(cls) -> "QSpec":
+        """The paper's configuration as the paper ran it: `utgoff_cohen_1998()` with every
+        ATI held at a single leaf (`ObliqueLinearTree` with `max_leaves=1`, one linear unit
+        per operator). The paper reports that its trees "always remained a leaf, i.e. a single
+        linear fit"; hierarl's ATI, given the same experience, splits a few of them, so this
+        preset is the learner the paper's Figure 3 was measured with, and the difference from
+        `utgoff_cohen_1998()` is what splitting does."""
+        from hierarl.approximators import Configured, ObliqueLinearTree
+
+        return cls.utgoff_cohen_1998().replace(
+            approximator=Configured(ObliqueLinearTree, max_leaves=1))
 
     @property
     def reward_fn(self) -> RewardFn:
@@ -225,5 +254,7 @@ class ActivityLearner:
 PRESETS: dict[str, Callable[[], QSpec]] = {
     "default": QSpec,
     "utgoff-cohen-1998": QSpec.utgoff_cohen_1998,
+    "paper-as-run": QSpec.paper_as_run,
 }
-"""Named specs (the CLI's `--spec`): the measured best default and the paper's configuration."""
+"""Named specs (the CLI's `--spec`): the measured best default, the paper's configuration, and
+the paper's configuration as run (its trees held at one leaf)."""

@@ -19,7 +19,7 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-__all__ = ["Approximator", "ApproximatorFactory", "IncrementalRegressor"]
+__all__ = ["Approximator", "ApproximatorFactory", "Configured", "IncrementalRegressor"]
 
 
 @runtime_checkable
@@ -38,6 +38,50 @@ class ApproximatorFactory(Protocol):
     one (an approximator class or a `functools.partial` of one)."""
 
     def __call__(self, *, learning_rate: float, n_features: int) -> Approximator: ...
+
+
+class Configured:
+    """An approximator class with some constructor parameters fixed: an `ApproximatorFactory`.
+
+    `Configured(ObliqueLinearTree, max_leaves=1)` builds `ObliqueLinearTree(learning_rate=...,
+    n_features=..., max_leaves=1)` for each operator. It does what `functools.partial` does,
+    but as a hierarl class a run directory's checkpoint can hold (a checkpoint loads only
+    hierarl's own classes, never `functools.partial`), and it checks its parameters at once:
+    a bad value fails here, not at the first trial.
+
+    Parameters
+    ----------
+    cls : type
+        The approximator class, called as `cls(learning_rate=..., n_features=..., **params)`.
+    **params
+        Its fixed constructor parameters (not `learning_rate` or `n_features`, which the
+        Q-learner passes).
+    """
+
+    def __init__(self, cls: type, **params: object) -> None:
+        if not callable(cls):
+            raise TypeError(f"Configured needs an approximator class, got {cls!r}")
+        clash = sorted({"learning_rate", "n_features"} & set(params))
+        if clash:
+            raise TypeError(f"Configured({cls.__name__}): {clash} are passed by the Q-learner, "
+                            f"not fixed here")
+        self.cls = cls
+        self.params = dict(params)
+        cls(learning_rate=0.1, n_features=1, **self.params)  # the class validates its values
+
+    def __call__(self, *, learning_rate: float, n_features: int) -> Approximator:
+        return self.cls(learning_rate=learning_rate, n_features=n_features, **self.params)
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params.items())
+        return f"{self.cls.__name__}({args})"
+
+    def __eq__(self, other: object) -> bool:
+        return (isinstance(other, Configured) and other.cls is self.cls
+                and other.params == self.params)
+
+    def __hash__(self) -> int:
+        return hash((self.cls, tuple(sorted(self.params.items()))))
 
 
 class IncrementalRegressor(RegressorMixin, BaseEstimator):

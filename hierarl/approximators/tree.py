@@ -143,8 +143,11 @@ class ObliqueLinearTree(IncrementalRegressor):
         alone would keep splitting, and re-placing a split, to chase round-off.
     max_depth : int
         Splits below the root a leaf may have (0 keeps a single linear unit).
-    max_leaves : int
-        Leaves the whole tree may have.
+    max_leaves : int >= 1
+        Leaves the whole tree may have. 1 never splits: the tree stays one NLMS unit (exactly
+        `LinearLMS`) however misfit, which is how every tree of the paper's run ended ("always
+        remained a leaf"); `Configured(ObliqueLinearTree, max_leaves=1)` is the approximator of
+        the `paper-as-run` preset.
     em_rounds : int
         EM rounds of the two-expert gated mixture that refine a candidate hyperplane.
     n_epochs : int
