@@ -433,3 +433,16 @@ def test_a_paper_as_run_checkpoint_loads_and_resumes_identically(tmp_path):
     mine = [whole.step() for _ in range(6)]
     theirs = part.records[:3] + [resumed.step() for _ in range(3)]
     assert strip(theirs) == strip(mine)
+
+
+def test_fast_is_the_default_with_exploration_that_ends_by_trial_500():
+    from hierarl.activities import PRESETS
+
+    fast = PRESETS["fast"]()
+    assert fast.replace(exploration=QSpec().exploration) == QSpec()
+    eps = fast.exploration
+    assert eps.epsilon_at(0) == pytest.approx(0.02)
+    assert eps.epsilon_at(250) == pytest.approx(0.01)
+    assert eps.epsilon_at(500) == 0.0 and eps.epsilon_at(1999) == 0.0
+    rng = np.random.default_rng(0)
+    assert all(eps.select([0.0, 1.0, 0.5], rng, 600) == 1 for _ in range(200))  # greedy
