@@ -163,6 +163,7 @@ class QSpecFields(_Spec):
     exploration: EpsilonGreedySpec | None = None
     patience: int | None = None
     q_limit: float | None = None
+    no_progress: _optional("no_progress") = None
 
     @field_validator("*")
     @classmethod
