@@ -15,7 +15,7 @@ import sys
 import time
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Callable, Optional
+from typing import TYPE_CHECKING, Callable, Optional
 
 import typer
 from rich.console import Console
@@ -682,49 +682,6 @@ def report(
     for line in problems:  # file names are the store's, not markup
         _err.print(line, markup=False, highlight=False, soft_wrap=True)
     _err.print(f"wrote {html} and {md}")
-
-
-# the options every runner-specific experiment command takes (`_run_experiment`)
-_StoreOption = Annotated[Optional[Path], typer.Option(help="The run store (default "
-                                                      "runs/<spec name>).")]
-_JobsOption = Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes.")]
-_FreshOption = Annotated[bool, typer.Option(help="Rerun runs already complete in OUT.")]
-_SetOption = Annotated[list[str], typer.Option("--set", help="Override a field: --set runs=5 "
-                                               "(repeatable).")]
-_JsonOption = Annotated[bool, typer.Option("--json", help="Print the summary as JSON on "
-                                           "stdout.")]
-
-
-@app.command()
-def shaping(
-    spec: Path = typer.Argument(..., help="A learned-shaping transfer spec (TOML), e.g. "
-                                "experiments/konidaris_barto_2006.toml."),
-    out: _StoreOption = None, jobs: _JobsOption = 2, fresh: _FreshOption = False,
-    set_: _SetOption = [], as_json: _JsonOption = False,
-) -> None:
-    """Learned shaping transfer (Konidaris & Barto 2006): steps to first reach the goal in the
-    test task after k training tasks, against uniform initial values; writes summary.md."""
-    from hierarl.experiments.shaping_transfer import ShapingTransferSpec, run_shaping_transfer
-
-    _run_experiment(ShapingTransferSpec, run_shaping_transfer, spec, set_, out, jobs, fresh,
-                    as_json)
-
-
-def _run_experiment(model, runner, spec: Path, set_: list[str], out: Optional[Path], jobs: int,
-                    fresh: bool, as_json: bool) -> None:
-    """Load a runner's own spec `model` from `spec`, run it into `out` (resuming unless
-    `fresh`), print its summary.md and, with --json, its summary."""
-    from hierarl.experiments.spec import load_spec
-
-    try:
-        experiment = load_spec(spec, list(set_), model=model)
-        out = out or Path("runs") / _slug(experiment.name)
-        summary = runner(experiment, out, n_jobs=jobs, resume=not fresh)
-    except HierarlError as exc:
-        _fail(str(exc))
-    _err.print((out / "summary.md").read_text(), highlight=False)
-    if as_json:
-        typer.echo(json.dumps(summary))
 
 
 @app.command()

@@ -1,6 +1,6 @@
 """`LearnedShaping`: the paper's L (features; the least-squares and gradient fits; the bound; the
-frozen initializer), the greedy-policy returns it regresses, and the transfer runner on a small
-spec."""
+frozen initializer), the greedy-policy returns it regresses, and the shaping-transfer procedure
+on a small spec."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hierarl.errors import SpecError
-from hierarl.experiments.shaping_transfer import (ShapingTransferSpec, _shaping,
-                                                  run_shaping_transfer,
-                                                  summarize_shaping_transfer)
+from hierarl.experiments.procedures import run_experiment, summarize, write_summary
+from hierarl.experiments.procedures.shaping_transfer import (SHAPING_TRANSFER, ShapingCell,
+                                                             ShapingTransferSpec, UniformCell)
 from hierarl.shaping import LearnedShaping, greedy_values, sense_ahead
 from hierarl.domains.rod import generate_rod_task
 from hierarl.worlds import GripperBlock, RodPositioning, World
@@ -159,9 +159,10 @@ def test_the_papers_reading_stays_available_by_name():
         "gradient", 0.001, 1, False)
     assert paper.weights.shape == (6,) and not paper.weights.any()
     spec = ShapingTransferSpec(fits=["konidaris-barto-2006"])
-    built = _shaping(spec, "linear", "konidaris-barto-2006")
+    built = ShapingCell.of(spec, "homing", "linear", "konidaris-barto-2006", 0).shaping()
     assert repr(built) == repr(paper)
-    assert _shaping(spec, "linear", "least-squares").fit_method == "least-squares"
+    assert ShapingCell.of(spec, "homing", "linear", "least-squares", 0).shaping().fit_method == (
+        "least-squares")
 
 
 def test_errors_name_the_field():
@@ -183,23 +184,73 @@ def test_errors_name_the_field():
         shaping.fit_task(GripperBlock(), [(4, -1, 0, 1, 0)], np.zeros(1), np.random.default_rng(0))
 
 
-def test_runner_is_resumable_and_deterministic(tmp_path):
-    spec = ShapingTransferSpec(runs=2, evaluate_after=[1], test_episodes=2, test_size=8,
-                               train_size=5, train_episodes=10,
-                               uniform_values=[0.0], test_max_steps=20_000)
-    a = run_shaping_transfer(spec, tmp_path / "a", n_jobs=1)
-    b = run_shaping_transfer(spec, tmp_path / "b", n_jobs=2)
+def _tiny(**kw) -> ShapingTransferSpec:
+    fields = dict(seeds=2, evaluate_after=[1], test_episodes=2, test_size=8, train_size=5,
+                  train_episodes=10, uniform_values=[0.0], test_max_steps=20_000)
+    return ShapingTransferSpec(**{**fields, **kw})
+
+
+def test_procedure_is_resumable_and_deterministic(tmp_path):
+    spec = _tiny()
+    run_experiment(spec, tmp_path / "a", backend="sequential")
+    run_experiment(spec, tmp_path / "b", backend="loky", n_jobs=2)
+    a, b = write_summary(spec, tmp_path / "a").data, write_summary(spec, tmp_path / "b").data
     assert a == b
     homing = a["homing"]
     assert set(homing) == {"uniform 0", "learned linear (least-squares)"}
     assert homing["learned linear (least-squares)"]["first_steps"]["1"]["n"] == 2
     assert (tmp_path / "a" / "summary.md").read_text().count("| homing |") == 2
-    assert summarize_shaping_transfer(spec, tmp_path / "a") == a     # read back from the store
+    assert summarize(spec, tmp_path / "a").data == a                 # read back from the store
+    resumed = run_experiment(spec, tmp_path / "a", backend="sequential", resume=True)
+    assert not resumed.computed and len(resumed.skipped) == 4
+
+
+def test_cells_are_named_not_positioned():
+    """A cell's id and seed streams come from its names: reordering or adding layouts, fits
+    and uniform values leaves every other cell the same; a uniform run's id holds no training
+    field and only the gradient fit's holds the gradient's step."""
+    spec = _tiny(layouts=["homing", "triangle"], uniform_values=[0.0, 500.0],
+                 fits=["least-squares", "konidaris-barto-2006"])
+    other = _tiny(layouts=["triangle", "homing"], uniform_values=[250.0, 500.0, 0.0],
+                  fits=["least-squares-unbounded", "konidaris-barto-2006", "least-squares"])
+    ids = {c.run_id for c in SHAPING_TRANSFER.cells(spec)}
+    assert len(ids) == 16 and ids < {c.run_id for c in SHAPING_TRANSFER.cells(other)}
+    uniform, = {c for c in SHAPING_TRANSFER.cells(spec)
+                if isinstance(c, UniformCell) and c.layout == "homing" and c.value == 0.0
+                and c.index == 0}
+    least_squares = ShapingCell.of(spec, "homing", "linear", "least-squares", 0).run_id
+    for change in ({"train_episodes": 11}, {"task_pool": 7}, {"step_size": 0.01},
+                   {"evaluate_after": [1, 2]}):
+        changed = {c.run_id for c in SHAPING_TRANSFER.cells(_tiny(**change))}
+        assert uniform.run_id in changed
+        assert (least_squares in changed) == ("step_size" in change)
+    assert uniform.run_id not in {c.run_id for c in SHAPING_TRANSFER.cells(_tiny(test_episodes=3))}
+
+
+def test_every_agent_of_a_seed_meets_the_same_training_tasks():
+    """Common random numbers: each fit of one layout and seed index trains on the same tasks,
+    and a uniform initial value is, in the first test episode, a rescaled reward (so 0 and
+    500 take the same first episode)."""
+    spec = _tiny(seeds=1, uniform_values=[0.0, 500.0], evaluate_after=[1, 3],
+                 fits=["least-squares", "konidaris-barto-2006"])
+    results = {c.agent: c.execute([])[0] for c in SHAPING_TRANSFER.cells(spec)}
+    ls, kb = results["learned linear (least-squares)"], results[
+        "learned linear (konidaris-barto-2006)"]
+    assert ls["training_tasks"] == kb["training_tasks"] and len(ls["training_tasks"]) == 3
+    assert ls["weights"] != kb["weights"]
+    assert results["uniform 0"]["first_steps"] == results["uniform 500"]["first_steps"]
 
 
 def test_spec_rejects_unordered_counts():
     with pytest.raises(ValueError, match="evaluate_after"):
         ShapingTransferSpec(evaluate_after=[3, 1])
+
+
+def test_spec_rejects_repeated_entries():
+    for field, value in (("layouts", ["homing", "homing"]), ("uniform_values", [0.0, 0]),
+                         ("fits", ["least-squares"] * 2)):
+        with pytest.raises(ValueError, match=f"{field} must not repeat"):
+            ShapingTransferSpec(**{field: value})
 
 
 def test_cli_runs_a_spec(tmp_path):
@@ -208,12 +259,13 @@ def test_cli_runs_a_spec(tmp_path):
     from hierarl.cli import app
 
     spec = tmp_path / "tiny.toml"
-    spec.write_text('name = "tiny"\nruns = 1\nevaluate_after = [1]\ntest_episodes = 1\n'
+    spec.write_text('procedure = "shaping-transfer"\nname = "tiny"\nseeds = 1\n'
+                    'evaluate_after = [1]\ntest_episodes = 1\n'
                     'test_size = 8\ntrain_size = 5\ntrain_episodes = 5\nepochs = 2\n'
                     'uniform_values = [0.0]\n')
-    result = CliRunner().invoke(app, ["shaping", str(spec), "--out", str(tmp_path / "o"),
-                                      "-j", "1", "--json"])
+    result = CliRunner().invoke(app, ["run", str(spec), "--out", str(tmp_path / "o"),
+                                      "-j", "1", "--json", "--quiet"])
     assert result.exit_code == 0, result.output
     assert "learned linear" in result.stdout
-    bad = CliRunner().invoke(app, ["shaping", str(spec), "--set", "layouts=['square']"])
+    bad = CliRunner().invoke(app, ["run", str(spec), "--set", "layouts=['square']"])
     assert bad.exit_code == 2 and "layouts" in bad.output

@@ -3,7 +3,8 @@ SIGKILL part-way then `--resume` gives the uninterrupted run's records, every ba
 same store, and adding or reordering an entry leaves the other entries' records unchanged.
 
 A procedure joins these tests with one `Case`: its published spec, the `--set` overrides that
-make it take seconds, and the dotted field of its entries (agents, curricula, methods, ...).
+make it take seconds, and the dotted field of its entries (agents, curricula, methods, ...);
+when the entries are a list, not a table, the entry to add as well.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 class Case:
     spec: str  # a file in experiments/
     small: tuple[str, ...]  # --set overrides that make it take seconds
-    entries: str  # the dotted field whose keys are the spec's entries
+    entries: str  # the dotted field whose keys (or, a list, whose items) are the spec's entries
+    added: object = None  # a list's entry to add (a table's is a renamed copy of its first)
 
 
 CASES = [
@@ -39,6 +41,9 @@ CASES = [
                                  "seeds=2", "max_steps=60"), "curricula"),
     Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",
                                   "seeds=1", "max_steps=30"), "curricula"),
+    Case("konidaris_barto_2006.toml", ("seeds=1", "evaluate_after=[1]", "test_episodes=2",
+                                       "test_size=8", "train_size=5", "train_episodes=10",
+                                       "test_max_steps=20000"), "uniform_values", added=250.0),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
 
@@ -56,7 +61,7 @@ def _records(out: Path) -> dict[str, list[dict]]:
 
 
 # published specs whose runner is being moved onto the engine (issue 13)
-_NOT_YET = {"konidaris_barto_2006.toml", "flow_control.toml", "flow_control_ppo.toml"}
+_NOT_YET = {"flow_control.toml", "flow_control_ppo.toml"}
 
 
 def test_every_procedure_has_a_case_and_every_published_spec_names_one():
@@ -90,8 +95,10 @@ def test_backends_give_identical_records(case, tmp_path):
 def test_adding_or_reordering_an_entry_leaves_the_others_unchanged(case, tmp_path):
     spec = _load(case)
     entries = getattr(spec, case.entries)
-    first = next(iter(entries))
-    grown = {"zz_added": entries[first], **dict(reversed(list(entries.items())))}
+    if isinstance(entries, dict):
+        grown = {"zz_added": entries[next(iter(entries))], **dict(reversed(entries.items()))}
+    else:
+        grown = [case.added, *reversed(entries)]
     other = spec.model_copy(update={case.entries: grown})
     run_experiment(spec, tmp_path / "a", backend="sequential")
     run_experiment(other, tmp_path / "b", backend="sequential")

@@ -45,10 +45,10 @@ to the goal: their max-Q is an untried action's initial 0 (measured: the median 
 state's value is 0, and along the learned path max-Q is uncorrelated with the optimal value).
 Regressing those learns "near the target, 1000; elsewhere, 0". `greedy_values` gives instead,
 for each visited state from which the learned greedy policy reaches the goal, that policy's
-return (exact: the world is deterministic); the runner (`hierarl.experiments.shaping_transfer`)
-fits those for `least-squares` and every visited state's max-Q for the paper's reading. States
-where the task's goal holds are left out either way: an episode ends on arrival, so their
-table entries are never backed up.
+return (exact: the world is deterministic); the shaping-transfer procedure
+(`hierarl.experiments.procedures.shaping_transfer`) fits those for `least-squares` and every
+visited state's max-Q for the paper's reading. States where the task's goal holds are left out
+either way: an episode ends on arrival, so their table entries are never backed up.
 
 What one training task can teach, whatever the fit: in a 10 x 10 task no beacon is out of
 range, so every signal is `1 - |tip - b|^2 / 60^2`, and any weighted sum of the five is

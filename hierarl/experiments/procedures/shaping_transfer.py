@@ -1,0 +1,351 @@
+"""The shaping-transfer procedure: learned shaping transferred to a test task, Konidaris & Barto
+(2006), Figures 3, 4, 6 and 7.
+
+The experiment is a sequence of tasks, not one world learned trial after trial: a learner is
+trained on a few small random rod tasks, a shaping function L is fitted to what it learned, and
+a fixed large test task is learned from scratch with new states' values from L.
+`experiments/konidaris_barto_2006.toml` is its published spec (`hierarl run FILE`). Its cells
+are of two kinds:
+
+* a *shaping run* (`ShapingCell`: a layout, a form of L, a fit, a seed index):
+
+  1. A pool of `task_pool` training tasks (`generate_rod_task`, `train_size`, the layout's
+     beacons); each task is generated when first chosen.
+  2. For k = 1 .. max(`evaluate_after`): pick a pool task uniformly, learn it from scratch with
+     `SarsaLambda` (the paper's lambda 0.9, alpha 0.1, gamma 0.99, epsilon 0.01, uniform initial
+     values 0, +1000 at the goal) for `train_episodes` episodes, then fit L to the visited
+     states' values (`LearnedShaping.fit_task`) by the run's fit (below). After k training
+     tasks with k in `evaluate_after`, learn the test task from scratch with new states' values
+     from L, frozen: the steps of its first episode are the steps to first reach the goal
+     (Figures 3 and 6). After the last k the test task runs `test_episodes` episodes (Figures 4
+     and 7).
+
+* a *uniform run* (`UniformCell`: a layout, a uniform initial value, a seed index): the test
+  task from scratch with every value `v` (the paper: 0 and 500), `test_episodes` episodes, the
+  baseline of both figures.
+
+The fits (`fits`), each a named configuration of `LearnedShaping` (reasons in
+`hierarl/shaping/learned.py`):
+
+* `least-squares` (default): ridge regression, on every task's pairs so far, of the learned
+  greedy policy's return from each visited state of the training task from which that policy
+  reaches the goal (`greedy_values`; a task with no such state is not fitted, and counted as
+  `unfitted_tasks`), predictions clipped to the range of the values fitted.
+* `least-squares-unbounded`: the same without the clip (an ablation).
+* `konidaris-barto-2006`: the paper's words read literally: every visited state's max-Q value,
+  `epochs` (default 1) passes of per-sample gradient descent with `step_size` (0.001) from the
+  previous weights, unclipped.
+
+The test task is one fixed `test_size` task (seed `test_task_seed`), the same for every run,
+as the paper's Figure 2a is. The paper's text does not give its obstacles, start or rod
+length; no reading of them we measured brings uniform initial values near the paper's
+"over 100,000" steps (6 runs each on 40 x 40 tasks with 8, 16 or 24 obstacles, rods of 3 or
+5 units, the generator's start or the pose farthest from the target: means of 9,000 to
+47,000), so the generator is unchanged and the ratio to uniform values, not the step count,
+is what is compared with the paper.
+
+Seed streams are named (`seeds`), by the layout and the seed index k, never by list positions:
+the training tasks are `(seed, layout, k, "training-task", t)` for pool task t, chosen by
+`(seed, layout, k, "training-tasks")`, learned by `(seed, layout, k, "training", j)` for the
+j-th of them, fitted with `(seed, layout, k, "fit")`; the test task after j training tasks is
+learned by `(seed, layout, k, "test", j)` (j = 0: a uniform run). Every form, fit and uniform
+value of one layout and seed index thus meets the same training tasks and the same test
+learner's draws (common random numbers: the agents differ only by what they are), and adding,
+removing or reordering a layout, form, fit or value leaves every other cell's records
+unchanged. A cell's id is its own config: the uniform runs' holds no training field, and only
+the gradient fit's holds `step_size` and `epochs`.
+
+Summary: per layout and agent, steps to first reach the goal per training count (mean with its
+95 % bootstrap interval over seeds, median, runs capped at `test_max_steps` counted at the cap
+and reported as failed), and the mean steps per episode over the last 5 test episodes.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated, Literal, Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from hierarl.activities.sarsa import SarsaLambda
+from hierarl.domains.rod.world import N_BEACONS, RodPositioning, generate_rod_task
+from hierarl.domains.spec import SpecModel as _Spec
+from hierarl.errors import SpecError
+from hierarl.experiments.document import Document, Table, TableCell, Text
+from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.seeds import entropy, generator
+from hierarl.experiments.stats import mean_interval
+from hierarl.experiments.store import RunStore, run_id
+from hierarl.experiments.trials import TrialRun
+from hierarl.shaping.learned import LearnedShaping, greedy_values
+
+__all__ = ["ShapingTransferSpec", "ShapingCell", "UniformCell", "ShapingTransferProcedure",
+           "SHAPING_TRANSFER"]
+
+PositiveInt = Annotated[int, Field(ge=1)]
+Layout = Literal["homing", "triangle"]
+Form = Literal["linear", "quadratic"]
+Fit = Literal["least-squares", "least-squares-unbounded", "konidaris-barto-2006"]
+
+
+class ShapingTransferSpec(_Spec):
+    """One learned-shaping transfer experiment (see the module docstring for the procedure)."""
+
+    procedure: Literal["shaping-transfer"] = "shaping-transfer"
+    name: str = "konidaris_barto_2006"
+    layouts: list[Layout] = Field(default=["homing"], min_length=1)
+    forms: list[Form] = Field(default=["linear"], min_length=1)
+    fits: list[Fit] = Field(default=["least-squares"], min_length=1)
+    train_size: Annotated[int, Field(ge=4)] = 10
+    train_episodes: PositiveInt = 100
+    task_pool: PositiveInt = 100
+    test_size: Annotated[int, Field(ge=4)] = 40
+    test_task_seed: int = 2006
+    evaluate_after: list[PositiveInt] = Field(default=[1, 2, 3, 6], min_length=1)
+    test_episodes: PositiveInt = 30
+    uniform_values: list[float] = [0.0, 500.0]
+    seeds: PositiveInt = 20
+    seed: Annotated[int, Field(ge=0)] = 0
+    step_size: Annotated[float, Field(gt=0)] = 0.001
+    epochs: PositiveInt = 1
+    test_max_steps: PositiveInt = 3_000_000
+    train_max_steps: PositiveInt = 1_000_000
+
+    @model_validator(mode="after")
+    def _sorted_unique(self) -> "ShapingTransferSpec":
+        if sorted(set(self.evaluate_after)) != self.evaluate_after:
+            raise ValueError(f"evaluate_after must be increasing without repeats, got "
+                             f"{self.evaluate_after}")
+        for field in ("layouts", "forms", "fits", "uniform_values"):
+            given = getattr(self, field)
+            if len(set(given)) != len(given):
+                raise ValueError(f"{field} must not repeat an entry, got {given}")
+        return self
+
+
+def _agent(**fields) -> SarsaLambda:
+    """The paper's learner (SarsaLambda's defaults) with the rod's +1000 at the goal."""
+    return SarsaLambda(goal_reward=RodPositioning.goal_reward, **fields)
+
+
+@lru_cache(maxsize=4)
+def _test_task(size: int, layout: str, seed: int) -> RodPositioning:
+    return generate_rod_task(np.random.default_rng(seed), size, layout)
+
+
+class _TestRun(_Spec):
+    """What both kinds of cell share: the layout, the fixed test task, the seed index (each
+    kind names its `agent`, the summary's row)."""
+
+    layout: Layout
+    index: int
+    seed: int
+    test_size: int
+    test_task_seed: int
+    test_episodes: int
+    test_max_steps: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.layout}: {self.agent}"
+
+    def stored_config(self) -> dict:
+        return {"procedure": "shaping-transfer", **self.model_dump(mode="json", exclude={"seed"})}
+
+    @property
+    def run_id(self) -> str:
+        return run_id(self.stored_config(), self.seed)
+
+    def _test(self, records: list[dict], agent: SarsaLambda, after: int,
+              episodes: int) -> list[int | None]:
+        """Learn the test task from scratch for `episodes` episodes after `after` training
+        tasks, recording each episode; its steps (None: capped at `test_max_steps`)."""
+        run = TrialRun(_test_task(self.test_size, self.layout, self.test_task_seed), agent,
+                       episodes, entropy(self.seed, self.layout, self.index, "test", after),
+                       max_steps=self.test_max_steps)
+        steps: list[int | None] = []
+        while not run.done:
+            record = run.step()
+            steps.append(record["steps"] if record["success"] else None)
+            records.append({"after": after, "episode": len(steps) - 1, "steps": steps[-1]})
+        return steps
+
+
+def _test_fields(spec: ShapingTransferSpec) -> dict:
+    return {"seed": spec.seed, "test_size": spec.test_size, "test_task_seed": spec.test_task_seed,
+            "test_episodes": spec.test_episodes, "test_max_steps": spec.test_max_steps}
+
+
+class UniformCell(_TestRun):
+    """One uniform run: the test task with every initial value `value`."""
+
+    value: float
+
+    @property
+    def agent(self) -> str:
+        return f"uniform {self.value:g}"
+
+    def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
+        steps = self._test(records, _agent(initial_value=float(self.value)), 0,
+                           self.test_episodes)
+        return {"first_steps": {"0": steps[0]}, "curve": steps}, None
+
+
+class ShapingCell(_TestRun):
+    """One shaping run: training tasks, L fitted by `fit` after each, the test task shaped by L
+    after each count in `evaluate_after`."""
+
+    form: Form
+    fit: Fit
+    train_size: int
+    train_episodes: int
+    task_pool: int
+    evaluate_after: list[int]
+    train_max_steps: int
+    step_size: Optional[float] = None  # the gradient fit's only
+    epochs: Optional[int] = None
+
+    @classmethod
+    def of(cls, spec: ShapingTransferSpec, layout: str, form: str, fit: str,
+           index: int) -> "ShapingCell":
+        gradient = ({"step_size": spec.step_size, "epochs": spec.epochs}
+                    if fit == "konidaris-barto-2006" else {})
+        return cls(layout=layout, form=form, fit=fit, index=index, **_test_fields(spec),
+                   train_size=spec.train_size, train_episodes=spec.train_episodes,
+                   task_pool=spec.task_pool, evaluate_after=spec.evaluate_after,
+                   train_max_steps=spec.train_max_steps, **gradient)
+
+    @property
+    def agent(self) -> str:
+        return f"learned {self.form} ({self.fit})"
+
+    def shaping(self) -> LearnedShaping:
+        """L, unfitted, as this run's fit configures it."""
+        if self.fit.startswith("least-squares"):
+            return LearnedShaping(N_BEACONS, self.form, bounded=self.fit == "least-squares")
+        return LearnedShaping(N_BEACONS, self.form, fit="gradient", step_size=self.step_size,
+                              epochs=self.epochs, bounded=False)
+
+    def _training_pairs(self, task: RodPositioning, run: TrialRun) -> tuple[list, np.ndarray]:
+        """The states and values the fit regresses (see the module docstring)."""
+        states, values = run.agent.visited()
+        if self.fit == "konidaris-barto-2006":
+            return states, values
+        return greedy_values(task, run.agent.values, states, gamma=run.agent.spec.gamma,
+                             step_reward=RodPositioning.step_reward,
+                             goal_reward=RodPositioning.goal_reward)
+
+    def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
+        names = (self.seed, self.layout, self.index)
+        choose, fit_rng = generator(*names, "training-tasks"), generator(*names, "fit")
+        pool: dict[int, RodPositioning] = {}
+        shaping = self.shaping()
+        first, curve, trained_on, unfitted = {}, [], [], 0
+        last = self.evaluate_after[-1]
+        for k in range(1, last + 1):
+            t = int(choose.integers(self.task_pool))
+            if t not in pool:
+                pool[t] = generate_rod_task(generator(*names, "training-task", t),
+                                            self.train_size, self.layout)
+            task = pool[t]
+            trained_on.append(t)
+            run = TrialRun(task, _agent(), self.train_episodes,
+                           entropy(*names, "training", k), max_steps=self.train_max_steps)
+            while not run.done:
+                run.step()
+            states, values = self._training_pairs(task, run)
+            if states:
+                shaping.fit_task(task, states, values, fit_rng)
+            else:
+                unfitted += 1
+            if k in self.evaluate_after:
+                steps = self._test(records, _agent(initializer=shaping.initializer()), k,
+                                   self.test_episodes if k == last else 1)
+                first[str(k)] = steps[0]
+                curve = steps
+        return {"first_steps": first, "curve": curve, "weights": shaping.weights.tolist(),
+                "value_range": shaping.value_range, "training_tasks": trained_on,
+                "unfitted_tasks": unfitted}, None
+
+
+class ShapingTransferProcedure(Procedure):
+    """`ShapingTransferSpec` -> per layout, one `UniformCell` per uniform value x seed index and
+    one `ShapingCell` per form x fit x seed index."""
+
+    name = "shaping-transfer"
+    spec_model = ShapingTransferSpec
+
+    def cells(self, spec: ShapingTransferSpec) -> list[_TestRun]:
+        cells: list[_TestRun] = []
+        for layout in spec.layouts:
+            cells += [UniformCell(layout=layout, value=v, index=k, **_test_fields(spec))
+                      for v in spec.uniform_values for k in range(spec.seeds)]
+            cells += [ShapingCell.of(spec, layout, form, fit, k) for form in spec.forms
+                      for fit in spec.fits for k in range(spec.seeds)]
+        return cells
+
+    def summarize(self, spec: ShapingTransferSpec, out: Path) -> Summary:
+        """Mean steps (95 % bootstrap CI over seeds) to first reach the goal per training count,
+        and the per-episode curve of the last count, per layout and agent; runs that never
+        reached the goal within `test_max_steps` are counted at the cap and reported."""
+        cells = {c.run_id: c for c in self.cells(spec)}
+        groups: dict[tuple[str, str], list[dict]] = {(c.layout, c.agent): []
+                                                     for c in cells.values()}
+        for record in RunStore(out).results():
+            if record.status == "complete" and record.run_id in cells:
+                cell = cells[record.run_id]
+                groups[cell.layout, cell.agent].append(record.summary)
+        if not any(groups.values()):
+            raise SpecError(f"no complete run of {spec.name!r} in {out}")
+        data: dict = {}
+        for (layout, agent), runs in groups.items():
+            if runs:
+                data.setdefault(layout, {})[agent] = _entry(runs, spec.test_max_steps, spec.seed)
+        return Summary(_document(spec, data), data)
+
+
+def _entry(runs: list[dict], cap: int, seed: int) -> dict:
+    """One agent's numbers over its runs, a capped episode counted at `cap`."""
+    counts = sorted({k for r in runs for k in r["first_steps"]}, key=int)
+    first = {}
+    for k in counts:
+        raw = [r["first_steps"][k] for r in runs]
+        first[k] = {**mean_interval([cap if s is None else s for s in raw], seed),
+                    "failed": sum(s is None for s in raw)}
+    curve = np.array([[cap if s is None else s for s in r["curve"]] for r in runs], dtype=float)
+    return {"first_steps": first, "curve_mean": curve.mean(axis=0).tolist(),
+            "last5_mean": mean_interval(curve[:, -5:].mean(axis=1).tolist(), seed)}
+
+
+def _document(spec: ShapingTransferSpec, data: dict) -> Document:
+    intro = (f"Steps to first reach the goal in the {spec.test_size}x{spec.test_size} test task "
+             f"(mean over seeds, 95 % bootstrap CI, median), after k {spec.train_size}x"
+             f"{spec.train_size} training tasks (k = 0: uniform initial values, no training); "
+             f"an episode capped at {spec.test_max_steps:,} steps counts the cap and is "
+             f"counted as failed. The last column is the mean steps per episode over the last "
+             f"5 of {spec.test_episodes} test episodes (after k = {spec.evaluate_after[-1]} for "
+             f"learned agents).")
+    table = Table(f"{spec.name}: the test task (Figures 3 and 6: steps to first reach the goal; "
+                  f"4 and 7: late episodes)",
+                  ["layout", "agent", "k", "seeds", "mean [95 % CI]", "median", "failed",
+                   "late episodes"])
+    for layout, agents in data.items():
+        for agent, s in agents.items():
+            last = list(s["first_steps"])[-1]
+            for k, f in s["first_steps"].items():
+                key = f"{layout}.{agent}.{k}"
+                late = s["last5_mean"]
+                table.rows.append([
+                    layout, agent, k, str(f["n"]),
+                    TableCell(f"{f['mean']:,.0f} [{f['low']:,.0f}, {f['high']:,.0f}]",
+                              f"{key}.mean"),
+                    TableCell(f"{f['median']:,.0f}", f"{key}.median"),
+                    TableCell(str(f["failed"]), f"{key}.failed"),
+                    TableCell(f"{late['mean']:,.0f} [{late['low']:,.0f}, {late['high']:,.0f}]",
+                              f"{layout}.{agent}.late") if k == last else ""])
+    return Document(spec.name, [Text("h1", spec.name), Text("p", intro), table])
+
+
+SHAPING_TRANSFER = ShapingTransferProcedure()
