@@ -1,63 +1,42 @@
-"""The shaping-transfer procedure: learned shaping transferred to a test task, Konidaris & Barto
-(2006), Figures 3, 4, 6 and 7.
+"""The shaping-transfer procedure: learned shaping carried to a test task, Konidaris & Barto
+(2006), Figures 3, 4, 6 and 7 (`experiments/konidaris_barto_2006.toml`, `hierarl run FILE`).
 
-The experiment is a sequence of tasks, not one world learned trial after trial: a learner is
-trained on a few small random rod tasks, a shaping function L is fitted to what it learned, and
-a fixed large test task is learned from scratch with new states' values from L.
-`experiments/konidaris_barto_2006.toml` is its published spec (`hierarl run FILE`). Its cells
-are of two kinds:
+A sequence of tasks, not one world learned trial after trial. Two kinds of cell:
 
-* a *shaping run* (`ShapingCell`: a layout, a form of L, a fit, a seed index):
+* a *shaping run* (`ShapingCell`: a layout, a form of L, a fit, a seed index): for k = 1 ..
+  max(`evaluate_after`), pick a task uniformly from a pool of `task_pool` random training tasks
+  (`generate_rod_task`, `train_size`, the layout's beacons; each from its own seed stream),
+  learn it from scratch with `SarsaLambda` (the paper's lambda 0.9, alpha 0.1, gamma 0.99,
+  epsilon 0.01, initial values 0, +1000 at the goal) for `train_episodes` episodes, then fit L
+  to the visited states' values (`LearnedShaping.fit_task`) by the run's fit. After k training
+  tasks with k in `evaluate_after`, learn the test task from scratch with new states' values
+  from L, frozen: its first episode's steps are the steps to first reach the goal (Figures 3
+  and 6); after the last k it runs `test_episodes` episodes (Figures 4 and 7).
+* a *uniform run* (`UniformCell`: a layout, an initial value, a seed index): the test task from
+  scratch with every initial value `value` (the paper: 0 and 500) for `test_episodes`
+  episodes, the baseline of both figures.
 
-  1. A pool of `task_pool` training tasks (`generate_rod_task`, `train_size`, the layout's
-     beacons); each task is generated when first chosen.
-  2. For k = 1 .. max(`evaluate_after`): pick a pool task uniformly, learn it from scratch with
-     `SarsaLambda` (the paper's lambda 0.9, alpha 0.1, gamma 0.99, epsilon 0.01, uniform initial
-     values 0, +1000 at the goal) for `train_episodes` episodes, then fit L to the visited
-     states' values (`LearnedShaping.fit_task`) by the run's fit (below). After k training
-     tasks with k in `evaluate_after`, learn the test task from scratch with new states' values
-     from L, frozen: the steps of its first episode are the steps to first reach the goal
-     (Figures 3 and 6). After the last k the test task runs `test_episodes` episodes (Figures 4
-     and 7).
+The fits, each a named configuration of `LearnedShaping` (reasons in `hierarl/shaping/learned.py`):
+`least-squares` (default), ridge regression, on every task's pairs so far, of the learned
+greedy policy's return from each visited training state from which it reaches the goal
+(`greedy_values`; a task with no such state is not fitted, counted in `unfitted_tasks`),
+clipped to the range of values fitted; `least-squares-unbounded`, the same unclipped (an
+ablation); `konidaris-barto-2006`, the paper's words read literally: every visited state's
+max-Q value, `epochs` passes of per-sample gradient descent with `step_size` from the previous
+weights, unclipped.
 
-* a *uniform run* (`UniformCell`: a layout, a uniform initial value, a seed index): the test
-  task from scratch with every value `v` (the paper: 0 and 500), `test_episodes` episodes, the
-  baseline of both figures.
+The test task is one fixed `test_size` task (seed `test_task_seed`) for every run, as the
+paper's Figure 2a is; the paper does not give its obstacles, start or rod length, and why the
+generator is unchanged for it is measured in experiments/README.md.
 
-The fits (`fits`), each a named configuration of `LearnedShaping` (reasons in
-`hierarl/shaping/learned.py`):
-
-* `least-squares` (default): ridge regression, on every task's pairs so far, of the learned
-  greedy policy's return from each visited state of the training task from which that policy
-  reaches the goal (`greedy_values`; a task with no such state is not fitted, and counted as
-  `unfitted_tasks`), predictions clipped to the range of the values fitted.
-* `least-squares-unbounded`: the same without the clip (an ablation).
-* `konidaris-barto-2006`: the paper's words read literally: every visited state's max-Q value,
-  `epochs` (default 1) passes of per-sample gradient descent with `step_size` (0.001) from the
-  previous weights, unclipped.
-
-The test task is one fixed `test_size` task (seed `test_task_seed`), the same for every run,
-as the paper's Figure 2a is. The paper's text does not give its obstacles, start or rod
-length; no reading of them we measured brings uniform initial values near the paper's
-"over 100,000" steps (6 runs each on 40 x 40 tasks with 8, 16 or 24 obstacles, rods of 3 or
-5 units, the generator's start or the pose farthest from the target: means of 9,000 to
-47,000), so the generator is unchanged and the ratio to uniform values, not the step count,
-is what is compared with the paper.
-
-Seed streams are named (`seeds`), by the layout and the seed index k, never by list positions:
-the training tasks are `(seed, layout, k, "training-task", t)` for pool task t, chosen by
-`(seed, layout, k, "training-tasks")`, learned by `(seed, layout, k, "training", j)` for the
-j-th of them, fitted with `(seed, layout, k, "fit")`; the test task after j training tasks is
-learned by `(seed, layout, k, "test", j)` (j = 0: a uniform run). Every form, fit and uniform
-value of one layout and seed index thus meets the same training tasks and the same test
-learner's draws (common random numbers: the agents differ only by what they are), and adding,
-removing or reordering a layout, form, fit or value leaves every other cell's records
-unchanged. A cell's id is its own config: the uniform runs' holds no training field, and only
-the gradient fit's holds `step_size` and `epochs`.
-
-Summary: per layout and agent, steps to first reach the goal per training count (mean with its
-95 % bootstrap interval over seeds, median, runs capped at `test_max_steps` counted at the cap
-and reported as failed), and the mean steps per episode over the last 5 test episodes.
+Seed streams are named (`seeds`) by the layout and seed index k, never by list positions:
+pool task t is `(seed, layout, k, "training-task", t)`, chosen by `(.., "training-tasks")`,
+the j-th one learned by `(.., "training", j)`, L fitted with `(.., "fit")`, the test task
+after j training tasks learned by `(.., "test", j)` (j = 0: a uniform run). So every agent of
+one layout and seed index meets the same training tasks and test draws (common random
+numbers), and adding, removing or reordering a layout, form, fit or value leaves the other
+cells' records unchanged. A cell's id is its own config: a uniform run's holds no training
+field, and only the gradient fit's holds `step_size` and `epochs`.
 """
 
 from __future__ import annotations
@@ -130,14 +109,19 @@ def _agent(**fields) -> SarsaLambda:
     return SarsaLambda(goal_reward=RodPositioning.goal_reward, **fields)
 
 
+# the spec's fields each kind of cell holds (its id is its own config only)
+_TEST = {"seed", "test_size", "test_task_seed", "test_episodes", "test_max_steps"}
+_TRAINING = {"train_size", "train_episodes", "task_pool", "evaluate_after", "train_max_steps"}
+_GRADIENT = {"step_size", "epochs"}
+
+
 @lru_cache(maxsize=4)
 def _test_task(size: int, layout: str, seed: int) -> RodPositioning:
     return generate_rod_task(np.random.default_rng(seed), size, layout)
 
 
 class _TestRun(_Spec):
-    """What both kinds of cell share: the layout, the fixed test task, the seed index (each
-    kind names its `agent`, the summary's row)."""
+    """What both kinds of cell share: layout, test task, seed index; each names its `agent`."""
 
     layout: Layout
     index: int
@@ -173,11 +157,6 @@ class _TestRun(_Spec):
         return steps
 
 
-def _test_fields(spec: ShapingTransferSpec) -> dict:
-    return {"seed": spec.seed, "test_size": spec.test_size, "test_task_seed": spec.test_task_seed,
-            "test_episodes": spec.test_episodes, "test_max_steps": spec.test_max_steps}
-
-
 class UniformCell(_TestRun):
     """One uniform run: the test task with every initial value `value`."""
 
@@ -204,18 +183,15 @@ class ShapingCell(_TestRun):
     task_pool: int
     evaluate_after: list[int]
     train_max_steps: int
-    step_size: Optional[float] = None  # the gradient fit's only
+    step_size: Optional[float] = None  # the gradient fit's only (`_GRADIENT`)
     epochs: Optional[int] = None
 
     @classmethod
     def of(cls, spec: ShapingTransferSpec, layout: str, form: str, fit: str,
            index: int) -> "ShapingCell":
-        gradient = ({"step_size": spec.step_size, "epochs": spec.epochs}
-                    if fit == "konidaris-barto-2006" else {})
-        return cls(layout=layout, form=form, fit=fit, index=index, **_test_fields(spec),
-                   train_size=spec.train_size, train_episodes=spec.train_episodes,
-                   task_pool=spec.task_pool, evaluate_after=spec.evaluate_after,
-                   train_max_steps=spec.train_max_steps, **gradient)
+        own = _TEST | _TRAINING | (_GRADIENT if fit == "konidaris-barto-2006" else set())
+        return cls(layout=layout, form=form, fit=fit, index=index,
+                   **spec.model_dump(include=own))
 
     @property
     def agent(self) -> str:
@@ -228,34 +204,26 @@ class ShapingCell(_TestRun):
         return LearnedShaping(N_BEACONS, self.form, fit="gradient", step_size=self.step_size,
                               epochs=self.epochs, bounded=False)
 
-    def _training_pairs(self, task: RodPositioning, run: TrialRun) -> tuple[list, np.ndarray]:
-        """The states and values the fit regresses (see the module docstring)."""
-        states, values = run.agent.visited()
-        if self.fit == "konidaris-barto-2006":
-            return states, values
-        return greedy_values(task, run.agent.values, states, gamma=run.agent.spec.gamma,
-                             step_reward=RodPositioning.step_reward,
-                             goal_reward=RodPositioning.goal_reward)
-
     def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
         names = (self.seed, self.layout, self.index)
         choose, fit_rng = generator(*names, "training-tasks"), generator(*names, "fit")
-        pool: dict[int, RodPositioning] = {}
-        shaping = self.shaping()
+        shaping, last = self.shaping(), self.evaluate_after[-1]
         first, curve, trained_on, unfitted = {}, [], [], 0
-        last = self.evaluate_after[-1]
         for k in range(1, last + 1):
-            t = int(choose.integers(self.task_pool))
-            if t not in pool:
-                pool[t] = generate_rod_task(generator(*names, "training-task", t),
-                                            self.train_size, self.layout)
-            task = pool[t]
+            t = int(choose.integers(self.task_pool))  # pool task t: the same task every time
+            task = generate_rod_task(generator(*names, "training-task", t), self.train_size,
+                                     self.layout)
             trained_on.append(t)
             run = TrialRun(task, _agent(), self.train_episodes,
                            entropy(*names, "training", k), max_steps=self.train_max_steps)
             while not run.done:
                 run.step()
-            states, values = self._training_pairs(task, run)
+            states, values = run.agent.visited()
+            if self.fit != "konidaris-barto-2006":  # the greedy policy's returns instead
+                states, values = greedy_values(task, run.agent.values, states,
+                                               gamma=run.agent.spec.gamma,
+                                               step_reward=RodPositioning.step_reward,
+                                               goal_reward=RodPositioning.goal_reward)
             if states:
                 shaping.fit_task(task, states, values, fit_rng)
             else:
@@ -280,7 +248,8 @@ class ShapingTransferProcedure(Procedure):
     def cells(self, spec: ShapingTransferSpec) -> list[_TestRun]:
         cells: list[_TestRun] = []
         for layout in spec.layouts:
-            cells += [UniformCell(layout=layout, value=v, index=k, **_test_fields(spec))
+            cells += [UniformCell(layout=layout, value=v, index=k,
+                                  **spec.model_dump(include=_TEST))
                       for v in spec.uniform_values for k in range(spec.seeds)]
             cells += [ShapingCell.of(spec, layout, form, fit, k) for form in spec.forms
                       for fit in spec.fits for k in range(spec.seeds)]
@@ -321,22 +290,19 @@ def _entry(runs: list[dict], cap: int, seed: int) -> dict:
 
 def _document(spec: ShapingTransferSpec, data: dict) -> Document:
     intro = (f"Steps to first reach the goal in the {spec.test_size}x{spec.test_size} test task "
-             f"(mean over seeds, 95 % bootstrap CI, median), after k {spec.train_size}x"
-             f"{spec.train_size} training tasks (k = 0: uniform initial values, no training); "
-             f"an episode capped at {spec.test_max_steps:,} steps counts the cap and is "
-             f"counted as failed. The last column is the mean steps per episode over the last "
-             f"5 of {spec.test_episodes} test episodes (after k = {spec.evaluate_after[-1]} for "
-             f"learned agents).")
+             f"after k {spec.train_size}x{spec.train_size} training tasks (k = 0: uniform initial "
+             f"values), mean over seeds [95 % bootstrap CI] and median; an episode capped at "
+             f"{spec.test_max_steps:,} steps counts the cap, and as failed. Late episodes: mean "
+             f"steps per episode over the last 5 of {spec.test_episodes} (after the last k).")
     table = Table(f"{spec.name}: the test task (Figures 3 and 6: steps to first reach the goal; "
                   f"4 and 7: late episodes)",
                   ["layout", "agent", "k", "seeds", "mean [95 % CI]", "median", "failed",
                    "late episodes"])
     for layout, agents in data.items():
         for agent, s in agents.items():
-            last = list(s["first_steps"])[-1]
+            last, late = list(s["first_steps"])[-1], s["last5_mean"]
             for k, f in s["first_steps"].items():
                 key = f"{layout}.{agent}.{k}"
-                late = s["last5_mean"]
                 table.rows.append([
                     layout, agent, k, str(f["n"]),
                     TableCell(f"{f['mean']:,.0f} [{f['low']:,.0f}, {f['high']:,.0f}]",
