@@ -1,0 +1,335 @@
+"""The flow-shapes procedure (the flow-control thesis, chapter 3): which reward shape lets a
+learner cancel the advected wave fastest, against the model-based controller.
+
+    hierarl run experiments/flow_control.toml --out runs/flow -j 2
+    hierarl run experiments/flow_control.toml --set gamma=0.9
+    hierarl run experiments/flow_control_ppo.toml --out runs/flow-ppo
+
+Why not the trials procedure: it judges the last blocks of a run and its agents' rewards are
+shapes of the distance alone, while this experiment judges the best block within each budget
+and the interactions to a level, and its learners differ in reward shapes with terms built
+from the world (the `energy_belief` critic), which an agent entry cannot express. So
+`FlowControlSpec` names shapes and a cell builds them. The quality of a trial is the fraction
+of the oracle's cost reduction (`Advection.trial_measure`, recorded by `TrialRun` as `measure`).
+
+A cell is one (learner or controller, seed index k) run (`FlowCell`): its own label, reward
+shape and learning settings, the world, the episodes and k -- not the other learners, the
+budgets or the block size, so adding a learner, reordering them or re-blocking the table
+recomputes nothing finished. Seed index k is the stream `(seed, k)` (`seeds.entropy`, the
+`SeedSequence([seed, k])` this experiment has always used): the same forcing sequence for every
+agent at k (common random numbers), whatever the agent's name or position.
+
+The learner is one activity, `Cancel` (goal `{cost: 0}`, operators the discrete actuator
+levels), a `QSpec` Q-learner with one `ObliqueLinearTree` (or, with `approximator = "tiles"`,
+one CMAC `TileCoder`) per level over the raw mapped state (the 6 probe readings, the last
+control, the cost), so the cost the shapes see is the L2 norm itself. A learner with
+`algorithm = "PPO"` is instead Stable-Baselines3 PPO with a continuous actuator level
+(`SB3Flow`, the thesis's learner; settings in the spec's `[ppo]` table) under the same reward;
+where the `baselines` extra is not installed those learners are left out, and the summary says
+so. A learner that diverges (any `HierarlError` while learning) is a result, not a failure:
+its cell completes with the episodes before it and the error, and its row counts it.
+
+Summary, per agent over the seeds (mean [95 % bootstrap CI], `stats.mean_interval`): the best
+block mean of the cost reduction within each of `budgets` episodes (the thesis's "best model",
+here measured while learning, exploration included) and the interactions (world steps) until
+that block ended; and the interactions until the first block at >= 50 % and at >= 95 % (with
+how many seeds got there), which compare the learners with the controller.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+from typing import Annotated, Any, Literal, Optional
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from hierarl.activities import HierarchicalQ
+from hierarl.agent import AgentFactory
+from hierarl.approximators import ObliqueLinearTree, TileCoder
+from hierarl.baselines.sb3_flow import SB3Flow
+from hierarl.domains.advection.belief import energy_belief
+from hierarl.domains.advection.controller import CancellingController
+from hierarl.domains.advection.hierarchies import cancel, flow_qspec
+from hierarl.domains.advection.spec import AdvectionSpec
+from hierarl.domains.advection.world import Advection
+from hierarl.domains.spec import SpecModel as _Spec
+from hierarl.errors import HierarlError, SpecError
+from hierarl.experiments.document import Document, Table, TableCell, Text
+from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.seeds import entropy
+from hierarl.experiments.spec import BaselineSpec
+from hierarl.experiments.stats import mean_interval
+from hierarl.experiments.store import RunStore, run_id
+from hierarl.experiments.trials import TrialRun, block_means
+from hierarl.shaping import (BeliefCritic, ContinuityPenalty, CostReward, DistancePotential,
+                             PotentialShaping)
+from hierarl.state import MappedState
+
+__all__ = ["ShapeSpec", "QSettings", "FlowControlSpec", "FlowCell", "FlowShapesProcedure",
+           "FLOW_SHAPES"]
+
+CONTROLLER = "controller"
+"""The label of the model-based controller's cells (no learner may take it)."""
+
+
+class ShapeSpec(_Spec):
+    """One learner: its algorithm, and its reward: a cost shape, optionally with shaping
+    terms added."""
+
+    algorithm: Literal["Q", "PPO"] = "Q"
+    """Our one-activity Q-learner, or SB3 PPO with a continuous actuator (`SB3Flow`)."""
+    shape: Literal["linear", "exponential", "gaussian"] = "gaussian"
+    sign: Literal["negative", "positive"] = "negative"
+    scale: float = 1.0
+    continuity: float = 0.0
+    """Weight of the `ContinuityPenalty` on `control` (0: none)."""
+    continuity_tolerance: float = 0.5
+    belief: float = 0.0
+    """Weight of the `BeliefCritic` with `energy_belief` (0: none)."""
+    potential: float = 0.0
+    """Weight of a `DistancePotential` (potential-based shaping at the learner's gamma; 0: none)."""
+
+    def build(self, world: Advection, gamma: float):
+        reward: Any = CostReward(self.shape, self.sign, scale=self.scale)
+        if self.continuity > 0:
+            reward = ContinuityPenalty.on(world.space, "control", weight=self.continuity,
+                                          tolerance=self.continuity_tolerance, base=reward)
+        if self.belief > 0:
+            reward = BeliefCritic(energy_belief(world), weight=self.belief, base=reward)
+        if self.potential > 0:
+            reward = PotentialShaping(reward, DistancePotential(self.potential), gamma=gamma)
+        return reward
+
+
+class QSettings(_Spec):
+    """The Q-learners' settings (top-level fields of a spec file)."""
+
+    approximator: Literal["tree", "tiles"] = "tree"
+    """One `ObliqueLinearTree` per actuator level, or a hashed CMAC `TileCoder` (10 tilings x
+    4 bins over the mapped state's bounds, 2^18 weights)."""
+    alpha: float = Field(0.1, gt=0, le=1)
+    gamma: float = Field(0.0, ge=0, le=1)
+    epsilon: float = Field(0.1, ge=0, le=1)
+    final_epsilon: float = Field(0.01, ge=0, le=1)
+
+    def learner(self, shape: ShapeSpec, world: Advection, trials: int) -> HierarchicalQ:
+        """`Cancel` under `flow_qspec` with `shape`'s reward, epsilon decaying over `trials`."""
+        approximator = _tile_coder(world) if self.approximator == "tiles" else ObliqueLinearTree
+        qspec = flow_qspec(shape.build(world, self.gamma), approximator=approximator,
+                           alpha=self.alpha, gamma=self.gamma, epsilon=self.epsilon,
+                           final_epsilon=self.final_epsilon, decay_trials=trials)
+        return HierarchicalQ(cancel(world), qspec)
+
+
+def _tile_coder(world: Advection) -> Any:
+    """A `TileCoder` factory over the bounds of `Cancel`'s mapped state (the world's variables,
+    the cost as overshoot and undershoot of its goal 0)."""
+    mapped = MappedState(world.space, ["cost"])
+    bounds = {v.name: (v.low, v.high) for v in world.space}
+    cost = bounds["cost"]
+    bounds.update(cost_over=(0.0, cost[1]), cost_under=(0.0, cost[1]))
+    low, high = zip(*(bounds[n] for n in mapped.feature_names))
+    return partial(TileCoder, n_tilings=10, bins=4, low=list(low), high=list(high),
+                   memory_size=1 << 18)
+
+
+class FlowControlSpec(QSettings):
+    """The experiment: a world, learners by reward shape, the controller, budgets, seeds."""
+
+    procedure: Literal["flow-shapes"] = "flow-shapes"
+    name: str
+    world: AdvectionSpec = AdvectionSpec()
+    learners: dict[str, ShapeSpec] = Field(min_length=1)
+    controller: bool = True
+    trials: int = Field(200, ge=1)
+    block: int = Field(10, ge=1)
+    budgets: list[Annotated[int, Field(ge=1)]] = Field([50, 200], min_length=1)
+    """Episode budgets for the "best model" columns (the thesis's 6 and 10 million steps)."""
+    seeds: int = Field(5, ge=1)
+    seed: int = Field(0, ge=0)
+    ppo: BaselineSpec = BaselineSpec(algorithm="PPO")
+    """The PPO learners' settings (`SB3`'s fields: learning_rate, gamma, hidden,
+    n_steps); their reward is the learner's shape."""
+
+    @model_validator(mode="after")
+    def _valid(self) -> "FlowControlSpec":
+        if self.ppo.algorithm != "PPO":
+            raise ValueError(f"ppo.algorithm must be 'PPO' (the learners with algorithm = "
+                             f"\"PPO\" act on a continuous actuator), got "
+                             f"{self.ppo.algorithm!r}")
+        if CONTROLLER in self.learners:
+            raise ValueError(f"learners.{CONTROLLER}: the name is the model-based controller's "
+                             f"(see `controller`); name the learner otherwise")
+        return self
+
+    def left_out(self) -> dict[str, str]:
+        """Learners that cannot run here (PPO without the extra), with what installs them."""
+        hint = BaselineSpec.missing()
+        return {label: hint for label, shape in self.learners.items()
+                if shape.algorithm == "PPO" and hint is not None}
+
+    def labels(self) -> list[str]:
+        """The agents that run, in table order: the learners not left out, the controller."""
+        dropped = self.left_out()
+        return ([label for label in self.learners if label not in dropped]
+                + ([CONTROLLER] if self.controller else []))
+
+
+class FlowCell(_Spec):
+    """One run: an agent (a learner's shape with its settings, or the controller) for
+    `trials` episodes of `world` on seed index `index` of the experiment seed `seed`."""
+
+    label: str
+    shape: Optional[ShapeSpec] = None
+    """None: the model-based controller."""
+    q: Optional[QSettings] = None
+    ppo: Optional[BaselineSpec] = None
+    world: AdvectionSpec
+    trials: int
+    seed: int
+    index: int
+
+    @classmethod
+    def of(cls, spec: FlowControlSpec, label: str, index: int) -> "FlowCell":
+        shape = spec.learners.get(label)
+        settings = {} if shape is None else {"ppo": spec.ppo} if shape.algorithm == "PPO" \
+            else {"q": QSettings(**spec.model_dump(include=set(QSettings.model_fields)))}
+        return cls(label=label, shape=shape, world=spec.world, trials=spec.trials,
+                   seed=spec.seed, index=index, **settings)
+
+    def stored_config(self) -> dict:
+        return {"procedure": "flow-shapes", **self.model_dump(mode="json", exclude_none=True)}
+
+    @property
+    def run_id(self) -> str:
+        return run_id(self.stored_config(), self.seed)
+
+    def agent(self, world: Advection) -> AgentFactory:
+        if self.shape is None:
+            return CancellingController()
+        if self.ppo is not None:
+            return SB3Flow(**self.ppo.model_dump(exclude={"kind"}),
+                           reward=self.shape.build(world, self.ppo.gamma))
+        return self.q.learner(self.shape, world, self.trials)
+
+    def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
+        world = self.world.build()
+        run = TrialRun(world, self.agent(world), self.trials, entropy(self.seed, self.index),
+                       max_steps=world.episode_steps, config={"label": self.label})
+        run.records = records
+        error = None
+        try:
+            while not run.done:
+                run.step()
+        except HierarlError as exc:  # a diverging learner: a result, with its episodes
+            error = f"{type(exc).__name__} in episode {len(records)}: {exc}"
+        return {"episodes": len(records), "error": error}, None
+
+
+class FlowShapesProcedure(Procedure):
+    """`FlowControlSpec` -> one `FlowCell` per agent x seed index."""
+
+    name = "flow-shapes"
+    spec_model = FlowControlSpec
+
+    def cells(self, spec: FlowControlSpec) -> list[FlowCell]:
+        return [FlowCell.of(spec, label, k) for label in spec.labels()
+                for k in range(spec.seeds)]
+
+    def summarize(self, spec: FlowControlSpec, out: Path) -> Summary:
+        """The reward-shape table (see the module docstring); a run that failed (in the
+        learner, or in the engine) counts with the episodes it finished, and its agent's
+        label says how many failed."""
+        store, steps = RunStore(out), spec.world.build().episode_steps
+        runs: dict[str, list[tuple[list[float], Optional[str]]]] = {}
+        for cell in self.cells(spec):
+            record = store.record(cell.run_id)
+            if record is None or record.status not in ("complete", "failed"):
+                continue
+            error = record.problem if record.status == "failed" else record.summary["error"]
+            curve = [t["measure"]["cost_reduction"] for t in record.trials]
+            runs.setdefault(cell.label, []).append((curve, error))
+        if not runs:
+            raise SpecError(f"no finished run of {spec.name!r} in {out}")
+        data = {"episode_steps": steps, "left_out": spec.left_out(),
+                "agents": {label: _entry(spec, steps, mine) for label, mine in runs.items()}}
+        return Summary(_document(spec, data), data)
+
+
+def _first_at(blocks: list[float], level: float, block: int, steps: int) -> Optional[int]:
+    """Interactions until the end of the first block whose mean reaches `level`."""
+    for b, v in enumerate(blocks):
+        if v >= level:
+            return (b + 1) * block * steps
+    return None
+
+
+def _entry(spec: FlowControlSpec, steps: int,
+           runs: list[tuple[list[float], Optional[str]]]) -> dict:
+    """One agent's row as data: runs, failures, and the intervals over its measured seeds
+    (`steps`: world steps per episode)."""
+    entry: dict[str, Any] = {"runs": len(runs), "failed": sum(e is not None for _, e in runs)}
+    measured = [curve for curve, _ in runs if curve]  # a run that failed at once has none
+    entry["measured"] = len(measured)
+    if not measured:
+        return entry
+    entry["best"] = {str(b): mean_interval([max(block_means(c[:b], spec.block))
+                                            for c in measured], spec.seed)
+                     for b in spec.budgets}
+    last = spec.budgets[-1]
+    entry["interactions_to_best"] = mean_interval(
+        [(int(np.argmax(block_means(c[:last], spec.block))) + 1) * spec.block * steps
+         for c in measured], spec.seed)
+    for level in (50, 95):
+        got = [x for x in (_first_at(block_means(c, spec.block), level / 100, spec.block,
+                                     steps) for c in measured) if x is not None]
+        entry[f"interactions_to_{level}"] = mean_interval(got, spec.seed) if got else None
+        entry[f"reached_{level}"] = len(got)
+    return entry
+
+
+def _text(interval: dict, fmt: str) -> str:
+    """A mean with its interval (just the value for one seed)."""
+    if interval["n"] == 1:
+        return f"{interval['mean']:{fmt}}"
+    return f"{interval['mean']:{fmt}} [{interval['low']:{fmt}}, {interval['high']:{fmt}}]"
+
+
+def _document(spec: FlowControlSpec, data: dict) -> Document:
+    last = spec.budgets[-1]
+    columns = (["agent"] + [f"best within {b} episodes" for b in spec.budgets]
+               + [f"interactions to it ({last})", "interactions to 50 %",
+                  "interactions to 95 %"])
+    table = Table(f"{spec.name}: fraction of the oracle's cost reduction, best block mean of "
+                  f"{spec.block} episodes", columns)
+    for label, e in data["agents"].items():
+        row: list[Any] = [label + (f" ({e['failed']}/{e['runs']} runs diverged or failed)"
+                                   if e["failed"] else "")]
+        if not e["measured"]:
+            table.rows.append(row + ["-"] * (len(columns) - 1))
+            continue
+        row += [TableCell(_text(e["best"][str(b)], ".3f"), f"{label}.best.{b}")
+                for b in spec.budgets]
+        row.append(TableCell(_text(e["interactions_to_best"], ",.0f"),
+                             f"{label}.interactions_to_best"))
+        for level in (50, 95):
+            got = e[f"interactions_to_{level}"]
+            row.append(TableCell(f"{_text(got, ',.0f')} ({e[f'reached_{level}']}/"
+                                 f"{e['measured']} seeds)" if got
+                                 else f"never (0/{e['measured']})",
+                                 f"{label}.interactions_to_{level}"))
+        table.rows.append(row)
+    intro = (f"{spec.trials} episodes of {data['episode_steps']} steps per run, "
+             f"{spec.seeds} seed(s); mean over seeds [95 % bootstrap CI].")
+    blocks = [Text("h1", spec.name), Text("p", intro), table]
+    dropped = data["left_out"]
+    if dropped:
+        blocks.append(Text("p", "Left out (Stable-Baselines3 is not installed): "
+                           + ", ".join(dropped) + f"; install it with "
+                           f"{next(iter(dropped.values()))}"))
+    return Document(spec.name, blocks)
+
+
+FLOW_SHAPES = FlowShapesProcedure()
