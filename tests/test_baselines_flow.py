@@ -1,6 +1,6 @@
 """Stable-Baselines3 PPO on the advection world (`SB3Flow`): a continuous actuator, a
 shaped reward, one episode per trial from the run's start states, same seed same records,
-checkpoints that resume, and the flow runner's PPO learners. Skipped where the baselines extra
+checkpoints that resume, and the flow-shapes procedure's PPO learners. Skipped where the baselines extra
 is not installed (CI installs it and runs this file beside tests/test_baselines.py)."""
 
 from __future__ import annotations
@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from hierarl import SB3Flow, SpecError
-from hierarl.experiments.flow_control import FlowControlSpec, ShapeSpec, run_flow_control, summarise
+from hierarl.experiments.procedures import run_experiment, write_summary
+from hierarl.experiments.procedures.flow_control import FlowControlSpec, ShapeSpec
+from hierarl.experiments.store import RunStore
 from hierarl.experiments.trials import TrialRun, run_trials
 from hierarl.shaping import BeliefCritic, CostReward
 from hierarl.domains.advection import energy_belief
@@ -93,18 +95,23 @@ def test_a_belief_shaped_run_checkpoints_and_resumes_to_the_same_records(tmp_pat
     assert without_wall_times(resumed) == without_wall_times(whole.records)
 
 
-def test_the_flow_runner_measures_ppo_learners_beside_the_controller(tmp_path):
+def test_the_flow_procedure_measures_ppo_learners_beside_q_learners(tmp_path):
     pytest.importorskip("stable_baselines3")
     spec = FlowControlSpec(name="tiny", world={"n_cells": 100, "episode_steps": 40}, trials=4,
-                           block=2, budgets=[2, 4], seeds=2, controller=False, ppo={"algorithm": "PPO",
-                                                                  "n_steps": 64},
-                           learners={"ppo": ShapeSpec(algorithm="PPO"),
-                                     "q": ShapeSpec()})
-    runs = run_flow_control(spec, tmp_path)
-    ppo = [r for r in runs if r["label"] == "ppo"]
-    assert len(ppo) == 2 and all(len(r["cost_reduction"]) == 4 and r["error"] is None
-                                 for r in ppo)
-    assert ppo[0]["cost_reduction"] != ppo[1]["cost_reduction"]  # seed k, its own forcing
-    assert [r["cost_reduction"] for r in run_flow_control(spec) if r["label"] == "ppo"] \
-        == [r["cost_reduction"] for r in ppo]
-    assert "| ppo |" in summarise(spec, runs)
+                           block=2, budgets=[2, 4], seeds=2, controller=False,
+                           ppo={"algorithm": "PPO", "n_steps": 64},
+                           learners={"ppo": ShapeSpec(algorithm="PPO"), "q": ShapeSpec()})
+
+    def ppo_curves(out) -> dict[int, list[float]]:
+        return {r.config["index"]: [t["measure"]["cost_reduction"] for t in r.trials]
+                for r in RunStore(out).results() if r.config["label"] == "ppo"}
+
+    assert run_experiment(spec, tmp_path / "a", backend="sequential").ok
+    ppo = ppo_curves(tmp_path / "a")
+    assert len(ppo) == 2 and all(len(c) == 4 for c in ppo.values())
+    assert all(r.summary["error"] is None for r in RunStore(tmp_path / "a").results())
+    assert ppo[0] != ppo[1]  # seed k, its own forcing
+    run_experiment(spec, tmp_path / "b", backend="sequential")
+    assert ppo_curves(tmp_path / "b") == ppo
+    write_summary(spec, tmp_path / "a")
+    assert "| ppo |" in (tmp_path / "a" / "summary.md").read_text()

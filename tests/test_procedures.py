@@ -39,6 +39,10 @@ CASES = [
                                  "seeds=2", "max_steps=60"), "curricula"),
     Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",
                                   "seeds=1", "max_steps=30"), "curricula"),
+    Case("flow_control.toml", ("trials=2", "seeds=2", "block=1", "budgets=[1, 2]"),
+         "learners"),
+    Case("flow_control_ppo.toml", ("trials=2", "seeds=1", "block=1", "budgets=[1, 2]",
+                                   "ppo.n_steps=64"), "learners"),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
 
@@ -56,7 +60,7 @@ def _records(out: Path) -> dict[str, list[dict]]:
 
 
 # published specs whose runner is being moved onto the engine (issue 13)
-_NOT_YET = {"konidaris_barto_2006.toml", "flow_control.toml", "flow_control_ppo.toml"}
+_NOT_YET = {"konidaris_barto_2006.toml"}
 
 
 def test_every_procedure_has_a_case_and_every_published_spec_names_one():
