@@ -4,12 +4,12 @@ experiments/compare_advection.toml.
 
     hierarl trials ... --agent hierarl.domains.advection.hierarchies:cancel_belief
 
-`cancel(world)` is the bare activity; its `QSpec` comes from whoever runs it (the flow
-runner's, or a comparison's `HierarchySpec` preset and overrides). `cancel_belief(world)`
+`cancel(world)` is the bare activity; its `QSpec` comes from whoever runs it (the flow-shapes
+procedure's, or a comparison's `HierarchySpec` preset and overrides). `cancel_belief(world)`
 carries its own spec, the flow table's best learner (Gaussian negative cost with the
 energy-conservation belief critic): a belief is built from the world's geometry, which a spec
 file's reward names cannot express, so the builder declares it. `flow_qspec` is the spec both
-use, so the runner and the comparison run the same learner.
+use, so the procedure and the comparison run the same learner.
 """
 
 from __future__ import annotations
