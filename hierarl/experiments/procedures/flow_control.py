@@ -1,39 +1,27 @@
 """The flow-shapes procedure (the flow-control thesis, chapter 3): which reward shape lets a
-learner cancel the advected wave fastest, against the model-based controller.
+learner cancel the advected wave fastest, against the model-based controller
+(`hierarl run experiments/flow_control.toml`; `flow_control_ppo.toml` for PPO).
 
-    hierarl run experiments/flow_control.toml --out runs/flow -j 2
-    hierarl run experiments/flow_control.toml --set gamma=0.9
-    hierarl run experiments/flow_control_ppo.toml --out runs/flow-ppo
+Not the trials procedure: this experiment judges the best block within each budget and the
+interactions to a level, and its rewards have terms built from the world (the `energy_belief`
+critic), which an agent entry cannot express. A trial's quality is the fraction of the
+oracle's cost reduction (`Advection.trial_measure`).
 
-Why not the trials procedure: it judges the last blocks of a run and its agents' rewards are
-shapes of the distance alone, while this experiment judges the best block within each budget
-and the interactions to a level, and its learners differ in reward shapes with terms built
-from the world (the `energy_belief` critic), which an agent entry cannot express. So
-`FlowControlSpec` names shapes and a cell builds them. The quality of a trial is the fraction
-of the oracle's cost reduction (`Advection.trial_measure`, recorded by `TrialRun` as `measure`).
+A cell (`FlowCell`) is one agent on seed index k: its label, shape and the settings its agent
+uses, the world, the episodes and k -- not the other learners, the budgets or the block, so
+adding or reordering learners or re-blocking recomputes nothing finished. Seed index k is the
+stream `(seed, k)` (`SeedSequence([seed, k])`, as always): the same forcing sequence for every
+agent at k (common random numbers), whatever its name or position.
 
-A cell is one (learner or controller, seed index k) run (`FlowCell`): its own label, reward
-shape and learning settings, the world, the episodes and k -- not the other learners, the
-budgets or the block size, so adding a learner, reordering them or re-blocking the table
-recomputes nothing finished. Seed index k is the stream `(seed, k)` (`seeds.entropy`, the
-`SeedSequence([seed, k])` this experiment has always used): the same forcing sequence for every
-agent at k (common random numbers), whatever the agent's name or position.
+A Q learner is `Cancel` (goal `{cost: 0}`, operators the actuator levels) with one
+`ObliqueLinearTree` (or CMAC `TileCoder`) per level over the raw mapped state; `algorithm =
+"PPO"` is Stable-Baselines3 PPO on a continuous actuator (`SB3Flow`, the thesis's learner),
+left out, and said so, where the `baselines` extra is missing. A learner that diverges (a
+`HierarlError` while learning) is a result: its cell completes with its episodes and error.
 
-The learner is one activity, `Cancel` (goal `{cost: 0}`, operators the discrete actuator
-levels), a `QSpec` Q-learner with one `ObliqueLinearTree` (or, with `approximator = "tiles"`,
-one CMAC `TileCoder`) per level over the raw mapped state (the 6 probe readings, the last
-control, the cost), so the cost the shapes see is the L2 norm itself. A learner with
-`algorithm = "PPO"` is instead Stable-Baselines3 PPO with a continuous actuator level
-(`SB3Flow`, the thesis's learner; settings in the spec's `[ppo]` table) under the same reward;
-where the `baselines` extra is not installed those learners are left out, and the summary says
-so. A learner that diverges (any `HierarlError` while learning) is a result, not a failure:
-its cell completes with the episodes before it and the error, and its row counts it.
-
-Summary, per agent over the seeds (mean [95 % bootstrap CI], `stats.mean_interval`): the best
-block mean of the cost reduction within each of `budgets` episodes (the thesis's "best model",
-here measured while learning, exploration included) and the interactions (world steps) until
-that block ended; and the interactions until the first block at >= 50 % and at >= 95 % (with
-how many seeds got there), which compare the learners with the controller.
+Summary per agent, mean over seeds [95 % bootstrap CI]: the best block mean within each budget
+(the thesis's "best model", measured while learning) and the interactions (world steps) to it;
+the interactions to the first block at >= 50 % and >= 95 % (and how many seeds got there).
 """
 
 from __future__ import annotations
@@ -70,13 +58,11 @@ from hierarl.state import MappedState
 __all__ = ["ShapeSpec", "QSettings", "FlowControlSpec", "FlowCell", "FlowShapesProcedure",
            "FLOW_SHAPES"]
 
-CONTROLLER = "controller"
-"""The label of the model-based controller's cells (no learner may take it)."""
+CONTROLLER = "controller"  # the label of the model-based controller's cells
 
 
 class ShapeSpec(_Spec):
-    """One learner: its algorithm, and its reward: a cost shape, optionally with shaping
-    terms added."""
+    """One learner: its algorithm and its reward, a cost shape with optional shaping terms."""
 
     algorithm: Literal["Q", "PPO"] = "Q"
     """Our one-activity Q-learner, or SB3 PPO with a continuous actuator (`SB3Flow`)."""
@@ -107,8 +93,7 @@ class QSettings(_Spec):
     """The Q-learners' settings (top-level fields of a spec file)."""
 
     approximator: Literal["tree", "tiles"] = "tree"
-    """One `ObliqueLinearTree` per actuator level, or a hashed CMAC `TileCoder` (10 tilings x
-    4 bins over the mapped state's bounds, 2^18 weights)."""
+    """Per actuator level an `ObliqueLinearTree`, or a CMAC `TileCoder` (`_tile_coder`)."""
     alpha: float = Field(0.1, gt=0, le=1)
     gamma: float = Field(0.0, ge=0, le=1)
     epsilon: float = Field(0.1, ge=0, le=1)
@@ -124,8 +109,8 @@ class QSettings(_Spec):
 
 
 def _tile_coder(world: Advection) -> Any:
-    """A `TileCoder` factory over the bounds of `Cancel`'s mapped state (the world's variables,
-    the cost as overshoot and undershoot of its goal 0)."""
+    """A `TileCoder` factory (10 tilings x 4 bins, 2^18 hashed weights) over the bounds of
+    `Cancel`'s mapped state (the world's variables, the cost as over- and undershoot of 0)."""
     mapped = MappedState(world.space, ["cost"])
     bounds = {v.name: (v.low, v.high) for v in world.space}
     cost = bounds["cost"]
@@ -150,8 +135,7 @@ class FlowControlSpec(QSettings):
     seeds: int = Field(5, ge=1)
     seed: int = Field(0, ge=0)
     ppo: BaselineSpec = BaselineSpec(algorithm="PPO")
-    """The PPO learners' settings (`SB3`'s fields: learning_rate, gamma, hidden,
-    n_steps); their reward is the learner's shape."""
+    """The PPO learners' settings (`SB3`'s fields); their reward is the learner's shape."""
 
     @model_validator(mode="after")
     def _valid(self) -> "FlowControlSpec":
@@ -170,13 +154,6 @@ class FlowControlSpec(QSettings):
         return {label: hint for label, shape in self.learners.items()
                 if shape.algorithm == "PPO" and hint is not None}
 
-    def labels(self) -> list[str]:
-        """The agents that run, in table order: the learners not left out, the controller."""
-        dropped = self.left_out()
-        return ([label for label in self.learners if label not in dropped]
-                + ([CONTROLLER] if self.controller else []))
-
-
 class FlowCell(_Spec):
     """One run: an agent (a learner's shape with its settings, or the controller) for
     `trials` episodes of `world` on seed index `index` of the experiment seed `seed`."""
@@ -193,11 +170,14 @@ class FlowCell(_Spec):
 
     @classmethod
     def of(cls, spec: FlowControlSpec, label: str, index: int) -> "FlowCell":
+        """Agent `label` of `spec` (a learner, or the controller) on seed index `index`, with
+        only the settings its agent uses."""
         shape = spec.learners.get(label)
-        settings = {} if shape is None else {"ppo": spec.ppo} if shape.algorithm == "PPO" \
-            else {"q": QSettings(**spec.model_dump(include=set(QSettings.model_fields)))}
+        q = QSettings(**spec.model_dump(include=set(QSettings.model_fields)))
         return cls(label=label, shape=shape, world=spec.world, trials=spec.trials,
-                   seed=spec.seed, index=index, **settings)
+                   seed=spec.seed, index=index,
+                   q=q if shape and shape.algorithm == "Q" else None,
+                   ppo=spec.ppo if shape and shape.algorithm == "PPO" else None)
 
     def stored_config(self) -> dict:
         return {"procedure": "flow-shapes", **self.model_dump(mode="json", exclude_none=True)}
@@ -235,13 +215,14 @@ class FlowShapesProcedure(Procedure):
     spec_model = FlowControlSpec
 
     def cells(self, spec: FlowControlSpec) -> list[FlowCell]:
-        return [FlowCell.of(spec, label, k) for label in spec.labels()
+        """The learners not left out, then the controller; each over the seed indices."""
+        labels = [label for label in spec.learners if label not in spec.left_out()]
+        return [FlowCell.of(spec, label, k) for label in labels + [CONTROLLER] * spec.controller
                 for k in range(spec.seeds)]
 
     def summarize(self, spec: FlowControlSpec, out: Path) -> Summary:
-        """The reward-shape table (see the module docstring); a run that failed (in the
-        learner, or in the engine) counts with the episodes it finished, and its agent's
-        label says how many failed."""
+        """The reward-shape table; a run that failed (in the learner or the engine) counts
+        with the episodes it finished, and its agent's label says how many failed."""
         store, steps = RunStore(out), spec.world.build().episode_steps
         runs: dict[str, list[tuple[list[float], Optional[str]]]] = {}
         for cell in self.cells(spec):
@@ -258,21 +239,13 @@ class FlowShapesProcedure(Procedure):
         return Summary(_document(spec, data), data)
 
 
-def _first_at(blocks: list[float], level: float, block: int, steps: int) -> Optional[int]:
-    """Interactions until the end of the first block whose mean reaches `level`."""
-    for b, v in enumerate(blocks):
-        if v >= level:
-            return (b + 1) * block * steps
-    return None
-
-
 def _entry(spec: FlowControlSpec, steps: int,
            runs: list[tuple[list[float], Optional[str]]]) -> dict:
     """One agent's row as data: runs, failures, and the intervals over its measured seeds
     (`steps`: world steps per episode)."""
-    entry: dict[str, Any] = {"runs": len(runs), "failed": sum(e is not None for _, e in runs)}
     measured = [curve for curve, _ in runs if curve]  # a run that failed at once has none
-    entry["measured"] = len(measured)
+    entry: dict[str, Any] = {"runs": len(runs), "failed": sum(e is not None for _, e in runs),
+                             "measured": len(measured)}
     if not measured:
         return entry
     entry["best"] = {str(b): mean_interval([max(block_means(c[:b], spec.block))
@@ -282,9 +255,10 @@ def _entry(spec: FlowControlSpec, steps: int,
     entry["interactions_to_best"] = mean_interval(
         [(int(np.argmax(block_means(c[:last], spec.block))) + 1) * spec.block * steps
          for c in measured], spec.seed)
-    for level in (50, 95):
-        got = [x for x in (_first_at(block_means(c, spec.block), level / 100, spec.block,
-                                     steps) for c in measured) if x is not None]
+    for level in (50, 95):  # interactions to the end of the first block at >= level %
+        firsts = [next((b for b, v in enumerate(block_means(c, spec.block))
+                        if v >= level / 100), None) for c in measured]
+        got = [(b + 1) * spec.block * steps for b in firsts if b is not None]
         entry[f"interactions_to_{level}"] = mean_interval(got, spec.seed) if got else None
         entry[f"reached_{level}"] = len(got)
     return entry
@@ -324,11 +298,10 @@ def _document(spec: FlowControlSpec, data: dict) -> Document:
     intro = (f"{spec.trials} episodes of {data['episode_steps']} steps per run, "
              f"{spec.seeds} seed(s); mean over seeds [95 % bootstrap CI].")
     blocks = [Text("h1", spec.name), Text("p", intro), table]
-    dropped = data["left_out"]
-    if dropped:
-        blocks.append(Text("p", "Left out (Stable-Baselines3 is not installed): "
-                           + ", ".join(dropped) + f"; install it with "
-                           f"{next(iter(dropped.values()))}"))
+    if data["left_out"]:
+        blocks.append(Text("p", f"Left out (Stable-Baselines3 is not installed): "
+                           f"{', '.join(data['left_out'])}; install it with "
+                           f"{next(iter(data['left_out'].values()))}"))
     return Document(spec.name, blocks)
 
 
