@@ -272,9 +272,8 @@ def _text(interval: dict, fmt: str) -> str:
 
 
 def _document(spec: FlowControlSpec, data: dict) -> Document:
-    last = spec.budgets[-1]
     columns = (["agent"] + [f"best within {b} episodes" for b in spec.budgets]
-               + [f"interactions to it ({last})", "interactions to 50 %",
+               + [f"interactions to it ({spec.budgets[-1]})", "interactions to 50 %",
                   "interactions to 95 %"])
     table = Table(f"{spec.name}: fraction of the oracle's cost reduction, best block mean of "
                   f"{spec.block} episodes", columns)
