@@ -46,6 +46,10 @@ CASES = [
     Case("konidaris_barto_2006.toml", ("seeds=1", "evaluate_after=[1]", "test_episodes=2",
                                        "test_size=8", "train_size=5", "train_episodes=10",
                                        "test_max_steps=20000"), "uniform_values", added=250.0),
+    Case("flow_control.toml", ("trials=2", "seeds=2", "block=1", "budgets=[1, 2]"),
+         "learners"),
+    Case("flow_control_ppo.toml", ("trials=2", "seeds=1", "block=1", "budgets=[1, 2]",
+                                   "ppo.n_steps=64"), "learners"),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
 
@@ -62,13 +66,9 @@ def _records(out: Path) -> dict[str, list[dict]]:
     return {r.run_id: [plain(t) for t in r.trials] for r in RunStore(out).results()}
 
 
-# published specs whose runner is being moved onto the engine (issue 13)
-_NOT_YET = {"flow_control.toml", "flow_control_ppo.toml"}
-
-
 def test_every_procedure_has_a_case_and_every_published_spec_names_one():
     named = {load_experiment(p, []).procedure for p in EXPERIMENTS.glob("*.toml")
-             if not p.name.startswith("compare_") and p.name not in _NOT_YET}
+             if not p.name.startswith("compare_")}
     assert named <= set(PROCEDURES)
     assert {_load(c).procedure for c in CASES} == named
 

@@ -38,6 +38,7 @@ PROCEDURES: dict[str, str] = {
     "trials": "hierarl.experiments.procedures.trials:TRIALS",
     "curriculum": "hierarl.experiments.procedures.curriculum:CURRICULUM",
     "shaping-transfer": "hierarl.experiments.procedures.shaping_transfer:SHAPING_TRANSFER",
+    "flow-shapes": "hierarl.experiments.procedures.flow_control:FLOW_SHAPES",
 }
 """Procedure name (a spec's `procedure` key) -> `module:attribute` of its `Procedure`."""
 
