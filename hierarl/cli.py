@@ -311,7 +311,6 @@ class Reproduction(str, Enum):
     utgoff_cohen_1998 = "utgoff-cohen-1998"
     goal_change = "goal-change"
     learned_table = "learned-table"
-    peterson_2001 = "peterson-2001"
 
 
 class NewGoal(str, Enum):
@@ -329,10 +328,6 @@ def reproduce(
     as_json: bool = typer.Option(False, "--json", help="Print the summary rows as JSON."),
     goal: NewGoal = typer.Option("lift", help="goal-change only: the new goal, lift (to 10) or "
                                  "fetch (bring the block back to the start)."),
-    config: str = typer.Option("room-10", help="peterson-2001 only: the named configuration, "
-                               "room-10, sparse-walls or obstacle-field (hierarl.experiments.peterson)."),
-    first_seed: int = typer.Option(0, min=0, help="peterson-2001 only: the first seed (fresh "
-                                   "seeds test a configuration chosen on earlier ones)."),
 ) -> None:
     """Measure a published result (or claim) beside the improved default, over several seeds.
 
@@ -342,17 +337,12 @@ def reproduce(
     --goal fetch on bringing the block back to the start).
     learned-table: exploration steps a planner with an initially empty difference table needs
     before it plans optimally on 100 held-out start states.
-    peterson-2001: wall following after wall avoidance by scratch, direct transfer and
-    memory-guided exploration (--out also writes the learning curves beside it as .png).
     """
     if name is Reproduction.goal_change:
         _reproduce_goal_change(seeds, trials, jobs, out, as_json, goal.value)
         return
     if name is Reproduction.learned_table:
         _reproduce_learned_table(seeds, jobs, out, as_json)
-        return
-    if name is Reproduction.peterson_2001:
-        _reproduce_peterson(seeds, jobs, out, as_json, config, first_seed)
         return
     from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
 
@@ -426,32 +416,6 @@ def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json
     median = solved[len(solved) // 2] if len(solved) == len(runs) else None
     table.caption = f"median exploration steps to efficiency 1.0: {median}"
     _emit(table, runs, [{"seed": r["seed"], "solved_at": r["solved_at"]} for r in runs], out, as_json)
-
-
-def _reproduce_peterson(seeds: int, jobs: int, out: Optional[Path], as_json: bool,
-                        config: str = "room-10", first_seed: int = 0) -> None:
-    from hierarl.experiments.peterson import peterson_2001, plot_peterson, summarize_peterson
-
-    with _err.status(f"running peterson-2001 ({config}): seeds {first_seed}.."
-                     f"{first_seed + seeds - 1} x 3 transfer methods"):
-        try:
-            runs = peterson_2001(seeds=seeds, jobs=jobs, config=config, first_seed=first_seed)
-        except HierarlError as exc:
-            _fail(str(exc))
-    rows = summarize_peterson(runs)
-    table = _table(f"steps to the wall-following criterion ({runs[0]['window']} blocks of "
-                   f"{runs[0]['block']} steps with >= {runs[0]['criterion']:.0%} following)",
-                   ("method", "mean", "95% interval", "per seed", "never reached",
-                    "final % following", "paper"))
-    for r in rows:
-        table.add_row(r["method"], f"{r['steps_mean']:,.0f}",
-                      f"{r['steps_low']:,.0f}-{r['steps_high']:,.0f}",
-                      " ".join(map(str, r["per_seed"])), str(r["censored"]),
-                      f"{100 * r['final_following']:.0f}", r["paper"])
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        plot_peterson(runs, str(out.with_suffix(".png")))
-    _emit(table, runs, rows, out, as_json)
 
 
 class BackendName(str, Enum):

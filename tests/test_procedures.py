@@ -39,6 +39,9 @@ CASES = [
                                  "seeds=2", "max_steps=60"), "curricula"),
     Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",
                                   "seeds=1", "max_steps=30"), "curricula"),
+    *(Case(f"peterson_2001{variant}.toml", ("avoidance_steps=1000", "following_steps=1500",
+                                            "block=500", "window=1", f"seeds={n}"), "methods")
+      for variant, n in (("", 2), ("_sparse_walls", 1), ("_obstacle_field", 1))),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
 

@@ -23,7 +23,7 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-__all__ = ["Curve", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
+__all__ = ["Curve", "figure_svg", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
            "greedy_map", "flat_greedy_map", "greedy_figure", "tree_layers"]
 
 GOAL_HOLDS, NO_CANDIDATE, UNLEARNED, TIED = -1, -2, -3, -4
@@ -42,7 +42,7 @@ _FLAT_ONLY = (UNLEARNED, TIED)  # codes a hierarchy's map never has
 _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
 
-def _svg(fig: Any, name: str) -> str:
+def figure_svg(fig: Any, name: str) -> str:
     """The figure as SVG text, closed afterwards."""
     buf = io.StringIO()
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"hierarl-{name}"}):
@@ -108,7 +108,7 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     ax.grid(alpha=0.25)
     ax.legend(title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
               bbox_to_anchor=(1.01, 1), borderaxespad=0)
-    return _svg(fig, name)
+    return figure_svg(fig, name)
 
 
 def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Sequence[float],
@@ -138,7 +138,7 @@ def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Seque
     ax.grid(axis="x", alpha=0.25)
     fig.legend(*ax.get_legend_handles_labels(), fontsize=8, loc="outside lower center",
                ncols=2, frameon=False)
-    return _svg(fig, name)
+    return figure_svg(fig, name)
 
 
 # ------------------------------------------------------------------------------- the tree
@@ -230,7 +230,7 @@ def tree_figure(hierarchy: Any, name: str, title: str) -> str:
                        Patch(fc="white", ec="darkgreen", label="goal parameter binding")],
               fontsize=7, loc="upper left", bbox_to_anchor=(0, 1), frameon=False)
     ax.set_title(title, fontsize=10)
-    return _svg(fig, name)
+    return figure_svg(fig, name)
 
 
 # ---------------------------------------------------------------------- the phi-machine view
@@ -380,7 +380,7 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
                               markersize=9, label="plan start"))
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1),
               borderaxespad=0, title="operator", title_fontsize=7)
-    return _svg(fig, name)
+    return figure_svg(fig, name)
 
 
 def _extent(centres: np.ndarray) -> tuple[float, float]:

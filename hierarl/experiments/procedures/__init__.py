@@ -36,6 +36,7 @@ __all__ = ["Procedure", "Summary", "PROCEDURES", "procedure", "procedure_of", "l
 PROCEDURES: dict[str, str] = {
     "trials": "hierarl.experiments.procedures.trials:TRIALS",
     "curriculum": "hierarl.experiments.procedures.curriculum:CURRICULUM",
+    "continuing-transfer": "hierarl.experiments.procedures.continuing_transfer:CONTINUING_TRANSFER",
 }
 """Procedure name (a spec's `procedure` key) -> `module:attribute` of its `Procedure`."""
 
