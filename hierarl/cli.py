@@ -307,55 +307,43 @@ def plan(
     typer.echo(json.dumps(result.to_dict()) if as_json else result.explain())
 
 
-class Reproduction(str, Enum):
-    utgoff_cohen_1998 = "utgoff-cohen-1998"
-    goal_change = "goal-change"
-    learned_table = "learned-table"
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+"""The published specs (the repository's experiments/ folder: their one copy, beside the
+README that reports what they measure)."""
 
 
-class NewGoal(str, Enum):
-    lift = "lift"
-    fetch = "fetch"
+def _published(name: str) -> Path:
+    """The published spec NAME names (`experiments/NAME.toml`, `-` read as `_`); `SpecError`
+    with the published names, or naming the file when the folder is absent (an installed
+    package without the repository)."""
+    from hierarl.domains.registry import did_you_mean
+
+    path = EXPERIMENTS / f"{name.replace('-', '_')}.toml"
+    if path.is_file():
+        return path
+    if not EXPERIMENTS.is_dir():
+        raise SpecError(f"reproduce {name}: {path} is not here (the published specs are in "
+                        f"the repository's experiments/ folder); run one with `hierarl run "
+                        f"FILE.toml`")
+    names = {p.stem.replace("_", "-"): p for p in EXPERIMENTS.glob("*.toml")
+             if not p.name.startswith("compare_")}
+    raise SpecError(f"reproduce {name!r}: no published spec {path.name}; published are "
+                    f"{sorted(names)}{did_you_mean(name, names)}")
 
 
-@app.command()
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def reproduce(
-    name: Reproduction = typer.Argument(..., help="The published result to reproduce."),
-    seeds: int = typer.Option(5, min=1, help="Seeds per configuration (0, 1, ...)."),
-    trials: int = typer.Option(2000, min=1, help="Trials per run."),
-    jobs: int = typer.Option(2, min=1, help="Parallel worker processes."),
-    out: Optional[Path] = typer.Option(None, help="Write every run's record as JSON here."),
-    as_json: bool = typer.Option(False, "--json", help="Print the summary rows as JSON."),
-    goal: NewGoal = typer.Option("lift", help="goal-change only: the new goal, lift (to 10) or "
-                                 "fetch (bring the block back to the start)."),
+    ctx: typer.Context,
+    name: str = typer.Argument(..., help="A published spec: utgoff-cohen-1998, goal-change, "
+                               "peterson-2001, ... (experiments/NAME.toml, - for _)."),
 ) -> None:
-    """Measure a published result (or claim) beside the improved default, over several seeds.
-
-    utgoff-cohen-1998: Figure 3 (faithful, default and stepwise configurations).
-    goal-change: the paper's claim that a planner adapts to a new goal at once where a policy
-    must relearn (train on lifting as high as possible, test on lifting to 10, or with
-    --goal fetch on bringing the block back to the start).
-    learned-table: exploration steps a planner with an initially empty difference table needs
-    before it plans optimally on 100 held-out start states.
-    """
-    if name is Reproduction.goal_change:
-        _reproduce_goal_change(seeds, trials, jobs, out, as_json, goal.value)
-        return
-    if name is Reproduction.learned_table:
-        _reproduce_learned_table(seeds, jobs, out, as_json)
-        return
-    from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
-
-    with _err.status(f"running {name.value}: {seeds} seeds x 3 configurations"):
-        runs = utgoff_cohen_1998(seeds=seeds, trials=trials, jobs=jobs)
-    rows = summarize(runs)
-    table = _table(f"{name.value}: mean efficiency of the last 10 blocks of 50",
-                   ("config", "mean", "per seed", "first block", "falls", "failures >= 500"))
-    for r in rows:
-        table.add_row(r["config"], f"{r['last_blocks_mean']:.3f}",
-                      " ".join(f"{v:.2f}" for v in r["per_seed"]), f"{r['first_block']:.2f}",
-                      "yes" if r["falls"] else "no", str(r["failures_after_500"]))
-    _emit(table, runs, rows, out, as_json)
+    """`hierarl run experiments/NAME.toml`: measure a published result; every option of
+    `hierarl run` applies (--seeds, --jobs, --out, --resume, --set, --json, ...)."""
+    try:
+        path = _published(name)
+    except HierarlError as exc:
+        _fail(str(exc))
+    typer.main.get_command(app).main(["run", str(path), *ctx.args], prog_name="hierarl")
 
 
 def _table(title: str, columns: tuple[str, ...]) -> RichTable:
@@ -363,59 +351,6 @@ def _table(title: str, columns: tuple[str, ...]) -> RichTable:
     for i, col in enumerate(columns):
         table.add_column(col, justify="left" if i == 0 else "right")
     return table
-
-
-def _emit(table: RichTable, runs: list, rows: list, out: Optional[Path], as_json: bool) -> None:
-    """Print the table (wide enough not to fold), write every run to `out`, rows as JSON."""
-    _err.print(table)
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(runs, indent=1) + "\n")
-    if as_json:
-        typer.echo(json.dumps(rows))
-
-
-def _reproduce_goal_change(seeds: int, trials: int, jobs: int, out: Optional[Path],
-                           as_json: bool, goal: str) -> None:
-    from joblib import Parallel, delayed
-
-    from hierarl.experiments.adaptation import goal_change
-
-    with _err.status(f"running goal-change ({goal}): {seeds} seeds, {trials} training trials"):
-        runs = Parallel(n_jobs=jobs)(delayed(goal_change)(s, trials, goal=goal)
-                                     for s in range(seeds))
-    new = {"lift": "lift to 10 instead of as high as possible",
-           "fetch": "bring the block back to the start instead of holding it high"}[goal]
-    table = _table(f"goal changed after training: {new}",
-                   ("agent", "trained (last 200)", "new goal: first 50", "new goal: 200", "worst",
-                    "exploration steps on it"))
-    for agent in runs[0]["agents"]:
-        rows = [r["agents"][agent] for r in runs]
-        explored = [r["test_exploration_steps"] for r in rows if "test_exploration_steps" in r]
-        table.add_row(agent, *(f"{sum(r[k] for r in rows) / len(rows):.3f}" for k in
-                               ("train_last_200", "test_first_50", "test_mean")),
-                      f"{max(r['test_worst'] for r in rows):.2f}",
-                      " ".join(map(str, explored)) or "-")
-    _emit(table, runs, runs, out, as_json)
-
-
-def _reproduce_learned_table(seeds: int, jobs: int, out: Optional[Path], as_json: bool) -> None:
-    from joblib import Parallel, delayed
-
-    from hierarl.experiments.reproduction import learned_table_curve
-
-    with _err.status(f"running learned-table: {seeds} seeds"):
-        runs = Parallel(n_jobs=jobs)(delayed(learned_table_curve)(s) for s in range(seeds))
-    table = _table("planner with a learned difference table: held-out efficiency (100 starts)",
-                   ("seed", "exploration steps to 1.0", "curve (exploration steps: efficiency)"))
-    for r in runs:
-        curve = ", ".join(f"{c['exploration_steps']}: {c['held_out_efficiency']:.2f}"
-                          for c in r["curve"][:8])
-        table.add_row(str(r["seed"]), str(r["solved_at"]), curve + (" ..." if len(r["curve"]) > 8 else ""))
-    solved = sorted(r["solved_at"] for r in runs if r["solved_at"] is not None)
-    median = solved[len(solved) // 2] if len(solved) == len(runs) else None
-    table.caption = f"median exploration steps to efficiency 1.0: {median}"
-    _emit(table, runs, [{"seed": r["seed"], "solved_at": r["solved_at"]} for r in runs], out, as_json)
 
 
 class BackendName(str, Enum):

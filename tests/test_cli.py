@@ -232,3 +232,29 @@ def test_hierarchy_flags_are_refused_for_other_agents(tmp_path):
     result = runner.invoke(app, ["trials", "gripper", "--agent", "flat", "--spec",
                                  "utgoff-cohen-1998", "--out", str(tmp_path / "run")])
     assert result.exit_code == 2 and "--spec and --executor configure a hierarchy" in result.output
+
+
+def test_reproduce_is_run_on_the_published_spec(tmp_path):
+    small = ["--set", "avoidance_steps=1000", "--set", "following_steps=1000", "--set",
+             "block=500", "--set", "window=1", "--seeds", "1", "--backend", "sequential",
+             "--quiet", "--json"]
+    from hierarl.cli import EXPERIMENTS
+
+    by_name = runner.invoke(app, ["reproduce", "peterson-2001", "--out", str(tmp_path / "a"),
+                                  *small])
+    assert by_name.exit_code == 0, by_name.output
+    by_file = runner.invoke(app, ["run", str(EXPERIMENTS / "peterson_2001.toml"), "--out",
+                                  str(tmp_path / "b"), *small])
+    assert by_file.exit_code == 0, by_file.output
+    assert sorted(p.name for p in (tmp_path / "a").glob("*.jsonl")) == \
+        sorted(p.name for p in (tmp_path / "b").glob("*.jsonl"))
+    assert (tmp_path / "a" / "summary.json").read_text() == \
+        (tmp_path / "b" / "summary.json").read_text()
+
+
+def test_reproduce_names_the_published_specs_for_an_unknown_name():
+    result = runner.invoke(app, ["reproduce", "peterson-200"])
+    assert result.exit_code != 0
+    said = " ".join(result.output.split())  # the console wraps long lines
+    assert "peterson_200.toml" in said and "did you mean 'peterson-2001'" in said
+    assert "goal-change" in said and "utgoff-cohen-1998" in said

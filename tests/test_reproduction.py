@@ -1,18 +1,39 @@
-"""The published result of Utgoff & Cohen (1998) and the improved default, at full length.
+"""The published result of Utgoff & Cohen (1998), the improved default and the paper's first
+(stepwise) control design, at full length: `experiments/utgoff_cohen_1998.toml` over 5 seeds.
 
 Slow (a few minutes on 2 cores): run with `python -m pytest -m slow`.
 """
 
+from pathlib import Path
+
+import numpy as np
 import pytest
 
-from hierarl.experiments.reproduction import summarize, utgoff_cohen_1998
+from hierarl.experiments.procedures import load_experiment, run_experiment
+from hierarl.experiments.results import group_results
+from hierarl.experiments.store import RunStore
 
 pytestmark = pytest.mark.slow
 
+SPEC = Path(__file__).resolve().parents[1] / "experiments" / "utgoff_cohen_1998.toml"
+
 
 @pytest.fixture(scope="module")
-def rows():
-    return {r["config"]: r for r in summarize(utgoff_cohen_1998(seeds=5, trials=2000, jobs=2))}
+def rows(tmp_path_factory):
+    """Per agent: the per-seed final efficiency (last 10 blocks of 50), the first block and
+    the failed trials from trial 500 on."""
+    out = tmp_path_factory.mktemp("utgoff")
+    spec = load_experiment(SPEC, ["seeds=5"])
+    assert run_experiment(spec, out, n_jobs=2).ok
+    failures: dict[str, int] = {}
+    for record in RunStore(out).results():
+        label = record.config["label"]
+        failures[label] = failures.get(label, 0) + sum(not t["success"]
+                                                       for t in record.trials[500:])
+    return {r.label: {"per_seed": [f for _, f in sorted(zip(r.seeds, r.final))], "last_blocks_mean": float(r.final.mean()),
+                      "falls": bool(np.all(r.curves[:, 0] > r.final)),
+                      "failures_after_500": failures[r.label]}
+            for r in group_results(RunStore(out), spec.block)}
 
 
 def test_faithful_preset_settles_near_two_like_the_paper(rows):

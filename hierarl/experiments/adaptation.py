@@ -1,37 +1,31 @@
-"""Adaptation: what happens when the goal changes after learning.
+"""Adaptation to a new task the trained one does not contain: fetch the block after Obtain.
 
 Utgoff & Cohen's argument is that "to have a planner construct a plan to achieve the goal of [a
 new] activity, we need only change the goal", whereas a learned policy has to be re-tinkered or
-relearned. `goal_change` measures it: a Q hierarchy and a learned-table planner are trained on
-the paper's goal (grip, lift as high as possible), then both are measured on a new goal from
-the same start states, the planner with the table it learned. The issue names two new goals:
-
-* "lift": lift only to 10 (in `GripperBlock`). The hierarchy keeps the Q functions it learned
-  (goal-parameterized, so they answer for the new goal; they go on learning, as in use).
-* "fetch": bring the block back to the start (in `FetchGripper`, where Obtain is the
-  gripper's task unchanged). No Obtain activity is about the block's place, so the hierarchy
-  gets a new root (`examples.fetch`) over the trained children and new carry activities,
-  learned from scratch; the planner gets the new goal and learns how a gripped block moves
-  while acting (its exploration on the test is reported).
+relearned. A goal the trained hierarchy answers for (lift only to 10) is a trials spec with a
+`change`, `experiments/goal_change.toml`. This module is the case a spec cannot express yet:
+both agents are trained in `FetchGripper` on Obtain's goal (the planner plans toward it, not
+toward the world's default fetch goal, which a spec's planner entry cannot be told), then
+tested on bringing the block back to the start. No Obtain activity is about the block's place,
+so the hierarchy gets a new root (`fetch`) over the trained children and new carry activities,
+learned from scratch; the planner gets the new goal and learns how a gripped block moves while
+acting (its exploration on the test is reported).
 """
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from hierarl.activities import HierarchicalQ, PersistentExecutor, QSpec
-from hierarl.agent import Trained
 from hierarl.activities.hierarchy import Hierarchy
-from hierarl.errors import SpecError
-from hierarl.examples import obtain
+from hierarl.agent import Trained
 from hierarl.domains.gripper.fetch_hierarchy import fetch
-from hierarl.planner import Planner
+from hierarl.examples import obtain
 from hierarl.experiments.trials import TrialRun
-from hierarl.worlds import FetchGripper, GripperBlock
+from hierarl.planner import Planner
+from hierarl.worlds import FetchGripper
 
-__all__ = ["goal_change", "GOALS"]
+__all__ = ["fetch_goal_change"]
 
 
 def _measure(world, trained, trials: int, seed: int) -> list[dict]:
@@ -52,27 +46,18 @@ def _exploration(records: list[dict]) -> dict:
             "test_after_exploration": float(np.mean(after)) if after else None}
 
 
-GOALS = ("lift", "fetch")
-"""The new goals `goal_change` can test on."""
-
-
-def goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
-                elevation: float = 10, spec: QSpec | None = None,
-                goal: Literal["lift", "fetch"] = "lift") -> dict:
-    """Train on {gripping: 1, block_elevation: Maximize}, test on the new `goal`: "lift" to
-    `elevation`, or "fetch" the block back to the start (`FetchGripper.default_goal`).
+def fetch_goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
+                      spec: QSpec | None = None) -> dict:
+    """Train on {gripping: 1, block_elevation: Maximize} in `FetchGripper`, test on its
+    default goal (the block back at the start).
 
     Returns per agent the mean efficiency over the last 200 training trials and over the
     first 50 and all test trials, and the planner's exploration on the test: its steps, and
     the test trials after the last that explored, with their mean efficiency.
     """
-    if goal not in GOALS:
-        raise SpecError(f"goal_change goal={goal!r} is unknown; valid goals are {list(GOALS)}")
-    world = GripperBlock() if goal == "lift" else FetchGripper()
+    world = FetchGripper()
     spec = spec or QSpec()
-    results = {}
-
-    # the planner plans toward Obtain's goal, Maximize resolved, in either world
+    # the planner plans toward Obtain's goal, Maximize resolved
     trained_goal = {"gripping": 1, "block_elevation": world.space.block_elevation.high}
     q_train = TrialRun(world, HierarchicalQ(obtain(world), spec), train_trials, seed)
     planner_train = TrialRun(world, Planner("learned", trained_goal), train_trials, seed)
@@ -80,18 +65,16 @@ def goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
         while not run.done:
             run.step()
 
-    if goal == "lift":
-        new_goal = {"gripping": 1, "block_elevation": float(elevation)}
-        new_root = obtain(world, elevation=elevation)
-    else:
-        new_goal = dict(world.default_goal)
-        new_root = fetch(world)
-    q_test = PersistentExecutor(Hierarchy(new_root, world), spec, np.random.default_rng([seed, 1]))
+    new_goal = dict(world.default_goal)
+    q_test = PersistentExecutor(Hierarchy(fetch(world), world), spec,
+                                np.random.default_rng([seed, 1]))
     q_test.adopt_learners(q_train.agent)
     planner = planner_train.agent
     planner.retarget(world, new_goal)
 
-    for name, train, agent in (("q-hierarchy", q_train, q_test), ("planner:learned", planner_train, planner)):
+    results = {}
+    for name, train, agent in (("q-hierarchy", q_train, q_test),
+                               ("planner:learned", planner_train, planner)):
         train_eff = [r["efficiency"] for r in train.records]
         test = _measure(world, agent, test_trials, seed)
         test_eff = [r["efficiency"] for r in test]
@@ -101,4 +84,4 @@ def goal_change(seed: int = 0, train_trials: int = 2000, test_trials: int = 200,
                          "test_worst": float(np.max(test_eff))}
         if agent is planner:
             results[name].update(_exploration(test))
-    return {"seed": seed, "goal": goal, "new_goal": new_goal, "agents": results}
+    return {"seed": seed, "goal": "fetch", "new_goal": new_goal, "agents": results}

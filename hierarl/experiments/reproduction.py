@@ -1,70 +1,19 @@
-"""Reproductions of published results, each measured by one function (and `hierarl reproduce`).
+"""How many exploration steps a planner with an initially empty difference table needs before
+it plans optimally on held-out start states (`learned_table_curve`).
 
-`utgoff_cohen_1998` reproduces Figure 3 of Utgoff & Cohen (1998) -- the Obtain hierarchy on the
-gripper/block world, 2,000 trials, mean efficiency per block of 50, "settles in fairly quickly to
-an efficiency of approximately 2.0" -- and measures beside it the improved default and the paper's
-first (stepwise) control design, on the same seeds.
-
-Runs go in parallel through joblib; each is seeded by its seed alone, so the numbers do not
-depend on the number of jobs or the order runs finish in.
+A trials spec measures efficiency on each trial's own start while the agent learns; this asks
+a different question -- how well the table generalises to starts it has not met -- so it has a
+runner of its own. (The Utgoff & Cohen reproduction that used to be here is the published
+spec `experiments/utgoff_cohen_1998.toml`, its stepwise control as the agent `paper-stepwise`.)
 """
 
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
-from joblib import Parallel, delayed
 
-from hierarl.activities import QSpec
-from hierarl.examples import obtain
-from hierarl.experiments.trials import run_trials
 from hierarl.worlds import GripperBlock
 
-__all__ = ["UTGOFF_COHEN_CONFIGS", "utgoff_cohen_1998", "summarize", "learned_table_curve"]
-
-UTGOFF_COHEN_CONFIGS: dict[str, tuple[Callable[[], QSpec], str]] = {
-    "paper": (QSpec.utgoff_cohen_1998, "persistent"),
-    "default": (QSpec, "persistent"),
-    "paper-stepwise": (QSpec.utgoff_cohen_1998, "stepwise"),
-}
-"""Configuration name -> (spec factory, executor)."""
-
-
-def _one(config: str, seed: int, trials: int, block: int) -> dict:
-    spec, executor = UTGOFF_COHEN_CONFIGS[config]
-    world = GripperBlock()
-    summary = run_trials(world, obtain(world), trials, seed, spec=spec(),
-                         executor=executor).summary(block)
-    return {"config": config, "seed": seed, "last_blocks_mean": summary["last_blocks_mean"],
-            "blocks": summary["blocks"], "failures_after_500": summary["failures_after_settled"],
-            "primitive_steps": summary["primitive_steps"],
-            "steps_per_second": summary["steps_per_second"]}
-
-
-def utgoff_cohen_1998(seeds: int = 5, trials: int = 2000, block: int = 50, jobs: int = 2,
-                      configs: list[str] | None = None) -> list[dict]:
-    """One record per (configuration, seed): block means, last-10-block mean, failures."""
-    names = configs or list(UTGOFF_COHEN_CONFIGS)
-    return Parallel(n_jobs=jobs)(
-        delayed(_one)(c, s, trials, block) for c in names for s in range(seeds))
-
-
-def summarize(runs: list[dict]) -> list[dict]:
-    """Per configuration: mean and per-seed last-10-block means, first block, failures."""
-    rows = []
-    for config in dict.fromkeys(r["config"] for r in runs):
-        rs = [r for r in runs if r["config"] == config]
-        rows.append({
-            "config": config,
-            "seeds": len(rs),
-            "last_blocks_mean": float(np.mean([r["last_blocks_mean"] for r in rs])),
-            "per_seed": [r["last_blocks_mean"] for r in rs],
-            "first_block": float(np.mean([r["blocks"][0] for r in rs])),
-            "falls": all(r["blocks"][0] > r["last_blocks_mean"] for r in rs),
-            "failures_after_500": sum(r["failures_after_500"] for r in rs),
-        })
-    return rows
+__all__ = ["learned_table_curve"]
 
 
 def learned_table_curve(seed: int, held_out: int = 100, max_trials: int = 100,
