@@ -56,7 +56,7 @@ def test_summary_and_figure(tmp_path):
     run_experiment(spec, tmp_path, backend="sequential")
     summary = write_summary(spec, tmp_path)
     assert list(summary.data) == ["scratch", "direct", "memory-guided"]
-    for name, r in summary.data.items():
+    for r in summary.data.values():
         i = r["steps_to_criterion"]
         assert i["low"] <= i["mean"] <= i["high"] and i["n"] == 2 == len(r["per_seed"])
         assert r["paper"] and 0 <= r["final_following"] <= 1

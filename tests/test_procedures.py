@@ -53,9 +53,11 @@ def _load(case: Case, *more: str):
 
 
 def _records(out: Path) -> dict[str, list[dict]]:
-    """Each complete run's records, wall-clock fields aside."""
+    """Each complete run's records, wall-clock fields aside (`wall_seconds`, and timings
+    such as a planner's `info.planning_seconds`)."""
     def plain(record: dict) -> dict:
-        return {k: v for k, v in record.items() if "wall" not in k}
+        return {k: plain(v) if isinstance(v, dict) else v for k, v in record.items()
+                if "wall" not in k and not k.endswith("_seconds")}
 
     return {r.run_id: [plain(t) for t in r.trials] for r in RunStore(out).results()}
 

@@ -30,7 +30,8 @@ def rows(tmp_path_factory):
         label = record.config["label"]
         failures[label] = failures.get(label, 0) + sum(not t["success"]
                                                        for t in record.trials[500:])
-    return {r.label: {"per_seed": [f for _, f in sorted(zip(r.seeds, r.final))], "last_blocks_mean": float(r.final.mean()),
+    return {r.label: {"per_seed": [f for _, f in sorted(zip(r.seeds, r.final))],
+                      "last_blocks_mean": float(r.final.mean()),
                       "falls": bool(np.all(r.curves[:, 0] > r.final)),
                       "failures_after_500": failures[r.label]}
             for r in group_results(RunStore(out), spec.block)}
