@@ -38,7 +38,9 @@ class Case:
 
 
 CASES = [
-    Case("utgoff_cohen_1998.toml", ("trials=60", "seeds=2", "block=20"), "agents"),
+    Case("utgoff_cohen_1998.toml", ("trials=40", "seeds=2", "block=20", "max_steps=100"),
+         "agents"),  # max_steps: the stepwise agent fails its trials, each costs the cap
+    Case("goal_change.toml", ("trials=60", "change.at=40", "seeds=1", "block=10"), "agents"),
     Case("curriculum_arm.toml", ("budget=1500", "test_every=500", "test_episodes=3",
                                  "seeds=2", "max_steps=60"), "curricula"),
     Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",
@@ -50,6 +52,9 @@ CASES = [
          "learners"),
     Case("flow_control_ppo.toml", ("trials=2", "seeds=1", "block=1", "budgets=[1, 2]",
                                    "ppo.n_steps=64"), "learners"),
+    *(Case(f"peterson_2001{variant}.toml", ("avoidance_steps=1000", "following_steps=1500",
+                                            "block=500", "window=1", f"seeds={n}"), "methods")
+      for variant, n in (("", 2), ("_sparse_walls", 1), ("_obstacle_field", 1))),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
 
@@ -59,9 +64,11 @@ def _load(case: Case, *more: str):
 
 
 def _records(out: Path) -> dict[str, list[dict]]:
-    """Each complete run's records, wall-clock fields aside."""
+    """Each complete run's records, wall-clock fields aside (`wall_seconds`, and timings
+    such as a planner's `info.planning_seconds`)."""
     def plain(record: dict) -> dict:
-        return {k: v for k, v in record.items() if "wall" not in k}
+        return {k: plain(v) if isinstance(v, dict) else v for k, v in record.items()
+                if "wall" not in k and not k.endswith("_seconds")}
 
     return {r.run_id: [plain(t) for t in r.trials] for r in RunStore(out).results()}
 

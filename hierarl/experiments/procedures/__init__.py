@@ -39,6 +39,7 @@ PROCEDURES: dict[str, str] = {
     "curriculum": "hierarl.experiments.procedures.curriculum:CURRICULUM",
     "shaping-transfer": "hierarl.experiments.procedures.shaping_transfer:SHAPING_TRANSFER",
     "flow-shapes": "hierarl.experiments.procedures.flow_control:FLOW_SHAPES",
+    "continuing-transfer": "hierarl.experiments.procedures.continuing_transfer:CONTINUING_TRANSFER",
 }
 """Procedure name (a spec's `procedure` key) -> `module:attribute` of its `Procedure`."""
 
