@@ -73,11 +73,10 @@ def _records(out: Path) -> dict[str, list[dict]]:
     return {r.run_id: [plain(t) for t in r.trials] for r in RunStore(out).results()}
 
 
-def test_every_procedure_has_a_case_and_every_published_spec_names_one():
-    named = {load_experiment(p, []).procedure for p in EXPERIMENTS.glob("*.toml")
-             if not p.name.startswith("compare_")}
-    assert named <= set(PROCEDURES)
-    assert {_load(c).procedure for c in CASES} == named
+def test_every_published_spec_has_a_case_and_names_a_registered_procedure():
+    published = {p.name for p in EXPERIMENTS.glob("*.toml") if not p.name.startswith("compare_")}
+    assert {c.spec for c in CASES} == published
+    assert {_load(c).procedure for c in CASES} == set(PROCEDURES)
 
 
 @pytest.mark.parametrize("case", CASES, ids=IDS)
