@@ -41,6 +41,10 @@ CASES = [
     Case("utgoff_cohen_1998.toml", ("trials=40", "seeds=2", "block=20", "max_steps=100"),
          "agents"),  # max_steps: the stepwise agent fails its trials, each costs the cap
     Case("goal_change.toml", ("trials=60", "change.at=40", "seeds=1", "block=10"), "agents"),
+    Case("goal_change_fetch.toml", ("trials=60", "change.at=40", "seeds=1", "block=10"),
+         "agents"),
+    Case("learned_table.toml", ("trials=6", "seeds=2", "block=3", "evaluate.episodes=5"),
+         "agents"),
     Case("curriculum_arm.toml", ("budget=1500", "test_every=500", "test_episodes=3",
                                  "seeds=2", "max_steps=60"), "curricula"),
     Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",

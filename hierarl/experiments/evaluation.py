@@ -6,7 +6,8 @@ would have without the test (same table, same generator, same records). By defau
 acts greedily with learning paused (`Agent.evaluate(start, rng)`, which an agent offers when it
 can); `learn=True` instead lets the copy run ordinary trials -- exploring and learning within
 each episode as the learner would at that point -- for agents without a greedy mode and for
-the ablation that tests "as learning". Failures count at the step cap, as in trials.
+the ablation that tests "as learning". Failures count at the step cap, as in trials, and where
+the world has a step oracle the mean efficiency (steps / minimum steps) is given too.
 
 Used by the curriculum procedure (periodic tests in the target task) and by any procedure that
 measures a trained agent between phases.
@@ -21,6 +22,7 @@ import numpy as np
 
 from hierarl.agent import Agent
 from hierarl.errors import SpecError
+from hierarl.experiments.trials import efficiency_of
 from hierarl.worlds.base import World
 
 __all__ = ["probe"]
@@ -42,10 +44,15 @@ def probe(agent: Agent, world: World, starts: Sequence[tuple], *, max_steps: int
         raise SpecError(f"{type(agent).__name__} has no greedy evaluation with learning "
                         f"paused (an `evaluate(start, rng)` method); test it with learning "
                         f"on (learn=True, a spec's `test_learning = true`)")
-    steps, successes = [], 0
+    steps, successes, efficiencies = [], 0, []
     for start in starts:
+        optimal = twin.world.min_steps(start, twin.root_goal(start))
         outcome = evaluate(start, rng) if evaluate else twin.run_trial(start, trial)
         successes += outcome.success
         steps.append(outcome.steps if outcome.success else max_steps)
-    return {"success_rate": successes / len(starts), "mean_steps": float(np.mean(steps)),
-            "test": "learning" if learn else "greedy"}
+        efficiencies.append(efficiency_of(steps[-1], optimal))
+    result = {"success_rate": successes / len(starts), "mean_steps": float(np.mean(steps)),
+              "test": "learning" if learn else "greedy"}
+    if None not in efficiencies:  # a world with a step oracle
+        result["mean_efficiency"] = float(np.mean(efficiencies))
+    return result

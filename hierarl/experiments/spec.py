@@ -251,9 +251,12 @@ class PlannerSpec(_AgentSpec):
 
     kind: Literal["planner"] = "planner"
     mode: Literal[MODES] = "learned"
+    goal: dict[str, float] | None = None
+    """What every trial plans toward (default: the world's default goal), e.g. Obtain's goal
+    in the fetch world, to train a planner on one task before a change to another."""
 
     def factory(self, change: "ChangeSpec | None" = None) -> Planner:
-        return Planner(self.mode)
+        return Planner(self.mode, self.goal)
 
 
 class FlatSpec(_AgentSpec):

@@ -36,10 +36,10 @@ from hierarl.worlds.base import World
 if TYPE_CHECKING:
     from hierarl.experiments.callbacks import Callback
 
-__all__ = ["run_trials", "TrialRun", "TrialsResult", "block_means"]
+__all__ = ["run_trials", "TrialRun", "TrialsResult", "block_means", "efficiency_of"]
 
 
-def _efficiency(steps: int, optimal: int | None) -> float | None:
+def efficiency_of(steps: int, optimal: int | None) -> float | None:
     """steps / optimal; None where the world has no oracle, 1.0 for an already-solved start."""
     if optimal is None:
         return None
@@ -175,7 +175,7 @@ class TrialRun:
             "decisions": outcome.decisions,
             "goal": {k: float(v) for k, v in goal.items()},  # what min_steps was measured to
             "min_steps": optimal,
-            "efficiency": _efficiency(outcome.steps if outcome.success else runner.max_steps, optimal),
+            "efficiency": efficiency_of(outcome.steps if outcome.success else runner.max_steps, optimal),
             "success": outcome.success,
             "invocations": outcome.invocations,
             "wall_seconds": wall,

@@ -1,9 +1,13 @@
-"""The trials procedure: learning trials toward a goal, with an optional change of task mid-run.
+"""The trials procedure: learning trials toward a goal, with an optional change of task mid-run
+and optional periodic tests.
 
 A cell is a `RunConfig` (one agent at one sweep point with one seed; `spec.expand`), which
 runs its trials through `TrialRun`. The summary is the world's quality (efficiency, or e.g.
 Advection's cost reduction) over the last 10 blocks per configuration: mean, IQM with its 95 %
-bootstrap interval over seeds, the first block, failed trials and throughput.
+bootstrap interval over seeds, the first block, failed trials and throughput. With periodic
+tests (`evaluate`), a second table: the last test's success rate and held-out efficiency
+(mean over seeds [95 % CI]), and how long learning took until a test was optimal (held-out
+efficiency 1.0): trials, primitive steps and exploration steps before it, median over seeds.
 """
 
 from __future__ import annotations
@@ -12,7 +16,9 @@ from pathlib import Path
 
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
-from hierarl.experiments.results import EFFICIENCY, group_results, quality_of, results_table
+from hierarl.experiments.results import (EFFICIENCY, group_records, group_results, quality_of,
+                                         results_table)
+from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
 from hierarl.experiments.store import RunStore
 
@@ -45,8 +51,70 @@ class TrialsProcedure(Procedure):
                 f"{r['first_block_mean']:.2f}",
                 str(r["failures"]) if quality is EFFICIENCY else "-",  # no goal to fail
                 f"{r['steps_per_second']:,.0f}" if r["steps_per_second"] else "-"])
-        document = Document(spec.name, [Text("h1", spec.name), table])
-        return Summary(document, {"name": spec.name, "quality": quality.noun, "results": rows})
+        blocks = [Text("h1", spec.name), table]
+        data = {"name": spec.name, "quality": quality.noun, "results": rows}
+        if spec.evaluate is not None:
+            data["evaluation"] = _evaluations(RunStore(out), spec.seed)
+            blocks.append(_evaluation_table(spec, data["evaluation"]))
+        return Summary(Document(spec.name, blocks), data)
+
+
+def _until_optimal(trials: list[dict]) -> dict:
+    """One run's learning before its first optimal test (None where no test was)."""
+    steps = explored = 0
+    for t in trials:
+        steps += t["steps"]
+        explored += (t.get("info") or {}).get("exploration_steps", 0)
+        if (t.get("evaluation") or {}).get("mean_efficiency") == 1.0:
+            return {"trials": t["trial"] + 1, "steps": steps, "exploration_steps": explored}
+    return {"trials": None, "steps": None, "exploration_steps": None}
+
+
+def _median(values: list, never: str = "never") -> str:
+    """The median over seeds, a run that never got there counting as infinitely long."""
+    ranked = sorted(values, key=lambda v: (v is None, v or 0))
+    middle = ranked[(len(ranked) - 1) // 2]
+    return never if middle is None else f"{middle:,.0f}"
+
+
+def _evaluations(store: RunStore, seed: int) -> dict:
+    out = {}
+    for key, runs in group_records(store).items():
+        tests = [[t["evaluation"] for t in r.trials if "evaluation" in t] for r in runs]
+        if not all(tests):
+            continue
+        entry = {"seeds": len(runs),
+                 "final_success_rate": mean_interval([t[-1]["success_rate"] for t in tests],
+                                                     seed)}
+        if all("mean_efficiency" in t[-1] for t in tests):
+            entry["final_efficiency"] = mean_interval([t[-1]["mean_efficiency"] for t in tests],
+                                                      seed)
+            entry["until_optimal"] = [_until_optimal(r.trials) for r in runs]
+        out[key] = entry
+    return out
+
+
+def _evaluation_table(spec: ExperimentSpec, evaluations: dict) -> Table:
+    e = spec.evaluate
+    how = "exploring and learning within each" if e.learn else "greedy, learning paused"
+    table = Table(f"Tests every {e.every} trial(s): {e.episodes} episodes from held-out starts "
+                  f"({how}); mean over seeds [95 % CI], medians over seeds",
+                  ["configuration", "seeds", "last test: success", "last test: efficiency",
+                   "trials until a test is optimal", "steps until then",
+                   "exploration steps until then"])
+
+    def ci(i: dict, key: str) -> TableCell:
+        return TableCell(f"{i['mean']:.3f} [{i['low']:.3f}, {i['high']:.3f}]", key)
+
+    for key, entry in evaluations.items():
+        until = entry.get("until_optimal")
+        table.rows.append([
+            key, str(entry["seeds"]), ci(entry["final_success_rate"], f"{key}.test_success"),
+            ci(entry["final_efficiency"], f"{key}.test_efficiency")
+            if "final_efficiency" in entry else "-",
+            *([TableCell(_median([u[k] for u in until]), f"{key}.until_optimal.{k}")
+               for k in ("trials", "steps", "exploration_steps")] if until else ["-"] * 3)])
+    return table
 
 
 TRIALS = TrialsProcedure()
