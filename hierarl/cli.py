@@ -636,11 +636,20 @@ def _store_report(store: Path, out: Path) -> None:
 
 
 @app.command()
-def schema() -> None:
-    """Print the JSON schema of experiment specs (TOML files for `hierarl run`)."""
+def schema(
+    procedure: str = typer.Option("trials", help="The procedure whose spec files to describe "
+                                  "(trials, curriculum, continuing-transfer, shaping-transfer, "
+                                  "flow-shapes, ...)."),
+) -> None:
+    """Print the JSON schema of a procedure's spec files (TOML files for `hierarl run`)."""
+    from hierarl.experiments.procedures import procedure as procedure_named
     from hierarl.experiments.spec import json_schema
 
-    typer.echo(json.dumps(json_schema(), indent=2))
+    try:
+        model = procedure_named(procedure).spec_model
+    except HierarlError as exc:
+        _fail(str(exc))
+    typer.echo(json.dumps(json_schema(model), indent=2))
 
 
 def main() -> None:

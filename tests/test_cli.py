@@ -258,3 +258,18 @@ def test_reproduce_names_the_published_specs_for_an_unknown_name():
     said = " ".join(result.output.split())  # the console wraps long lines
     assert "peterson_200.toml" in said and "did you mean 'peterson-2001'" in said
     assert "goal-change" in said and "utgoff-cohen-1998" in said
+
+
+@pytest.mark.parametrize("name", ["trials", "curriculum", "continuing-transfer",
+                                  "shaping-transfer", "flow-shapes"])
+def test_schema_describes_every_procedures_spec_files(name):
+    result = runner.invoke(app, ["schema", "--procedure", name])
+    assert result.exit_code == 0, result.output
+    schema = json.loads(result.stdout)
+    assert schema["properties"]["procedure"]["default"] == name
+    assert schema["additionalProperties"] is False
+
+
+def test_schema_of_an_unknown_procedure_names_the_valid_ones():
+    result = runner.invoke(app, ["schema", "--procedure", "curicculum"])
+    assert result.exit_code == 2 and "curriculum" in result.output

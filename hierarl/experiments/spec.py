@@ -606,10 +606,11 @@ def expand(spec: ExperimentSpec) -> list[RunConfig]:
     return runs
 
 
-def json_schema() -> dict[str, Any]:
-    """The JSON schema of a spec file (`hierarl schema`), for editors and validators: a world
+def json_schema(model: type[BaseModel] | None = None) -> dict[str, Any]:
+    """The JSON schema of a spec file of `model` (default the trials procedure's
+    `ExperimentSpec`; `hierarl schema --procedure NAME`), for editors and validators: a world
     entry is one of the registered domains' models, by its `kind`."""
-    schema = ExperimentSpec.model_json_schema()
+    schema = (model or ExperimentSpec).model_json_schema()
     defs = schema.setdefault("$defs", {})
     models = world_specs()
     for model in models.values():
