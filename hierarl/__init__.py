@@ -44,6 +44,7 @@ for _module, _names in {
                         "Plan", "Planner", "PlanLibrary", "PlannerAgent"),
     "hierarl.state": ("MappedState", "StateSpace", "StateVar"),
     "hierarl.worlds": ("Effector", "Element", "World"),
+    "hierarl.planner.plan_learned": ("InducedPolicy", "PlanLearned", "PlanLearnedAgent"),
 }.items():
     _EXPORTS.update(dict.fromkeys(_names, _module))
 
@@ -93,5 +94,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
     from hierarl.experiments.trials import TrialRun, TrialsResult, block_means, run_trials
     from hierarl.planner import (DifferenceTable, GoalRegion, HierarchicalPlanner, MeansEnds,
                                  Plan, Planner, PlanLibrary, PlannerAgent)
+    from hierarl.planner.plan_learned import InducedPolicy, PlanLearned, PlanLearnedAgent
     from hierarl.state import MappedState, StateSpace, StateVar
     from hierarl.worlds import Effector, Element, World

@@ -3,8 +3,9 @@
 A name is a hierarchy (a builder a registered domain declares, or a user's own,
 `package.module:function` or `file.py:function`, called with the world), or one of the other
 kinds a spec names by its `kind`: `planner:MODE`, `flat`, `sarsa`, `sb3:ALGORITHM`,
-`sb3-flow:ALGORITHM`, `lattice-planner`, `cancelling-controller`. `agent_spec` turns a name
-into the spec's agent entry, so the command line and a TOML file build the same factory.
+`sb3-flow:ALGORITHM`, `lattice-planner`, `cancelling-controller`, `plan-learned:TABLE`.
+`agent_spec` turns a name into the spec's agent entry, so the command line and a TOML file
+build the same factory.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ __all__ = ["hierarchy_builder", "agent_names", "agent_entry", "KINDS"]
 
 KINDS: dict[str, str | None] = {"planner": "mode", "flat": None, "sarsa": None,
                                 "sb3": "algorithm", "sb3-flow": "algorithm",
-                                "lattice-planner": None, "cancelling-controller": None}
+                                "lattice-planner": None, "cancelling-controller": None,
+                                "plan-learned": "table"}
 """The non-hierarchy agent kinds a name may start with, and the field its `:ARG` sets."""
 
 
@@ -32,7 +34,7 @@ def agent_names() -> list[str]:
     """The built-in agent names, for help texts and error messages."""
     return (sorted(hierarchy_builders()) + [f"planner:{m}" for m in MODES]
             + ["flat", "sarsa", "sb3:DQN", "sb3:PPO", "sb3-flow:PPO", "lattice-planner",
-               "cancelling-controller"])
+               "cancelling-controller"] + [f"plan-learned:{m}" for m in MODES])
 
 
 def agent_entry(name: str, **hierarchy: Any) -> dict[str, Any]:

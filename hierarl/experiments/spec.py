@@ -44,6 +44,7 @@ from hierarl.experiments.seeds import generator
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner import MODES, Planner
+from hierarl.planner.plan_learned import INDUCTIONS, PlanLearned
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.gripper.spec import GripperSpec
 from hierarl.domains.navigation.planner import LatticePlanner
@@ -58,7 +59,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser as a package
 
 __all__ = ["SPEC_VERSION", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
-           "HierarchySpec", "PlannerSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
+           "HierarchySpec", "PlannerSpec", "PlanLearnedSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
            "EvaluationSpec", "ExperimentSpec", "RunConfig",
            "load_spec", "parse_overrides", "expand", "updated", "json_schema"]
 
@@ -256,6 +257,26 @@ class PlannerSpec(_AgentSpec):
         return Planner(self.mode)
 
 
+class PlanLearnedSpec(_AgentSpec):
+    """The plan-learned agent (`plan-learned:TABLE`, `PlanLearned`): plans with a declared,
+    model-derived or learned table and acts from the decision tree induced from its plans
+    where a leaf's `purity` and `support` say it is confident."""
+
+    kind: Literal["plan-learned"] = "plan-learned"
+    table: Literal[MODES] = "declared"
+    purity: float = 0.9
+    support: float = 3.0
+    induction: Literal[INDUCTIONS] = "tree"
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "PlanLearnedSpec":
+        self.factory()  # its SpecError is a ValueError: reported at this model's path
+        return self
+
+    def factory(self, change: "ChangeSpec | None" = None) -> PlanLearned:
+        return PlanLearned(**self.model_dump(exclude={"kind"}))
+
+
 class FlatSpec(_AgentSpec):
     """The flat tabular Q-learning baseline (`FlatQ`): no hierarchy, primitive effectors."""
 
@@ -375,7 +396,8 @@ class FlowBaselineSpec(BaselineSpec):
 
 
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
-                            LatticePlannerSpec, CancellingControllerSpec, FlowBaselineSpec],
+                            LatticePlannerSpec, CancellingControllerSpec, FlowBaselineSpec,
+                            PlanLearnedSpec],
                       Field(discriminator="kind")]
 
 _AGENT_SPEC = TypeAdapter(AgentSpec)

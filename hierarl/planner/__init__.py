@@ -1,7 +1,8 @@
 """The means-ends planner: a difference table (declared, derived or learned), GPS-style
 means-ends analysis inside a complete best-first search, explained plans, a library of plans
 that worked, planning over declared activities, and an agent that monitors execution and
-replans."""
+replans, and the
+agent that induces a policy from the plans that worked (`PlanLearned`)."""
 
 from hierarl.errors import PlanningError
 from hierarl.planner.agent import MODES, Planner, PlannerAgent
@@ -12,6 +13,7 @@ from hierarl.planner.hierarchical import HierarchicalPlan, HierarchicalPlanner
 from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
+from hierarl.planner.plan_learned import INDUCTIONS, InducedPolicy, PlanLearned, PlanLearnedAgent, Rule
 from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable, Effect, Tally
 
@@ -20,5 +22,5 @@ __all__ = [
     "Difference", "Plan", "PlanStep", "Subgoal", "DifferenceTable", "Effect", "Tally", "Macro", "PlanLibrary", "Skeleton",
     "HierarchicalPlan", "HierarchicalPlanner",
     "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
-    "GoalRegion",
+    "GoalRegion", "INDUCTIONS", "InducedPolicy", "PlanLearned", "PlanLearnedAgent", "Rule",
 ]

@@ -46,7 +46,7 @@ from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Plan
 from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable
-from hierarl.worlds.base import Effector, World
+from hierarl.worlds.base import Effector, State, World
 
 __all__ = ["Planner", "PlannerAgent", "MODES"]
 
@@ -111,9 +111,10 @@ class PlannerAgent(GoalAgent):
                   preconditions: Literal["intersection", "tree"] = "intersection",
                   max_expansions: int = 20_000, explore_run: float = 10.0,
                   library: PlanLibrary | None = None, goal: Mapping[str, float] | None = None,
-                  max_steps: int = 1000) -> "PlannerAgent":
+                  max_steps: int = 1000, **own) -> "PlannerAgent":
         """An agent for `world` whose table is declared, derived from the model, or empty;
-        its trials (`run_trial`) reach `goal` (default: the world's default goal)."""
+        its trials (`run_trial`) reach `goal` (default: the world's default goal); `own`
+        holds a subclass's own settings."""
         if mode == "declared":
             from hierarl.domains import declared_table  # the registry, not a world module
 
@@ -126,7 +127,7 @@ class PlannerAgent(GoalAgent):
         else:
             raise SpecError(f"planner mode {mode!r} is unknown; valid modes are {list(MODES)}")
         return cls(table, rng, mode=mode, max_expansions=max_expansions, explore_run=explore_run,
-                   library=library, world=world, goal=goal, max_steps=max_steps)
+                   library=library, world=world, goal=goal, max_steps=max_steps, **own)
 
     def __repr__(self) -> str:
         return (f"PlannerAgent({self.table!r}, rng, mode={self.mode!r}, "
@@ -171,7 +172,7 @@ class PlannerAgent(GoalAgent):
         `exploration_steps`, `library_hits`), its planning and replanning time, and the first
         plan's length.
         """
-        before = {name: getattr(self, name) for name in _COUNTERS}
+        before = {name: getattr(self, name) for name in self.counters}
         seconds = (self.planning_seconds, self.replanning_seconds)
         region = self._region(world, goal)
         state = world.set_state(start)
@@ -183,6 +184,11 @@ class PlannerAgent(GoalAgent):
         while steps < max_steps and not world.goal_holds(state, goal):
             if plan is None or cursor == len(plan):
                 plan = None
+                acted = None if surprised else self._act_unplanned(world, state, goal)
+                if acted is not None:
+                    state, surprised = acted
+                    steps += 1
+                    continue
                 if self.table.version != failed_at:
                     plan = self.plan(state, goal, replan=surprised, region=region)
                     cursor, surprised = 0, False
@@ -208,15 +214,31 @@ class PlannerAgent(GoalAgent):
                 self.surprises += 1
                 plan, surprised = None, True
             state = post
-        if (self.library is not None and region is None and plan is not None
-                and cursor == len(plan)
-                and plan.method != "library" and world.goal_holds(state, goal)):
-            self.library.store(plan)
-        info = {name: getattr(self, name) - before[name] for name in _COUNTERS}
+        if plan is not None and cursor == len(plan) and world.goal_holds(state, goal):
+            self._reached(plan, region)
+        info = {name: getattr(self, name) - before[name] for name in self.counters}
         info.update(planning_seconds=self.planning_seconds - seconds[0],
                     replanning_seconds=self.replanning_seconds - seconds[1],
                     first_plan_length=first_length)
         return steps, world.goal_holds(state, goal), info
+
+    counters: tuple[str, ...] = _COUNTERS
+    """The lifetime counters whose per-trial differences `reach` reports in its info (a
+    subclass adds its own)."""
+
+    def _act_unplanned(self, world: World, state: State,
+                       goal: Mapping[str, float]) -> tuple[State, bool] | None:
+        """A chance to act without a plan where the agent has none (before it plans, and
+        never right after a surprise): None, or (the state reached, whether the step failed
+        and must be followed by a replan) after one step in `world`, observed into the
+        table. The planner itself always plans."""
+        return None
+
+    def _reached(self, plan: Plan, region: GoalRegion | None) -> None:
+        """`plan` was executed to its end without a surprise and the goal holds: keep it in
+        the library (a library plan is kept already; a plan toward a region is not kept)."""
+        if self.library is not None and region is None and plan.method != "library":
+            self.library.store(plan)
 
     def _region(self, world: World, goal: Mapping[str, float]) -> GoalRegion | None:
         """None for a goal on the table's variables; for one on a derived quantity, the

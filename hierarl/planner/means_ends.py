@@ -142,6 +142,15 @@ class MeansEnds:
             pass
         return self._search(state, goal, targets, root)
 
+    def estimate(self, state: Sequence[float], goal: Mapping[str, float]) -> float:
+        """The table's means-ends estimate of the steps from `state` to `goal` (the search's
+        heuristic: exact on the gripper; inf where the table reduces some difference by no
+        operator). An agent that acts without a plan asks it whether a step made the progress
+        the table predicts."""
+        self._sync()
+        state = tuple(state)
+        return self._estimate(state, self._targets(state, goal))[0]
+
     def _targets(self, state: State, goal: Mapping[str, float]) -> tuple[_Test, ...]:
         space = self.table.space
         if not goal:
