@@ -184,7 +184,9 @@ class PlannerAgent(GoalAgent):
         while steps < max_steps and not world.goal_holds(state, goal):
             if plan is None or cursor == len(plan):
                 plan = None
-                acted = None if surprised else self._act_unplanned(world, state, goal)
+                exploring = failed_at == self.table.version  # the table cannot plan yet
+                acted = (None if surprised or exploring
+                         else self._act_unplanned(world, state, goal))
                 if acted is not None:
                     state, surprised = acted
                     steps += 1
@@ -228,8 +230,8 @@ class PlannerAgent(GoalAgent):
 
     def _act_unplanned(self, world: World, state: State,
                        goal: Mapping[str, float]) -> tuple[State, bool] | None:
-        """A chance to act without a plan where the agent has none (before it plans, and
-        never right after a surprise): None, or (the state reached, whether the step failed
+        """A chance to act without a plan where the agent has none (before it plans; never
+        right after a surprise, nor while it explores because the table cannot plan): None, or (the state reached, whether the step failed
         and must be followed by a replan) after one step in `world`, observed into the
         table. The planner itself always plans."""
         return None
