@@ -22,6 +22,10 @@ planning, from the start and after every surprise, and keeps in it every plan of
 it executed to the goal without a surprise (a library plan is kept already); `library_hits`
 counts the plans it reused.
 
+**Hooks for a subclass** (`PlanLearnedAgent`): `_act_unplanned` may take a step where the agent
+has no plan (its induced policy), `_reached` sees each plan executed to the goal, and
+`counters` names what `reach` reports per trial.
+
 Modes (`for_world`, and the factory `Planner(mode)`): `declared` (the table the world's
 domain declares, `hierarl.domains.declared_table`), `model` (derived from the world's model by probing its reachable states) and
 `learned` (an empty table, learned while acting).
