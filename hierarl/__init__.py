@@ -30,6 +30,7 @@ for _module, _names in {
     "hierarl.domains.navigation": ("LatticePlanner",),
     "hierarl.approximators": ("LinearLMS", "ObliqueLinearTree", "Table"),
     "hierarl.baselines": ("SB3", "SB3Agent", "SB3Flow", "SB3FlowAgent"),
+    "hierarl.baselines.dqn_joints": ("DQNJoints", "DQNJointsAgent"),
     "hierarl.errors": ("DivergenceError", "HierarchyError", "HierarlError", "PlanningError",
                        "SpecError", "WorldError"),
     "hierarl.experiments.trials": ("TrialRun", "TrialsResult", "block_means", "run_trials"),
@@ -77,6 +78,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
     from hierarl.agent import Agent, AgentFactory, GoalAgent, Trained, TrialOutcome
     from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
     from hierarl.baselines import SB3, SB3Agent, SB3Flow, SB3FlowAgent
+    from hierarl.baselines.dqn_joints import DQNJoints, DQNJointsAgent
     from hierarl.domains import Domain, declared_table, make_world, register_domain, world_names
     from hierarl.domains.advection import CancellingController
     from hierarl.domains.gripper import GripperBlock

@@ -6,3 +6,6 @@ __all__ = ["SB3", "SB3Agent", "ALGORITHMS"]
 from hierarl.baselines.sb3_flow import SB3Flow, SB3FlowAgent
 
 __all__ += ["SB3Flow", "SB3FlowAgent"]
+from hierarl.baselines.dqn_joints import DQNJoints, DQNJointsAgent
+
+__all__ += ["DQNJoints", "DQNJointsAgent"]

@@ -24,7 +24,8 @@ __all__ = ["hierarchy_builder", "agent_names", "agent_entry", "KINDS"]
 
 KINDS: dict[str, str | None] = {"planner": "mode", "flat": None, "sarsa": None,
                                 "sb3": "algorithm", "sb3-flow": "algorithm",
-                                "lattice-planner": None, "cancelling-controller": None}
+                                "lattice-planner": None, "cancelling-controller": None,
+                                "dqn-joints": "reward"}
 """The non-hierarchy agent kinds a name may start with, and the field its `:ARG` sets."""
 
 
@@ -32,7 +33,7 @@ def agent_names() -> list[str]:
     """The built-in agent names, for help texts and error messages."""
     return (sorted(hierarchy_builders()) + [f"planner:{m}" for m in MODES]
             + ["flat", "sarsa", "sb3:DQN", "sb3:PPO", "sb3-flow:PPO", "lattice-planner",
-               "cancelling-controller"])
+               "cancelling-controller", "dqn-joints:shaped", "dqn-joints:sparse"])
 
 
 def agent_entry(name: str, **hierarchy: Any) -> dict[str, Any]:

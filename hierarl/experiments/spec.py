@@ -34,6 +34,7 @@ from hierarl.approximators import LinearLMS, ObliqueLinearTree, Table
 from hierarl import extras
 from hierarl.baselines.sb3 import SB3
 from hierarl.baselines.sb3_flow import SB3Flow
+from hierarl.baselines.dqn_joints import DQNJoints
 from hierarl.errors import SpecError
 from hierarl.domains import hierarchy_builders, world_specs
 from hierarl.domains.registry import did_you_mean as _did_you_mean
@@ -63,6 +64,7 @@ __all__ = ["SPEC_VERSION", "WorldSpec",
            "load_spec", "parse_overrides", "expand", "updated", "json_schema"]
 
 __all__ += ["SarsaSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
+__all__ += ["DQNJointsSpec"]
 
 SPEC_VERSION = 1
 """Bumped when a change to these models would change what an existing spec file means."""
@@ -374,8 +376,41 @@ class FlowBaselineSpec(BaselineSpec):
                             reward=self.reward.build())
 
 
+class DQNJointsSpec(_AgentSpec):
+    """The curriculum thesis's DQN with one 3-way head per joint (`DQNJoints`, the
+    `baselines` extra: torch), on a planar arm; left out where the extra is missing."""
+
+    kind: Literal["dqn-joints"] = "dqn-joints"
+    extra: ClassVar[str | None] = "baselines"
+    hidden: tuple[int, ...] = (50, 50, 50)
+    learning_rate: float = 1e-4
+    gamma: float = 0.95
+    buffer_size: int = 10_000
+    batch_size: int = 32
+    learning_starts: int = 1_000
+    exploration_steps: int = 10_000
+    final_epsilon: float = 0.01
+    tau: float = 0.01
+    reward: Literal["sparse", "shaped"] = "shaped"
+    reward_max: float | None = None
+    reward_distance: float = 0.1
+    fixed_length: bool = True
+
+    @model_validator(mode="after")
+    def _constructible(self) -> "DQNJointsSpec":
+        self.build()  # DQNJoints' SpecError is a ValueError: reported at this model's path
+        return self
+
+    def build(self) -> DQNJoints:
+        return DQNJoints(**self.model_dump(exclude={"kind"}))
+
+    def factory(self, change: "ChangeSpec | None" = None) -> DQNJoints:
+        return self.build()
+
+
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
-                            LatticePlannerSpec, CancellingControllerSpec, FlowBaselineSpec],
+                            LatticePlannerSpec, CancellingControllerSpec, FlowBaselineSpec,
+                            DQNJointsSpec],
                       Field(discriminator="kind")]
 
 _AGENT_SPEC = TypeAdapter(AgentSpec)

@@ -33,6 +33,9 @@ oracle is exact. The decisions, and why:
   turn); `speeds` set how far a joint moves per step (the decreasing-speed curriculum); and
   `start_range` bounds how far, in lattice units per joint, a start is drawn from the target
   configuration (the closer-start curriculum; None: anywhere within the limits).
+  `start` fixes one initial configuration instead (the thesis's protocol: every episode
+  begins there); a locked joint then never leaves its *initial* angle, as in the thesis's
+  increasing-joints curriculum, and the target point may be out of reach until it is unlocked.
 * **Starts.** Joint `i` starts at `target_i + speeds[i] * m_i` for a uniform integer `m_i`
   with the start inside the limits and `|start_i - target_i| <= start_range`, and never on the
   goal: on the target's own residue class modulo the speed, so that every start can reach the
@@ -97,6 +100,9 @@ class PlanarArm(World):
     start_range : int >= 1 or None
         Starts are drawn at most this many lattice units per joint from the target
         configuration; None: anywhere within the limits.
+    start : sequence of int, or None
+        One fixed initial configuration for every episode (the thesis's protocol); its end
+        effector must not already reach the target; `start_range` must then be None.
 
     State variables `q0 .. q{n-1}` (lattice units); effectors as in the module docstring.
     """
@@ -106,7 +112,7 @@ class PlanarArm(World):
     def __init__(self, links: Sequence[float] = (0.4, 0.3, 0.2), *, resolution: float = 10.0,
                  limit: int = 15, target: Sequence[int] | None = None, radius: float = 0.05,
                  speeds: Sequence[int] | None = None, locked: Sequence[int] = (),
-                 start_range: int | None = None):
+                 start_range: int | None = None, start: Sequence[int] | None = None):
         links = tuple(links)
         if not links or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                 and math.isfinite(v) and v > 0 for v in links):
@@ -138,6 +144,9 @@ class PlanarArm(World):
         if len(self.locked) == n:
             raise WorldError("PlanarArm.locked: at least one joint must be free to move")
         self.start_range = None if start_range is None else _positive_int("start_range", start_range)
+        self.start = None if start is None else self._configuration("start", tuple(start))
+        if self.start is not None and self.start_range is not None:
+            raise WorldError("PlanarArm: give a fixed start or a start_range, not both")
         self._moves = tuple(0 if i in self.locked else s for i, s in enumerate(self.speeds))
         self.space = StateSpace([StateVar(f"q{i}", -self.limit, self.limit,
                                           doc=f"joint {i} angle, units of {self.resolution:g} deg")
@@ -150,6 +159,8 @@ class PlanarArm(World):
             for i, delta in enumerate(self._deltas))
         self._steps = [tuple(d * m for d, m in zip(delta, self._moves)) for delta in self._deltas]
         self._build_kinematics()
+        if self.start is not None and self._at_target[self._row(self.start)]:
+            raise WorldError(f"PlanarArm.start {self.start} already reaches the target")
         super().__init__()
         self.state = self.target
 
@@ -212,7 +223,10 @@ class PlanarArm(World):
         return s
 
     def _start_choices(self) -> list[list[int]]:
-        """Each joint's possible start angles (the target's residue class within range)."""
+        """Each joint's possible start angles (the target's residue class within range;
+        the fixed start's own angle where there is one)."""
+        if self.start is not None:
+            return [[v] for v in self.start]
         span = self.start_range if self.start_range is not None else 2 * self.limit
         choices = []
         for t, m in zip(self.target, self._moves):
@@ -296,4 +310,5 @@ class PlanarArm(World):
     def __repr__(self) -> str:
         return (f"PlanarArm(links={self.links}, resolution={self.resolution:g}, "
                 f"limit={self.limit}, target={self.target}, radius={self.radius:g}, "
-                f"speeds={self.speeds}, locked={self.locked}, start_range={self.start_range})")
+                f"speeds={self.speeds}, locked={self.locked}, start_range={self.start_range}"
+                + (f", start={self.start})" if self.start is not None else ")"))
