@@ -42,10 +42,13 @@ def probe(agent: Agent, world: World, starts: Sequence[tuple], *, max_steps: int
         raise SpecError(f"{type(agent).__name__} has no greedy evaluation with learning "
                         f"paused (an `evaluate(start, rng)` method); test it with learning "
                         f"on (learn=True, a spec's `test_learning = true`)")
-    steps, successes = [], 0
+    steps, successes, returns = [], 0, []
     for start in starts:
         outcome = evaluate(start, rng) if evaluate else twin.run_trial(start, trial)
         successes += outcome.success
         steps.append(outcome.steps if outcome.success else max_steps)
+        returns.append(outcome.info.get("return"))
+    # the mean undiscounted return too, where the agent reports one (`info["return"]`)
+    returned = {} if None in returns else {"mean_return": float(np.mean(returns))}
     return {"success_rate": successes / len(starts), "mean_steps": float(np.mean(steps)),
-            "test": "learning" if learn else "greedy"}
+            **returned, "test": "learning" if learn else "greedy"}

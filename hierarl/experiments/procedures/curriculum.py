@@ -32,6 +32,15 @@ an `ArmPush` (the same curricula's knobs, relative to its contact configuration)
 a `CellView` of the block's position, since FlatQ needs a discrete state; there is no oracle,
 so the summary's oracle column says so.
 
+The thesis's protocol (`experiments/curriculum_reach_thesis.toml`) is a set of options, each
+defaulting to the tabular ablation above: `learner = "dqn-joints"` (`DQNJoints`, the thesis's
+DQN with one head per joint; the increasing-joints curriculum unfreezes a joint's head when
+its stage frees it), `start` (one fixed initial configuration, so a locked joint is held at its
+*initial* angle), a stage's own `start` and `max_steps` (the closer-start curriculum's 5/20/50
+steps), named rewards per curriculum (`reward`, `rewards`: `"sparse"` or `"shaped"`, with
+fixed-length episodes), and tests every `test_every_episodes` training episodes. The tests'
+mean undiscounted return is recorded where the learner reports one.
+
 Summary: success rate and mean steps of the test episodes (failures counted at `max_steps`)
 per test point, over seeds with 95 % bootstrap intervals, at the end of the budget and
 averaged over every test point (how fast the learner got there).
@@ -53,7 +62,9 @@ from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.evaluation import probe
 from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.baselines.dqn_joints import DQNJoints
 from hierarl.experiments.seeds import entropy, generator
+from hierarl.experiments.spec import DQNJointsSpec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
 from hierarl.experiments.trials import TrialRun
@@ -71,6 +82,10 @@ class CurriculumStage(_Spec):
     speeds: Optional[list[PositiveInt]] = None
     locked: Optional[list[Annotated[int, Field(ge=0)]]] = None
     start_range: Optional[PositiveInt] = None
+    start: Optional[list[int]] = None
+    """A fixed initial configuration for this stage (the closer-start curriculum)."""
+    max_steps: Optional[PositiveInt] = None
+    """This stage's episode length (default: the spec's `max_steps`)."""
 
 
 class PushTask(_Spec):
@@ -118,6 +133,45 @@ class CurriculumSpec(_Spec):
     seed: Annotated[int, Field(ge=0)] = 0
     test_learning: bool = False
     push: Optional[PushTask] = None
+    learner: Literal["flat", "dqn-joints"] = "flat"
+    """The learner: tabular `FlatQ` (the ablation) or the thesis's `DQNJoints`."""
+    dqn: DQNJointsSpec = DQNJointsSpec()
+    """`DQNJoints`' settings (its `reward` is the curriculum's, below)."""
+    start: Optional[list[int]] = None
+    """One fixed initial configuration of every episode (None: drawn, `start_range`)."""
+    reward: Literal["step-cost", "sparse", "shaped"] = "step-cost"
+    """The reward of every curriculum not in `rewards`: FlatQ's step cost, or DQNJoints'."""
+    rewards: dict[str, Literal["step-cost", "sparse", "shaped"]] = {}
+    """The reward of a curriculum by name, where it differs from `reward`."""
+    test_every_episodes: Optional[PositiveInt] = None
+    """Test every this many training episodes instead of every `test_every` transitions."""
+
+    def reward_of(self, curriculum: str) -> str:
+        """The named reward `curriculum` is learned under."""
+        return self.rewards.get(curriculum, self.reward)
+
+    def learner_factory(self, curriculum: str) -> "FlatQ | DQNJoints":
+        """The learner of one run of `curriculum`."""
+        if self.learner == "flat":
+            return FlatQ(initial_value=self.initial_value)
+        return self.dqn.model_copy(update={"reward": self.reward_of(curriculum)}).build()
+
+    @model_validator(mode="after")
+    def _protocol(self) -> "CurriculumSpec":
+        allowed = ("step-cost",) if self.learner == "flat" else ("sparse", "shaped")
+        for name in [None, *self.rewards]:
+            if name is not None and name not in self.curricula:
+                raise ValueError(f"rewards.{name}: no such curriculum; valid curricula are "
+                                 f"{sorted(self.curricula)}")
+            chosen = self.reward if name is None else self.rewards[name]
+            if chosen not in allowed:
+                raise ValueError(f"{'reward' if name is None else 'rewards.' + name}: "
+                                 f"{chosen!r} is not a reward of learner {self.learner!r}; "
+                                 f"valid are {list(allowed)}")
+        if self.push is not None and (self.start is not None or self.learner != "flat"):
+            raise ValueError("push: the fixed start and the dqn-joints learner are for "
+                             "reaching only (pushing is seen through cells, for FlatQ)")
+        return self
 
     @model_validator(mode="after")
     def _stages(self) -> "CurriculumSpec":
@@ -135,7 +189,7 @@ class CurriculumSpec(_Spec):
         if self.push is not None:
             return self.push.world(self, CurriculumStage())
         return PlanarArm(self.links, resolution=self.resolution, limit=self.limit,
-                         target=self.target, radius=self.radius)
+                         target=self.target, radius=self.radius, start=self.start)
 
     def stage_world(self, stage: CurriculumStage) -> "PlanarArm | CellView":
         """A sub-task: the target task with the stage's overrides (`WorldError` if invalid)."""
@@ -143,7 +197,9 @@ class CurriculumSpec(_Spec):
             return self.push.world(self, stage)
         return PlanarArm(self.links, resolution=self.resolution, limit=self.limit,
                          target=self.target, radius=self.radius, speeds=stage.speeds,
-                         locked=stage.locked or (), start_range=stage.start_range)
+                         locked=stage.locked or (), start_range=stage.start_range,
+                         start=stage.start if stage.start is not None else (
+                             self.start if stage.start_range is None else None))
 
 
 
@@ -167,7 +223,8 @@ class CurriculumCell(_Spec):
     @classmethod
     def of(cls, spec: CurriculumSpec, curriculum: str, index: int) -> "CurriculumCell":
         task = spec.model_copy(update={"curricula": {curriculum: spec.curricula[curriculum]},
-                                       "name": "", "seeds": 1})
+                                       "name": "", "seeds": 1,
+                                       "reward": spec.reward_of(curriculum), "rewards": {}})
         return cls(task=task, curriculum=curriculum, index=index)
 
     @property
@@ -179,7 +236,7 @@ class CurriculumCell(_Spec):
         return self.task.seed
 
     def stored_config(self) -> dict:
-        return {"procedure": "curriculum", "task": self.task.model_dump(mode="json"),
+        return {"procedure": "curriculum", "task": _task_config(self.task),
                 "curriculum": self.curriculum, "run": self.index}
 
     @property
@@ -193,7 +250,8 @@ class CurriculumCell(_Spec):
         start_rng = generator(spec.seed, k, "test-starts")
         starts = [target.reset(start_rng) for _ in range(spec.test_episodes)]
         optimal = [target.min_steps(s, target.default_goal) for s in starts]
-        run = TrialRun(stages[0], FlatQ(initial_value=spec.initial_value), trials=spec.budget,
+        plan = spec.curricula[self.curriculum]
+        run = TrialRun(stages[0], spec.learner_factory(self.curriculum), trials=spec.budget,
                        seed=entropy(spec.seed, k, "learner"), max_steps=spec.max_steps,
                        config={"curriculum": self.curriculum})
         ties = generator(spec.seed, k, "test-ties")
@@ -204,21 +262,43 @@ class CurriculumCell(_Spec):
                 trial=len(run.records), learn=spec.test_learning)})
 
         share = spec.budget // len(stages)
+        every = spec.test_every_episodes or spec.test_every
         used, next_test, boundaries = 0, 0, []
         for s, world in enumerate(stages):
             if s:
                 run.retarget(world)
             end = spec.budget if s == len(stages) - 1 else share * (s + 1)
             while used < end:
-                if used >= next_test:
+                if (len(run.records) if spec.test_every_episodes else used) >= next_test:
                     test(s)
-                    next_test += spec.test_every
-                run.agent.max_steps = min(spec.max_steps, end - used)
+                    next_test += every
+                run.agent.max_steps = min(plan[s].max_steps or spec.max_steps, end - used)
                 used += run.step()["steps"]
             boundaries.append(used)
         test(len(stages) - 1)
         return {"curve": list(records), "stage_ends": boundaries, "trials": len(run.records),
                 "test_min_steps_mean": None if None in optimal else float(np.mean(optimal))}, None
+
+
+_PROTOCOL_FIELDS = {"learner", "dqn", "start", "reward", "rewards", "test_every_episodes"}
+_STAGE_FIELDS = {"start", "max_steps"}
+
+
+def _task_config(task: CurriculumSpec) -> dict:
+    """The task as stored (and hashed into the run id), without the thesis-protocol options
+    left at their defaults: a spec written before they existed keeps its run ids, so its
+    stores resume."""
+    data = task.model_dump(mode="json")
+    for name in _PROTOCOL_FIELDS:
+        if getattr(task, name) == CurriculumSpec.model_fields[name].get_default(
+                call_default_factory=True):
+            del data[name]
+    for stages in data["curricula"].values():
+        for stage in stages:
+            for name in _STAGE_FIELDS:
+                if stage[name] is None:
+                    del stage[name]
+    return data
 
 
 class CurriculumProcedure(Procedure):
@@ -253,7 +333,9 @@ class CurriculumProcedure(Procedure):
 
 def _entry(runs: list[dict], seed: int) -> dict:
     entry = {}
-    for key in ("success_rate", "mean_steps"):
+    keys = ("success_rate", "mean_steps") + (
+        ("mean_return",) if all("mean_return" in p for r in runs for p in r["curve"]) else ())
+    for key in keys:
         entry[f"final_{key}"] = mean_interval([r["curve"][-1][key] for r in runs], seed)
         entry[f"average_{key}"] = mean_interval([np.mean([p[key] for p in r["curve"]])
                                                  for r in runs], seed)
@@ -273,11 +355,14 @@ def _document(spec: CurriculumSpec, summary: dict) -> Document:
         return TableCell(f"{i['mean']:{fmt}} [{i['low']:{fmt}}, {i['high']:{fmt}}]", key)
 
     how = "greedy, learning paused" if not spec.test_learning else "exploring and learning"
-    intro = (f"FlatQ on a {len(spec.links)}-link arm"
+    learner = "FlatQ" if spec.learner == "flat" else "DQNJoints (one head per joint)"
+    every = (f"{spec.test_every_episodes:,} training episodes" if spec.test_every_episodes
+             else f"{spec.test_every:,} transitions")
+    intro = (f"{learner} on a {len(spec.links)}-link arm"
              f"{' pushing a block (ArmPush, cells of its position)' if spec.push else ''}, "
              f"{spec.budget:,} transitions per run shared equally by each curriculum's stages; "
              f"{spec.test_episodes} test episodes ({how}) in the target task every "
-             f"{spec.test_every:,} transitions (steps capped at {spec.max_steps}, a failure "
+             f"{every} (steps capped at {spec.max_steps}, a failure "
              f"counted at the cap). Mean over seeds [95 % bootstrap CI].")
     table = Table(f"{spec.name}: test episodes in the target task",
                   ["curriculum", "seeds", "success at the end", "steps at the end",
@@ -290,7 +375,18 @@ def _document(spec: CurriculumSpec, summary: dict) -> Document:
                            cell(s["average_mean_steps"], ".1f", f"{name}.average_mean_steps"),
                            "none (pushing)" if s["test_min_steps_mean"] is None
                            else f"{s['test_min_steps_mean']:.1f}"])
-    return Document(spec.name, [Text("h1", spec.name), Text("p", intro), table])
+    blocks = [Text("h1", spec.name), Text("p", intro), table]
+    if any("final_mean_return" in s for s in summary.values()):
+        returns = Table(f"{spec.name}: undiscounted return of the test episodes",
+                        ["curriculum", "reward", "return at the end", "mean return over the run"])
+        for name, s in summary.items():
+            if "final_mean_return" in s:
+                returns.rows.append([name, spec.reward_of(name),
+                                     cell(s["final_mean_return"], ".3f", f"{name}.final_mean_return"),
+                                     cell(s["average_mean_return"], ".3f",
+                                          f"{name}.average_mean_return")])
+        blocks.append(returns)
+    return Document(spec.name, blocks)
 
 
 CURRICULUM = CurriculumProcedure()
