@@ -44,15 +44,18 @@ def probe(agent: Agent, world: World, starts: Sequence[tuple], *, max_steps: int
         raise SpecError(f"{type(agent).__name__} has no greedy evaluation with learning "
                         f"paused (an `evaluate(start, rng)` method); test it with learning "
                         f"on (learn=True, a spec's `test_learning = true`)")
-    steps, successes, efficiencies = [], 0, []
+    steps, successes, efficiencies, returns = [], 0, [], []
     for start in starts:
         optimal = twin.world.min_steps(start, twin.root_goal(start))
         outcome = evaluate(start, rng) if evaluate else twin.run_trial(start, trial)
         successes += outcome.success
         steps.append(outcome.steps if outcome.success else max_steps)
         efficiencies.append(efficiency_of(steps[-1], optimal))
+        returns.append(outcome.info.get("return"))
     result = {"success_rate": successes / len(starts), "mean_steps": float(np.mean(steps)),
               "test": "learning" if learn else "greedy"}
     if None not in efficiencies:  # a world with a step oracle
         result["mean_efficiency"] = float(np.mean(efficiencies))
+    if None not in returns:  # the mean undiscounted return, where the agent reports one
+        result["mean_return"] = float(np.mean(returns))
     return result
