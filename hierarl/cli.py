@@ -33,8 +33,10 @@ __all__ = ["app", "main"]
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Hierarchical activity learning and planning (after Utgoff & Cohen 1998).")
-# on a terminal, its width; in a log or a pipe, wide enough that tables do not fold
-_err = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
+# on a terminal, its width; in a log or a pipe, wide enough that tables do not fold. Markup is
+# off by default: what is printed holds paths, labels and messages users wrote ("[/]" is text);
+# the two styled prints (an error, a failed run) turn it on and escape what they quote
+_err = Console(stderr=True, width=None if sys.stderr.isatty() else 160, markup=False)
 
 # help texts name examples, not the registries' contents: listing them would import every
 # domain (and scikit-learn) before `--help` could print; an unknown name lists the valid ones
@@ -52,7 +54,9 @@ class ExecutorName(str, Enum):
 
 
 def _fail(message: str) -> None:
-    _err.print(f"[bold red]error:[/] {message}", highlight=False)
+    """The one line of a refusal, exit 2; the message is text (a label, a path, an install
+    hint such as hierarl[ray]), never markup."""
+    _err.print(f"[bold red]error:[/] {escape(message)}", markup=True, highlight=False)
     raise typer.Exit(2)
 
 
@@ -67,7 +71,7 @@ def trials(
                               "names runs here; one that does not support the world is "
                               "refused before the first trial."),
     trials: int = typer.Option(2000, min=1, help="Number of learning trials."),
-    seed: int = typer.Option(0, help="The one seed every random choice derives from."),
+    seed: int = typer.Option(0, min=0, help="The one seed every random choice derives from."),
     out: Path = typer.Option(Path("runs/obtain"), help="Output directory."),
     spec: str = typer.Option("default", help="A hierarchy's named QSpec: default (the best "
                              "measured) or utgoff-cohen-1998 (the paper's), ... (an unknown "
@@ -237,8 +241,8 @@ class _Progress:
         terminal, suppressed by --quiet unless it is a `problem`."""
         if self.quiet and not problem:
             return
-        (self._bar.console if self._bar is not None else _err).print(text, highlight=False,
-                                                                     soft_wrap=True)
+        (self._bar.console if self._bar is not None else _err).print(
+            text, markup=True, highlight=False, soft_wrap=True)
 
 
 def _print_blocks(summary: dict, records: list[dict], quality: "Quality") -> None:
@@ -304,7 +308,8 @@ def _parse_goal(items: list[str]) -> dict[str, float]:
 @app.command()
 def plan(
     world: str = typer.Argument(..., help=f"The world to plan in. {_WORLD_HELP}"),
-    seed: int = typer.Option(0, help="Draws the start state from the world's start distribution."),
+    seed: int = typer.Option(0, min=0, help="Draws the start state from the world's start "
+                             "distribution."),
     goal: list[str] = typer.Option([], help="VARIABLE=NUMBER, repeatable; overrides the "
                                    "world's default goal."),
     table: TableSource = typer.Option("declared", help="Where the difference table comes from."),
@@ -568,9 +573,9 @@ def _print_verdict(c) -> None:
     cells = [(r.key, str(r.seeds), f"{r.final_mean:.3f}", r.final_text, r.learning_cost_text)
              for r in rows]
     if _err.is_terminal:
-        table = _table(escape(title), columns)
+        table = _table(title, columns)  # the console prints no markup: labels are text
         for row in cells:
-            table.add_row(*map(escape, row))
+            table.add_row(*row)
         _err.print(table)
     else:
         widths = [max(len(x) for x in col) for col in zip(columns, *cells)]

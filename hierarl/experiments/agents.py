@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import inspect
 from pathlib import Path
 from typing import Any, Callable
 
@@ -69,7 +70,11 @@ class _BuilderByName:
         self.__name__ = name
 
     def __call__(self, world: World) -> Activity:
-        return _load(self.__name__)(world)
+        root = _load(self.__name__)(world)
+        if not isinstance(root, Activity):
+            raise SpecError(f"agent {self.__name__!r} returned {type(root).__name__} "
+                            f"{root!r}, not the root Activity of a hierarchy")
+        return root
 
     def __repr__(self) -> str:
         return f"hierarchy_builder({self.__name__!r})"
@@ -94,7 +99,17 @@ def _load(name: str) -> Callable[[World], Activity]:
             module = importlib.import_module(where)
     except (ImportError, FileNotFoundError) as exc:
         raise SpecError(f"agent {name!r}: cannot load {where!r} ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 -- the user's module failed as it ran: say how
+        raise SpecError(f"agent {name!r}: loading {where!r} raised {type(exc).__name__}: "
+                        f"{exc}") from None
     builder = getattr(module, attr, None)
     if not callable(builder):
         raise SpecError(f"agent {name!r}: {where!r} has no function {attr!r}")
+    try:
+        inspect.signature(builder).bind(None)
+    except TypeError:
+        raise SpecError(f"agent {name!r}: {attr}{inspect.signature(builder)} must take one "
+                        f"argument, the world, and return the root Activity") from None
+    except ValueError:  # no signature to inspect (a builtin): it is called as it is
+        pass
     return builder

@@ -38,6 +38,7 @@ from pydantic import Field, model_validator
 
 from hierarl.experiments.results import EFFICIENCY, quality_of
 from hierarl.experiments.rundir import write_atomic, writer_lock
+from hierarl.experiments.seeds import SeedCount
 from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, GripperSpec,
                                       QSpecFields, RunConfig, WorldSpec, _Spec, expand,
                                       load_spec)
@@ -66,7 +67,7 @@ class AdaptationSpec(_Spec):
 
     agents: list[str] | None = None
     trials: int = Field(1500, ge=2)
-    seeds: int = Field(2, ge=1)
+    seeds: SeedCount = 2
     cases: list[AdaptationCase] = []
 
 
@@ -76,7 +77,7 @@ class SensitivitySpec(_Spec):
 
     base: str | None = None
     trials: int = Field(1000, ge=1)
-    seeds: int = Field(2, ge=1)
+    seeds: SeedCount = 2
     variants: dict[str, QSpecFields] = {}
 
 
@@ -87,7 +88,7 @@ class BaselinesSpec(_Spec):
     seed k starts where every main agent's trial i of seed k starts."""
 
     trials: int = Field(50, ge=1)
-    seeds: int = Field(2, ge=1)
+    seeds: SeedCount = 2
     agents: dict[str, AgentSpec] = {}
 
 
@@ -101,7 +102,7 @@ class ComparisonSpec(_Spec):
     trials: int = Field(2000, ge=1)
     block: int = Field(50, ge=1)
     max_steps: int = Field(1000, ge=1)
-    seeds: int = Field(3, ge=1)
+    seeds: SeedCount = 3
     seed: int = Field(0, ge=0)
     adaptation: AdaptationSpec = AdaptationSpec()
     sensitivity: SensitivitySpec = SensitivitySpec()

@@ -187,8 +187,13 @@ def _item(item: Any) -> tuple[str, str | None]:
     return (item, None) if isinstance(item, str) else (item[0], item[1])
 
 
+_MD_SPECIAL = re.compile(r"([\\`*_<>|\[\]])")
+
+
 def _md_cell(cell: Union[str, TableCell]) -> str:
-    return _text_of(cell).replace("|", "\\|")
+    """A cell as Markdown text: every character Markdown would read as formatting, a link or
+    HTML (a label such as `<b>x</b>` or `a|b` is the user's text) escaped."""
+    return _MD_SPECIAL.sub(r"\\\1", _text_of(cell))
 
 
 def _markdown(blocks: Sequence[Block], figure_dir: Path | None,
@@ -226,17 +231,19 @@ def _markdown(blocks: Sequence[Block], figure_dir: Path | None,
 
 
 def _print_blocks(blocks: Sequence[Block], console: Any) -> None:
+    # every string as rich Text: a label such as "[/]" is the user's text, never markup
     from rich.table import Table as RichTable
+    from rich.text import Text as RichText
 
     for b in blocks:
         if isinstance(b, Row):
             _print_blocks(b.blocks, console)
         elif isinstance(b, Table):
-            table = RichTable(title=b.caption, title_justify="left")
+            table = RichTable(title=RichText(b.caption), title_justify="left")
             for i, column in enumerate(b.columns):
-                table.add_column(column, justify="left" if i == 0 else "right")
+                table.add_column(RichText(column), justify="left" if i == 0 else "right")
             for row in b.rows:
-                table.add_row(*map(_text_of, row))
+                table.add_row(*(RichText(_text_of(cell)) for cell in row))
             console.print(table)
         elif isinstance(b, Figure):
             console.print(f"[figure: {b.caption}]", markup=False, highlight=False)
@@ -246,7 +253,8 @@ def _print_blocks(blocks: Sequence[Block], console: Any) -> None:
         elif isinstance(b, Contents):
             continue  # a terminal scrolls; it has no links to follow
         elif b.kind in ("h1", "h2", "h3"):
-            console.rule(b.text, align="left", characters="=" if b.kind == "h1" else "-")
+            console.rule(RichText(b.text), align="left",
+                         characters="=" if b.kind == "h1" else "-")
         else:
             console.print(b.text, markup=False, highlight=False)
 

@@ -22,6 +22,7 @@ made before, and the others go on.
 from __future__ import annotations
 
 import contextlib
+import socket
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -147,9 +148,6 @@ def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
     if backend == "sequential":
         yield {"backend": "sequential", "n_jobs": 1}
     elif backend == "loky":
-        if address:
-            raise SpecError("--address is for the dask and ray backends; loky runs on this "
-                            "machine")
         yield {"backend": "loky", "n_jobs": n_jobs}
     elif backend == "dask":
         require("dask", "backend 'dask'")
@@ -181,6 +179,32 @@ def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
         raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
 
 
+def _check_backend(backend: str, n_jobs: int, address: str | None) -> None:
+    """Refuse a bad backend, job count or address before anything is written; a cluster
+    address is probed (a TCP connection, 3 s at most), so that a typo or a stopped scheduler
+    is one line now, not a 30 s hang and a traceback after the manifests are written."""
+    if backend not in BACKENDS:
+        raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+        raise SpecError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    if not address:
+        return
+    if backend not in ("dask", "ray"):
+        raise SpecError(f"--address is for the dask and ray backends; {backend} runs on this "
+                        f"machine")
+    scheme, _, rest = address.partition("://")
+    host, _, port = (rest if rest else scheme).rpartition(":")
+    if not host or not port.isdigit():
+        raise SpecError(f"--address {address!r} is not scheme://host:port (e.g. "
+                        f"tcp://scheduler:8786 for dask, ray://head:10001 for ray)")
+    try:
+        socket.create_connection((host, int(port)), timeout=3).close()
+    except OSError as exc:
+        raise SpecError(f"--address {address!r}: nothing answers at {host}:{port} "
+                        f"({exc.strerror or type(exc).__name__}); start the scheduler or "
+                        f"check the address") from None
+
+
 def run_batches(batches: Sequence[Batch], *, backend: str = "loky", n_jobs: int = 2,
                 address: str | None = None, resume: bool = False, keep: Any = None,
                 callback: Callback | None = None, command: str = "hierarl run"
@@ -208,10 +232,7 @@ def run_batches(batches: Sequence[Batch], *, backend: str = "loky", n_jobs: int 
 
     Each store is held with `writer_lock` for the whole run: a second writer is refused.
     """
-    if backend not in BACKENDS:
-        raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
-        raise SpecError(f"n_jobs must be an integer >= 1, got {n_jobs!r}")
+    _check_backend(backend, n_jobs, address)
     callback = callback or Callback()
     with contextlib.ExitStack() as locks:
         for batch in batches:

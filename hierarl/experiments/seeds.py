@@ -11,15 +11,23 @@ hashed to a 128-bit word, which no index of a realistic experiment can equal.
 from __future__ import annotations
 
 import hashlib
-from typing import Union
+from typing import Annotated, Union
 
 import numpy as np
+from pydantic import Field
 
 from hierarl.errors import SpecError
 
-__all__ = ["Name", "entropy", "stream", "generator"]
+__all__ = ["Name", "MAX_SEEDS", "SeedCount", "entropy", "stream", "generator"]
 
 Name = Union[int, str]
+
+MAX_SEEDS = 10_000
+"""The most seeds a spec may ask for: beyond it a typo (`seeds = 1000000000`) would expand into
+more cells than memory holds before the first run, and no statistic here needs more."""
+
+SeedCount = Annotated[int, Field(ge=1, le=MAX_SEEDS)]
+"""The `seeds` field of every spec: how many seed indices 0 .. seeds-1 each entry runs."""
 
 
 def _word(name: Name) -> int:

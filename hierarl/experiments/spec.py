@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import pickle
 import typing
 from pathlib import Path
@@ -41,7 +42,7 @@ from hierarl.domains.registry import did_you_mean as _did_you_mean
 from hierarl.agent import AgentFactory
 from hierarl.experiments.agents import agent_entry, hierarchy_builder
 from hierarl.experiments.callbacks import Callback, CallbackList, Evaluation
-from hierarl.experiments.seeds import generator
+from hierarl.experiments.seeds import SeedCount, generator
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner import MODES, Planner
@@ -62,13 +63,16 @@ __all__ = ["SPEC_VERSION", "WorldSpec",
            "ChangeSpec", "EpsilonGreedySpec", "RewardShapeSpec", "QSpecFields",
            "HierarchySpec", "PlannerSpec", "PlanLearnedSpec", "FlatSpec", "BaselineSpec", "AgentSpec", "agent_spec",
            "EvaluationSpec", "ExperimentSpec", "RunConfig",
-           "load_spec", "parse_overrides", "expand", "updated", "json_schema"]
+           "load_spec", "read_toml", "parse_overrides", "expand", "updated", "json_schema"]
 
 __all__ += ["SarsaSpec", "CancellingControllerSpec", "FlowBaselineSpec"]
 __all__ += ["DQNJointsSpec"]
 
 SPEC_VERSION = 1
 """Bumped when a change to these models would change what an existing spec file means."""
+
+MAX_CELLS = 100_000
+"""The most runs one experiment may expand into (each is a file in its store)."""
 
 APPROXIMATORS = {cls.__name__: cls for cls in (ObliqueLinearTree, LinearLMS, Table)}
 """Approximator factories a spec may name (their class names)."""
@@ -514,11 +518,19 @@ class ExperimentSpec(_Spec):
     trials: int = Field(2000, ge=1)
     block: int = Field(50, ge=1)
     max_steps: int = Field(1000, ge=1)
-    seeds: int = Field(1, ge=1)
+    seeds: SeedCount = 1
     seed: int = Field(0, ge=0)
     change: ChangeSpec | None = None
     evaluate: EvaluationSpec | None = None
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = {}
+
+    @model_validator(mode="after")
+    def _bounded(self) -> "ExperimentSpec":
+        cells = len(self.agents) * self.seeds * math.prod(len(v) for v in self.sweep.values())
+        if cells > MAX_CELLS:
+            raise ValueError(f"{cells:,} runs (agents x seeds x sweep points); at most "
+                             f"{MAX_CELLS:,} per experiment: split it into several specs")
+        return self
 
     @model_validator(mode="after")
     def _change_within_trials(self) -> "ExperimentSpec":
@@ -698,19 +710,39 @@ def parse_overrides(overrides: Sequence[str]) -> dict[str, Any]:
     return parsed
 
 
+MAX_SPEC_BYTES = 1 << 20
+"""The largest spec file read (1 MiB): a spec is a page of settings, and validating a huge
+file of unknown keys would take minutes before the first error."""
+
+
+def read_toml(path: "str | Path") -> dict[str, Any]:
+    """The TOML table in the spec file `path`, or a `SpecError` saying why not: missing, a
+    directory, larger than `MAX_SPEC_BYTES`, not UTF-8 text, or not TOML."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise SpecError(f"{path}: is a directory; give a spec file (TOML)")
+        size = path.stat().st_size
+        if size > MAX_SPEC_BYTES:
+            raise SpecError(f"{path}: {size:,} bytes; a spec file is at most "
+                            f"{MAX_SPEC_BYTES:,} bytes of TOML")
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read spec ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise SpecError(f"{path}: not a text file (byte {exc.start} is not UTF-8); a spec is "
+                        f"a TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not valid TOML ({exc})") from None
+
+
 def load_spec(path: str | Path, overrides: Sequence[str] = (),
               model: type[_M] = ExperimentSpec) -> _M:  # type: ignore[assignment]
     """The experiment in TOML file `path` (an `ExperimentSpec`, or another spec `model` such
     as a comparison's), with `overrides` (`a.b=v`) applied before validation. Raises one
     `SpecError` listing every problem, including those of each value of each sweep axis."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise SpecError(f"{path}: cannot read spec ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: not valid TOML ({exc})") from None
-    data = _apply(data, parse_overrides(overrides))
+    data = _apply(read_toml(path), parse_overrides(overrides))
     problems = _problems(data, path.name, model=model)
     sweep = data.get("sweep") if model is ExperimentSpec else None
     if isinstance(sweep, dict):

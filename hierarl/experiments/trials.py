@@ -46,6 +46,16 @@ def efficiency_of(steps: int, optimal: int | None) -> float | None:
     return steps / optimal if optimal > 0 else (1.0 if steps == 0 else float(steps))
 
 
+def _check_seed(seed: object) -> "int | list[int]":
+    """A seed as `SeedSequence` takes it: an integer >= 0, or a list of them (entropy words,
+    e.g. [experiment seed, seed index]); `SpecError` for anything else."""
+    words = list(seed) if isinstance(seed, (list, tuple)) else [seed]
+    if not words or not all(isinstance(w, (int, np.integer)) and not isinstance(w, bool)
+                            and w >= 0 for w in words):
+        raise SpecError(f"seed must be an integer >= 0 or a list of them, got {seed!r}")
+    return [int(w) for w in words] if isinstance(seed, (list, tuple)) else int(seed)
+
+
 def block_means(values: list[float], block: int) -> list[float]:
     """Mean of each consecutive block of `block` values (a short last block is kept)."""
     if block < 1:
@@ -135,12 +145,14 @@ class TrialRun:
             raise SpecError(f"trials must be an integer >= 1, got {trials!r}")
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+        if not isinstance(world, World):
+            raise SpecError(f"world must be a World instance (make_world('gripper'), "
+                            f"GripperBlock(), ...), got {world!r}")
         if not isinstance(factory, AgentFactory):
             raise SpecError(f"agent must be an agent factory (hierarl.agent.AgentFactory: "
                             f"HierarchicalQ(root), FlatQ(), Planner('learned'), ...), got "
                             f"{factory!r}")
-        if isinstance(seed, Sequence):
-            seed = [int(s) for s in seed]  # entropy words, e.g. [sweep seed, seed index]
+        seed = _check_seed(seed)
         self.world, self.trials, self.seed = world, trials, seed
         starts_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
         self._starts = np.random.default_rng(starts_ss)
@@ -253,6 +265,12 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
         Told before the first trial and after each (`hierarl.experiments.callbacks`:
         `OnTrial(function)` for a function of each record, `Checkpoint`, `Evaluation`).
     """
+    if spec is not None and not isinstance(spec, QSpec):
+        raise SpecError(f"spec must be a QSpec (QSpec(alpha=0.1), QSpec.utgoff_cohen_1998(), "
+                        f"...), got {type(spec).__name__} {spec!r}")
+    if not isinstance(agent, (AgentFactory, Activity)):
+        raise SpecError(f"agent must be a root Activity or an agent factory (FlatQ(), "
+                        f"Planner('learned'), ...), got {agent!r}")
     if isinstance(agent, AgentFactory):
         if spec is not None or executor != "persistent":
             raise SpecError(f"spec= and executor= configure a hierarchy; the agent factory "

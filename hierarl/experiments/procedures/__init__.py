@@ -83,16 +83,11 @@ def procedure_of(spec: BaseModel) -> Procedure:
 
 def _procedure_key(path: Path, overrides: Sequence[str]) -> str:
     """The `procedure` a spec file names (after `--set procedure=...`), default "trials"."""
-    from hierarl.experiments.spec import parse_overrides, tomllib
+    from hierarl.experiments.spec import parse_overrides, read_toml
 
     given = parse_overrides(overrides).get("procedure")
     if given is None:
-        try:
-            given = tomllib.loads(path.read_text()).get("procedure", "trials")
-        except OSError as exc:
-            raise SpecError(f"{path}: cannot read spec ({exc.strerror})") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise SpecError(f"{path}: not valid TOML ({exc})") from None
+        given = read_toml(path).get("procedure", "trials")
     if not isinstance(given, str):
         raise SpecError(f"{path.name}: procedure: given {given!r}; a procedure is one of "
                         f"{sorted(PROCEDURES)}")

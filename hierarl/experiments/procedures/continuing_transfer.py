@@ -49,7 +49,7 @@ from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Figure, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
-from hierarl.experiments.seeds import generator, stream
+from hierarl.experiments.seeds import SeedCount, generator, stream
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
 from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, transfer_learner
@@ -95,7 +95,7 @@ class ContinuingTransferSpec(_Spec):
     epsilon: Annotated[float, Field(ge=0, le=1)] = 0.05
     methods: dict[str, TransferMethod] = Field(
         default={m: TransferMethod(transfer=m) for m in TRANSFERS}, min_length=1)
-    seeds: PositiveInt = 5
+    seeds: SeedCount = 5
     seed: Annotated[int, Field(ge=0)] = 0
 
     @model_validator(mode="after")

@@ -63,7 +63,7 @@ from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.evaluation import probe
 from hierarl.experiments.procedures import Procedure, Summary
 from hierarl.baselines.dqn_joints import DQNJoints
-from hierarl.experiments.seeds import entropy, generator
+from hierarl.experiments.seeds import SeedCount, entropy, generator
 from hierarl.experiments.spec import DQNJointsSpec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
@@ -129,7 +129,7 @@ class CurriculumSpec(_Spec):
     test_episodes: PositiveInt = 20
     max_steps: PositiveInt = 200
     initial_value: float = 0.0
-    seeds: PositiveInt = 10
+    seeds: SeedCount = 10
     seed: Annotated[int, Field(ge=0)] = 0
     test_learning: bool = False
     push: Optional[PushTask] = None

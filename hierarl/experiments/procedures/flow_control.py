@@ -46,7 +46,7 @@ from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
-from hierarl.experiments.seeds import entropy
+from hierarl.experiments.seeds import SeedCount, entropy
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
@@ -132,7 +132,7 @@ class FlowControlSpec(QSettings):
     block: int = Field(10, ge=1)
     budgets: list[Annotated[int, Field(ge=1)]] = Field([50, 200], min_length=1)
     """Episode budgets for the "best model" columns (the thesis's 6 and 10 million steps)."""
-    seeds: int = Field(5, ge=1)
+    seeds: SeedCount = 5
     seed: int = Field(0, ge=0)
     ppo: BaselineSpec = BaselineSpec(algorithm="PPO")
     """The PPO learners' settings (`SB3`'s fields); their reward is the learner's shape."""

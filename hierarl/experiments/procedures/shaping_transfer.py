@@ -54,7 +54,7 @@ from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
-from hierarl.experiments.seeds import entropy, generator
+from hierarl.experiments.seeds import SeedCount, entropy, generator
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
 from hierarl.experiments.trials import TrialRun
@@ -85,7 +85,7 @@ class ShapingTransferSpec(_Spec):
     evaluate_after: list[PositiveInt] = Field(default=[1, 2, 3, 6], min_length=1)
     test_episodes: PositiveInt = 30
     uniform_values: list[float] = [0.0, 500.0]
-    seeds: PositiveInt = 20
+    seeds: SeedCount = 20
     seed: Annotated[int, Field(ge=0)] = 0
     step_size: Annotated[float, Field(gt=0)] = 0.001
     epochs: PositiveInt = 1

@@ -12,8 +12,10 @@ efficiency 1.0): trials, primitive steps and exploration steps before it, median
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
 from hierarl.experiments.results import (EFFICIENCY, group_records, group_results, quality_of,
@@ -32,7 +34,20 @@ class TrialsProcedure(Procedure):
     spec_model = ExperimentSpec
 
     def cells(self, spec: ExperimentSpec) -> list[RunConfig]:
-        return expand(spec)
+        """The spec's runs, each agent first asked whether it supports its world (a hierarchy
+        built for another world, a planner on a continuous one): refused here, before any
+        run starts, rather than failing in every run."""
+        runs = expand(spec)
+        checked: set[str] = set()
+        for run in runs:
+            key = json.dumps([run.label, run.point], sort_keys=True, default=str)
+            if key not in checked:
+                checked.add(key)
+                reason = run.agent.factory(run.change).supports(run.world.build())
+                if reason is not None:
+                    raise SpecError(f"agents.{run.label}"
+                                    f"{f' at {run.point}' if run.point else ''}: {reason}")
+        return runs
 
     def summarize(self, spec: ExperimentSpec, out: Path, block: int | None = None) -> Summary:
         quality = quality_of(spec.world.build())
