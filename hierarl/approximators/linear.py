@@ -13,6 +13,7 @@ from numbers import Integral, Real
 import numpy as np
 from sklearn.utils._param_validation import Interval
 
+from hierarl.approximators import exact
 from hierarl.approximators.base import IncrementalRegressor
 
 __all__ = ["LinearLMS"]
@@ -50,12 +51,12 @@ class LinearLMS(IncrementalRegressor):
         self.intercept_ = 0.0
 
     def predict_one(self, x: np.ndarray) -> float:
-        return self.coef_.dot(x) + self.intercept_  # .dot: a third of `@`'s overhead here
+        return exact.dot(self.coef_, x) + self.intercept_  # `exact`: the same on every install
 
     def learn_one(self, x: np.ndarray, y: float) -> None:
         if getattr(self, "n_features_in_", None) is None:
             self._ensure_state(x.shape[0])
-        err = y - (self.coef_.dot(x) + self.intercept_)
-        step = self.learning_rate * err / (1.0 + x.dot(x))
+        err = y - (exact.dot(self.coef_, x) + self.intercept_)
+        step = self.learning_rate * err / (1.0 + exact.dot(x, x))
         self.coef_ += step * x
         self.intercept_ += step

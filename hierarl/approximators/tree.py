@@ -29,10 +29,13 @@ buffer's worth of data.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import eigh
+import math
+
+import numpy as np
 from scipy.special import expit, fdtrc
 from sklearn.utils.validation import check_is_fitted
 
+from hierarl.approximators import exact
 from hierarl.approximators.base import IncrementalRegressor
 
 __all__ = ["ObliqueLinearTree"]
@@ -233,8 +236,8 @@ class ObliqueLinearTree(IncrementalRegressor):
     def predict_one(self, x: np.ndarray) -> float:
         node = self._root
         while node.normal is not None:
-            node = node.left if node.normal.dot(x) <= node.offset else node.right
-        return node.coef.dot(x) + node.intercept  # .dot: a third of `@`'s overhead here
+            node = node.left if exact.dot(node.normal, x) <= node.offset else node.right
+        return exact.dot(node.coef, x) + node.intercept
 
     def learn_one(self, x: np.ndarray, y: float) -> None:
         try:
@@ -243,10 +246,10 @@ class ObliqueLinearTree(IncrementalRegressor):
             self._ensure_state(x.shape[0])
             node = self._root
         while node.normal is not None:
-            node = node.left if node.normal.dot(x) <= node.offset else node.right
+            node = node.left if exact.dot(node.normal, x) <= node.offset else node.right
         coef = node.coef
-        err = y - (coef.dot(x) + node.intercept)  # as `LinearLMS`, to the last bit
-        step = self.learning_rate * err / (1.0 + x.dot(x))
+        err = y - (exact.dot(coef, x) + node.intercept)  # as `LinearLMS`, to the last bit
+        step = self.learning_rate * err / (1.0 + exact.dot(x, x))
         coef += step * x
         node.intercept += step
         pos = node.pos
@@ -326,7 +329,7 @@ class ObliqueLinearTree(IncrementalRegressor):
         if fdtrc(df1, df2, f) >= self.split_alpha:
             return
         leaf.normal, leaf.offset = split.normal, split.offset
-        right = x @ split.normal > split.offset
+        right = exact.route(x, split.normal, split.offset)
         leaf.left = self._new_leaf(d, leaf.depth + 1, leaf)
         leaf.right = self._new_leaf(d, leaf.depth + 1, leaf)
         leaf.left.load(x[~right], y[~right], t[~right])
@@ -345,7 +348,7 @@ class ObliqueLinearTree(IncrementalRegressor):
         xl, yl, tl = node.left.samples()
         xr, yr, tr = node.right.samples()
         x, y, t = np.concatenate([xl, xr]), np.concatenate([yl, yr]), np.concatenate([tl, tr])
-        right = x @ node.normal > node.offset
+        right = exact.route(x, node.normal, node.offset)
         current = _Split(node.normal, node.offset, right, _split_rss(x, y, right))
         if current.rss <= self.fit_tolerance * float(np.sum((y - y.mean()) ** 2)):
             return
@@ -353,7 +356,7 @@ class ObliqueLinearTree(IncrementalRegressor):
         if split is None or split.rss >= (1 - _REFIT_MIN_GAIN) * current.rss:
             return
         node.normal, node.offset = split.normal, split.offset
-        right = x @ split.normal > split.offset
+        right = exact.route(x, split.normal, split.offset)
         node.left.load(x[~right], y[~right], t[~right])
         node.right.load(x[right], y[right], t[right])
 
@@ -377,9 +380,9 @@ class ObliqueLinearTree(IncrementalRegressor):
         a = np.empty((n, d + 1))
         a[:, :d] = xc
         a[:, d] = 1.0
-        ridge = _RIDGE * (float(np.einsum("ij,ij->", a, a)) / n + 1.0)
-        beta = np.linalg.lstsq(a, yc, rcond=None)[0]
-        resid = yc - a @ beta
+        ridge = _RIDGE * (float(np.sum(exact.matmul(a * a, np.ones(d + 1)))) / n + 1.0)
+        beta = exact.lstsq(a, yc)
+        resid = yc - exact.matmul(a, beta)
         best = self._scan(x, xc, a, yc, self._directions(xc, resid, ridge), min_side, ridge, mean)
         if start is not None and (best is None or start.rss < best.rss):
             best = start
@@ -392,15 +395,15 @@ class ObliqueLinearTree(IncrementalRegressor):
         """Candidate normals, one per row: principal Hessian, residual-sign discriminant, axes,
         random."""
         n, d = xc.shape
-        cov = xc.T @ xc / n + ridge * np.eye(d)
-        hess = (xc * resid[:, None]).T @ xc / n
-        vals, vecs = eigh(hess, cov)
+        cov = exact.matmul(xc.T, xc) / n + ridge * np.eye(d)
+        hess = exact.matmul((xc * resid[:, None]).T, xc) / n
+        vals, vecs = _generalized_eigh(hess, cov)
         phd = vecs[:, np.argsort(-np.abs(vals))[:_N_PHD_DIRECTIONS]].T
         pos = resid > 0
         dirs = [phd, np.eye(d), self._rng.standard_normal((_N_RANDOM_DIRECTIONS, d))]
         if 0 < pos.sum() < n:
             shift = xc[pos].mean(axis=0) - xc[~pos].mean(axis=0)
-            dirs.append(np.linalg.solve(cov, shift)[None, :])
+            dirs.append(exact.solve_spd(cov, shift)[None, :])
         return np.concatenate(dirs)
 
     def _scan(self, x, xc, a, yc, directions, min_side, ridge, mean) -> _Split | None:
@@ -413,9 +416,9 @@ class ObliqueLinearTree(IncrementalRegressor):
         order, and every (direction, threshold) pair's two fits are one batched solve.
         """
         n, p = a.shape
-        norms = np.linalg.norm(directions, axis=1)
+        norms = np.sqrt(exact.matmul(directions * directions, np.ones(directions.shape[1])))
         directions = directions[norms > 0] / norms[norms > 0, None]
-        z = directions @ xc.T  # (k, n)
+        z = exact.matmul(directions, xc.T)  # (k, n)
         order = np.argsort(z, axis=1, kind="stable")
         zs = np.take_along_axis(z, order, axis=1)
         gaps = zs[:, min_side - 1 : n - min_side] < zs[:, min_side : n - min_side + 1]
@@ -445,13 +448,13 @@ class ObliqueLinearTree(IncrementalRegressor):
             gram[:, ju, iu] = side[:, :n_tri]
             gram[:, np.arange(p), np.arange(p)] += ridge
             ay = side[:, n_tri:-1]
-            beta = np.linalg.solve(gram, ay[:, :, None])[:, :, 0]
-            rss += side[:, -1] - np.einsum("mp,mp->m", beta, ay)
+            beta = exact.solve_spd(gram, ay)
+            rss += side[:, -1] - exact.matmul(beta * ay, np.ones(p))
         best = int(np.argmin(rss))
         row, k = rows_a[best // _MAX_THRESHOLDS], ks_a.flat[best]
         v = directions[row]
         threshold = 0.5 * float(zs[row, k - 1] + zs[row, k])
-        return self._make_split(x, yc, v, threshold + float(v @ mean), min_side)
+        return self._make_split(x, yc, v, threshold + exact.dot(v, mean), min_side)
 
     def _em(self, x, a, yc, split, min_side, ridge, mean) -> _Split | None:
         """Refine a hard split by EM on a two-expert mixture with a logistic gate.
@@ -461,39 +464,41 @@ class ObliqueLinearTree(IncrementalRegressor):
         hyperplane separating those regions.
         """
         n, p = a.shape
-        z = x @ split.normal - split.offset
+        z = exact.matmul(x, split.normal) - split.offset
         scale = 2.0 / (float(z.std()) + 1e-300)
-        gate = np.append(split.normal * scale, -float(split.offset - split.normal @ mean) * scale)
+        gate = np.append(split.normal * scale,
+                         -(split.offset - exact.dot(split.normal, mean)) * scale)
         h = split.right.astype(float)
         eye = ridge * np.eye(p)
         gate_eye = _GATE_RIDGE * np.eye(p)
         gate_eye[-1, -1] = 0.0
-        var_floor = _VAR_FLOOR * float(yc @ yc) / n + 1e-300
+        var_floor = _VAR_FLOOR * exact.dot(yc, yc) / n + 1e-300
         for _ in range(self.em_rounds):
             experts = []
             for w in (1.0 - h, h):
                 aw = a * w[:, None]
-                beta = np.linalg.solve(aw.T @ a + eye, aw.T @ yc)
-                err = yc - a @ beta
-                var = max(float(w @ (err * err)) / max(float(w.sum()), 1e-300), var_floor)
-                experts.append(-0.5 * np.log(var) - 0.5 * err * err / var)
-            h = expit(a @ gate + experts[1] - experts[0])
+                beta = exact.solve_spd(exact.matmul(aw.T, a) + eye, exact.matmul(aw.T, yc))
+                err = yc - exact.matmul(a, beta)
+                var = max(exact.dot(w, err * err) / max(math.fsum(w.tolist()), 1e-300), var_floor)
+                experts.append(-0.5 * math.log(var) - 0.5 * err * err / var)
+            h = expit(exact.matmul(a, gate) + experts[1] - experts[0])
             for _ in range(_GATE_NEWTON_STEPS):
-                g = expit(a @ gate)
-                hess = (a * (g * (1.0 - g))[:, None]).T @ a + gate_eye * n
-                gate -= np.linalg.solve(hess + eye, a.T @ (g - h) + gate_eye @ gate * n)
-        norm = float(np.linalg.norm(gate[:-1]))
+                g = expit(exact.matmul(a, gate))
+                hess = exact.matmul((a * (g * (1.0 - g))[:, None]).T, a) + gate_eye * n
+                gate -= exact.solve_spd(hess + eye, exact.matmul(a.T, g - h)
+                                        + exact.matmul(gate_eye, gate) * n)
+        norm = math.sqrt(exact.dot(gate[:-1], gate[:-1]))
         if not np.isfinite(norm) or norm == 0.0:
             return None
         normal = gate[:-1] / norm
-        return self._make_split(x, yc, normal, float(normal @ mean) - gate[-1] / norm, min_side)
+        return self._make_split(x, yc, normal, exact.dot(normal, mean) - gate[-1] / norm, min_side)
 
     @staticmethod
     def _make_split(
         x: np.ndarray, y: np.ndarray, normal: np.ndarray, offset: float, min_side: int
     ) -> _Split | None:
         """The split as the tree will route it, scored by exact least squares on each side."""
-        right = x @ normal > offset
+        right = exact.route(x, normal, offset)
         n_right = int(right.sum())
         if min(n_right, right.shape[0] - n_right) < min_side:
             return None
@@ -504,9 +509,19 @@ def _lstsq(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Least squares `(coef, intercept, rss)`, centred for conditioning; minimum-norm over the
     directions the inputs span (`_RCOND`), so no slope is fitted along one they barely do."""
     mx, my = x.mean(axis=0), float(y.mean())
-    coef = np.linalg.lstsq(x - mx, y - my, rcond=_RCOND)[0]
-    err = y - my - (x - mx) @ coef
-    return coef, my - float(coef @ mx), float(err @ err)
+    coef = exact.lstsq(x - mx, y - my, rcond=_RCOND)
+    err = y - my - exact.matmul(x - mx, coef)
+    return coef, my - exact.dot(coef, mx), exact.dot(err, err)
+
+
+def _generalized_eigh(hess: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`scipy.linalg.eigh(hess, cov)` in `exact` arithmetic, for a positive definite `cov`:
+    with `cov = V diag(l) V^T` and `half = V diag(l)^-1/2`, the eigenvectors `w` of
+    `half^T hess half` give the generalized ones `half w` (same eigenvalues)."""
+    vals, vecs = exact.eigh(cov)
+    half = vecs / np.sqrt(vals)  # half^T cov half = I, so half w is cov-normalised like scipy's
+    w_vals, w_vecs = exact.eigh(exact.matmul(exact.matmul(half.T, hess), half))
+    return w_vals, exact.matmul(half, w_vecs)
 
 
 def _inliers(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -518,7 +533,7 @@ def _inliers(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     F-test, which assumes Gaussian errors, would call that significant.
     """
     coef, intercept, _ = _lstsq(x, y)
-    err = y - x @ coef - intercept
+    err = y - exact.matmul(x, coef) - intercept
     n_keep = y.shape[0] - int(_OUTLIER_FRACTION * y.shape[0])
     keep = np.sort(np.argpartition(err * err, n_keep - 1)[:n_keep])
     return x[keep], y[keep]

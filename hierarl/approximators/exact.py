@@ -1,0 +1,142 @@
+"""Float64 linear algebra whose every bit depends only on its inputs, never on the install.
+
+Why: BLAS and LAPACK pick their kernels by CPU and by library version. OpenBLAS's `ddot` on a
+3-vector sums in another order on a Haswell kernel than on a SkylakeX one, and `lstsq`, `solve`
+and `eigh` change in the last bits between the OpenBLAS builds of numpy 1.24 and 2.x. An ATI's
+Q-learner amplifies one such bit into another greedy choice some trials later, so the same seed
+gave other learning runs on other installs (issue #14). Everything the approximators compute
+goes through this module instead, where the order of every rounding is fixed:
+
+* `dot` (the hot path) is `math.fsum` of the elementwise products: correctly rounded, hence
+  order-free, and as fast as `ndarray.dot` on the few features a Q input has.
+* Products of matrices multiply elementwise (each product is one IEEE rounding, the same on
+  every machine) and sum along a contiguous last axis with numpy's own `add.reduce`, whose
+  pairwise order depends only on the axis length (no BLAS, no CPU dispatch).
+* Solving is an own Cholesky factorisation, eigenvectors an own cyclic Jacobi method, and least
+  squares the minimum-norm solution through that eigendecomposition: loops over the (tiny)
+  dimension around elementwise operations.
+
+`numpy`'s transcendental ufuncs (`np.log`, `np.exp`) differ between releases too (their SIMD
+implementations changed), so scalar logs use `math.log`; the logistic `scipy.special.expit`
+was measured identical from scipy 1.10 to 1.17 and is kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["dot", "route", "matmul", "solve_spd", "eigh", "lstsq"]
+
+_JACOBI_SWEEPS = 30  # cyclic Jacobi converges quadratically; 6-10 sweeps are typical
+
+
+def _sum(x: np.ndarray) -> np.ndarray:
+    """Sums along the last axis, made contiguous first: numpy then sums each run pairwise in an
+    order that depends only on its length."""
+    return np.add.reduce(np.ascontiguousarray(x), axis=-1)
+
+
+def dot(a: np.ndarray, b: np.ndarray) -> float:
+    """`a . b` of two 1-D arrays, correctly rounded (`math.fsum`)."""
+    return math.fsum((a * b).tolist())
+
+
+def route(x: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
+    """Which rows of `x` lie right of the hyperplane, `dot(row, normal) > offset`, decided by
+    the very arithmetic the hot path routes one sample with, so a buffer is split as its
+    samples were (and will be) routed."""
+    return np.array([math.fsum(r) > offset for r in (x * normal).tolist()], dtype=bool)
+
+
+def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`a @ b` for a 2-D `a` and a 1-D or 2-D `b`, in a fixed summation order."""
+    if b.ndim == 1:
+        return _sum(a * b)
+    return _sum(a[:, None, :] * b.T[None, :, :])
+
+
+def solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve `g z = b` for symmetric positive definite `g` of shape `(..., p, p)`, `b` of
+    `(..., p)`, by Cholesky factorisation (batched over the leading axes).
+
+    A pivot that round-off drives to or below zero (a numerically singular `g`) is floored at
+    `1e-300` times the largest diagonal entry, so the solve stays finite as LU's would.
+    """
+    p = g.shape[-1]
+    low = np.zeros_like(g)
+    floor = 1e-300 * np.max(np.abs(np.diagonal(g, axis1=-2, axis2=-1)), axis=-1) + 1e-300
+    for j in range(p):
+        rj = low[..., j, :j]
+        pivot = np.sqrt(np.maximum(g[..., j, j] - _sum(rj * rj), floor))
+        low[..., j, j] = pivot
+        low[..., j + 1:, j] = (g[..., j + 1:, j]
+                               - _sum(low[..., j + 1:, :j] * rj[..., None, :])) / pivot[..., None]
+    z = np.empty_like(b)
+    for i in range(p):  # forward: low w = b
+        z[..., i] = (b[..., i] - _sum(low[..., i, :i] * z[..., :i])) \
+            / low[..., i, i]
+    for i in reversed(range(p)):  # back: low^T z = w
+        z[..., i] = (z[..., i] - _sum(low[..., i + 1:, i] * z[..., i + 1:])) \
+            / low[..., i, i]
+    return z
+
+
+def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigenvalues (ascending) and unit eigenvectors (columns) of a symmetric `a`, by the
+    cyclic Jacobi method on Python floats: for the handful of dimensions an ATI has this is
+    quicker than numpy calls on tiny arrays, and as accurate as LAPACK."""
+    n = a.shape[0]
+    m = [[float(v) for v in row] for row in (a + a.T) * 0.5]
+    v = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
+    for _ in range(_JACOBI_SWEEPS):
+        off = math.fsum(m[i][j] * m[i][j] for i in range(n) for j in range(i + 1, n))
+        scale = math.fsum(m[i][i] * m[i][i] for i in range(n))
+        if off <= 1e-32 * scale or off == 0.0:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = m[p][q]
+                if apq == 0.0:
+                    continue
+                theta = (m[q][q] - m[p][p]) / (2.0 * apq)
+                t = math.copysign(1.0, theta) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):  # columns p, q of m, then rows p, q
+                    mkp, mkq = m[k][p], m[k][q]
+                    m[k][p], m[k][q] = c * mkp - s * mkq, s * mkp + c * mkq
+                mp, mq = m[p], m[q]
+                m[p] = [c * x - s * y for x, y in zip(mp, mq)]
+                m[q] = [s * x + c * y for x, y in zip(mp, mq)]
+                m[p][q] = m[q][p] = 0.0
+                for row in v:
+                    vp, vq = row[p], row[q]
+                    row[p], row[q] = c * vp - s * vq, s * vp + c * vq
+    vals = np.array([m[i][i] for i in range(n)])
+    order = np.argsort(vals, kind="stable")
+    return vals[order], np.array(v)[:, order]
+
+
+def lstsq(a: np.ndarray, y: np.ndarray, rcond: float | None = None) -> np.ndarray:
+    """The minimum-norm least-squares `z` of `a z ~ y`, ignoring the directions of `a`'s
+    column space whose singular value is at most `rcond` times the largest (numpy's meaning;
+    None: machine epsilon times `max(a.shape)`, numpy's default).
+
+    Through the eigendecomposition of `a^T a`, whose eigenvalues are the squared singular
+    values. Those carry an absolute error of about `eps * p` times the largest, so directions
+    below `sqrt(eps * p)` (about 4e-8 for p = 8) are always ignored: their computed
+    eigenvalue is round-off, and dividing by it would put noise into the coefficients.
+    """
+    p = a.shape[1]
+    eps = np.finfo(np.float64).eps
+    if rcond is None:
+        rcond = eps * max(a.shape)
+    vals, vecs = eigh(matmul(a.T, a))
+    top = float(vals[-1]) if p else 0.0
+    keep = vals > max(rcond * rcond, eps * p) * top
+    if not keep.any():
+        return np.zeros(p)
+    proj = matmul(vecs[:, keep].T, matmul(a.T, y)) / vals[keep]
+    return matmul(vecs[:, keep], proj)
