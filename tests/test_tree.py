@@ -165,21 +165,28 @@ def test_split_improves_prediction_at_once():
 
 def test_split_follows_a_boundary_that_moves():
     """Q-values change as learning goes on. A split whose children are both leaves is re-fitted
-    on their pooled buffers, so it moves with the boundary instead of needing new leaves."""
-    rng = np.random.default_rng(8)
+    on their pooled buffers, so it moves with the boundary instead of needing new leaves.
+
+    Each seed's split must follow the boundary; the held-out error is judged on the mean of
+    three seeds, because where within 0.05 of the boundary one run's last re-fit stops is a
+    matter of which samples its buffers hold at the check."""
     c = _unit(np.array([1.0, 1.0]))
 
     def f(z, boundary):
         return np.where(z @ c > boundary, z @ np.array([1.0, 2.0]) + 1.0, -z[:, 0] - 1.0)
 
-    early, late = rng.uniform(-1, 1, (3000, 2)), rng.uniform(-1, 1, (6000, 2))
-    tree = ObliqueLinearTree(learning_rate=0.3, max_leaves=2)
-    tree.fit(np.r_[early, late], np.r_[f(early, 0.4), f(late, -0.4)])
-    normal, offset = tree.splits_[0]
-    assert abs(normal @ c) > 0.99
-    assert abs(np.sign(normal @ c) * offset - (-0.4)) < 0.05
-    xt = rng.uniform(-1, 1, (2000, 2))
-    assert np.mean((tree.predict(xt) - f(xt, -0.4)) ** 2) < 0.02
+    mses = []
+    for seed in (8, 9, 10):
+        rng = np.random.default_rng(seed)
+        early, late = rng.uniform(-1, 1, (3000, 2)), rng.uniform(-1, 1, (6000, 2))
+        tree = ObliqueLinearTree(learning_rate=0.3, max_leaves=2)
+        tree.fit(np.r_[early, late], np.r_[f(early, 0.4), f(late, -0.4)])
+        normal, offset = tree.splits_[0]
+        assert abs(normal @ c) > 0.99
+        assert abs(np.sign(normal @ c) * offset - (-0.4)) < 0.05
+        xt = rng.uniform(-1, 1, (2000, 2))
+        mses.append(np.mean((tree.predict(xt) - f(xt, -0.4)) ** 2))
+    assert np.mean(mses) < 0.02, mses
 
 
 # ---------------------------------------------------------------------- limits

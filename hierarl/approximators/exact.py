@@ -13,8 +13,9 @@ goes through this module instead, where the order of every rounding is fixed:
   every machine) and sum along a contiguous last axis with numpy's own `add.reduce`, whose
   pairwise order depends only on the axis length (no BLAS, no CPU dispatch).
 * Solving is an own Cholesky factorisation, eigenvectors an own cyclic Jacobi method, and least
-  squares the minimum-norm solution through that eigendecomposition: loops over the (tiny)
-  dimension around elementwise operations.
+  squares the minimum-norm solution through that eigendecomposition (or, when the inputs are
+  certifiably of full rank, through Cholesky): loops over the (tiny) dimension, on Python
+  floats for one system and around elementwise numpy operations for a batch.
 
 `numpy`'s transcendental ufuncs (`np.log`, `np.exp`) differ between releases too (their SIMD
 implementations changed), so scalar logs use `math.log`; the logistic `scipy.special.expit`
@@ -64,6 +65,9 @@ def solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
     A pivot that round-off drives to or below zero (a numerically singular `g`) is floored at
     `1e-300` times the largest diagonal entry, so the solve stays finite as LU's would.
     """
+    if g.ndim == 2:  # one system: Python floats, a tenth of the numpy calls' overhead
+        low = _cholesky(g.tolist(), floored=True)
+        return np.array(_cho_solve(low, b.tolist()))
     p = g.shape[-1]
     low = np.zeros_like(g)
     floor = 1e-300 * np.max(np.abs(np.diagonal(g, axis1=-2, axis2=-1)), axis=-1) + 1e-300
@@ -81,6 +85,67 @@ def solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
         z[..., i] = (z[..., i] - _sum(low[..., i + 1:, i] * z[..., i + 1:])) \
             / low[..., i, i]
     return z
+
+
+def _cholesky(g: list[list[float]], floored: bool) -> list[list[float]] | None:
+    """The lower Cholesky factor of `g` (lists of Python floats, row sums left to right);
+    None if a pivot is not positive, unless `floored` (then `solve_spd`'s floor)."""
+    p = len(g)
+    floor = 1e-300 * max((abs(g[i][i]) for i in range(p)), default=0.0) + 1e-300
+    low = [[0.0] * p for _ in range(p)]
+    for j in range(p):
+        rj = low[j]
+        s = g[j][j]
+        for k in range(j):
+            s -= rj[k] * rj[k]
+        if not s > 0.0:
+            if not floored:
+                return None
+        pivot = math.sqrt(max(s, floor))
+        rj[j] = pivot
+        for i in range(j + 1, p):
+            ri = low[i]
+            s = g[i][j]
+            for k in range(j):
+                s -= ri[k] * rj[k]
+            ri[j] = s / pivot
+    return low
+
+
+def _cho_solve(low: list[list[float]], b: list[float]) -> list[float]:
+    """Solve `low low^T z = b` by forward and back substitution."""
+    p = len(b)
+    z = list(b)
+    for i in range(p):
+        s = z[i]
+        row = low[i]
+        for k in range(i):
+            s -= row[k] * z[k]
+        z[i] = s / row[i]
+    for i in reversed(range(p)):
+        s = z[i]
+        for k in range(i + 1, p):
+            s -= low[k][i] * z[k]
+        z[i] = s / low[i][i]
+    return z
+
+
+def _inverse_trace(low: list[list[float]]) -> float:
+    """`trace(g^-1)` from `g`'s Cholesky factor: the squared Frobenius norm of `low^-1`."""
+    p = len(low)
+    total = 0.0
+    for j in range(p):  # column j of low^-1 by forward substitution of e_j
+        col = [0.0] * p
+        col[j] = 1.0 / low[j][j]
+        total += col[j] * col[j]
+        for i in range(j + 1, p):
+            row = low[i]
+            s = 0.0
+            for k in range(j, i):
+                s -= row[k] * col[k]
+            col[i] = s / row[i]
+            total += col[i] * col[i]
+    return total
 
 
 def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -133,10 +198,20 @@ def lstsq(a: np.ndarray, y: np.ndarray, rcond: float | None = None) -> np.ndarra
     eps = np.finfo(np.float64).eps
     if rcond is None:
         rcond = eps * max(a.shape)
-    vals, vecs = eigh(matmul(a.T, a))
+    gram = matmul(a.T, a)
+    aty = matmul(a.T, y)
+    # Fast path, by far the common one: when 1 / trace(G^-1) <= lambda_min and
+    # lambda_max <= trace(G) certify that no direction falls below the threshold, the
+    # minimum-norm solution is the unique one, and Cholesky finds it.
+    low = _cholesky(gram.tolist(), floored=False) if p else None
+    if low is not None:
+        threshold = max(rcond * rcond, eps * p)
+        if 1.0 / _inverse_trace(low) > threshold * math.fsum(np.diagonal(gram).tolist()):
+            return np.array(_cho_solve(low, aty.tolist()))
+    vals, vecs = eigh(gram)
     top = float(vals[-1]) if p else 0.0
     keep = vals > max(rcond * rcond, eps * p) * top
     if not keep.any():
         return np.zeros(p)
-    proj = matmul(vecs[:, keep].T, matmul(a.T, y)) / vals[keep]
+    proj = matmul(vecs[:, keep].T, aty) / vals[keep]
     return matmul(vecs[:, keep], proj)

@@ -8,12 +8,12 @@ scale of the inputs, and the step size means the same for raw and scaled mapped 
 
 from __future__ import annotations
 
+import math
 from numbers import Integral, Real
 
 import numpy as np
 from sklearn.utils._param_validation import Interval
 
-from hierarl.approximators import exact
 from hierarl.approximators.base import IncrementalRegressor
 
 __all__ = ["LinearLMS"]
@@ -51,12 +51,13 @@ class LinearLMS(IncrementalRegressor):
         self.intercept_ = 0.0
 
     def predict_one(self, x: np.ndarray) -> float:
-        return exact.dot(self.coef_, x) + self.intercept_  # `exact`: the same on every install
+        # `exact.dot`, inlined: correctly rounded, so the same on every install (no BLAS)
+        return math.fsum((self.coef_ * x).tolist()) + self.intercept_
 
     def learn_one(self, x: np.ndarray, y: float) -> None:
         if getattr(self, "n_features_in_", None) is None:
             self._ensure_state(x.shape[0])
-        err = y - (exact.dot(self.coef_, x) + self.intercept_)
-        step = self.learning_rate * err / (1.0 + exact.dot(x, x))
+        err = y - (math.fsum((self.coef_ * x).tolist()) + self.intercept_)
+        step = self.learning_rate * err / (1.0 + math.fsum((x * x).tolist()))
         self.coef_ += step * x
         self.intercept_ += step

@@ -40,6 +40,8 @@ from hierarl.approximators.base import IncrementalRegressor
 
 __all__ = ["ObliqueLinearTree"]
 
+_fsum = math.fsum  # the hot path's `exact.dot`, inlined: a call less per product
+
 _N_RANDOM_DIRECTIONS = 2  # cheap insurance against a boundary no structured candidate sees
 _N_PHD_DIRECTIONS = 2  # the residual-weighted principal directions with the largest |eigenvalue|
 _MAX_THRESHOLDS = 24  # thresholds scanned per direction; the EM refinement fixes the rest
@@ -236,8 +238,8 @@ class ObliqueLinearTree(IncrementalRegressor):
     def predict_one(self, x: np.ndarray) -> float:
         node = self._root
         while node.normal is not None:
-            node = node.left if exact.dot(node.normal, x) <= node.offset else node.right
-        return exact.dot(node.coef, x) + node.intercept
+            node = node.left if _fsum((node.normal * x).tolist()) <= node.offset else node.right
+        return _fsum((node.coef * x).tolist()) + node.intercept  # `exact.dot`, inlined
 
     def learn_one(self, x: np.ndarray, y: float) -> None:
         try:
@@ -246,10 +248,10 @@ class ObliqueLinearTree(IncrementalRegressor):
             self._ensure_state(x.shape[0])
             node = self._root
         while node.normal is not None:
-            node = node.left if exact.dot(node.normal, x) <= node.offset else node.right
+            node = node.left if _fsum((node.normal * x).tolist()) <= node.offset else node.right
         coef = node.coef
-        err = y - (exact.dot(coef, x) + node.intercept)  # as `LinearLMS`, to the last bit
-        step = self.learning_rate * err / (1.0 + exact.dot(x, x))
+        err = y - (_fsum((coef * x).tolist()) + node.intercept)  # as `LinearLMS`, to the bit
+        step = self.learning_rate * err / (1.0 + _fsum((x * x).tolist()))
         coef += step * x
         node.intercept += step
         pos = node.pos
