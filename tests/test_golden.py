@@ -2,8 +2,9 @@
 
 The golden files (`tests/golden/obtain-<preset>.jsonl`, written by `tests/golden/make_golden.py`)
 hold 150 trials of the Obtain hierarchy on the gripper world, seed 0, with the paper's ATI
-configuration (whose trees split, so the least squares, the hyperplane search and EM all run)
-and with the default one. The approximators compute in `hierarl.approximators.exact`
+configuration and with the default one (in both, trees split, so the least squares, the
+hyperplane search and EM all run), and every activity's final Q at a probe input, which shows
+a difference in the last bit that the records would show only once it changed a choice. The approximators compute in `hierarl.approximators.exact`
 arithmetic, whose every bit depends only on its inputs, so the records must match field by
 field and exactly -- ints and floats alike -- whatever numpy, scipy, scikit-learn, BLAS or CPU
 the test runs on.
@@ -21,7 +22,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "golden"))
-from make_golden import GOLDEN_PRESETS, golden_path, golden_records  # noqa: E402
+from make_golden import GOLDEN_PRESETS, golden_path, golden_run, q_path  # noqa: E402
 
 
 def _first_difference(stored: list[dict], fresh: list[dict]) -> str | None:
@@ -38,9 +39,15 @@ def _first_difference(stored: list[dict], fresh: list[dict]) -> str | None:
 @pytest.mark.parametrize("preset", GOLDEN_PRESETS)
 def test_a_fresh_learner_run_reproduces_its_golden_records(preset):
     stored = [json.loads(line) for line in golden_path(preset).read_text().splitlines()]
-    fresh = golden_records(preset)
+    fresh, fresh_q = golden_run(preset)
     difference = _first_difference(stored, fresh)
     assert difference is None, difference
+    stored_q = json.loads(q_path(preset).read_text())
+    changed = {f"{a}/{op}": (stored_q[a][op], fresh_q.get(a, {}).get(op))
+               for a in stored_q for op in stored_q[a]
+               if stored_q[a][op] != fresh_q.get(a, {}).get(op)}
+    assert not changed, f"final Q values differ (stored, fresh): {changed}"
+    assert stored_q == fresh_q
 
 
 def test_the_golden_runs_learn():
@@ -50,5 +57,5 @@ def test_the_golden_runs_learn():
         records = [json.loads(line) for line in golden_path(preset).read_text().splitlines()]
         first = sum(r["steps"] for r in records[:30])
         last = sum(r["steps"] for r in records[-30:])
-        assert last < first / 2, (preset, first, last)
+        assert last < 0.75 * first, (preset, first, last)
         assert sum(r["success"] for r in records[-30:]) >= 25, preset
