@@ -29,7 +29,7 @@ from hierarl.experiments.trials import block_means
 
 __all__ = ["ConfigResult", "Quality", "QUALITIES", "EFFICIENCY", "COST_REDUCTION", "quality_of",
            "config_key", "group_records", "group_results", "results_table", "store_status",
-           "store_problems"]
+           "store_problems", "version_drift"]
 
 
 @dataclass(frozen=True)
@@ -272,7 +272,35 @@ def store_problems(store: RunStore) -> list[str]:
         lines.append(f"{where}: {len(audit.unverified)} complete run file(s) unverified "
                      f"(written before run footers carried a SHA-256 of their trials; "
                      f"counted): {_files(audit.unverified)}")
+    drift = version_drift(store)
+    if drift:
+        differ = "; ".join(f"{name} {' or '.join(sorted(was))}, installed {now}"
+                           for name, (was, now) in drift.items())
+        pins = " ".join(f"{name}=={min(was)}" for name, (was, _) in drift.items()
+                        if name not in ("python", "hierarl"))
+        lines.append(f"{where}: written with other package versions than installed ({differ}). "
+                     f"The learners' records do not depend on them (hierarl.approximators."
+                     f"exact); bootstrap intervals (scipy), scikit-learn models and third-party "
+                     f"baselines may." + (f" To rerun with the recorded ones: pip install {pins}"
+                                           if pins else ""))
     return lines
+
+
+def version_drift(store: RunStore) -> dict[str, tuple[set[str], str]]:
+    """`{package: (versions its complete runs' headers record, installed version)}` for every
+    package whose recorded versions are not just the installed one (`store.package_versions`
+    lists which are recorded; a package not installed now shows as "none")."""
+    from hierarl.experiments.store import package_versions
+
+    installed = package_versions()
+    recorded: dict[str, set[str]] = {}
+    for rec in store.results():
+        versions = (rec.header or {}).get("versions")
+        if isinstance(versions, dict):
+            for name, version in versions.items():
+                recorded.setdefault(str(name), set()).add(str(version))
+    return {name: (vs, installed.get(name, "none")) for name, vs in sorted(recorded.items())
+            if vs != {installed.get(name)}}
 
 
 def _manifest_labels(store: RunStore) -> dict[str, str]:
