@@ -8,7 +8,8 @@ gave other learning runs on other installs (issue #14). Everything the approxima
 goes through this module instead, where the order of every rounding is fixed:
 
 * `dot` (the hot path) is `math.fsum` of the elementwise products: correctly rounded, hence
-  order-free, and as fast as `ndarray.dot` on the few features a Q input has.
+  order-free, at about 1.4 times `ndarray.dot`'s time on the few features a Q input has
+  (`benchmarks/bench_exact.py`; a learner's run costs about 1.1 times the CPU time).
 * Products of matrices multiply elementwise (each product is one IEEE rounding, the same on
   every machine) and sum along a contiguous last axis with numpy's own `add.reduce`, whose
   pairwise order depends only on the axis length (no BLAS, no CPU dispatch).
@@ -150,8 +151,9 @@ def _inverse_trace(low: list[list[float]]) -> float:
 
 def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues (ascending) and unit eigenvectors (columns) of a symmetric `a`, by the
-    cyclic Jacobi method on Python floats: for the handful of dimensions an ATI has this is
-    quicker than numpy calls on tiny arrays, and as accurate as LAPACK."""
+    cyclic Jacobi method on Python floats (quicker than numpy calls on arrays this tiny), as
+    accurate as LAPACK but some 50 times slower: used once per hyperplane search and by
+    `lstsq` only for inputs that are not certifiably of full rank."""
     n = a.shape[0]
     m = [[float(v) for v in row] for row in (a + a.T) * 0.5]
     v = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
