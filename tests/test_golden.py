@@ -3,11 +3,13 @@
 The golden files (`tests/golden/obtain-<preset>.jsonl`, written by `tests/golden/make_golden.py`)
 hold 150 trials of the Obtain hierarchy on the gripper world, seed 0, with the paper's ATI
 configuration and with the default one (in both, trees split, so the least squares, the
-hyperplane search and EM all run), and every activity's final Q at a probe input, which shows
-a difference in the last bit that the records would show only once it changed a choice. The approximators compute in `hierarl.approximators.exact`
-arithmetic, whose every bit depends only on its inputs, so the records must match field by
-field and exactly -- ints and floats alike -- whatever numpy, scipy, scikit-learn, BLAS or CPU
-the test runs on.
+hyperplane search and EM all run), and every activity's final Q at a probe input (`*.q.json`),
+which shows a difference in the last bit that the records show only once it changed a choice.
+The approximators compute in `hierarl.approximators.exact` arithmetic, whose every bit depends
+only on its inputs, so records and Q values must match field by field and exactly -- ints and
+floats alike -- whatever numpy, scipy, scikit-learn, BLAS or CPU the test runs on. (With the
+former BLAS arithmetic, on numpy 2.4.6, the paper's run differed from these files at trial 53
+and the default run's Q values in the 16th digit.)
 
 This test fails whenever the learner's arithmetic changes, including on purpose. Then, and only
 then, regenerate the files with `python tests/golden/make_golden.py` and say why in the commit.
