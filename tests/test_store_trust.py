@@ -174,15 +174,15 @@ def test_a_report_from_an_incomplete_store_says_so_at_its_top(tmp_path):
 
     runs = build_comparison(tmp_path / "comparison")
     main = RunStore(runs / "main")
-    clean = CliRunner().invoke(app, ["report", str(runs), "--out", str(tmp_path / "clean.html")])
+    clean = CliRunner().invoke(app, ["report", str(runs), "--out", str(tmp_path / "clean")])
     assert clean.exit_code == 0, clean.output
-    assert "Warning" not in (tmp_path / "clean.md").read_text()
+    assert "Warning" not in (tmp_path / "clean" / "report.md").read_text()
 
     first = next(main.directory.glob("*.jsonl"))
     shutil.copy(first, main.directory / "copy.jsonl")
-    result = CliRunner().invoke(app, ["report", str(runs), "--out", str(tmp_path / "r.html")])
+    result = CliRunner().invoke(app, ["report", str(runs), "--out", str(tmp_path / "r")])
     assert result.exit_code == 0, result.output
     assert "1 foreign run file(s)" in result.output and "copy.jsonl" in result.output
-    top = (tmp_path / "r.md").read_text().split("## ", 1)[0]  # before the first section
+    top = (tmp_path / "r" / "report.md").read_text().split("## ", 1)[0]  # before any section
     assert "Warning: this report is built from stores that are incomplete" in top
     assert "copy.jsonl" in top
