@@ -101,8 +101,15 @@ def trials(
         if resume and checkpoint.exists():
             held.enter_context(writer_lock(out, "hierarl trials"))  # before the read
             run = TrialRun.load(checkpoint)
+            _same_run(run, checkpoint, world=world, trials=trials, seed=seed,
+                      max_steps=max_steps,
+                      label=f"{agent} ({spec})" if "spec_name" in run.config else agent)
             _err.print(f"resuming {out} at trial {len(run.records)} of {run.trials}")
         else:
+            if resume and (out / "summary.json").exists() and (out / "trials.jsonl").exists():
+                _err.print(f"{out} holds a finished run (trials.jsonl, summary.json) and no "
+                           f"checkpoint: nothing to resume; drop --resume to run it again")
+                return
             if resume:
                 _err.print(f"no checkpoint in {out}; starting afresh")
             if spec not in PRESETS:
@@ -136,6 +143,19 @@ def trials(
     _err.print(f"wrote {out}/trials.jsonl, summary.json, efficiency.svg, efficiency.png")
     if as_json:
         typer.echo(json.dumps(summary, sort_keys=True))
+
+
+def _same_run(run: TrialRun, checkpoint: Path, **flags: object) -> None:
+    """Refuse to resume a checkpoint with flags that describe another run: resuming it would
+    silently ignore them (`--trials 300` on a run of 2000)."""
+    recorded = {"world": run.world.name, "trials": run.trials, "seed": run.seed,
+                "max_steps": run.agent.max_steps, "label": run.config.get("label")}
+    differ = [f"{name} {flags[name]!r} (the checkpoint's: {recorded[name]!r})"
+              for name in flags if recorded[name] != flags[name]]
+    if differ:
+        raise SpecError(f"{checkpoint} is a run with other settings: " + "; ".join(differ)
+                        + "; repeat the command that started it with --resume, or drop "
+                          "--resume to start afresh")
 
 
 def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int,

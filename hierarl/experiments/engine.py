@@ -22,7 +22,9 @@ made before, and the others go on.
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -285,8 +287,36 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep,
     return results
 
 
-def _task(i: int, cell: Cell, keep: bool) -> tuple[int, RunOutcome]:
+def _task(i: int, cell: Cell, keep: bool, driver: int | None) -> tuple[int, RunOutcome]:
+    if driver is not None:
+        _watch(driver)
     return i, execute(cell, keep)
+
+
+_WATCHED: int | None = None
+
+
+def _watch(driver: int) -> None:
+    """In a local worker process: exit as soon as the driver is gone. A driver killed with
+    SIGKILL cannot tell its loky workers to stop, and they would compute (and hold memory and
+    cores) for minutes for a run nobody will commit; one daemon thread per worker polls the
+    driver's pid every second. Never in the driver itself (the sequential backend)."""
+    global _WATCHED
+    if _WATCHED == driver or os.getpid() == driver:
+        return
+    _WATCHED = driver
+
+    def poll() -> None:
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(driver, 0)
+            except ProcessLookupError:
+                os._exit(1)
+            except PermissionError:  # the pid is another user's process now: gone too
+                os._exit(1)
+
+    threading.Thread(target=poll, daemon=True, name="hierarl-driver-watch").start()
 
 
 def _outcomes(jobs: list[tuple[Cell, bool]], backend: str,
@@ -294,7 +324,10 @@ def _outcomes(jobs: list[tuple[Cell, bool]], backend: str,
     """(index into `jobs`, outcome) in completion order under the current `parallel_config`."""
     from joblib import Parallel, delayed
 
-    tasks = [delayed(_task)(i, c, k) for i, (c, k) in enumerate(jobs)]
+    # only local workers watch the driver: a Dask or Ray worker may be on another machine,
+    # where the driver's pid means nothing
+    driver = os.getpid() if backend == "loky" else None
+    tasks = [delayed(_task)(i, c, k, driver) for i, (c, k) in enumerate(jobs)]
     if backend not in _WAVES:
         yield from Parallel(return_as="generator_unordered")(tasks)
         return

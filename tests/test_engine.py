@@ -1,0 +1,67 @@
+"""The engine's own contracts that no procedure test reaches: local workers die with their
+driver."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+SLOW_SPEC = """
+name = "slow"
+trials = 100000
+max_steps = 1000
+seeds = 4
+[world]
+kind = "gripper"
+[agents.q]
+kind = "hierarchy"
+name = "obtain"
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether `pid` is a running process (a zombie waiting to be reaped is not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state != "Z"
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in out.split()]
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir() or sys.platform != "linux",
+                    reason="reads process states from /proc")
+def test_no_local_worker_outlives_a_killed_driver(tmp_path):
+    spec = tmp_path / "slow.toml"
+    spec.write_text(SLOW_SPEC)
+    driver = subprocess.Popen([sys.executable, "-m", "hierarl.cli", "run", str(spec), "--out",
+                               str(tmp_path / "out"), "-j", "2", "--quiet"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 120
+        workers: list[int] = []
+        while time.monotonic() < deadline and len(workers) < 2:
+            workers = [p for p in _children(driver.pid) if _alive(p)]
+            time.sleep(0.2)
+        assert len(workers) >= 2, "the driver started no worker processes"
+        time.sleep(3)  # every worker is computing a run
+    finally:
+        os.kill(driver.pid, signal.SIGKILL)
+        driver.wait()
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(map(_alive, workers)):
+        time.sleep(0.2)
+    left = [p for p in workers if _alive(p)]
+    for pid in left:  # do not leave them computing after a failure either
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f"workers {left} still ran 10 s after their driver was killed"
