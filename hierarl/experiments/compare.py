@@ -43,7 +43,7 @@ from hierarl.experiments.spec import (AgentSpec, ChangeSpec, ExperimentSpec, Gri
                                       QSpecFields, RunConfig, WorldSpec, _Spec, expand,
                                       load_spec)
 from hierarl.experiments.callbacks import Callback, CallbackList
-from hierarl.experiments.engine import RunOutcome
+from hierarl.experiments.engine import RunOutcome, check_backend
 from hierarl.experiments.procedures import run_experiments
 
 __all__ = ["AdaptationCase", "AdaptationSpec", "SensitivitySpec", "BaselinesSpec", "ComparisonSpec",
@@ -202,6 +202,7 @@ def run_comparison(spec: ComparisonSpec, directory: "str | Path", *, backend: st
     stores and reported, not raised: they are results. `directory` has one writer at a time
     (`rundir.writer_lock`), and each policy file is written before its run is committed."""
     directory = Path(directory)
+    check_backend(backend, n_jobs, address)  # before the directory's lock creates it
     with writer_lock(directory, "hierarl compare"):
         return _run_comparison(spec, directory, backend, n_jobs, address, resume, callback)
 

@@ -38,7 +38,7 @@ from hierarl.experiments.rundir import writer_lock
 from hierarl.experiments.store import RunStore, RunWriter
 
 __all__ = ["BACKENDS", "Backend", "Cell", "Batch", "RunOutcome", "SweepResult", "execute",
-           "run_batches"]
+           "check_backend", "run_batches"]
 
 Backend = Literal["loky", "sequential", "dask", "ray"]
 BACKENDS: tuple[str, ...] = ("loky", "sequential", "dask", "ray")
@@ -181,7 +181,7 @@ def _backend(backend: str, n_jobs: int, address: str | None) -> Iterator[dict]:
         raise SpecError(f"backend {backend!r} is unknown; valid backends are {list(BACKENDS)}")
 
 
-def _check_backend(backend: str, n_jobs: int, address: str | None) -> None:
+def check_backend(backend: str, n_jobs: int, address: str | None) -> None:
     """Refuse a bad backend, job count or address before anything is written; a cluster
     address is probed (a TCP connection, 3 s at most), so that a typo or a stopped scheduler
     is one line now, not a 30 s hang and a traceback after the manifests are written."""
@@ -234,7 +234,7 @@ def run_batches(batches: Sequence[Batch], *, backend: str = "loky", n_jobs: int 
 
     Each store is held with `writer_lock` for the whole run: a second writer is refused.
     """
-    _check_backend(backend, n_jobs, address)
+    check_backend(backend, n_jobs, address)
     callback = callback or Callback()
     with contextlib.ExitStack() as locks:
         for batch in batches:
