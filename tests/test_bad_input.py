@@ -78,6 +78,10 @@ FILES = {
     "change_late.toml": SMALL + '[change]\nname = "c"\nat = 5\n',
     "change_unknown_hierarchy.toml": SMALL + '[change]\nname = "c"\nat = 2\nhierarchy = "x"\n',
     "evaluate_zero.toml": SMALL + "[evaluate]\nevery = 0\n",
+    "change_goal_out_of_bounds.toml": SMALL.replace("trials = 5", "trials = 9")
+    + '[change]\nname = "c"\nat = 2\ngoal = { block_elevation = 99 }\n',
+    "change_goal_unknown_variable.toml": SMALL.replace("trials = 5", "trials = 9")
+    + '[change]\nname = "c"\nat = 2\ngoal = { altitude = 3 }\n',
     "alpha_out_of_range.toml": SMALL + "[agents.q.spec]\nalpha = 7.0\n",
     "gamma_text.toml": SMALL + '[agents.q.spec]\ngamma = "high"\n',
     "planner_mode.toml": SMALL + '[agents.p]\nkind = "planner"\nmode = "psychic"\n',

@@ -47,6 +47,8 @@ class TrialsProcedure(Procedure):
                 if reason is not None:
                     raise SpecError(f"agents.{run.label}"
                                     f"{f' at {run.point}' if run.point else ''}: {reason}")
+        if spec.change is not None and spec.change.goal:
+            _check_goal(spec)
         return runs
 
     def summarize(self, spec: ExperimentSpec, out: Path, block: int | None = None) -> Summary:
@@ -72,6 +74,20 @@ class TrialsProcedure(Procedure):
             data["evaluation"] = _evaluations(RunStore(out), spec.seed)
             blocks.append(_evaluation_table(spec, data["evaluation"]))
         return Summary(Document(spec.name, blocks), data)
+
+
+def _check_goal(spec: ExperimentSpec) -> None:
+    """A changed goal names the changed world's variables, within their bounds."""
+    change = spec.change
+    space = (change.world or spec.world).build().space
+    for name, value in change.goal.items():
+        if name not in space.names:
+            raise SpecError(f"change.goal.{name}: not a state variable of the world; its "
+                            f"variables are {list(space.names)}")
+        var = getattr(space, name)
+        if not isinstance(value, str) and not var.low <= value <= var.high:
+            raise SpecError(f"change.goal.{name}: given {value}; {name} ranges over "
+                            f"[{var.low:g}, {var.high:g}]")
 
 
 def _until_optimal(trials: list[dict]) -> dict:
