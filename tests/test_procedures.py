@@ -22,6 +22,7 @@ import pytest
 from typer.testing import CliRunner
 
 from hierarl.cli import app
+from hierarl.extras import missing
 from hierarl.experiments.procedures import (PROCEDURES, load_experiment, procedure_of,
                                             run_experiment, write_summary)
 from hierarl.experiments.store import RunStore
@@ -35,6 +36,7 @@ class Case:
     small: tuple[str, ...]  # --set overrides that make it take seconds
     entries: str  # the dotted field whose keys (or, a list, whose items) are the spec's entries
     added: object = None  # a list's entry to add (a table's is a renamed copy of its first)
+    extra: str | None = None  # the extra its agents need (the case is skipped without it)
 
 
 CASES = [
@@ -53,19 +55,22 @@ CASES = [
     Case("curriculum_reach_thesis.toml", ("budget=300", "test_every_episodes=3",
                                           "test_episodes=2", "seeds=1", "max_steps=20",
                                           "dqn.learning_starts=50", "dqn.buffer_size=200"),
-         "curricula"),
+         "curricula", extra="baselines"),
     Case("konidaris_barto_2006.toml", ("seeds=1", "evaluate_after=[1]", "test_episodes=2",
                                        "test_size=8", "train_size=5", "train_episodes=10",
                                        "test_max_steps=20000"), "uniform_values", added=250.0),
     Case("flow_control.toml", ("trials=2", "seeds=2", "block=1", "budgets=[1, 2]"),
          "learners"),
     Case("flow_control_ppo.toml", ("trials=2", "seeds=1", "block=1", "budgets=[1, 2]",
-                                   "ppo.n_steps=64"), "learners"),
+                                   "ppo.n_steps=64"), "learners", extra="baselines"),
     *(Case(f"peterson_2001{variant}.toml", ("avoidance_steps=1000", "following_steps=1500",
                                             "block=500", "window=1", f"seeds={n}"), "methods")
       for variant, n in (("", 2), ("_sparse_walls", 1), ("_obstacle_field", 1))),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
+RUNNABLE = [pytest.param(c, id=i, marks=pytest.mark.skipif(
+    c.extra is not None and missing(c.extra) is not None,
+    reason=f"needs the {c.extra} extra")) for c, i in zip(CASES, IDS)]
 
 
 def _load(case: Case, *more: str):
@@ -88,7 +93,7 @@ def test_every_published_spec_has_a_case_and_names_a_registered_procedure():
     assert {_load(c).procedure for c in CASES} == set(PROCEDURES)
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", RUNNABLE)
 def test_a_reduced_published_spec_runs_and_summarises(case, tmp_path):
     spec = _load(case)
     result = run_experiment(spec, tmp_path, backend="sequential")
@@ -110,7 +115,7 @@ def test_a_reduced_published_spec_runs_and_summarises(case, tmp_path):
     assert not any(r["pending"] or r["failed"] for r in rows)
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", RUNNABLE)
 def test_backends_give_identical_records(case, tmp_path):
     spec = _load(case)
     run_experiment(spec, tmp_path / "seq", backend="sequential")
@@ -118,7 +123,7 @@ def test_backends_give_identical_records(case, tmp_path):
     assert _records(tmp_path / "seq") == _records(tmp_path / "loky")
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", RUNNABLE)
 def test_adding_or_reordering_an_entry_leaves_the_others_unchanged(case, tmp_path):
     spec = _load(case)
     entries = getattr(spec, case.entries)
@@ -133,7 +138,7 @@ def test_adding_or_reordering_an_entry_leaves_the_others_unchanged(case, tmp_pat
     assert a and all(b[rid] == records for rid, records in a.items())
 
 
-@pytest.mark.parametrize("case", CASES, ids=IDS)
+@pytest.mark.parametrize("case", RUNNABLE)
 def test_a_killed_run_resumes_to_the_uninterrupted_records(case, tmp_path):
     """SIGKILL once the first cell is committed, then `--resume`: the same records as a run
     never interrupted, and no committed cell recomputed."""
