@@ -268,9 +268,10 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
     if spec is not None and not isinstance(spec, QSpec):
         raise SpecError(f"spec must be a QSpec (QSpec(alpha=0.1), QSpec.utgoff_cohen_1998(), "
                         f"...), got {type(spec).__name__} {spec!r}")
-    if not isinstance(agent, (AgentFactory, Activity)):
-        raise SpecError(f"agent must be a root Activity or an agent factory (FlatQ(), "
-                        f"Planner('learned'), ...), got {agent!r}")
+    if not (isinstance(agent, (AgentFactory, Activity)) or callable(agent)):
+        raise SpecError(f"agent must be a root Activity, a hierarchy builder (world -> root "
+                        f"Activity) or an agent factory (FlatQ(), Planner('learned'), ...), "
+                        f"got {agent!r}")
     if isinstance(agent, AgentFactory):
         if spec is not None or executor != "persistent":
             raise SpecError(f"spec= and executor= configure a hierarchy; the agent factory "
