@@ -68,7 +68,7 @@ from hierarl.experiments.document import (Block, Bullets, Contents, Document, Fi
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
                                          group_records, group_results, store_problems)
 from hierarl.experiments.rundir import inside, write_atomic
-from hierarl.experiments.stats import block_statistics, probability_of_improvement
+from hierarl.experiments.stats import block_statistics, median_text, probability_of_improvement
 from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
 
@@ -293,7 +293,7 @@ class MainRow:
     @property
     def learning_cost_text(self) -> str:
         """The learning cost as the table prints it, e.g. "45,751" or "never (2 of 3 ...)"."""
-        return _median_of(list(self.costs), "never")
+        return median_text(list(self.costs), "never")
 
 
 def main_rows(c: Comparison, main: Sequence[ConfigResult] | None = None,
@@ -448,15 +448,6 @@ def _ci(estimate: float, low: float, high: float) -> str:
 
 def _rng() -> np.random.Generator:
     return np.random.default_rng(RNG_SEED)
-
-
-def _median_of(values: Sequence[int | None], never: str) -> str:
-    """Median over seeds with None as infinitely bad, and how many seeds were None."""
-    finite = [math.inf if v is None else v for v in values]
-    med = float(np.median(finite)) if finite else math.nan
-    text = never if math.isinf(med) else f"{med:,.0f}"
-    nones = sum(v is None for v in values)
-    return text + (f" ({nones} of {len(values)} seeds {never})" if nones else "")
 
 
 # ---------------------------------------------------------------------------- sections
@@ -629,7 +620,7 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[Block]:
                 _f(float(np.mean([m.after_first for m in metrics]))),
                 TableCell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
                       f"steps_lost:{a.name}:{key}"),
-                _median_of([m.recovery for m in metrics],
+                median_text([m.recovery for m in metrics],
                            f"not within {metrics[0].after_trials - w + 1}"),
                 _failures(failed.get(key, []))])
             curves.append(_around_change(key, runs, at, c.block, colors.get(key)))

@@ -21,8 +21,9 @@ passed in, so the same call gives the same interval.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Callable, Literal, Mapping
+from typing import Callable, Literal, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -31,7 +32,7 @@ from scipy import stats as _sps
 from hierarl.errors import SpecError
 
 __all__ = ["iqm", "BlockStats", "Interval", "block_statistics", "stratified_bootstrap_ci",
-           "probability_of_improvement", "mean_interval"]
+           "probability_of_improvement", "mean_interval", "median_text"]
 
 
 def iqm(x: ArrayLike, axis: int | None = None) -> float | np.ndarray:
@@ -262,3 +263,13 @@ def mean_interval(values: ArrayLike, rng: "np.random.Generator | int",
                                  rng=rng)
     return {"mean": ci.estimate, "low": ci.low, "high": ci.high,
             "median": float(np.median(x)), "n": int(x.size)}
+
+
+def median_text(values: "Sequence[float | None]", never: str) -> str:
+    """The median over seeds as text, a seed that never got there (None) counting as
+    infinitely bad, and how many seeds did not ("never (4 of 5 seeds never)")."""
+    finite = [math.inf if v is None else v for v in values]
+    med = float(np.median(finite)) if finite else math.nan
+    text = never if math.isinf(med) else f"{med:,.0f}"
+    nones = sum(v is None for v in values)
+    return text + (f" ({nones} of {len(values)} seeds {never})" if nones else "")

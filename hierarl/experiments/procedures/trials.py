@@ -20,7 +20,7 @@ from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
 from hierarl.experiments.results import (EFFICIENCY, group_records, group_results, quality_of,
                                          results_table)
-from hierarl.experiments.stats import mean_interval
+from hierarl.experiments.stats import mean_interval, median_text
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
 from hierarl.experiments.store import RunStore
 
@@ -101,13 +101,6 @@ def _until_optimal(trials: list[dict]) -> dict:
     return {"trials": None, "steps": None, "exploration_steps": None}
 
 
-def _median(values: list, never: str = "never") -> str:
-    """The median over seeds, a run that never got there counting as infinitely long."""
-    ranked = sorted(values, key=lambda v: (v is None, v or 0))
-    middle = ranked[(len(ranked) - 1) // 2]
-    return never if middle is None else f"{middle:,.0f}"
-
-
 def _evaluations(store: RunStore, seed: int) -> dict:
     out = {}
     for key, runs in group_records(store).items():
@@ -143,7 +136,7 @@ def _evaluation_table(spec: ExperimentSpec, evaluations: dict) -> Table:
             key, str(entry["seeds"]), ci(entry["final_success_rate"], f"{key}.test_success"),
             ci(entry["final_efficiency"], f"{key}.test_efficiency")
             if "final_efficiency" in entry else "-",
-            *([TableCell(_median([u[k] for u in until]), f"{key}.until_optimal.{k}")
+            *([TableCell(median_text([u[k] for u in until], "never"), f"{key}.until_optimal.{k}")
                for k in ("trials", "steps", "exploration_steps")] if until else ["-"] * 3)])
     return table
 
