@@ -21,7 +21,7 @@ quality is the fraction of the oracle's cost reduction, as for every other flow 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from gymnasium import spaces
@@ -46,7 +46,7 @@ class SB3Flow(SB3):
         A continuous actuator level (PPO only) or the world's discrete levels.
     """
 
-    algorithm: str = "PPO"
+    algorithm: Literal["DQN", "PPO"] = "PPO"
     reward: Any = None
     continuous: bool = True
 

@@ -15,6 +15,7 @@ is slow.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -24,7 +25,7 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, Sequence, Union
 
 from pydantic import (BaseModel, Field, SerializeAsAny, TypeAdapter, ValidationError,
-                      WrapValidator, field_validator, model_validator)
+                      WrapValidator, create_model, field_validator, model_validator)
 from pydantic_core import PydanticCustomError
 
 from hierarl.activities import CONTROLS, FlatQ, HierarchicalQ, Maximize, Minimize, QSpec
@@ -110,20 +111,51 @@ fields."""
 
 # --- agents ---------------------------------------------------------------------------------
 
-class EpsilonGreedySpec(_Spec):
-    """`EpsilonGreedy`'s fields; replaces the preset's exploration as a whole."""
+class _Built(_Spec):
+    """Base of the spec models generated from a runtime dataclass by `_spec_of`: the fields
+    are the class's own, so `build()` passes them through, each nested spec built first (a
+    nested one left out keeps the class's own default), and a spec is refused at load when the
+    class refuses its values (the class's `SpecError` is a ValueError, reported at its path)."""
 
-    epsilon: float = 0.02
-    final_epsilon: float | None = None
-    decay_trials: int | None = None
+    builds: ClassVar[type]
+    nested: ClassVar[frozenset[str]] = frozenset()
 
     @model_validator(mode="after")
-    def _constructible(self) -> "EpsilonGreedySpec":
-        self.build()  # EpsilonGreedy's SpecError is a ValueError: reported here
+    def _constructible(self) -> "_Built":
+        self.build()
         return self
 
-    def build(self) -> EpsilonGreedy:
-        return EpsilonGreedy(self.epsilon, self.final_epsilon, self.decay_trials)
+    def build(self) -> Any:
+        given = {name: getattr(self, name) for name in type(self).model_fields if name != "kind"}
+        return self.builds(**{name: value.build() if isinstance(value, BaseModel) else value
+                              for name, value in given.items()
+                              if not (value is None and name in self.nested)})
+
+
+def _spec_of(cls: type, name: str, doc: str, *, kind: str | None = None,
+             base: type[_Spec] | None = None, nested: dict[str, tuple[Any, Any]] | None = None,
+             exclude: Sequence[str] = (), **class_vars: Any) -> Any:
+    """The spec model `name` of the dataclass `cls`: its fields are `cls`'s, with the types and
+    defaults the class declares, so that a spec file and the object cannot drift apart (one
+    schema per object) -- but for `exclude`d fields (set from code only) and `nested` ones,
+    given in a spec file as a nested spec (`field: (annotation, default)`). With `kind` it is
+    an agent entry of that tag (`base` default `_BuiltAgent`); `class_vars` set its ClassVars."""
+    hints, nested = typing.get_type_hints(cls), nested or {}
+    fields: dict[str, Any] = {} if kind is None else {"kind": (Literal[kind], kind)}
+    for field in dataclasses.fields(cls):
+        if field.name not in exclude:
+            default = ... if field.default is dataclasses.MISSING else field.default
+            fields[field.name] = nested.get(field.name, (hints[field.name], default))
+    model = create_model(name, __base__=base or (_Built if kind is None else _BuiltAgent),
+                         __doc__=doc, __module__=__name__, **fields)
+    model.builds, model.nested = cls, frozenset(nested)
+    for attribute, value in class_vars.items():
+        setattr(model, attribute, value)
+    return model
+
+
+EpsilonGreedySpec = _spec_of(EpsilonGreedy, "EpsilonGreedySpec",
+                             "`EpsilonGreedy`'s fields; replaces the preset's exploration as a whole.")
 
 
 class RewardShapeSpec(_Spec):
@@ -253,187 +285,58 @@ class HierarchySpec(_AgentSpec):
                              retarget_builder=hierarchy_builder(then) if then else None)
 
 
-class PlannerSpec(_AgentSpec):
-    """The planner agent in one of its modes (`planner:MODE`)."""
+class _BuiltAgent(_Built, _AgentSpec):
+    """An agent entry generated from its factory's dataclass (`_spec_of`)."""
 
-    kind: Literal["planner"] = "planner"
-    mode: Literal[MODES] = "learned"
-    goal: dict[str, float] | None = None
-    """What every trial plans toward (default: the world's default goal), e.g. Obtain's goal
-    in the fetch world, to train a planner on one task before a change to another."""
-
-    def factory(self, change: "ChangeSpec | None" = None) -> Planner:
-        return Planner(self.mode, self.goal)
-
-
-class PlanLearnedSpec(_AgentSpec):
-    """The plan-learned agent (`plan-learned:TABLE`, `PlanLearned`): plans with a declared,
-    model-derived or learned table and acts from the decision tree induced from its plans
-    where a leaf's `purity` and `support` say it is confident."""
-
-    kind: Literal["plan-learned"] = "plan-learned"
-    table: Literal[MODES] = "declared"
-    purity: float = 0.9
-    support: float = 3.0
-    induction: Literal[INDUCTIONS] = "tree"
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "PlanLearnedSpec":
-        self.factory()  # its SpecError is a ValueError: reported at this model's path
-        return self
-
-    def factory(self, change: "ChangeSpec | None" = None) -> PlanLearned:
-        return PlanLearned(**self.model_dump(exclude={"kind"}))
-
-
-class FlatSpec(_AgentSpec):
-    """The flat tabular Q-learning baseline (`FlatQ`): no hierarchy, primitive effectors."""
-
-    kind: Literal["flat"] = "flat"
-    policy_view: ClassVar[bool] = True
-    alpha: float = 0.1
-    gamma: float = 0.99
-    exploration: EpsilonGreedySpec | None = None
-    initial_value: float = 0.0
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "FlatSpec":
-        self.build()  # FlatQ's SpecError is a ValueError: reported at this model's path
-        return self
-
-    def build(self) -> FlatQ:
-        given = {"exploration": self.exploration.build()} if self.exploration else {}
-        return self._learner(alpha=self.alpha, gamma=self.gamma,
-                             initial_value=self.initial_value, **given, **self._own())
-
-    _learner: ClassVar[type[FlatQ]] = FlatQ
-
-    def _own(self) -> dict[str, Any]:
-        """The learner's fields beyond FlatQ's."""
-        return {}
-
-    def factory(self, change: "ChangeSpec | None" = None) -> FlatQ:
+    def factory(self, change: "ChangeSpec | None" = None) -> AgentFactory:
         return self.build()
 
 
-class SarsaSpec(FlatSpec):
-    """The flat tabular Sarsa(lambda) learner (`SarsaLambda`, Konidaris & Barto's): FlatQ's
-    fields (the paper's alpha 0.1 and gamma 0.99 are their defaults; exploration left out is
-    SarsaLambda's own, the paper's epsilon 0.01), the trace decay `lam` and the reward of the
-    step that reaches the goal (`goal_reward`; None: the step cost)."""
+_EXPLORATION = (Union[EpsilonGreedySpec, None], None)
 
-    kind: Literal["sarsa"] = "sarsa"
-    lam: float = 0.9
-    goal_reward: float | None = None
+PlannerSpec = _spec_of(Planner, "PlannerSpec", """The planner agent in one of its modes
+(`planner:MODE`); `goal` is what every trial plans toward (default: the world's default goal),
+e.g. Obtain's goal in the fetch world, to train a planner on one task before a change.""",
+                       kind="planner")
 
-    _learner: ClassVar[type[FlatQ]] = SarsaLambda
+PlanLearnedSpec = _spec_of(PlanLearned, "PlanLearnedSpec", """The plan-learned agent
+(`plan-learned:TABLE`, `PlanLearned`): plans with a declared, model-derived or learned table
+and acts from the decision tree induced from its plans where a leaf's `purity` and `support`
+say it is confident.""", kind="plan-learned")
 
-    def _own(self) -> dict[str, Any]:
-        return {"lam": self.lam, "goal_reward": self.goal_reward}
+FlatSpec = _spec_of(FlatQ, "FlatSpec", """The flat tabular Q-learning baseline (`FlatQ`): no
+hierarchy, primitive effectors.""", kind="flat", nested={"exploration": _EXPLORATION},
+                    exclude=["reward"], policy_view=True)
 
+SarsaSpec = _spec_of(SarsaLambda, "SarsaSpec", """The flat tabular Sarsa(lambda) learner
+(`SarsaLambda`, Konidaris & Barto's): FlatQ's fields (exploration left out is SarsaLambda's
+own, the paper's epsilon 0.01), the trace decay `lam` and the reward of the step that reaches
+the goal (`goal_reward`; None: the step cost).""", kind="sarsa", base=FlatSpec,
+                     nested={"exploration": _EXPLORATION}, exclude=["reward", "initializer"])
 
-class BaselineSpec(_AgentSpec):
-    """A Stable-Baselines3 agent (`SB3`, the `baselines` extra): DQN or PPO through the
-    Gymnasium adapter. `missing()` says what to install where the extra is absent, so that a
-    comparison can leave the agent out instead of failing."""
+BaselineSpec = _spec_of(SB3, "BaselineSpec", """A Stable-Baselines3 agent (`SB3`, the
+`baselines` extra): DQN or PPO through the Gymnasium adapter. `missing()` says what to install
+where the extra is absent, so that a comparison can leave the agent out instead of failing.""",
+                        kind="sb3", extra="baselines")
 
-    kind: Literal["sb3"] = "sb3"
-    extra: ClassVar[str | None] = "baselines"
-    algorithm: Literal["DQN", "PPO"] = "DQN"
-    learning_rate: float | None = None
-    gamma: float = 0.99
-    hidden: tuple[int, ...] = (64, 64)
-    exploration_steps: int = 20_000
-    final_epsilon: float = 0.05
-    n_steps: int = 512
+FlowBaselineSpec = _spec_of(SB3Flow, "FlowBaselineSpec", """Stable-Baselines3 on a flow world
+(`SB3Flow`): PPO with a continuous actuator (or, with `continuous = false`, DQN or PPO over the
+levels) rewarded by a cost `reward` shape; left out where the extra is missing.""",
+                            kind="sb3-flow", base=BaselineSpec,
+                            nested={"reward": (RewardShapeSpec, RewardShapeSpec())})
 
-    @model_validator(mode="after")
-    def _constructible(self) -> "BaselineSpec":
-        self.build()  # SB3's SpecError is a ValueError: reported at this model's path
-        return self
+LatticePlannerSpec = _spec_of(LatticePlanner, "LatticePlannerSpec", """The go-to-goal planner
+of `Navigation` (`LatticePlannerAgent`): pose-lattice shortest paths over the obstacles present
+now, replanning when one appears.""", kind="lattice-planner")
 
-    def build(self) -> SB3:
-        return SB3(**self.model_dump(exclude={"kind"}))
+CancellingControllerSpec = _spec_of(CancellingController, "CancellingControllerSpec", """The
+model-based controller of `Advection` (`CancellingController`, the planner's counterpart
+there): identifies delay and gain by least squares, then cancels.""",
+                                    kind="cancelling-controller")
 
-    def factory(self, change: "ChangeSpec | None" = None) -> SB3:
-        return self.build()
-
-
-class LatticePlannerSpec(_AgentSpec):
-    """The go-to-goal planner of `Navigation` (`LatticePlannerAgent`): pose-lattice shortest
-    paths over the obstacles present now, replanning when one appears."""
-
-    kind: Literal["lattice-planner"] = "lattice-planner"
-    cell: float | None = None
-
-    def factory(self, change: "ChangeSpec | None" = None) -> LatticePlanner:
-        return LatticePlanner(cell=self.cell)
-
-
-class CancellingControllerSpec(_AgentSpec):
-    """The model-based controller of `Advection` (`CancellingController`, the planner's
-    counterpart there): identifies delay and gain by least squares, then cancels."""
-
-    kind: Literal["cancelling-controller"] = "cancelling-controller"
-    fit_steps: int = 40
-    max_lag: int | None = None
-    samples: int = 30
-    trial_gains: tuple[float, float] = (0.3, 0.7)
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "CancellingControllerSpec":
-        self.factory()  # its SpecError is a ValueError: reported at this model's path
-        return self
-
-    def factory(self, change: "ChangeSpec | None" = None) -> CancellingController:
-        return CancellingController(**self.model_dump(exclude={"kind"}))
-
-
-class FlowBaselineSpec(BaselineSpec):
-    """Stable-Baselines3 on a flow world (`SB3Flow`): PPO with a continuous actuator
-    (or, with `continuous = false`, DQN or PPO over the levels) rewarded by a cost `reward`
-    shape; left out where the extra is missing, as `BaselineSpec`."""
-
-    kind: Literal["sb3-flow"] = "sb3-flow"
-    algorithm: Literal["DQN", "PPO"] = "PPO"
-    reward: RewardShapeSpec = RewardShapeSpec()
-    continuous: bool = True
-
-    def build(self) -> SB3Flow:
-        return SB3Flow(**self.model_dump(exclude={"kind", "reward"}),
-                            reward=self.reward.build())
-
-
-class DQNJointsSpec(_AgentSpec):
-    """The curriculum thesis's DQN with one 3-way head per joint (`DQNJoints`, the
-    `baselines` extra: torch), on a planar arm; left out where the extra is missing."""
-
-    kind: Literal["dqn-joints"] = "dqn-joints"
-    extra: ClassVar[str | None] = "baselines"
-    hidden: tuple[int, ...] = (50, 50, 50)
-    learning_rate: float = 1e-4
-    gamma: float = 0.95
-    buffer_size: int = 10_000
-    batch_size: int = 32
-    learning_starts: int = 1_000
-    exploration_steps: int = 10_000
-    final_epsilon: float = 0.01
-    tau: float = 0.01
-    reward: Literal["sparse", "shaped"] = "shaped"
-    reward_max: float | None = None
-    reward_distance: float = 0.1
-    fixed_length: bool = True
-
-    @model_validator(mode="after")
-    def _constructible(self) -> "DQNJointsSpec":
-        self.build()  # DQNJoints' SpecError is a ValueError: reported at this model's path
-        return self
-
-    def build(self) -> DQNJoints:
-        return DQNJoints(**self.model_dump(exclude={"kind"}))
-
-    def factory(self, change: "ChangeSpec | None" = None) -> DQNJoints:
-        return self.build()
+DQNJointsSpec = _spec_of(DQNJoints, "DQNJointsSpec", """The curriculum thesis's DQN with one
+3-way head per joint (`DQNJoints`, the `baselines` extra: torch), on a planar arm; left out
+where the extra is missing.""", kind="dqn-joints", extra="baselines")
 
 
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,

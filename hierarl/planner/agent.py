@@ -280,7 +280,7 @@ class Planner(AgentFactory):
     """Builds a `PlannerAgent` for a run: `TrialRun(world, Planner("learned"), trials, seed)`;
     `goal` (default: the world's default goal) is what every trial plans toward."""
 
-    mode: str
+    mode: Literal[MODES] = "learned"
     goal: Mapping[str, float] | None = None
 
     def __post_init__(self) -> None:

@@ -366,10 +366,10 @@ class PlanLearned(AgentFactory):
     `goal` (default: the world's default goal) what every trial plans toward.
     """
 
-    table: str = "declared"
+    table: Literal[MODES] = "declared"
     purity: float = 0.9
     support: float = 3.0
-    induction: str = "tree"
+    induction: Literal[INDUCTIONS] = "tree"
     goal: Mapping[str, float] | None = None
 
     def __post_init__(self) -> None:
