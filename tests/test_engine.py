@@ -34,6 +34,15 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _cpu_seconds(pid: int) -> float:
+    """The user and system CPU time `pid` has used so far."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _children(pid: int) -> list[int]:
     out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
     return [int(p) for p in out.split()]
@@ -48,13 +57,14 @@ def test_no_local_worker_outlives_a_killed_driver(tmp_path):
                                str(tmp_path / "out"), "-j", "2", "--quiet"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 120
+        # the workers that are computing a run: past their imports (a few CPU-seconds; under
+        # load that takes many wall-seconds, so wall time alone does not tell)
+        deadline = time.monotonic() + 300
         workers: list[int] = []
         while time.monotonic() < deadline and len(workers) < 2:
-            workers = [p for p in _children(driver.pid) if _alive(p)]
+            workers = [p for p in _children(driver.pid) if _alive(p) and _cpu_seconds(p) > 4]
             time.sleep(0.2)
-        assert len(workers) >= 2, "the driver started no worker processes"
-        time.sleep(3)  # every worker is computing a run
+        assert len(workers) >= 2, "the driver started no computing worker processes"
     finally:
         os.kill(driver.pid, signal.SIGKILL)
         driver.wait()
