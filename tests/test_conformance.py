@@ -26,8 +26,16 @@ def test_every_registered_world_meets_the_world_contract(name):
     check_world(make_world(name))
 
 
-@pytest.mark.parametrize("kind", AGENT_KINDS)
-@pytest.mark.parametrize("name", WORLDS)
+MODEL_TABLE_MINUTES = {("arm", "planner:model"), ("arm", "plan-learned:model"),
+                       ("fetch", "planner:model"), ("fetch", "plan-learned:model")}
+"""The pairs whose agent derives its difference table from the world's whole reachable state
+space (millions of model transitions, a minute or more per agent built): in the slow suite;
+the same kinds meet the contract on the other worlds in the fast one."""
+
+
+@pytest.mark.parametrize("name, kind", [
+    pytest.param(name, kind, marks=[pytest.mark.slow] if (name, kind) in MODEL_TABLE_MINUTES else [])
+    for name in WORLDS for kind in AGENT_KINDS])
 def test_every_agent_kind_meets_the_agent_contract_or_says_why_not(name, kind):
     world = make_world(name)
     # a world of fixed-length episodes (the advection channel) is run at its own length
