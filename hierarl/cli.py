@@ -15,7 +15,7 @@ import sys
 import time
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Optional
+from typing import TYPE_CHECKING, Annotated, Callable, Optional
 
 import typer
 from rich.console import Console
@@ -46,6 +46,33 @@ _WORLD_HELP = ("A registered world: gripper, navigation, rod, arm, advection, ..
 
 _QUIET_HELP = ("No progress (a bar on a terminal, otherwise a line per finished run or 10 % of "
                "trials); errors still print.")
+
+
+class BackendName(str, Enum):
+    loky = "loky"
+    sequential = "sequential"
+    dask = "dask"
+    ray = "ray"
+
+
+# the options of every command that runs an experiment, declared once so that each means the
+# same and has the same default wherever it appears
+_Backend = Annotated[BackendName, typer.Option(help="Where runs execute: loky (local processes), "
+                                               "sequential, dask or ray.")]
+_Address = Annotated[Optional[str], typer.Option(help="A running Dask scheduler or Ray cluster; "
+                                                 "without it dask and ray start a local one.")]
+_Jobs = Annotated[int, typer.Option("--jobs", "-j", min=1, help="Worker processes.")]
+_Seeds = Annotated[Optional[int], typer.Option(min=1, help="Seeds per configuration (overrides "
+                                               "the spec's `seeds`).")]
+_Resume = Annotated[bool, typer.Option(help="Keep the finished runs in OUT and run the rest.")]
+_Set = Annotated[list[str], typer.Option("--set", help="Override a spec field: --set "
+                                         "agents.q.spec.alpha=0.1 (repeatable).")]
+_Quiet = Annotated[bool, typer.Option("--quiet", "-q", help=_QUIET_HELP)]
+
+
+def _overrides(set_: list[str], seeds: int | None) -> list[str]:
+    """The `--set` overrides with `--seeds` as one more."""
+    return list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
 
 
 class ExecutorName(str, Enum):
@@ -84,7 +111,7 @@ def trials(
                                 "checkpoint instead of starting afresh."),
     checkpoint_every: int = typer.Option(100, min=1, help="Trials between checkpoints."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
+    quiet: _Quiet = False,
 ) -> None:
     """Run learning trials and write trials.jsonl, summary.json and the efficiency curve.
     Progress: a bar on a terminal; in a log, one line every 10 % of the trials."""
@@ -400,33 +427,22 @@ def _table(title: str, columns: tuple[str, ...]) -> RichTable:
     return table
 
 
-class BackendName(str, Enum):
-    loky = "loky"
-    sequential = "sequential"
-    dask = "dask"
-    ray = "ray"
-
-
 @app.command()
 def run(
     spec: Path = typer.Argument(..., help="An experiment spec (TOML); `hierarl schema` "
                                 "prints its fields."),
-    seeds: Optional[int] = typer.Option(None, min=1, help="Seeds per configuration "
-                                        "(overrides the spec's `seeds`)."),
-    backend: BackendName = typer.Option("loky", help="Where runs execute: loky (local "
-                                        "processes), sequential, dask or ray."),
-    address: Optional[str] = typer.Option(None, help="A running Dask scheduler or Ray "
-                                          "cluster; without it dask and ray start a local one."),
-    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
-    resume: bool = typer.Option(False, help="Keep the finished runs in OUT and run the rest."),
+    seeds: _Seeds = None,
+    backend: _Backend = BackendName.loky,
+    address: _Address = None,
+    jobs: _Jobs = 2,
+    resume: _Resume = False,
     out: Optional[Path] = typer.Option(None, help="The run store (default runs/<spec name>)."),
-    set_: list[str] = typer.Option([], "--set", help="Override a field: --set "
-                                   "agents.q.spec.alpha=0.1 (repeatable)."),
+    set_: _Set = [],
     block: Optional[int] = typer.Option(None, min=1, help="Trials per block in the table "
                                         "(default: the spec's `block`)."),
     as_json: bool = typer.Option(False, "--json", help="Print the results table as JSON on "
                                  "stdout."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
+    quiet: _Quiet = False,
 ) -> None:
     """Run every cell of an experiment spec (any procedure: trials, curricula, transfer, ...)
     into a resumable run store, then print its summary and write it beside the runs
@@ -434,8 +450,7 @@ def run(
     from hierarl.experiments.procedures import load_experiment, run_experiment, write_summary
 
     try:
-        overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
-        experiment = load_experiment(spec, overrides)
+        experiment = load_experiment(spec, _overrides(set_, seeds))
         if block is not None and experiment.procedure != "trials":
             raise SpecError(f"--block re-blocks the curves of a trials experiment; "
                             f"{spec} is a {experiment.procedure!r} experiment")
@@ -542,15 +557,13 @@ def compare(
     out: Path = typer.Option(Path("reports/gripper"), help="The comparison's directory: its "
                              "runs (one store per part, comparison.json) and its report, "
                              "report.html with report.md beside it."),
-    backend: BackendName = typer.Option("loky", help="Where runs execute."),
-    address: Optional[str] = typer.Option(None, help="A running Dask scheduler or Ray cluster."),
-    jobs: int = typer.Option(2, "--jobs", "-j", min=1, help="Worker processes."),
-    seeds: Optional[int] = typer.Option(None, min=1, help="Seeds per agent (overrides the "
-                                        "spec's `seeds`)."),
-    resume: bool = typer.Option(False, help="Keep the finished runs in OUT and run the rest."),
-    set_: list[str] = typer.Option([], "--set", help="Override a field: --set seeds=5 "
-                                   "(repeatable)."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
+    backend: _Backend = BackendName.loky,
+    address: _Address = None,
+    jobs: _Jobs = 2,
+    seeds: _Seeds = None,
+    resume: _Resume = False,
+    set_: _Set = [],
+    quiet: _Quiet = False,
 ) -> None:
     """Run learners and planners on the same world, goals, start states and seeds, then
     write a self-contained HTML report and a Markdown summary into OUT (rebuild them with
@@ -559,7 +572,7 @@ def compare(
     from hierarl.experiments.report import diverged, read_comparison, write_report
 
     try:
-        overrides = list(set_) + ([f"seeds={seeds}"] if seeds is not None else [])
+        overrides = _overrides(set_, seeds)
         comparison = (builtin_spec(overrides) if spec is None
                       else load_comparison(spec, overrides))
         with _run_progress(quiet, expected=diverged) as callback:

@@ -32,6 +32,12 @@ class TableCell:
     text: str
     key: str | None = None
 
+    @classmethod
+    def interval(cls, interval: dict, fmt: str, key: str | None = None) -> "TableCell":
+        """A mean with its interval (`stats.mean_interval`'s dict), "m [low, high]"."""
+        return cls(f"{interval['mean']:{fmt}} [{interval['low']:{fmt}}, "
+                   f"{interval['high']:{fmt}}]", key)
+
 
 @dataclass
 class Table:

@@ -46,8 +46,8 @@ from hierarl.experiments.callbacks import Callback, CallbackList, Evaluation
 from hierarl.experiments.seeds import SeedCount, generator
 from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import TrialRun
-from hierarl.planner import MODES, Planner
-from hierarl.planner.plan_learned import INDUCTIONS, PlanLearned
+from hierarl.planner import Planner
+from hierarl.planner.plan_learned import PlanLearned
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.gripper.spec import GripperSpec
 from hierarl.domains.navigation.planner import LatticePlanner

@@ -24,13 +24,15 @@ from typing import Any, ClassVar, Sequence
 
 from pydantic import BaseModel
 
+from hierarl.domains.spec import SpecModel
 from hierarl.errors import SpecError
 from hierarl.experiments.callbacks import Callback
 from hierarl.experiments.document import Document
 from hierarl.experiments.engine import Batch, Cell, SweepResult, run_batches
 from hierarl.experiments.rundir import write_atomic
+from hierarl.experiments.store import RunStore, run_id
 
-__all__ = ["Procedure", "Summary", "PROCEDURES", "procedure", "procedure_of", "load_experiment",
+__all__ = ["CellModel", "Procedure", "Summary", "PROCEDURES", "procedure", "procedure_of", "load_experiment",
            "run_experiment", "run_experiments", "summarize", "write_summary", "spec_of_store",
            "cell_key"]
 
@@ -52,6 +54,15 @@ class Summary:
     data: dict
 
 
+class CellModel(SpecModel):
+    """Base of the procedures' cells (the engine's `Cell`) as spec models: the run id is the
+    store's hash of the cell's own `stored_config()` and `seed`, nothing else."""
+
+    @property
+    def run_id(self) -> str:
+        return run_id(self.stored_config(), self.seed)
+
+
 class Procedure:
     """Base of the procedures; see the module docstring for what each part is."""
 
@@ -60,6 +71,16 @@ class Procedure:
 
     def cells(self, spec: Any) -> Sequence[Cell]:
         raise NotImplementedError
+
+    def finished(self, spec: Any, out: Path) -> list[tuple[Any, Any]]:
+        """(cell, run summary) of each complete run of `spec`'s cells in the store `out`;
+        `SpecError` when there is none (nothing to summarise)."""
+        cells = {cell.run_id: cell for cell in self.cells(spec)}
+        done = [(cells[r.run_id], r.summary) for r in RunStore(out).results()
+                if r.status == "complete" and r.run_id in cells]
+        if not done:
+            raise SpecError(f"no complete run of {spec.name!r} in {out}")
+        return done
 
     def summarize(self, spec: Any, out: Path) -> Summary:
         raise NotImplementedError
@@ -108,8 +129,6 @@ def spec_of_store(out: "str | Path") -> BaseModel | None:
     store without one (or one this version of hierarl no longer reads). Validating runs no
     code of the store's: a spec names builders and worlds by name, resolved only when a run
     is built."""
-    from hierarl.experiments.store import RunStore
-
     manifest = RunStore(out).read_manifest()
     if not manifest or not isinstance(manifest.get("spec"), dict):
         return None

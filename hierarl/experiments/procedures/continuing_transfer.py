@@ -46,12 +46,10 @@ from hierarl.domains.navigation.tasks import (WALL_AVOIDANCE, WALL_FOLLOWING, Ta
                                               navigation_learner, navigation_spec, run_task)
 from hierarl.domains.navigation.world import Navigation
 from hierarl.domains.spec import SpecModel as _Spec
-from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Figure, Table, TableCell, Text
-from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.procedures import CellModel, Procedure, Summary
 from hierarl.experiments.seeds import SeedCount, generator, stream
 from hierarl.experiments.stats import mean_interval
-from hierarl.experiments.store import RunStore, run_id
 from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, transfer_learner
 
 __all__ = ["TransferMethod", "ContinuingTransferSpec", "TransferCell",
@@ -123,7 +121,7 @@ def _blocks(phase: str, record: TaskRecord) -> list[dict]:
                                               record.reward))]
 
 
-class TransferCell(_Spec):
+class TransferCell(CellModel):
     """One method at one seed index: the task (`spec` without its other methods), the
     method's name and config, and the seed index."""
 
@@ -148,10 +146,6 @@ class TransferCell(_Spec):
     def stored_config(self) -> dict:
         return {"procedure": "continuing-transfer", "task": self.task.model_dump(mode="json"),
                 "method": self.method, "run": self.index}
-
-    @property
-    def run_id(self) -> str:
-        return run_id(self.stored_config(), self.seed)
 
     def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
         spec, k = self.task, self.index
@@ -188,14 +182,9 @@ class ContinuingTransferProcedure(Procedure):
         """Per method: steps to criterion over seeds (mean, 95 % bootstrap interval, per
         seed), the censored runs, the final wall-following share, the paper's figure; and
         the learning curves as a figure."""
-        ids = {c.run_id: c for c in self.cells(spec)}
         runs: dict[str, dict[int, dict]] = {}
-        for record in RunStore(out).results():
-            if record.status == "complete" and record.run_id in ids:
-                cell = ids[record.run_id]
-                runs.setdefault(cell.method, {})[cell.index] = record.summary
-        if not runs:
-            raise SpecError(f"no complete run of {spec.name!r} in {out}")
+        for cell, summary in self.finished(spec, out):
+            runs.setdefault(cell.method, {})[cell.index] = summary
         data = {}
         for name, method in spec.methods.items():
             if name in runs:
@@ -228,8 +217,7 @@ def _document(spec: ContinuingTransferSpec, data: dict, runs: dict[str, dict[int
     for name, s in data.items():
         i = s["steps_to_criterion"]
         table.rows.append([name, str(i["n"]),
-                           TableCell(f"{i['mean']:,.0f} [{i['low']:,.0f}, {i['high']:,.0f}]",
-                                     f"{name}.steps_to_criterion"),
+                           TableCell.interval(i, ",.0f", f"{name}.steps_to_criterion"),
                            " ".join(f"{v:,}" for v in s["per_seed"]),
                            TableCell(str(s["censored"]), f"{name}.censored"),
                            TableCell(f"{100 * s['final_following']:.0f}",

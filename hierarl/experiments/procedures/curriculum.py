@@ -61,12 +61,11 @@ from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.evaluation import probe
-from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.procedures import CellModel, Procedure, Summary
 from hierarl.baselines.dqn_joints import DQNJoints
 from hierarl.experiments.seeds import SeedCount, entropy, generator
 from hierarl.experiments.spec import DQNJointsSpec
 from hierarl.experiments.stats import mean_interval
-from hierarl.experiments.store import RunStore, run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.worlds.cells import CellView
 
@@ -212,7 +211,7 @@ def curriculum_run(spec: CurriculumSpec, curriculum: str, index: int) -> dict:
     return CurriculumCell.of(spec, curriculum, index).execute([], False)[0]
 
 
-class CurriculumCell(_Spec):
+class CurriculumCell(CellModel):
     """One run of one curriculum: the task (`spec` without its other curricula), this
     curriculum's name and stages, and the seed index."""
 
@@ -238,10 +237,6 @@ class CurriculumCell(_Spec):
     def stored_config(self) -> dict:
         return {"procedure": "curriculum", "task": _task_config(self.task),
                 "curriculum": self.curriculum, "run": self.index}
-
-    @property
-    def run_id(self) -> str:
-        return run_id(self.stored_config(), self.seed)
 
     def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
         spec, k = self.task, self.index
@@ -316,18 +311,10 @@ class CurriculumProcedure(Procedure):
     def summarize(self, spec: CurriculumSpec, out: Path) -> Summary:
         """Per curriculum: success rate and mean test steps at the end of the budget and
         averaged over the test points (95 % bootstrap CI over seeds), and the mean curve."""
-        ids = {c.run_id: c.curriculum for c in self.cells(spec)}
         groups: dict[str, list[dict]] = {}
-        for record in RunStore(out).results():
-            if record.status == "complete" and record.run_id in ids:
-                groups.setdefault(ids[record.run_id], []).append(record.summary)
-        if not groups:
-            raise SpecError(f"no complete run of {spec.name!r} in {out}")
-        data = {}
-        for name in spec.curricula:
-            runs = groups.get(name, [])
-            if runs:
-                data[name] = _entry(runs, spec.seed)
+        for cell, summary in self.finished(spec, out):
+            groups.setdefault(cell.curriculum, []).append(summary)
+        data = {name: _entry(groups[name], spec.seed) for name in spec.curricula if name in groups}
         return Summary(_document(spec, data), data)
 
 
@@ -351,9 +338,6 @@ def _entry(runs: list[dict], seed: int) -> dict:
 
 
 def _document(spec: CurriculumSpec, summary: dict) -> Document:
-    def cell(i: dict, fmt: str, key: str) -> TableCell:
-        return TableCell(f"{i['mean']:{fmt}} [{i['low']:{fmt}}, {i['high']:{fmt}}]", key)
-
     how = "greedy, learning paused" if not spec.test_learning else "exploring and learning"
     learner = "FlatQ" if spec.learner == "flat" else "DQNJoints (one head per joint)"
     every = (f"{spec.test_every_episodes:,} training episodes" if spec.test_every_episodes
@@ -369,10 +353,10 @@ def _document(spec: CurriculumSpec, summary: dict) -> Document:
                    "mean success over the run", "mean steps over the run", "oracle steps"])
     for name, s in summary.items():
         table.rows.append([name, str(s["final_success_rate"]["n"]),
-                           cell(s["final_success_rate"], ".2f", f"{name}.final_success_rate"),
-                           cell(s["final_mean_steps"], ".1f", f"{name}.final_mean_steps"),
-                           cell(s["average_success_rate"], ".2f", f"{name}.average_success_rate"),
-                           cell(s["average_mean_steps"], ".1f", f"{name}.average_mean_steps"),
+                           TableCell.interval(s["final_success_rate"], ".2f", f"{name}.final_success_rate"),
+                           TableCell.interval(s["final_mean_steps"], ".1f", f"{name}.final_mean_steps"),
+                           TableCell.interval(s["average_success_rate"], ".2f", f"{name}.average_success_rate"),
+                           TableCell.interval(s["average_mean_steps"], ".1f", f"{name}.average_mean_steps"),
                            "none (pushing)" if s["test_min_steps_mean"] is None
                            else f"{s['test_min_steps_mean']:.1f}"])
     blocks = [Text("h1", spec.name), Text("p", intro), table]
@@ -382,8 +366,8 @@ def _document(spec: CurriculumSpec, summary: dict) -> Document:
         for name, s in summary.items():
             if "final_mean_return" in s:
                 returns.rows.append([name, spec.reward_of(name),
-                                     cell(s["final_mean_return"], ".3f", f"{name}.final_mean_return"),
-                                     cell(s["average_mean_return"], ".3f",
+                                     TableCell.interval(s["final_mean_return"], ".3f", f"{name}.final_mean_return"),
+                                     TableCell.interval(s["average_mean_return"], ".3f",
                                           f"{name}.average_mean_return")])
         blocks.append(returns)
     return Document(spec.name, blocks)

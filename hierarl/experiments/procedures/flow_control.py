@@ -45,11 +45,11 @@ from hierarl.domains.advection.world import Advection
 from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
-from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.procedures import CellModel, Procedure, Summary
 from hierarl.experiments.seeds import SeedCount, entropy
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import mean_interval
-from hierarl.experiments.store import RunStore, run_id
+from hierarl.experiments.store import RunStore
 from hierarl.experiments.trials import TrialRun, block_means
 from hierarl.shaping import (BeliefCritic, ContinuityPenalty, CostReward, DistancePotential,
                              PotentialShaping)
@@ -154,7 +154,7 @@ class FlowControlSpec(QSettings):
         return {label: hint for label, shape in self.learners.items()
                 if shape.algorithm == "PPO" and hint is not None}
 
-class FlowCell(_Spec):
+class FlowCell(CellModel):
     """One run: an agent (a learner's shape with its settings, or the controller) for
     `trials` episodes of `world` on seed index `index` of the experiment seed `seed`."""
 
@@ -181,10 +181,6 @@ class FlowCell(_Spec):
 
     def stored_config(self) -> dict:
         return {"procedure": "flow-shapes", **self.model_dump(mode="json", exclude_none=True)}
-
-    @property
-    def run_id(self) -> str:
-        return run_id(self.stored_config(), self.seed)
 
     def agent(self, world: Advection) -> AgentFactory:
         if self.shape is None:

@@ -51,12 +51,10 @@ from pydantic import Field, model_validator
 from hierarl.activities.sarsa import SarsaLambda
 from hierarl.domains.rod.world import N_BEACONS, RodPositioning, generate_rod_task
 from hierarl.domains.spec import SpecModel as _Spec
-from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
-from hierarl.experiments.procedures import Procedure, Summary
+from hierarl.experiments.procedures import CellModel, Procedure, Summary
 from hierarl.experiments.seeds import SeedCount, entropy, generator
 from hierarl.experiments.stats import mean_interval
-from hierarl.experiments.store import RunStore, run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.shaping.learned import LearnedShaping, greedy_values
 
@@ -120,7 +118,7 @@ def _test_task(size: int, layout: str, seed: int) -> RodPositioning:
     return generate_rod_task(np.random.default_rng(seed), size, layout)
 
 
-class _TestRun(_Spec):
+class _TestRun(CellModel):
     """What both kinds of cell share: layout, test task, seed index; each names its `agent`."""
 
     layout: Layout
@@ -137,10 +135,6 @@ class _TestRun(_Spec):
 
     def stored_config(self) -> dict:
         return {"procedure": "shaping-transfer", **self.model_dump(mode="json", exclude={"seed"})}
-
-    @property
-    def run_id(self) -> str:
-        return run_id(self.stored_config(), self.seed)
 
     def _test(self, records: list[dict], agent: SarsaLambda, after: int,
               episodes: int) -> list[int | None]:
@@ -259,15 +253,10 @@ class ShapingTransferProcedure(Procedure):
         """Mean steps (95 % bootstrap CI over seeds) to first reach the goal per training count,
         and the per-episode curve of the last count, per layout and agent; runs that never
         reached the goal within `test_max_steps` are counted at the cap and reported."""
-        cells = {c.run_id: c for c in self.cells(spec)}
         groups: dict[tuple[str, str], list[dict]] = {(c.layout, c.agent): []
-                                                     for c in cells.values()}
-        for record in RunStore(out).results():
-            if record.status == "complete" and record.run_id in cells:
-                cell = cells[record.run_id]
-                groups[cell.layout, cell.agent].append(record.summary)
-        if not any(groups.values()):
-            raise SpecError(f"no complete run of {spec.name!r} in {out}")
+                                                     for c in self.cells(spec)}
+        for cell, summary in self.finished(spec, out):
+            groups[cell.layout, cell.agent].append(summary)
         data: dict = {}
         for (layout, agent), runs in groups.items():
             if runs:
@@ -305,12 +294,10 @@ def _document(spec: ShapingTransferSpec, data: dict) -> Document:
                 key = f"{layout}.{agent}.{k}"
                 table.rows.append([
                     layout, agent, k, str(f["n"]),
-                    TableCell(f"{f['mean']:,.0f} [{f['low']:,.0f}, {f['high']:,.0f}]",
-                              f"{key}.mean"),
+                    TableCell.interval(f, ",.0f", f"{key}.mean"),
                     TableCell(f"{f['median']:,.0f}", f"{key}.median"),
                     TableCell(str(f["failed"]), f"{key}.failed"),
-                    TableCell(f"{late['mean']:,.0f} [{late['low']:,.0f}, {late['high']:,.0f}]",
-                              f"{layout}.{agent}.late") if k == last else ""])
+                    TableCell.interval(late, ",.0f", f"{layout}.{agent}.late") if k == last else ""])
     return Document(spec.name, [Text("h1", spec.name), Text("p", intro), table])
 
 

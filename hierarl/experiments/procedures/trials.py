@@ -127,14 +127,12 @@ def _evaluation_table(spec: ExperimentSpec, evaluations: dict) -> Table:
                    "trials until a test is optimal", "steps until then",
                    "exploration steps until then"])
 
-    def ci(i: dict, key: str) -> TableCell:
-        return TableCell(f"{i['mean']:.3f} [{i['low']:.3f}, {i['high']:.3f}]", key)
-
     for key, entry in evaluations.items():
         until = entry.get("until_optimal")
         table.rows.append([
-            key, str(entry["seeds"]), ci(entry["final_success_rate"], f"{key}.test_success"),
-            ci(entry["final_efficiency"], f"{key}.test_efficiency")
+            key, str(entry["seeds"]),
+            TableCell.interval(entry["final_success_rate"], ".3f", f"{key}.test_success"),
+            TableCell.interval(entry["final_efficiency"], ".3f", f"{key}.test_efficiency")
             if "final_efficiency" in entry else "-",
             *([TableCell(median_text([u[k] for u in until], "never"), f"{key}.until_optimal.{k}")
                for k in ("trials", "steps", "exploration_steps")] if until else ["-"] * 3)])
