@@ -231,14 +231,14 @@ class SB3Agent(GoalAgent):
         try:
             env.begin(start)
             model._last_obs = model.get_env().reset()  # as SB3's learn() set-up does
-            model._last_episode_starts = np.ones((1,), dtype=bool)
-            try:
-                model.learn(total_timesteps=self.max_steps + 1, reset_num_timesteps=False,
-                            callback=_sb3().StopWhenPaused(env))
+            model._last_episode_starts = np.ones((model.n_envs,), dtype=bool)
+            try:  # SB3 counts a step of n_envs channels as n_envs timesteps
+                model.learn(total_timesteps=(self.max_steps + 1) * model.n_envs,
+                            reset_num_timesteps=False, callback=_sb3().StopWhenPaused(env))
             except ValueError:  # torch's distributions refuse NaN logits
                 _check_finite(model, self.spec.name, trial)
                 raise
-            model.num_timesteps -= 1  # the refused pause step was counted, not taken
+            model.num_timesteps -= model.n_envs  # the refused pause step: counted, not taken
             self._random = _global_random_state()
         finally:
             _set_global_random_state(caller)
@@ -256,14 +256,8 @@ class _TrialEnv(WorldEnv):
 
     def __init__(self, world: World, *, max_episode_steps: int):
         super().__init__(world, max_episode_steps=max_episode_steps)
-        space = world.space
-        unbounded = [v.name for v in space if not (math.isfinite(v.low) and math.isfinite(v.high))]
-        if unbounded:
-            raise SpecError(f"the SB3 baselines scale the state by its bounds; {world.name} "
-                            f"has unbounded variables {unbounded}")
-        self._low = space.low.astype(np.float64)
-        self._span = np.maximum(space.high - space.low, 1e-12).astype(np.float64)
-        self.observation_space = spaces.Box(-1.0, 1.0, shape=(len(space.names),),
+        self._low, self._span = _bounds(world)
+        self.observation_space = spaces.Box(-1.0, 1.0, shape=(len(world.space.names),),
                                             dtype=np.float32)
         self._pending: State | None = None
         self.paused = True  # an episode has ended; no start given yet
@@ -298,8 +292,24 @@ class _TrialEnv(WorldEnv):
         return super().step(action)
 
     def _observe(self, state: tuple) -> np.ndarray:
-        scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0
-        return scaled.astype(np.float32)
+        return _scaled(state, self._low, self._span)
+
+
+def _bounds(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """The low bounds and spans by which the SB3 baselines scale `world`'s states."""
+    space = world.space
+    unbounded = [v.name for v in space if not (math.isfinite(v.low) and math.isfinite(v.high))]
+    if unbounded:
+        raise SpecError(f"the SB3 baselines scale the state by its bounds; {world.name} "
+                        f"has unbounded variables {unbounded}")
+    return (space.low.astype(np.float64),
+            np.maximum(space.high - space.low, 1e-12).astype(np.float64))
+
+
+def _scaled(states: Any, low: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """A state (or an (n, variables) array of them) scaled by its bounds to [-1, 1]."""
+    scaled = 2.0 * (np.asarray(states, dtype=np.float64) - low) / span - 1.0
+    return scaled.astype(np.float32)
 
 
 # --- the model --------------------------------------------------------------------------

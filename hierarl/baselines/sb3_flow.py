@@ -44,11 +44,16 @@ class SB3Flow(SB3):
         called with the states where it `sees_states`.
     continuous : bool
         A continuous actuator level (PPO only) or the world's discrete levels.
+    n_envs : int >= 1
+        Channels PPO collects from at once (`AdvectionVecEnv`): channel 0 is the trial run's
+        world, the others draw their own forcings, so a trial of `max_steps` steps is
+        `n_envs * max_steps` interactions. 1 (the default) is one `_FlowTrialEnv`, as before.
     """
 
     algorithm: Literal["DQN", "PPO"] = "PPO"
     reward: Any = None
     continuous: bool = True
+    n_envs: int = 1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -66,6 +71,12 @@ class SB3Flow(SB3):
             raise SpecError(f"SB3Flow.algorithm: got {self.algorithm!r} with "
                             f"continuous=True; a continuous actuator needs 'PPO' (DQN only "
                             f"with continuous=False)")
+        if isinstance(self.n_envs, bool) or not isinstance(self.n_envs, int) or self.n_envs < 1:
+            raise SpecError(f"SB3Flow.n_envs: got {self.n_envs!r}; valid values are integers "
+                            f">= 1 (channels stepped together)")
+        if self.n_envs > 1 and self.algorithm != "PPO":
+            raise SpecError(f"SB3Flow.n_envs: got {self.n_envs} with algorithm "
+                            f"{self.algorithm!r}; several channels need 'PPO'")
 
     @property
     def name(self) -> str:
@@ -84,10 +95,14 @@ class SB3Flow(SB3):
 class SB3FlowAgent(SB3Agent):
     """The trial agent of `SB3Flow`: `SB3Agent` in a `_FlowTrialEnv`."""
 
-    def _trial_env(self, world: World) -> "_FlowTrialEnv":
+    def _trial_env(self, world: World) -> Any:
         if not isinstance(world, Advection):
             raise SpecError(f"{self.spec.name} needs a continuous-control flow world "
                             f"(Advection), got {world.name}")
+        if self.spec.n_envs > 1:  # imported here: it imports Stable-Baselines3
+            from hierarl.baselines.flow_vec_env import _FlowVecTrialEnv
+
+            return _FlowVecTrialEnv(world, self.spec, max_episode_steps=self.max_steps)
         return _FlowTrialEnv(world, self.spec, max_episode_steps=self.max_steps)
 
 

@@ -145,6 +145,15 @@ class CostReward(Reward):
         value = math.exp(-z) if self.shape == "exponential" else math.exp(-0.5 * z * z)
         return value if self.sign == "positive" else value - 1.0
 
+    def batch(self, after: np.ndarray) -> np.ndarray:
+        """The reward of many applications at once from their costs after (a vector env's
+        step): `__call__`'s formula on arrays."""
+        z = np.asarray(after, dtype=np.float64) / self.scale
+        if self.shape == "linear":
+            return -z + (self.offset if self.sign == "positive" else 0.0)
+        value = np.exp(-z) if self.shape == "exponential" else np.exp(-0.5 * z * z)
+        return value if self.sign == "positive" else value - 1.0
+
 
 class Potential(ABC):
     """Phi of a state (and its distance to the goal), for `PotentialShaping`."""
