@@ -26,7 +26,10 @@ for _module, _names in {
     "hierarl.agent": ("Agent", "AgentFactory", "GoalAgent", "Trained", "TrialOutcome"),
     "hierarl.domains": ("Domain", "declared_table", "make_world", "register_domain",
                         "world_names"),
-    "hierarl.domains.advection": ("CancellingController",),
+    "hierarl.domains.advection": ("CancellingController", "DisplacementConservation",
+                                  "VecAdvection"),
+    "hierarl.baselines.flow_vec_env": ("AdvectionVecEnv",),
+    "hierarl.shaping": ("HyperbolicReward", "RandomNetworkDistillation"),
     "hierarl.domains.navigation": ("LatticePlanner",),
     "hierarl.approximators": ("LinearLMS", "ObliqueLinearTree", "Table"),
     "hierarl.baselines": ("SB3", "SB3Agent", "SB3Flow", "SB3FlowAgent"),
@@ -81,7 +84,10 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
     from hierarl.baselines import SB3, SB3Agent, SB3Flow, SB3FlowAgent
     from hierarl.baselines.dqn_joints import DQNJoints, DQNJointsAgent
     from hierarl.domains import Domain, declared_table, make_world, register_domain, world_names
-    from hierarl.domains.advection import CancellingController
+    from hierarl.baselines.flow_vec_env import AdvectionVecEnv
+    from hierarl.domains.advection import (CancellingController, DisplacementConservation,
+                                           VecAdvection)
+    from hierarl.shaping import HyperbolicReward, RandomNetworkDistillation
     from hierarl.domains.gripper import GripperBlock
     from hierarl.domains.navigation import LatticePlanner
     from hierarl.errors import (DivergenceError, HierarchyError, HierarlError, PlanningError,

@@ -164,8 +164,9 @@ class _FlowVecTrialEnv(AdvectionVecEnv):
     ends, so `TrialRun` measures it as the trial; channels 1.. draw their own forcings. When
     the episode ends the env pauses, as `_TrialEnv` does (see `hierarl.baselines.sb3`)."""
 
-    def __init__(self, world: Advection, spec: Any, *, max_episode_steps: int):
-        super().__init__(world, spec.n_envs, reward=spec.reward, continuous=spec.continuous,
+    def __init__(self, world: Advection, spec: Any, reward: Callable[..., float], *,
+                 max_episode_steps: int):
+        super().__init__(world, spec.n_envs, reward=reward, continuous=spec.continuous,
                          max_episode_steps=max_episode_steps)
         self.goal = dict(world.default_goal)
         self._pending: tuple | None = None

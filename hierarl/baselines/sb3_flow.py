@@ -41,7 +41,9 @@ class SB3Flow(SB3):
 
     reward : a reward function of the cost (a `hierarl.shaping` `Reward`); None (the
         default) is the thesis's linear negative -l, `CostReward("linear", "negative")`;
-        called with the states where it `sees_states`.
+        called with the states where it `sees_states`. Or a `FlowRewardSpec`, built by each
+        agent for its world (and its own generator: the curiosity networks), so rewards that
+        read the world's geometry or keep a history can be given before the world is known.
     continuous : bool
         A continuous actuator level (PPO only) or the world's discrete levels.
     n_envs : int >= 1
@@ -61,9 +63,12 @@ class SB3Flow(SB3):
             from hierarl.shaping.rewards import CostReward
 
             object.__setattr__(self, "reward", CostReward("linear", "negative"))
-        if not callable(self.reward):
+        from hierarl.domains.advection.reward_spec import FlowRewardSpec
+
+        if not (callable(self.reward) or isinstance(self.reward, FlowRewardSpec)):
             raise SpecError(f"SB3Flow.reward: got {self.reward!r}; valid values are reward "
-                            f"functions such as hierarl.shaping.CostReward('gaussian')")
+                            f"functions such as hierarl.shaping.CostReward('gaussian'), or a "
+                            f"FlowRewardSpec")
         if not isinstance(self.continuous, bool):
             raise SpecError(f"SB3Flow.continuous: got {self.continuous!r}; valid values "
                             f"are True or False")
@@ -93,7 +98,16 @@ class SB3Flow(SB3):
 
 
 class SB3FlowAgent(SB3Agent):
-    """The trial agent of `SB3Flow`: `SB3Agent` in a `_FlowTrialEnv`."""
+    """The trial agent of `SB3Flow`: `SB3Agent` in a `_FlowTrialEnv` (an `AdvectionVecEnv`
+    of `n_envs` channels where n_envs > 1), rewarded by `reward` (the spec's, built for
+    `world` where the spec gives a `FlowRewardSpec`)."""
+
+    def __init__(self, world: World, spec: SB3Flow, rng: np.random.Generator, max_steps: int):
+        from hierarl.domains.advection.reward_spec import FlowRewardSpec
+
+        self.reward = (spec.reward.for_world(world, spec.gamma, rng.spawn(1)[0])
+                       if isinstance(spec.reward, FlowRewardSpec) else spec.reward)
+        super().__init__(world, spec, rng, max_steps)
 
     def _trial_env(self, world: World) -> Any:
         if not isinstance(world, Advection):
@@ -102,17 +116,18 @@ class SB3FlowAgent(SB3Agent):
         if self.spec.n_envs > 1:  # imported here: it imports Stable-Baselines3
             from hierarl.baselines.flow_vec_env import _FlowVecTrialEnv
 
-            return _FlowVecTrialEnv(world, self.spec, max_episode_steps=self.max_steps)
-        return _FlowTrialEnv(world, self.spec, max_episode_steps=self.max_steps)
+            return _FlowVecTrialEnv(world, self.spec, self.reward,
+                                    max_episode_steps=self.max_steps)
+        return _FlowTrialEnv(world, self.spec, self.reward, max_episode_steps=self.max_steps)
 
 
 class _FlowTrialEnv(_TrialEnv):
     """`_TrialEnv` whose step is the flow task's: shaped reward, truncated at the cap, never
     terminated (a trial with every window cancelled still runs to the cap)."""
 
-    def __init__(self, world: World, spec: SB3Flow, *, max_episode_steps: int):
+    def __init__(self, world: World, spec: SB3Flow, reward: Any, *, max_episode_steps: int):
         super().__init__(world, max_episode_steps=max_episode_steps)
-        self.reward, self.continuous = spec.reward, spec.continuous
+        self.reward, self.continuous = reward, spec.continuous
         if self.continuous:
             self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 

@@ -52,7 +52,9 @@ from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.gripper.spec import GripperSpec
 from hierarl.domains.navigation.planner import LatticePlanner
 from hierarl.domains.spec import SpecModel, WorldSpecModel
-from hierarl.shaping import COST_SHAPES, CostReward, DistancePotential, PotentialShaping
+from hierarl.domains.advection.reward_spec import FlowRewardSpec
+from hierarl.shaping import (COST_SHAPES, CostReward, DistancePotential, HyperbolicReward,
+                             PotentialShaping)
 from hierarl.worlds.base import World
 
 try:
@@ -165,7 +167,8 @@ class RewardShapeSpec(_Spec):
     `gamma` to the activity's own, or the optimal policies are not preserved)."""
 
     kind: Literal["cost"] = "cost"
-    shape: Literal[COST_SHAPES] = "gaussian"
+    shape: Literal[(*COST_SHAPES, "hyperbolic")] = "gaussian"
+    """A `CostReward` shape, or "hyperbolic" (`HyperbolicReward(scale)`: one sign, no offset)."""
     sign: Literal["negative", "positive"] = "negative"
     scale: float = 1.0
     offset: float = 5.0
@@ -178,7 +181,10 @@ class RewardShapeSpec(_Spec):
         return self
 
     def build(self) -> Any:
-        reward = CostReward(self.shape, self.sign, scale=self.scale, offset=self.offset)
+        if self.shape == "hyperbolic" and self.model_fields_set & {"sign", "offset"}:
+            raise ValueError("sign, offset: the hyperbolic shape has one sign and no offset")
+        reward = (HyperbolicReward(self.scale) if self.shape == "hyperbolic" else
+                  CostReward(self.shape, self.sign, scale=self.scale, offset=self.offset))
         if self.potential > 0:
             return PotentialShaping(reward, DistancePotential(self.potential), gamma=self.gamma)
         return reward
@@ -321,9 +327,13 @@ where the extra is absent, so that a comparison can leave the agent out instead 
 
 FlowBaselineSpec = _spec_of(SB3Flow, "FlowBaselineSpec", """Stable-Baselines3 on a flow world
 (`SB3Flow`): PPO with a continuous actuator (or, with `continuous = false`, DQN or PPO over the
-levels) rewarded by a cost `reward` shape; left out where the extra is missing.""",
+levels) rewarded by a cost `reward` shape (`kind = "cost"`) or any flow reward
+(`FlowRewardSpec`: every Table 3.1 shape, continuity, belief, curiosity; built by each agent for
+its world); left out where the extra is missing.""",
                             kind="sb3-flow", base=BaselineSpec,
-                            nested={"reward": (RewardShapeSpec, RewardShapeSpec())})
+                            nested={"reward": (Annotated[Union[RewardShapeSpec, FlowRewardSpec],
+                                                         Field(union_mode="left_to_right")],
+                                               RewardShapeSpec())})
 
 LatticePlannerSpec = _spec_of(LatticePlanner, "LatticePlannerSpec", """The go-to-goal planner
 of `Navigation` (`LatticePlannerAgent`): pose-lattice shortest paths over the obstacles present

@@ -1,12 +1,14 @@
 """Reward shaping and transfer: reward shapes as declared, swappable specifications."""
 
 from hierarl.shaping.rewards import (COST_SHAPES, BeliefCritic, ContinuityPenalty, CostReward,
-                                     DeclaredPotential, DistancePotential, LearnedPotential,
-                                     Potential, PotentialShaping, Reward, reward_with_states)
+                                     DeclaredPotential, DistancePotential, HyperbolicReward,
+                                     LearnedPotential, Potential, PotentialShaping, Reward,
+                                     reward_with_states)
+from hierarl.shaping.curiosity import RandomNetworkDistillation
 
 __all__ = ["COST_SHAPES", "BeliefCritic", "ContinuityPenalty", "CostReward", "DeclaredPotential",
-           "DistancePotential", "LearnedPotential", "Potential", "PotentialShaping", "Reward",
-           "reward_with_states"]
+           "DistancePotential", "HyperbolicReward", "LearnedPotential", "Potential",
+           "PotentialShaping", "RandomNetworkDistillation", "Reward", "reward_with_states"]
 
 from hierarl.shaping.transfer import (TRANSFERS, MemoryGuided, MemoryGuidedLearner, Transfer,
                                       transfer_executor, transfer_learner)

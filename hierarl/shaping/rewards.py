@@ -19,7 +19,11 @@ The family (thesis, Table 3.1), of the cost l after the application:
     "exponential", positive   exp(-l / scale)
     "gaussian", "negative"    exp(-l^2 / 2 s^2) - 1   s = scale; the thesis's best
     "gaussian", "positive"    exp(-l^2 / 2 s^2)
+    HyperbolicReward(scale)   clip(s / l, 1, 1e5)     one sign (positive)
     ========================  ======================  =====================================
+
+The table's last shape, displacement conservation, reads the wave at the actuator, which the
+cost does not hold: it is `hierarl.domains.advection.DisplacementConservation`.
 
 Terms added to a base reward (a `Reward`, a `REWARDS` name, or any `RewardFn`):
 `PotentialShaping` (F = gamma^k Phi(s') - Phi(s), Ng, Harada & Russell 1999), with Phi from
@@ -43,7 +47,7 @@ import numpy as np
 from hierarl.activities.learner import REWARDS, RewardFn
 from hierarl.errors import SpecError
 
-__all__ = ["Reward", "CostReward", "PotentialShaping", "Potential", "DeclaredPotential",
+__all__ = ["Reward", "CostReward", "HyperbolicReward", "PotentialShaping", "Potential", "DeclaredPotential",
            "LearnedPotential", "DistancePotential", "ContinuityPenalty", "BeliefCritic",
            "reward_with_states", "COST_SHAPES"]
 
@@ -153,6 +157,38 @@ class CostReward(Reward):
             return -z + (self.offset if self.sign == "positive" else 0.0)
         value = np.exp(-z) if self.shape == "exponential" else np.exp(-0.5 * z * z)
         return value if self.sign == "positive" else value - 1.0
+
+
+@dataclass(frozen=True)
+class HyperbolicReward(Reward):
+    """The thesis's hyperbolic shape (Table 3.1, "Hyperbolic: clip(1/l, 1, 10^5)"), of the
+    cost l after the application: clip(scale / l, 1, 1e5) (scale = 1 is the thesis's; l = 0,
+    perfect cancellation, is the cap 1e5).
+
+    It has one sign: positive, at least 1 per step whatever the agent does (the thesis
+    measured 0.86 on its test metric, below every positive twin of Table 3.2), and almost
+    all of its range lies below l = scale, so a learner far from cancelling sees a flat 1.
+    Optimal policies: as `CostReward`'s (a decreasing function of the cost: one-step
+    rankings kept, a new objective for gamma > 0).
+    """
+
+    scale: float = 1.0
+    cap: ClassVar[float] = 1e5
+    name: ClassVar[str] = "hyperbolic"
+
+    def __post_init__(self) -> None:
+        if not (_real(self.scale) and self.scale > 0):
+            raise _bad("HyperbolicReward", "scale", self.scale, "a finite number > 0")
+
+    def __call__(self, before: float, after: float, steps: int,
+                 state: tuple | None = None, next_state: tuple | None = None) -> float:
+        return min(max(self.scale / after, 1.0), self.cap) if after > 0 else self.cap
+
+    def batch(self, after: np.ndarray) -> np.ndarray:
+        """`__call__` of many costs after at once (a vector env's step)."""
+        after = np.asarray(after, dtype=np.float64)
+        with np.errstate(divide="ignore"):
+            return np.clip(np.where(after > 0, self.scale / after, self.cap), 1.0, self.cap)
 
 
 class Potential(ABC):

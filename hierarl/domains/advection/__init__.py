@@ -1,7 +1,12 @@
-"""The 1-D advection channel of the flow-control thesis: the world, its Gymnasium env, the
-cancelling controller, the flow hierarchies, the energy belief and the spec entry."""
+"""The 1-D advection channel of the flow-control thesis: the world, its vectorised channels,
+its Gymnasium env, the cancelling controller, the flow hierarchies, the energy beliefs, the
+displacement-conservation reward and the spec entry."""
 
-from hierarl.domains.advection.belief import EnergyBelief, energy_belief
+from hierarl.domains.advection.arrival import Arrival, ProbeHistory, arrival
+from hierarl.domains.advection.belief import (EnergyBelief, HistoryBelief, energy_belief,
+                                              history_belief)
+from hierarl.domains.advection.displacement import DisplacementConservation
+from hierarl.domains.advection.vector import VecAdvection
 from hierarl.domains.advection.controller import (CancellingController,
                                                   CancellingControllerAgent, TransportModel)
 from hierarl.domains.advection.env import ADVECTION_ID, AdvectionEnv, shaped_step
@@ -11,7 +16,8 @@ from hierarl.domains.registry import Domain
 
 __all__ = ["Advection", "AdvectionEnv", "ADVECTION_ID", "shaped_step", "CancellingController",
            "CancellingControllerAgent", "TransportModel", "EnergyBelief", "energy_belief",
-           "AdvectionSpec", "DOMAIN"]
+           "HistoryBelief", "history_belief", "Arrival", "ProbeHistory", "arrival",
+           "DisplacementConservation", "VecAdvection", "AdvectionSpec", "DOMAIN"]
 
 DOMAIN = Domain(
     "advection",

@@ -36,57 +36,41 @@ from pydantic import Field, model_validator
 from hierarl.activities import HierarchicalQ
 from hierarl.agent import AgentFactory
 from hierarl.approximators import ObliqueLinearTree, TileCoder
+from hierarl.baselines.sb3 import SB3
 from hierarl.baselines.sb3_flow import SB3Flow
-from hierarl.domains.advection.belief import energy_belief
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.advection.hierarchies import cancel, flow_qspec
+from hierarl.domains.advection.reward_spec import FlowRewardSpec
 from hierarl.domains.advection.spec import AdvectionSpec
 from hierarl.domains.advection.world import Advection
 from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
-from hierarl.experiments.seeds import SeedCount, entropy
+from hierarl.experiments.seeds import SeedCount, entropy, stream
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
 from hierarl.experiments.trials import TrialRun, block_means
-from hierarl.shaping import (BeliefCritic, ContinuityPenalty, CostReward, DistancePotential,
-                             PotentialShaping)
 from hierarl.state import MappedState
 
-__all__ = ["ShapeSpec", "QSettings", "FlowControlSpec", "FlowCell", "FlowShapesProcedure",
+__all__ = ["ShapeSpec", "QSettings", "FlowPPOSpec", "FlowControlSpec", "FlowCell", "FlowShapesProcedure",
            "FLOW_SHAPES"]
 
 CONTROLLER = "controller"  # the label of the model-based controller's cells
 
 
-class ShapeSpec(_Spec):
-    """One learner: its algorithm and its reward, a cost shape with optional shaping terms."""
+class ShapeSpec(FlowRewardSpec):
+    """One learner: its algorithm and its reward (`FlowRewardSpec`: a Table 3.1 shape with
+    optional shaping terms)."""
 
     algorithm: Literal["Q", "PPO"] = "Q"
     """Our one-activity Q-learner, or SB3 PPO with a continuous actuator (`SB3Flow`)."""
-    shape: Literal["linear", "exponential", "gaussian"] = "gaussian"
-    sign: Literal["negative", "positive"] = "negative"
-    scale: float = 1.0
-    continuity: float = 0.0
-    """Weight of the `ContinuityPenalty` on `control` (0: none)."""
-    continuity_tolerance: float = 0.5
-    belief: float = 0.0
-    """Weight of the `BeliefCritic` with `energy_belief` (0: none)."""
-    potential: float = 0.0
-    """Weight of a `DistancePotential` (potential-based shaping at the learner's gamma; 0: none)."""
 
-    def build(self, world: Advection, gamma: float):
-        reward: Any = CostReward(self.shape, self.sign, scale=self.scale)
-        if self.continuity > 0:
-            reward = ContinuityPenalty.on(world.space, "control", weight=self.continuity,
-                                          tolerance=self.continuity_tolerance, base=reward)
-        if self.belief > 0:
-            reward = BeliefCritic(energy_belief(world), weight=self.belief, base=reward)
-        if self.potential > 0:
-            reward = PotentialShaping(reward, DistancePotential(self.potential), gamma=gamma)
-        return reward
+    def build(self, world: Advection, gamma: float,  # type: ignore[override]
+              rng: np.random.Generator | None = None) -> Any:
+        """The learner's reward for `world` (`FlowRewardSpec.for_world`)."""
+        return self.for_world(world, gamma, rng)
 
 
 class QSettings(_Spec):
@@ -99,10 +83,12 @@ class QSettings(_Spec):
     epsilon: float = Field(0.1, ge=0, le=1)
     final_epsilon: float = Field(0.01, ge=0, le=1)
 
-    def learner(self, shape: ShapeSpec, world: Advection, trials: int) -> HierarchicalQ:
-        """`Cancel` under `flow_qspec` with `shape`'s reward, epsilon decaying over `trials`."""
+    def learner(self, shape: ShapeSpec, world: Advection, trials: int,
+                rng: np.random.Generator | None = None) -> HierarchicalQ:
+        """`Cancel` under `flow_qspec` with `shape`'s reward (`rng`: its curiosity networks'),
+        epsilon decaying over `trials`."""
         approximator = _tile_coder(world) if self.approximator == "tiles" else ObliqueLinearTree
-        qspec = flow_qspec(shape.build(world, self.gamma), approximator=approximator,
+        qspec = flow_qspec(shape.build(world, self.gamma, rng), approximator=approximator,
                            alpha=self.alpha, gamma=self.gamma, epsilon=self.epsilon,
                            final_epsilon=self.final_epsilon, decay_trials=trials)
         return HierarchicalQ(cancel(world), qspec)
@@ -120,6 +106,16 @@ def _tile_coder(world: Advection) -> Any:
                    memory_size=1 << 18)
 
 
+class FlowPPOSpec(BaselineSpec):
+    """The PPO learners' settings: `SB3`'s fields and the channels PPO collects from."""
+
+    n_envs: Optional[int] = Field(None, ge=1)
+    """`SB3Flow.n_envs` (None: 1, one channel, as before the field existed)."""
+
+    def build(self) -> SB3:
+        return SB3(**self.model_dump(exclude={"kind", "n_envs"}))
+
+
 class FlowControlSpec(QSettings):
     """The experiment: a world, learners by reward shape, the controller, budgets, seeds."""
 
@@ -134,7 +130,7 @@ class FlowControlSpec(QSettings):
     """Episode budgets for the "best model" columns (the thesis's 6 and 10 million steps)."""
     seeds: SeedCount = 5
     seed: int = Field(0, ge=0)
-    ppo: BaselineSpec = BaselineSpec(algorithm="PPO")
+    ppo: FlowPPOSpec = FlowPPOSpec(algorithm="PPO")
     """The PPO learners' settings (`SB3`'s fields); their reward is the learner's shape."""
 
     @model_validator(mode="after")
@@ -162,7 +158,7 @@ class FlowCell(_Spec):
     shape: Optional[ShapeSpec] = None
     """None: the model-based controller."""
     q: Optional[QSettings] = None
-    ppo: Optional[BaselineSpec] = None
+    ppo: Optional[FlowPPOSpec] = None
     world: AdvectionSpec
     trials: int
     seed: int
@@ -189,10 +185,13 @@ class FlowCell(_Spec):
     def agent(self, world: Advection) -> AgentFactory:
         if self.shape is None:
             return CancellingController()
+        rng = (np.random.default_rng(stream(self.seed, self.index, "curiosity"))
+               if self.shape.curiosity is not None else None)
         if self.ppo is not None:
-            return SB3Flow(**self.ppo.model_dump(exclude={"kind"}),
-                           reward=self.shape.build(world, self.ppo.gamma))
-        return self.q.learner(self.shape, world, self.trials)
+            return SB3Flow(**self.ppo.model_dump(exclude={"kind", "n_envs"}),
+                           n_envs=self.ppo.n_envs or 1,
+                           reward=self.shape.build(world, self.ppo.gamma, rng))
+        return self.q.learner(self.shape, world, self.trials, rng)
 
     def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
         world = self.world.build()
