@@ -19,7 +19,8 @@ TOL = {"rtol": 1e-12, "atol": 1e-12}
 
 
 @pytest.mark.parametrize("kwargs", [{"n_cells": 100}, {"n_cells": 200, "harmonics": 3},
-                                    {"n_cells": 100, "probes": (10.0, 12.5, 17.0)}])
+                                    {"n_cells": 100, "probes": (10.0, 12.5, 17.0)},
+                                    {"n_cells": 100, "warmup": 150}])
 def test_each_channel_follows_the_scalar_world_from_the_same_seed(kwargs):
     n, seeds = 4, [3, 1, 4, 1]
     worlds = [Advection(**kwargs) for _ in range(n)]
@@ -115,7 +116,10 @@ def test_the_vec_env_follows_advection_env_channel_for_channel(reward):
                 assert infos[i]["episode_cost"] == pytest.approx(info["episode_cost"], rel=1e-12)
                 env.reset()  # the env's own generator continues, as the channel's does
             np.testing.assert_allclose(vec.channels.state[i], env.world.state, **TOL)
-        assert obs.dtype == np.float32 and np.all(np.abs(obs) <= 1.0 + 1e-6)
+        space = world.space  # observed as every SB3 agent sees a state: scaled to [-1, 1]
+        scaled = 2.0 * (vec.channels.state - space.low) / (space.high - space.low) - 1.0
+        assert obs.dtype == np.float32
+        np.testing.assert_allclose(obs, scaled, atol=1e-6)
 
 
 def test_sb3_flow_learns_from_n_channels_and_measures_the_runs_world():

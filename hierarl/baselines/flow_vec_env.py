@@ -32,7 +32,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
-from hierarl.baselines.sb3 import _bounds, _scaled
+from hierarl.baselines.sb3 import _bounds
 from hierarl.domains.advection.vector import VecAdvection
 from hierarl.domains.advection.world import Advection
 from hierarl.errors import SpecError, WorldError
@@ -62,7 +62,8 @@ class AdvectionVecEnv(VecEnv):
         self.channels = VecAdvection(world, n_envs)
         self.max_episode_steps = (world.episode_steps if max_episode_steps is None
                                   else int(max_episode_steps))
-        self._low, self._span = _bounds(world)
+        low, span = _bounds(world)
+        self._gain, self._shift = 2.0 / span, -2.0 * low / span - 1.0  # state -> [-1, 1]
         self._batch = getattr(reward, "batch", None)
         self._rewards = (None if self._batch is not None
                          else [copy.deepcopy(reward) for _ in range(n_envs)])
@@ -102,21 +103,21 @@ class AdvectionVecEnv(VecEnv):
     def _advance(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One step of every channel: the scaled observations and the rewards."""
         channels = self.channels
-        before = channels.state[:, -1].copy() if self._batch is not None else channels.state.copy()
+        before = None if self._batch is not None else channels.state.copy()
         if self.continuous:
-            state = channels.apply(actions.reshape(-1).astype(np.float64)
-                                   * self.world.max_control)
+            state = channels.apply(np.multiply(actions.reshape(-1), self.world.max_control,
+                                               dtype=np.float64))
         else:
             state = channels.step(actions.reshape(-1).astype(np.int64))
         self._steps += 1
-        if self._batch is not None:
+        if before is None:
             rewards = self._batch(state[:, -1])
         else:
             rewards = np.array([_shaped(fn, tuple(b), tuple(s))
                                 for fn, b, s in zip(self._rewards, before, state)])
-        if not np.isfinite(rewards).all():
+        if not np.isfinite(rewards.sum()):
             raise WorldError(f"AdvectionVecEnv: reward {self.reward!r} returned {rewards!r}")
-        return self._observe(state), rewards.astype(np.float32)
+        return self._observe(state), rewards
 
     def _episode_end(self, obs: np.ndarray) -> np.ndarray:
         """The observations after the channels' episodes ended: a new episode's (SB3's
@@ -130,7 +131,9 @@ class AdvectionVecEnv(VecEnv):
         self._reset_seeds()
 
     def _observe(self, state: np.ndarray) -> np.ndarray:
-        return _scaled(state, self._low, self._span)
+        """The states scaled by their bounds to [-1, 1], as `_TrialEnv` observes them (one
+        multiply-add instead of its four operations: equal to float32 rounding)."""
+        return (state * self._gain + self._shift).astype(np.float32)
 
     def close(self) -> None:
         """Nothing to release: the channels are arrays in this process."""

@@ -292,7 +292,8 @@ class _TrialEnv(WorldEnv):
         return super().step(action)
 
     def _observe(self, state: tuple) -> np.ndarray:
-        return _scaled(state, self._low, self._span)
+        scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0
+        return scaled.astype(np.float32)
 
 
 def _bounds(world: World) -> tuple[np.ndarray, np.ndarray]:
@@ -304,12 +305,6 @@ def _bounds(world: World) -> tuple[np.ndarray, np.ndarray]:
                         f"has unbounded variables {unbounded}")
     return (space.low.astype(np.float64),
             np.maximum(space.high - space.low, 1e-12).astype(np.float64))
-
-
-def _scaled(states: Any, low: np.ndarray, span: np.ndarray) -> np.ndarray:
-    """A state (or an (n, variables) array of them) scaled by its bounds to [-1, 1]."""
-    scaled = 2.0 * (np.asarray(states, dtype=np.float64) - low) / span - 1.0
-    return scaled.astype(np.float32)
 
 
 # --- the model --------------------------------------------------------------------------

@@ -87,44 +87,62 @@ class VecAdvection:
 
     def reset(self, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """Start every channel: channel i draws its forcing from `rngs[i]` (as
-        `Advection.reset` does) and all run the world's warm-up together; the observations."""
+        `Advection.reset` does) and all are placed where the world's warm-up leaves them; the
+        observations."""
         if len(rngs) != self.n:
             raise WorldError(f"VecAdvection.reset needs one generator per channel ({self.n}), "
                              f"got {len(rngs)}")
         w, k = self.world, self.world.harmonics
-        for i, rng in enumerate(rngs):
-            self.frequencies[i] = rng.uniform(*w.frequency, k)
-            self.amplitudes[i] = rng.uniform(*w.amplitude, k)
-            self.phases[i] = rng.uniform(0.0, 2.0 * math.pi, k)
+        # Advection draws uniform(*frequency, k), uniform(*amplitude, k), uniform(0, 2 pi, k):
+        # 3k doubles in that order, each low + (high - low) * d, as one random(3k) does here
+        d = np.stack([rng.random(3 * k) for rng in rngs])
+        ranges = (w.frequency, w.amplitude, (0.0, 2.0 * math.pi))
+        for j, (array, (low, high)) in enumerate(zip(
+                (self.frequencies, self.amplitudes, self.phases), ranges)):
+            array[:] = low + (high - low) * d[:, j * k:(j + 1) * k]
+        # the warm-up in closed form: from rest with no control, after W steps cell f + j
+        # holds the jump the forcing made at step W - 1 - j (0 + x = x: exactly as stepped)
         self._buffer[:] = 0.0
-        self._t0[:], self._column, self._table = 0, 0, None
-        zero = np.zeros(self.n)
-        for _ in range(w.warmup):
-            self.apply(zero)
+        self._start, warmup = self._SLACK, w.warmup
+        reach = min(warmup, w.n_cells - w._forcing_cell)
+        if reach > 0:
+            jumps = self._jumps(np.zeros(self.n, dtype=np.int64), warmup)
+            start = self._start + w._forcing_cell
+            self._buffer[:, start:start + reach] = jumps[:, ::-1][:, :reach]
+        self._t0[:], self._column, self._table = warmup, 0, None
+        self._observe(np.zeros(self.n))
         self.episode_cost[:] = 0.0
         return self.state
 
-    def _refill(self) -> None:
-        """The forcing's jumps F / a for the next `_CHUNK` steps of every channel, in one
-        vectorised sine: F(t) summed over the harmonics in `Forcing`'s order (Python's `sum`
-        starts from 0, and 0 + x = x), divided by the speed as `Advection.apply` does."""
-        self._t0, self._column = self.t, 0
-        time = (self._t0[:, None] + np.arange(self._CHUNK)) * self.world.dt
+    def _jumps(self, t0: np.ndarray, count: int) -> np.ndarray:
+        """The forcing's jumps F / a at steps t0 .. t0 + count - 1 of every channel (n, count),
+        in one vectorised sine: F(t) summed over the harmonics in `Forcing`'s order (Python's
+        `sum` starts from 0, and 0 + x = x), divided by the speed as `Advection.apply` does."""
+        time = (t0[:, None] + np.arange(count)) * self.world.dt
         total = 0.0
         for j in range(self.world.harmonics):
             total = total + self.amplitudes[:, j, None] * np.sin(
                 2.0 * math.pi * self.frequencies[:, j, None] * time + self.phases[:, j, None])
-        self._table = total / self.world.speed
+        return total / self.world.speed
+
+    def _refill(self) -> None:
+        """The forcing table of the next `_CHUNK` steps."""
+        self._t0, self._column = self.t, 0
+        self._table = self._jumps(self._t0, self._CHUNK)
 
     def apply(self, controls: np.ndarray) -> np.ndarray:
         """Advance every channel one step with actuator levels `controls` (n,), saturated at
         +/- max_control; the new observations (n, variables)."""
         w = self.world
         c = np.asarray(controls, dtype=np.float64)
-        if c.shape != (self.n,) or not math.isfinite(c.sum()):
+        if c.shape != (self.n,):
             raise WorldError(f"VecAdvection.apply needs {self.n} finite controls, got "
                              f"{controls!r}")
-        c = np.minimum(np.maximum(c, -w.max_control), w.max_control)
+        if not np.abs(c).max() <= w.max_control:  # NaN fails the comparison too
+            if not np.isfinite(c).all():
+                raise WorldError(f"VecAdvection.apply needs {self.n} finite controls, got "
+                                 f"{controls!r}")
+            c = np.minimum(np.maximum(c, -w.max_control), w.max_control)
         if self._table is None or self._column == self._CHUNK:
             self._refill()
         jump = self._table[:, self._column]
@@ -137,6 +155,12 @@ class VecAdvection:
         buffer[:, s] = 0.0  # nothing enters at x = 0
         buffer[:, s + w._forcing_cell] += jump
         buffer[:, s + w._actuator_cell] += c / w.speed
+        self.episode_cost += self._observe(c)
+        return self.state
+
+    def _observe(self, c: np.ndarray) -> np.ndarray:
+        """Fill `state` from the fields and the controls `c` just applied; the costs."""
+        w, s, buffer = self.world, self._start, self._buffer
         window = buffer[:, s + w._window.start:s + w._window.stop]
         cost = np.sqrt(np.einsum("ij,ij->i", window, window) * w.dx)
         state = self.state
@@ -145,8 +169,7 @@ class VecAdvection:
                          buffer[:, s + probes.start:s + probes.stop:probes.step])
         state[:, -2] = c
         state[:, -1] = cost
-        self.episode_cost += cost
-        return state
+        return cost
 
     def step(self, effectors: np.ndarray) -> np.ndarray:
         """Apply discrete actuator level numbers `effectors` (n,)."""
