@@ -153,3 +153,31 @@ def test_several_channels_need_ppo():
         SB3Flow(n_envs=0)
     with pytest.raises(SpecError, match="SB3Flow.n_envs: got 4 with algorithm 'DQN'"):
         SB3Flow(algorithm="DQN", continuous=False, n_envs=4)
+
+
+def test_history_rewards_get_one_copy_per_channel_and_a_spec_reward_is_built_per_world():
+    pytest.importorskip("stable_baselines3")
+    from hierarl.baselines import SB3Flow
+    from hierarl.baselines.flow_vec_env import AdvectionVecEnv
+    from hierarl.domains.advection import DisplacementConservation
+    from hierarl.domains.advection.reward_spec import FlowRewardSpec
+    from hierarl.experiments.trials import TrialRun
+
+    world = Advection(n_cells=100, episode_steps=20)
+    vec = AdvectionVecEnv(world, 3, reward=DisplacementConservation.of(world), seed=0)
+    envs = [AdvectionEnv(Advection(n_cells=100, episode_steps=20),
+                         reward=DisplacementConservation.of(world), continuous=True)
+            for _ in range(3)]
+    vec.reset()
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    for _ in range(10):
+        actions = np.full((3, 1), 0.3, dtype=np.float32)
+        _, rewards, _, _ = vec.step(actions)
+        expected = [env.step(a)[1] for env, a in zip(envs, actions)]
+        np.testing.assert_allclose(rewards, expected, rtol=1e-9)
+    spec = FlowRewardSpec(shape="displacement", belief=1.0, belief_form="thesis")
+    run = TrialRun(world, SB3Flow(reward=spec, n_envs=2, n_steps=32), 2, 0, max_steps=20)
+    while not run.done:
+        run.step()
+    assert [r["info"]["learned_steps"] for r in run.records] == [40, 80]

@@ -264,3 +264,47 @@ def test_the_spec_models_select_the_new_shapes_by_name():
     assert isinstance(flow.reward, FlowRewardSpec) and flow.build().n_envs == 4
     thesis = FlowBaselineSpec(reward={"belief": 1.0, "belief_form": "thesis"})
     assert isinstance(thesis.build().reward, FlowRewardSpec)
+
+
+def test_the_procedure_runs_the_thesis_shapes_reproducibly(tmp_path):
+    from hierarl.experiments.procedures import run_experiment
+    from hierarl.experiments.procedures.flow_control import FlowControlSpec
+    from hierarl.experiments.store import RunStore
+
+    spec = FlowControlSpec(
+        name="thesis-shapes", world={"n_cells": 100, "episode_steps": 40}, trials=3, block=1,
+        budgets=[3], seeds=1, controller=False,
+        learners={"hyperbolic": ShapeSpec(shape="hyperbolic"),
+                  "displacement": ShapeSpec(shape="displacement"),
+                  "thesis-belief": ShapeSpec(belief=5.0, belief_form="thesis"),
+                  "curious": ShapeSpec(curiosity=0.1)})
+
+    def curves(out):
+        return {r.config["label"]: [t["measure"]["cost_reduction"] for t in r.trials]
+                for r in RunStore(out).results()}
+
+    assert run_experiment(spec, tmp_path / "a", backend="sequential").ok
+    assert run_experiment(spec, tmp_path / "b", backend="sequential").ok
+    first = curves(tmp_path / "a")
+    assert first == curves(tmp_path / "b") and sorted(first) == sorted(spec.learners)
+    assert all(len(c) == 3 and all(np.isfinite(c)) for c in first.values())
+
+
+@pytest.mark.parametrize("shape", [ShapeSpec(belief=5.0, belief_form="thesis", continuity=1.0),
+                                   ShapeSpec(shape="displacement", curiosity=0.2)])
+def test_a_run_with_a_history_reward_pickles_and_resumes_to_identical_numbers(shape, tmp_path):
+    from hierarl.experiments.procedures.flow_control import QSettings
+    from hierarl.experiments.trials import TrialRun
+
+    from _support import resumed_records, without_wall_times
+
+    def run() -> TrialRun:
+        world = Advection(n_cells=100, episode_steps=40)
+        learner = QSettings().learner(shape, world, 4, np.random.default_rng(3))
+        return TrialRun(world, learner, 4, [0, 1], max_steps=world.episode_steps)
+
+    whole = run()
+    while not whole.done:
+        whole.step()
+    resumed = resumed_records(run, 2, tmp_path / "run.pkl")
+    assert without_wall_times(resumed) == without_wall_times(whole.records)
