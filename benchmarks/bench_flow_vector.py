@@ -5,9 +5,10 @@ Run as `python benchmarks/bench_flow_vector.py [--steps N] [--ppo-episodes E]` (
 minute at the defaults; needs the baselines extra for (c) and (d)). On `Advection(n_cells=100)`
 (the flow tables' world):
 
-(a) The baseline: `Advection.step(k)` over a pre-drawn random sequence of levels. Best of 5.
+(a) The baseline: `Advection.step(k)` over a pre-drawn random sequence of levels, timed in
+    turn with each of (b) and (c) (best of 5 each), so a ratio compares rates under one load.
 (b) `VecAdvection.step` of N = 1, 8, 64, 256 channels on pre-drawn levels: channel-steps per
-    second (N per call) and the ratio to (a). Best of 5.
+    second (N per call) and the ratio to (a).
 (c) `AdvectionVecEnv.step` of N = 1, 8, 64, 256 channels (SB3's VecEnv protocol, continuous
     actions, the Gaussian negative reward on all channels at once, observation scaling):
     the same rates and ratios, a new episode (forcing draws, the warm-up) every 100 steps
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import Callable
 
 import numpy as np
 
@@ -42,7 +44,7 @@ def _world() -> Advection:
     return world
 
 
-def scalar_rate(steps: int) -> float:
+def scalar_loop(steps: int) -> Callable[[], None]:
     world = _world()
     levels = np.random.default_rng(1).integers(0, len(world.levels), steps).tolist()
     step = world.step
@@ -51,10 +53,10 @@ def scalar_rate(steps: int) -> float:
         for k in levels:
             step(k)
 
-    return steps / best_of(loop, REPEATS)
+    return loop
 
 
-def vector_rate(n: int, steps: int) -> float:
+def vector_loop(n: int, steps: int) -> Callable[[], None]:
     channels = VecAdvection(_world(), n)
     channels.reset([np.random.default_rng(i) for i in range(n)])
     levels = np.random.default_rng(1).integers(0, len(channels.world.levels), (steps, n))
@@ -63,10 +65,10 @@ def vector_rate(n: int, steps: int) -> float:
         for row in levels:
             channels.step(row)
 
-    return n * steps / best_of(loop, REPEATS)
+    return loop
 
 
-def env_rate(n: int, steps: int) -> float:
+def env_loop(n: int, steps: int) -> Callable[[], None]:
     from hierarl.baselines.flow_vec_env import AdvectionVecEnv
     from hierarl.shaping import CostReward
 
@@ -78,7 +80,18 @@ def env_rate(n: int, steps: int) -> float:
         for a in actions:
             env.step(a)
 
-    return n * steps / best_of(loop, REPEATS)
+    return loop
+
+
+def paired_rates(base: Callable[[], None], base_steps: int, vector: Callable[[], None],
+                 vector_steps: int) -> tuple[float, float]:
+    """Steps per second of `base` and `vector`, each the best of `REPEATS` runs taken in
+    turn, so that both see the same load."""
+    best = [float("inf"), float("inf")]
+    for _ in range(REPEATS):
+        best[0] = min(best[0], best_of(base, 1))
+        best[1] = min(best[1], best_of(vector, 1))
+    return base_steps / best[0], vector_steps / best[1]
 
 
 def ppo_rate(n_envs: int, episodes: int) -> tuple[float, float]:
@@ -108,21 +121,23 @@ def main() -> None:
     parser.add_argument("--steps", type=positive_int, default=5_000)
     parser.add_argument("--ppo-episodes", type=positive_int, default=20)
     args = parser.parse_args()
-    base = scalar_rate(args.steps * 4)
-    print(f"(a) Advection(100).step: {base:,.0f} steps/s (baseline)")
+    base = scalar_loop(args.steps * 4)
+
+    def report(label: str, n: int, build: Callable[[int, int], Callable[[], None]]) -> None:
+        steps = max(args.steps * 4 // n, 200)
+        base_rate, rate = paired_rates(base, args.steps * 4, build(n, steps), n * steps)
+        print(f"{label} N = {n:3d}: {rate:12,.0f} channel-steps/s = {rate / base_rate:6.2f} x "
+              f"Advection.step's {base_rate:,.0f}{_verdict(n, rate, base_rate)}")
+
     for n in CHANNELS:
-        rate = vector_rate(n, args.steps)
-        print(f"(b) VecAdvection N = {n:3d}: {rate:12,.0f} channel-steps/s = "
-              f"{rate / base:6.2f} x{_verdict(n, rate, base)}")
+        report("(b) VecAdvection", n, vector_loop)
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
         print("(c), (d) left out: Stable-Baselines3 is not installed (the baselines extra)")
         return
     for n in CHANNELS:
-        rate = env_rate(n, args.steps)
-        print(f"(c) AdvectionVecEnv N = {n:3d}: {rate:12,.0f} channel-steps/s = "
-              f"{rate / base:6.2f} x{_verdict(n, rate, base)}")
+        report("(c) AdvectionVecEnv", n, env_loop)
     rates = {n: ppo_rate(n, args.ppo_episodes) for n in (1, 8)}
     for n, (cpu, wall) in rates.items():
         print(f"(d) PPO n_envs = {n}: {cpu:8,.0f} interactions per CPU second ({wall:,.0f} per "

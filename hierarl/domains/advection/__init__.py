@@ -6,6 +6,7 @@ from hierarl.domains.advection.arrival import Arrival, ProbeHistory, arrival
 from hierarl.domains.advection.belief import (EnergyBelief, HistoryBelief, energy_belief,
                                               history_belief)
 from hierarl.domains.advection.displacement import DisplacementConservation
+from hierarl.domains.advection.reward_spec import FlowRewardSpec
 from hierarl.domains.advection.vector import VecAdvection
 from hierarl.domains.advection.controller import (CancellingController,
                                                   CancellingControllerAgent, TransportModel)
@@ -17,7 +18,7 @@ from hierarl.domains.registry import Domain
 __all__ = ["Advection", "AdvectionEnv", "ADVECTION_ID", "shaped_step", "CancellingController",
            "CancellingControllerAgent", "TransportModel", "EnergyBelief", "energy_belief",
            "HistoryBelief", "history_belief", "Arrival", "ProbeHistory", "arrival",
-           "DisplacementConservation", "VecAdvection", "AdvectionSpec", "DOMAIN"]
+           "DisplacementConservation", "FlowRewardSpec", "VecAdvection", "AdvectionSpec", "DOMAIN"]
 
 DOMAIN = Domain(
     "advection",

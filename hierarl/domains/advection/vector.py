@@ -29,6 +29,12 @@ from hierarl.domains.advection.world import Advection, Forcing
 __all__ = ["VecAdvection"]
 
 
+def _row_dots(a: np.ndarray) -> np.ndarray:
+    """Each row's dot product with itself: numpy 2's `vecdot` gufunc (a quarter of einsum's
+    call cost), einsum before numpy 2."""
+    return np.vecdot(a, a) if hasattr(np, "vecdot") else np.einsum("ij,ij->i", a, a)
+
+
 def _as_slice(cells: Sequence[int]) -> "slice | np.ndarray":
     """Evenly spaced increasing cells as a slice (a strided view costs a fifth of a gather),
     others as an index array."""
@@ -162,7 +168,7 @@ class VecAdvection:
         """Fill `state` from the fields and the controls `c` just applied; the costs."""
         w, s, buffer = self.world, self._start, self._buffer
         window = buffer[:, s + w._window.start:s + w._window.stop]
-        cost = np.sqrt(np.einsum("ij,ij->i", window, window) * w.dx)
+        cost = np.sqrt(_row_dots(window) * w.dx)
         state = self.state
         probes = self._probes
         state[:, :-2] = (buffer[:, s + probes] if isinstance(probes, np.ndarray) else
