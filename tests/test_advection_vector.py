@@ -20,6 +20,7 @@ TOL = {"rtol": 1e-12, "atol": 1e-12}
 
 @pytest.mark.parametrize("kwargs", [{"n_cells": 100}, {"n_cells": 200, "harmonics": 3},
                                     {"n_cells": 100, "probes": (10.0, 12.5, 17.0)},
+                                    {"n_cells": 100, "warmup": 0},
                                     {"n_cells": 100, "warmup": 150}])
 def test_each_channel_follows_the_scalar_world_from_the_same_seed(kwargs):
     n, seeds = 4, [3, 1, 4, 1]

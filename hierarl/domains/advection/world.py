@@ -230,7 +230,7 @@ class Advection(World):
         for _ in range(self.warmup):
             self.apply(0.0)
         self.episode_cost = 0.0
-        return self.state
+        return self._observe(0.0)  # the last warm-up step's observation; with no warm-up, rest's
 
     def _observe(self, control: float) -> State:
         u = self.u
