@@ -58,7 +58,7 @@ class VecAdvection:
     """
 
     _SLACK = 1024
-    _CHUNK = 256
+    _CHUNK = 128
 
     def __init__(self, world: Advection, n: int):
         if not isinstance(world, Advection):
@@ -108,14 +108,14 @@ class VecAdvection:
             array[:] = low + (high - low) * d[:, j * k:(j + 1) * k]
         # the warm-up in closed form: from rest with no control, after W steps cell f + j
         # holds the jump the forcing made at step W - 1 - j (0 + x = x: exactly as stepped)
+        # (one sine computes the warm-up's jumps and the first forcing table after it)
         self._buffer[:] = 0.0
         self._start, warmup = self._SLACK, w.warmup
+        jumps = self._jumps(np.zeros(self.n, dtype=np.int64), warmup + self._CHUNK)
         reach = min(warmup, w.n_cells - w._forcing_cell)
-        if reach > 0:
-            jumps = self._jumps(np.zeros(self.n, dtype=np.int64), warmup)
-            start = self._start + w._forcing_cell
-            self._buffer[:, start:start + reach] = jumps[:, ::-1][:, :reach]
-        self._t0[:], self._column, self._table = warmup, 0, None
+        start = self._start + w._forcing_cell
+        self._buffer[:, start:start + reach] = jumps[:, warmup - 1::-1][:, :reach]
+        self._t0[:], self._column, self._table = warmup, 0, jumps[:, warmup:]
         self._observe(np.zeros(self.n))
         self.episode_cost[:] = 0.0
         return self.state
