@@ -41,14 +41,21 @@ class SB3Flow(SB3):
 
     reward : a reward function of the cost (a `hierarl.shaping` `Reward`); None (the
         default) is the thesis's linear negative -l, `CostReward("linear", "negative")`;
-        called with the states where it `sees_states`.
+        called with the states where it `sees_states`. Or a `FlowRewardSpec`, built by each
+        agent for its world (and its own generator: the curiosity networks), so rewards that
+        read the world's geometry or keep a history can be given before the world is known.
     continuous : bool
         A continuous actuator level (PPO only) or the world's discrete levels.
+    n_envs : int >= 1
+        Channels PPO collects from at once (`AdvectionVecEnv`): channel 0 is the trial run's
+        world, the others draw their own forcings, so a trial of `max_steps` steps is
+        `n_envs * max_steps` interactions. 1 (the default) is one `_FlowTrialEnv`, as before.
     """
 
     algorithm: Literal["DQN", "PPO"] = "PPO"
     reward: Any = None
     continuous: bool = True
+    n_envs: int = 1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -56,9 +63,12 @@ class SB3Flow(SB3):
             from hierarl.shaping.rewards import CostReward
 
             object.__setattr__(self, "reward", CostReward("linear", "negative"))
-        if not callable(self.reward):
+        from hierarl.domains.advection.reward_spec import FlowRewardSpec
+
+        if not (callable(self.reward) or isinstance(self.reward, FlowRewardSpec)):
             raise SpecError(f"SB3Flow.reward: got {self.reward!r}; valid values are reward "
-                            f"functions such as hierarl.shaping.CostReward('gaussian')")
+                            f"functions such as hierarl.shaping.CostReward('gaussian'), or a "
+                            f"FlowRewardSpec")
         if not isinstance(self.continuous, bool):
             raise SpecError(f"SB3Flow.continuous: got {self.continuous!r}; valid values "
                             f"are True or False")
@@ -66,6 +76,12 @@ class SB3Flow(SB3):
             raise SpecError(f"SB3Flow.algorithm: got {self.algorithm!r} with "
                             f"continuous=True; a continuous actuator needs 'PPO' (DQN only "
                             f"with continuous=False)")
+        if isinstance(self.n_envs, bool) or not isinstance(self.n_envs, int) or self.n_envs < 1:
+            raise SpecError(f"SB3Flow.n_envs: got {self.n_envs!r}; valid values are integers "
+                            f">= 1 (channels stepped together)")
+        if self.n_envs > 1 and self.algorithm != "PPO":
+            raise SpecError(f"SB3Flow.n_envs: got {self.n_envs} with algorithm "
+                            f"{self.algorithm!r}; several channels need 'PPO'")
 
     @property
     def name(self) -> str:
@@ -82,22 +98,36 @@ class SB3Flow(SB3):
 
 
 class SB3FlowAgent(SB3Agent):
-    """The trial agent of `SB3Flow`: `SB3Agent` in a `_FlowTrialEnv`."""
+    """The trial agent of `SB3Flow`: `SB3Agent` in a `_FlowTrialEnv` (an `AdvectionVecEnv`
+    of `n_envs` channels where n_envs > 1), rewarded by `reward` (the spec's, built for
+    `world` where the spec gives a `FlowRewardSpec`)."""
 
-    def _trial_env(self, world: World) -> "_FlowTrialEnv":
+    def __init__(self, world: World, spec: SB3Flow, rng: np.random.Generator, max_steps: int):
+        from hierarl.domains.advection.reward_spec import FlowRewardSpec
+
+        self.reward = (spec.reward.for_world(world, spec.gamma, rng.spawn(1)[0])
+                       if isinstance(spec.reward, FlowRewardSpec) else spec.reward)
+        super().__init__(world, spec, rng, max_steps)
+
+    def _trial_env(self, world: World) -> Any:
         if not isinstance(world, Advection):
             raise SpecError(f"{self.spec.name} needs a continuous-control flow world "
                             f"(Advection), got {world.name}")
-        return _FlowTrialEnv(world, self.spec, max_episode_steps=self.max_steps)
+        if self.spec.n_envs > 1:  # imported here: it imports Stable-Baselines3
+            from hierarl.baselines.flow_vec_env import _FlowVecTrialEnv
+
+            return _FlowVecTrialEnv(world, self.spec, self.reward,
+                                    max_episode_steps=self.max_steps)
+        return _FlowTrialEnv(world, self.spec, self.reward, max_episode_steps=self.max_steps)
 
 
 class _FlowTrialEnv(_TrialEnv):
     """`_TrialEnv` whose step is the flow task's: shaped reward, truncated at the cap, never
     terminated (a trial with every window cancelled still runs to the cap)."""
 
-    def __init__(self, world: World, spec: SB3Flow, *, max_episode_steps: int):
+    def __init__(self, world: World, spec: SB3Flow, reward: Any, *, max_episode_steps: int):
         super().__init__(world, max_episode_steps=max_episode_steps)
-        self.reward, self.continuous = spec.reward, spec.continuous
+        self.reward, self.continuous = reward, spec.continuous
         if self.continuous:
             self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
 
