@@ -40,8 +40,11 @@ class Case:
 
 
 CASES = [
-    Case("utgoff_cohen_1998.toml", ("trials=40", "seeds=2", "block=20", "max_steps=100"),
-         "agents"),  # max_steps: the stepwise agent fails its trials, each costs the cap
+    Case("utgoff_cohen_1998.toml", ("trials=40", "seeds=2", "block=20", "max_steps=100",
+                                     "milestone=20"), "agents"),
+    # max_steps: the stepwise agent fails its trials, each costs the cap
+    Case("utgoff_cohen_1998_stepwise.toml", ("trials=20", "seeds=2", "block=10",
+                                              "max_steps=100"), "agents"),
     Case("goal_change.toml", ("trials=60", "change.at=40", "seeds=1", "block=10"), "agents"),
     Case("goal_change_fetch.toml", ("trials=60", "change.at=40", "seeds=1", "block=10"),
          "agents"),
@@ -162,3 +165,43 @@ def test_a_killed_run_resumes_to_the_uninterrupted_records(case, tmp_path):
     assert _records(tmp_path / "killed") == _records(tmp_path / "whole")
     assert all((tmp_path / "killed" / name).stat().st_mtime_ns == mtime
                for name, mtime in committed.items())
+
+
+def test_a_trials_summary_renders_from_its_data_alone_and_its_milestone_counts_the_runs(tmp_path):
+    """`summary.json` is enough to print the summary again (what a documented table is stored
+    as), and the milestone table's numbers are the runs' own: the failures after the
+    milestone, each seed's learning cost, the IQM of the block ending there."""
+    from hierarl.experiments.procedures.trials import summary_document
+    from hierarl.experiments.results import group_records, learning_cost
+    from hierarl.experiments.stats import iqm
+    from hierarl.experiments.trials import block_means
+
+    spec = load_experiment(EXPERIMENTS / "utgoff_cohen_1998.toml",
+                           ["trials=60", "seeds=3", "block=10", "max_steps=200", "milestone=30",
+                            'agents={a={kind="hierarchy", name="obtain", preset="fast"}, '
+                            'b={kind="flat"}}'])
+    run_experiment(spec, tmp_path, backend="sequential")
+    data = write_summary(spec, tmp_path).data
+    stored = json.loads((tmp_path / "summary.json").read_text())
+    assert summary_document(stored).markdown() == (tmp_path / "summary.md").read_text()
+    records = group_records(RunStore(tmp_path))
+    rows = {r["configuration"]: r for r in data["milestone"]["results"]}
+    assert set(rows) == {"a", "b"} and data["milestone"]["trial"] == 30
+    for key, runs in records.items():
+        row = rows[key]
+        assert row["failures_after"] == sum(not t["success"] for r in runs for t in r.trials[30:])
+        assert row["trials_after"] == 3 * 30
+        assert row["learning_costs"] == [learning_cost(r.trials, 10) for r in runs]
+        column = [block_means([t["efficiency"] for t in r.trials], 10)[2] for r in runs]
+        assert row["block_iqm"] == pytest.approx(iqm(column))
+        assert row["block_low"] <= row["block_iqm"] <= row["block_high"]
+    assert "block ending at trial 30" in (tmp_path / "summary.md").read_text()
+
+
+def test_a_milestone_must_end_a_block_before_the_last_trial():
+    from hierarl.errors import SpecError
+
+    for bad in ("milestone=25", "milestone=60"):
+        with pytest.raises(SpecError, match="milestone"):
+            load_experiment(EXPERIMENTS / "utgoff_cohen_1998.toml",
+                            ["trials=60", "block=10", bad])

@@ -1,7 +1,10 @@
 """The published result of Utgoff & Cohen (1998), the improved default and the paper's first
-(stepwise) control design, at full length: `experiments/utgoff_cohen_1998.toml` over 5 seeds.
+(stepwise) control design: `experiments/utgoff_cohen_1998.toml` at full length over 5 seeds,
+and `experiments/utgoff_cohen_1998_stepwise.toml` (200 trials, 5 seeds).
 
-Slow (a few minutes on 2 cores): run with `python -m pytest -m slow`.
+Slow (~20 CPU-minutes; run with `python -m pytest -m slow -k reproduction`). The stepwise
+configuration has its own spec of 200 trials because about 9 in 10 of its trials end at the
+1,000-step cap: 2,000 of them cost ~25 CPU-minutes per seed, two CPU-hours for this test.
 """
 
 from pathlib import Path
@@ -15,15 +18,13 @@ from hierarl.experiments.store import RunStore
 
 pytestmark = pytest.mark.slow
 
-SPEC = Path(__file__).resolve().parents[1] / "experiments" / "utgoff_cohen_1998.toml"
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 
 
-@pytest.fixture(scope="module")
-def rows(tmp_path_factory):
-    """Per agent: the per-seed final efficiency (last 10 blocks of 50), the first block and
-    the failed trials from trial 500 on."""
-    out = tmp_path_factory.mktemp("utgoff")
-    spec = load_experiment(SPEC, ["seeds=5"])
+def _rows(spec_file: str, out: Path) -> dict:
+    """Per agent: the per-seed final efficiency (last 10 blocks of 50, or every block of a
+    shorter run), the first block and the failed trials from trial 500 on."""
+    spec = load_experiment(EXPERIMENTS / spec_file, ["seeds=5"])
     assert run_experiment(spec, out, n_jobs=2).ok
     failures: dict[str, int] = {}
     for record in RunStore(out).results():
@@ -35,6 +36,16 @@ def rows(tmp_path_factory):
                       "falls": bool(np.all(r.curves[:, 0] > r.final)),
                       "failures_after_500": failures[r.label]}
             for r in group_results(RunStore(out), spec.block)}
+
+
+@pytest.fixture(scope="module")
+def rows(tmp_path_factory):
+    return _rows("utgoff_cohen_1998.toml", tmp_path_factory.mktemp("utgoff"))
+
+
+@pytest.fixture(scope="module")
+def stepwise(tmp_path_factory):
+    return _rows("utgoff_cohen_1998_stepwise.toml", tmp_path_factory.mktemp("stepwise"))
 
 
 def test_faithful_preset_settles_near_two_like_the_paper(rows):
@@ -51,6 +62,11 @@ def test_default_beats_the_paper(rows):
     assert rows["default"]["failures_after_500"] <= 5 * 1500 / 5000
 
 
-def test_stepwise_control_learns_worse_than_persistent(rows):
-    assert rows["paper-stepwise"]["last_blocks_mean"] > rows["paper"]["last_blocks_mean"]
-    assert all(s > p for s, p in zip(rows["paper-stepwise"]["per_seed"], rows["paper"]["per_seed"]))
+def test_stepwise_control_learns_worse_than_persistent(rows, stepwise):
+    # at equal experience (the same 200 trials from the same starts), on every seed
+    assert all(s > p for s, p in zip(stepwise["paper-stepwise"]["per_seed"],
+                                     stepwise["paper"]["per_seed"]))
+    # and after 200 trials it is still worse than persistent control after 2,000, on every seed
+    assert stepwise["paper-stepwise"]["last_blocks_mean"] > rows["paper"]["last_blocks_mean"]
+    assert all(s > p for s, p in zip(stepwise["paper-stepwise"]["per_seed"],
+                                     rows["paper"]["per_seed"]))

@@ -174,7 +174,8 @@ def test_built_run_config_runs_through_trial_run(spec_file: Path) -> None:
 def test_json_schema_is_json_with_the_top_level_fields() -> None:
     schema = json.loads(json.dumps(json_schema()))
     assert set(schema["properties"]) == {"procedure", "name", "evaluate", "world", "agents", "trials", "block",
-                                         "max_steps", "seeds", "seed", "change", "sweep"}
+                                         "max_steps", "seeds", "seed", "change", "sweep",
+                                         "milestone"}
     assert schema["required"] == ["name", "agents"]
     assert schema["additionalProperties"] is False
 

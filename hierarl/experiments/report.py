@@ -50,6 +50,7 @@ policy maps (an explained plan needs a difference table).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -66,15 +67,17 @@ from hierarl.experiments import report_figures as figures
 from hierarl.experiments.document import (Block, Bullets, Contents, Document, Figure, Row,
                                           Table, TableCell, Text)
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
-                                         group_records, group_results, store_problems)
+                                         group_records, group_results, learning_cost,
+                                         store_problems)
 from hierarl.experiments.rundir import inside, write_atomic
-from hierarl.experiments.stats import block_statistics, median_text, probability_of_improvement
+from hierarl.experiments.stats import (Interval, block_statistics, median_text,
+                                       probability_of_improvement)
 from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
 
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "ComputeTime", "compute_time", "root_goals", "adaptation_metrics", "write_report",
-           "comparison_problems", "MainRow", "main_rows", "main_results", "SensitivityRow",
+           "comparison_problems", "MainRow", "main_rows", "main_results", "main_table", "SensitivityRow",
            "sensitivity_rows", "adaptation_results", "diverged", "Finding", "findings", "SETTLED",
            "RNG_SEED"]
 
@@ -176,20 +179,6 @@ def read_comparison(directory: "str | Path") -> Comparison:
 
 
 # ------------------------------------------------------------------------------ metrics
-
-def learning_cost(trials: Sequence[dict], block: int, threshold: float = SETTLED,
-                  quality: Quality = EFFICIENCY) -> int | None:
-    """Primitive steps before the first block from which every block mean of `quality` is
-    at `threshold` or better (<= for efficiency); None when the last block is not (the run
-    never settled). See the module docstring."""
-    means = block_means([quality.of(t) for t in trials], block)
-    settled = len(means)
-    while settled > 0 and quality.reached(means[settled - 1], threshold):
-        settled -= 1
-    if settled == len(means):
-        return None
-    return int(sum(t["steps"] for t in trials[:settled * block]))
-
 
 class ComputeTime(NamedTuple):
     """Seconds per decision and per trial over all trials of some runs (see `compute_time`)."""
@@ -295,6 +284,22 @@ class MainRow:
         """The learning cost as the table prints it, e.g. "45,751" or "never (2 of 3 ...)"."""
         return median_text(list(self.costs), "never")
 
+    def to_json(self) -> dict:
+        """The row as plain JSON data (`from_json` reads it back): what a documented table is
+        stored as, so it can be rendered again without the runs."""
+        return {"key": self.key, "seeds": self.seeds, "final_mean": self.final_mean,
+                "final": dataclasses.asdict(self.final),
+                "first_block_mean": self.first_block_mean, "failures": self.failures,
+                "costs": list(self.costs), "timing": self.timing._asdict(),
+                "worst_block": self.worst_block}
+
+    @classmethod
+    def from_json(cls, data: dict) -> "MainRow":
+        """The row `to_json` wrote."""
+        return cls(data["key"], data["seeds"], data["final_mean"], Interval(**data["final"]),
+                   data["first_block_mean"], data["failures"], tuple(data["costs"]),
+                   ComputeTime(**data["timing"]), data["worst_block"])
+
 
 def main_rows(c: Comparison, main: Sequence[ConfigResult] | None = None,
               records: dict[str, list[RunRecord]] | None = None) -> list[MainRow]:
@@ -321,6 +326,33 @@ def main_results(c: Comparison) -> list[ConfigResult]:
     """The agents of the main table: the main store's configurations, then the baselines'."""
     return group_results(c.main, c.block, quality=c.quality) + (
         group_results(c.baselines, c.block, quality=c.quality) if c.baselines else [])
+
+
+def main_table(rows: Sequence[MainRow], q: Quality,
+               tasks: dict[str, tuple[str, float]] | None = None) -> Table:
+    """The report's main table of `rows` judged by `q`; `tasks` (agent -> its root goal's
+    text and its oracle's mean minimum steps) adds two columns where agents pursue different
+    goals. A function of the rows alone, so a table stored as rows (`MainRow.to_json`)
+    renders exactly as the page does."""
+    table = Table(f"Final {q.noun}, learning cost and compute time (main runs)",
+                  ["agent", *(["root goal", "oracle: mean min steps"] if tasks else []),
+                   "seeds", "final mean", "final IQM [95% CI]", "first block mean",
+                   "failed trials", f"learning cost (steps until {q.bound} for good)",
+                   "time per decision (µs)", "time per trial, mean (ms)",
+                   "time per trial, median (ms)"])
+    for row in rows:
+        table.rows.append([
+            row.key, *([TableCell(tasks[row.key][0], f"goal:{row.key}"),
+                        _f(tasks[row.key][1], 1)] if tasks else []),
+            str(row.seeds), TableCell(_f(row.final_mean), f"final_mean:{row.key}"),
+            TableCell(row.final_text, f"final_iqm:{row.key}"),
+            _f(row.first_block_mean),
+            str(row.failures) if q is EFFICIENCY else "—",  # no goal to fail: episodes
+            TableCell(row.learning_cost_text, f"learning_cost:{row.key}"),
+            _f(row.timing.per_decision * 1e6, 1),
+            TableCell(_f(row.timing.per_trial_mean * 1e3, 2), f"time_mean:{row.key}"),
+            TableCell(_f(row.timing.per_trial_median * 1e3, 2), f"time_median:{row.key}")])
+    return table
 
 
 def diverged(problem: str | None) -> bool:
@@ -491,24 +523,9 @@ def _main_section(c: Comparison, main: list[ConfigResult],
             "trials, with its 95 % bootstrap band; the dashed line is optimal.")]
     goals = {r.key: root_goals(records[r.key]) for r in main}
     differ = len({json.dumps(g) for g in goals.values()}) > 1
-    table = Table(f"Final {q.noun}, learning cost and compute time (main runs)",
-                   ["agent", *(["root goal", "oracle: mean min steps"] if differ else []),
-                    "seeds", "final mean", "final IQM [95% CI]", "first block mean",
-                    "failed trials", f"learning cost (steps until {q.bound} for good)",
-                    "time per decision (µs)", "time per trial, mean (ms)",
-                    "time per trial, median (ms)"])
-    for r, row in zip(main, main_rows(c, main, records)):
-        table.rows.append([
-            r.key, *([TableCell(_goal_text(goals[r.key]), f"goal:{r.key}"),
-                      _f(_mean_min_steps(records[r.key]), 1)] if differ else []),
-            str(row.seeds), TableCell(_f(row.final_mean), f"final_mean:{r.key}"),
-            TableCell(row.final_text, f"final_iqm:{r.key}"),
-            _f(row.first_block_mean),
-            str(row.failures) if q is EFFICIENCY else "—",  # no goal to fail: episodes
-            TableCell(row.learning_cost_text, f"learning_cost:{r.key}"),
-            _f(row.timing.per_decision * 1e6, 1),
-            TableCell(_f(row.timing.per_trial_mean * 1e3, 2), f"time_mean:{r.key}"),
-            TableCell(_f(row.timing.per_trial_median * 1e3, 2), f"time_median:{r.key}")])
+    tasks = {r.key: (_goal_text(goals[r.key]), _mean_min_steps(records[r.key]))
+             for r in main} if differ else None
+    table = main_table(main_rows(c, main, records), q, tasks)
     blocks.append(table)
     blocks.append(Text("p", "Time per trial: the mean is the runs' wall time over their "
                              "trials, what they cost; the median is the typical trial, which a "

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from hierarl.experiments.store import RunRecord, RunStatus, RunStore
 from hierarl.experiments.trials import block_means
 
 __all__ = ["ConfigResult", "Quality", "QUALITIES", "EFFICIENCY", "COST_REDUCTION", "quality_of",
-           "config_key", "group_records", "group_results", "results_table", "store_status",
+           "config_key", "group_records", "group_results", "learning_cost", "results_table", "store_status",
            "store_problems", "version_drift"]
 
 
@@ -187,6 +187,20 @@ def group_results(store: RunStore, block: int = 50, last_blocks: int = 10,
             failures=np.array([sum(not t["success"] for t in r.trials) for r in records]),
             block=block, quality=quality))
     return results
+
+
+def learning_cost(trials: Sequence[dict], block: int, threshold: float = EFFICIENCY.settled,
+                  quality: Quality = EFFICIENCY) -> int | None:
+    """Primitive steps before the first block from which every block mean of `quality` is
+    at `threshold` or better (<= for efficiency); None when the last block is not (the run
+    never settled). Why every later block: `hierarl.experiments.report`'s docstring."""
+    means = block_means([quality.of(t) for t in trials], block)
+    settled = len(means)
+    while settled > 0 and quality.reached(means[settled - 1], threshold):
+        settled -= 1
+    if settled == len(means):
+        return None
+    return int(sum(t["steps"] for t in trials[:settled * block]))
 
 
 def results_table(results: list[ConfigResult], rng: "np.random.Generator | int" = 0,

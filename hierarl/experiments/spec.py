@@ -509,6 +509,10 @@ class ExperimentSpec(_Spec):
 
     `sweep` maps a dotted field of this spec (e.g. "agents.q.spec.alpha") to the values it
     takes; the grid is their product.
+
+    `milestone` (a trial count ending a block) adds a table to the summary: how far each
+    configuration had got by then (the block ending there, IQM over seeds), the trials it
+    failed after it, and its learning cost (the steps until it stayed settled).
     """
 
     procedure: Literal["trials"] = "trials"
@@ -522,7 +526,16 @@ class ExperimentSpec(_Spec):
     seed: int = Field(0, ge=0)
     change: ChangeSpec | None = None
     evaluate: EvaluationSpec | None = None
+    milestone: int | None = Field(None, ge=1)
     sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = {}
+
+    @model_validator(mode="after")
+    def _milestone_ends_a_block(self) -> "ExperimentSpec":
+        m = self.milestone
+        if m is not None and (m % self.block or m >= self.trials):
+            raise ValueError(f"milestone = {m} must end a block (a multiple of block = "
+                             f"{self.block}) below trials = {self.trials}")
+        return self
 
     @model_validator(mode="after")
     def _bounded(self) -> "ExperimentSpec":

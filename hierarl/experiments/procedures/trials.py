@@ -4,7 +4,10 @@ and optional periodic tests.
 A cell is a `RunConfig` (one agent at one sweep point with one seed; `spec.expand`), which
 runs its trials through `TrialRun`. The summary is the world's quality (efficiency, or e.g.
 Advection's cost reduction) over the last 10 blocks per configuration: mean, IQM with its 95 %
-bootstrap interval over seeds, the first block, failed trials and throughput. With periodic
+bootstrap interval over seeds, the first block, failed trials and throughput. With a
+`milestone` trial, a table of how far learning had got by then: the block ending there, the
+trials failed after it and the learning cost (steps until every later block is settled, median
+over seeds; `results.learning_cost`). With periodic
 tests (`evaluate`), a second table: the last test's success rate and held-out efficiency
 (mean over seeds [95 % CI]), and how long learning took until a test was optimal (held-out
 efficiency 1.0): trials, primitive steps and exploration steps before it, median over seeds.
@@ -18,13 +21,13 @@ from pathlib import Path
 from hierarl.errors import SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import Procedure, Summary
-from hierarl.experiments.results import (EFFICIENCY, group_records, group_results, quality_of,
-                                         results_table)
-from hierarl.experiments.stats import mean_interval, median_text
+from hierarl.experiments.results import (EFFICIENCY, Quality, group_records, group_results,
+                                         learning_cost, quality_of, results_table)
+from hierarl.experiments.stats import iqm, mean_interval, median_text, stratified_bootstrap_ci
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand
 from hierarl.experiments.store import RunStore
 
-__all__ = ["TrialsProcedure", "TRIALS"]
+__all__ = ["TrialsProcedure", "TRIALS", "summary_document"]
 
 
 class TrialsProcedure(Procedure):
@@ -52,28 +55,85 @@ class TrialsProcedure(Procedure):
         return runs
 
     def summarize(self, spec: ExperimentSpec, out: Path, block: int | None = None) -> Summary:
+        block = block or spec.block
+        store = RunStore(out)
         quality = quality_of(spec.world.build())
-        rows = results_table(group_results(RunStore(out), block or spec.block,
-                                           quality=quality))
-        table = Table(f"{spec.name}: {quality.noun} over the last 10 blocks of "
-                      f"{block or spec.block} trials",
-                      ["configuration", "seeds", "mean", "IQM [95% CI]", "first block",
-                       "failed trials", "steps/s"])
-        for r in rows:
-            key = r["configuration"]
-            table.rows.append([
-                key, str(r["seeds"]), TableCell(f"{r['final_mean']:.3f}", f"{key}.mean"),
-                TableCell(f"{r['final_iqm']:.3f} [{r['final_low']:.3f}, {r['final_high']:.3f}]",
-                          f"{key}.iqm"),
-                f"{r['first_block_mean']:.2f}",
-                str(r["failures"]) if quality is EFFICIENCY else "-",  # no goal to fail
-                f"{r['steps_per_second']:,.0f}" if r["steps_per_second"] else "-"])
-        blocks = [Text("h1", spec.name), table]
-        data = {"name": spec.name, "quality": quality.noun, "results": rows}
+        results = group_results(store, block, quality=quality)
+        data = {"name": spec.name, "quality": quality.noun, "block": block,
+                "results": results_table(results)}
+        if spec.milestone is not None:
+            data["milestone"] = _milestone(store, results, spec.milestone, block, quality)
         if spec.evaluate is not None:
-            data["evaluation"] = _evaluations(RunStore(out), spec.seed)
-            blocks.append(_evaluation_table(spec, data["evaluation"]))
-        return Summary(Document(spec.name, blocks), data)
+            data["evaluate"] = spec.evaluate.model_dump(mode="json")
+            data["evaluation"] = _evaluations(store, spec.seed)
+        return Summary(summary_document(data), data)
+
+
+def summary_document(data: dict) -> Document:
+    """The trials summary of `data` (`Summary.data`, i.e. `summary.json`): a function of the
+    data alone, so a stored summary renders exactly as `hierarl run` printed it."""
+    blocks = [Text("h1", data["name"]), _results_table(data)]
+    if "milestone" in data:
+        blocks.append(_milestone_table(data["milestone"]))
+    if "evaluation" in data:
+        blocks.append(_evaluation_table(data["evaluate"], data["evaluation"]))
+    return Document(data["name"], blocks)
+
+
+def _results_table(data: dict) -> Table:
+    table = Table(f"{data['name']}: {data['quality']} over the last 10 blocks of "
+                  f"{data['block']} trials",
+                  ["configuration", "seeds", "mean", "IQM [95% CI]", "first block",
+                   "failed trials", "steps/s"])
+    for r in data["results"]:
+        key = r["configuration"]
+        table.rows.append([
+            key, str(r["seeds"]), TableCell(f"{r['final_mean']:.3f}", f"{key}.mean"),
+            TableCell(f"{r['final_iqm']:.3f} [{r['final_low']:.3f}, {r['final_high']:.3f}]",
+                      f"{key}.iqm"),
+            f"{r['first_block_mean']:.2f}",
+            str(r["failures"]) if data["quality"] == EFFICIENCY.noun else "-",  # no goal to fail
+            f"{r['steps_per_second']:,.0f}" if r["steps_per_second"] else "-"])
+    return table
+
+
+def _milestone(store: RunStore, results: list, at: int, block: int,
+               quality: Quality) -> dict:
+    """Per configuration: the block ending at trial `at` (IQM over seeds with its interval),
+    the trials failed after it, and each seed's learning cost."""
+    records = group_records(store)
+    rows = []
+    for r in results:
+        column = r.curves[:, at // block - 1]
+        ci = stratified_bootstrap_ci({r.key: column}, lambda s: iqm(s[r.key]), rng=0)
+        runs = records[r.key]
+        rows.append({"configuration": r.key, "seeds": len(r.seeds), "block_iqm": ci.estimate,
+                     "block_low": ci.low, "block_high": ci.high,
+                     "failures_after": sum(not t["success"] for run in runs
+                                           for t in run.trials[at:]),
+                     "trials_after": sum(len(run.trials[at:]) for run in runs),
+                     "learning_costs": [learning_cost(run.trials, block, quality.settled,
+                                                      quality) for run in runs]})
+    return {"trial": at, "block": block, "settled": quality.bound, "results": rows}
+
+
+def _milestone_table(m: dict) -> Table:
+    at, block = m["trial"], m["block"]
+    table = Table(f"By trial {at:,}: the block of trials {at - block + 1:,}-{at:,} (IQM over "
+                  f"seeds [95% CI]), failed trials after it, learning cost (median over seeds)",
+                  ["configuration", "seeds", f"block ending at trial {at:,}",
+                   f"failed trials after trial {at:,}",
+                   f"learning cost (steps until {m['settled']} for good)"])
+    for r in m["results"]:
+        key = r["configuration"]
+        table.rows.append([
+            key, str(r["seeds"]),
+            TableCell(f"{r['block_iqm']:.3f} [{r['block_low']:.3f}, {r['block_high']:.3f}]",
+                      f"{key}.milestone_block"),
+            TableCell(f"{r['failures_after']:,} of {r['trials_after']:,}",
+                      f"{key}.failures_after_milestone"),
+            TableCell(median_text(r["learning_costs"], "never"), f"{key}.learning_cost")])
+    return table
 
 
 def _check_goal(spec: ExperimentSpec) -> None:
@@ -118,10 +178,9 @@ def _evaluations(store: RunStore, seed: int) -> dict:
     return out
 
 
-def _evaluation_table(spec: ExperimentSpec, evaluations: dict) -> Table:
-    e = spec.evaluate
-    how = "exploring and learning within each" if e.learn else "greedy, learning paused"
-    table = Table(f"Tests every {e.every} trial(s): {e.episodes} episodes from held-out starts "
+def _evaluation_table(e: dict, evaluations: dict) -> Table:
+    how = "exploring and learning within each" if e["learn"] else "greedy, learning paused"
+    table = Table(f"Tests every {e['every']} trial(s): {e['episodes']} episodes from held-out starts "
                   f"({how}); mean over seeds [95 % CI], medians over seeds",
                   ["configuration", "seeds", "last test: success", "last test: efficiency",
                    "trials until a test is optimal", "steps until then",
