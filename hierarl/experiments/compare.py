@@ -253,6 +253,7 @@ def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs:
         "failed": {str(d.relative_to(directory)): r.failed for d, r in results.items()
                    if r.failed},
         "timing": {"wall_seconds": time.perf_counter() - t0, "backend": backend,
+                   "cpu_seconds": sum(r.cpu_seconds for r in results.values()),
                    "n_jobs": n_jobs,
                    "computed": sum(len(r.computed) for r in results.values()),
                    "kept": sum(len(r.skipped) for r in results.values())},

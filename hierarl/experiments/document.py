@@ -150,8 +150,14 @@ def _cell_html(cell: Union[str, TableCell], tag: str = "td") -> str:
     return f"<{tag}{key}{num}>{html.escape(text)}</{tag}>"
 
 
+def _inline(text: str) -> str:
+    """Text as HTML, with Markdown's inline code (`hierarl report DIR`) as <code>: the page
+    shows what the Markdown file means, never its backticks."""
+    return re.sub(r"`([^`\n]+)`", r"<code>\1</code>", html.escape(text))
+
+
 def _link(text: str, anchor: str | None) -> str:
-    body = html.escape(text)
+    body = _inline(text)
     return f'<a href="#{html.escape(anchor)}">{body}</a>' if anchor else body
 
 
@@ -161,12 +167,12 @@ def _html_blocks(blocks: Sequence[Block], sections: Sequence[Text]) -> list[str]
         if isinstance(b, Row):
             out += ['<div class="row">', *_html_blocks(b.blocks, sections), "</div>"]
         elif isinstance(b, Table):
-            out.append(f"<table><caption>{html.escape(b.caption)}</caption><tr>"
+            out.append(f"<table><caption>{_inline(b.caption)}</caption><tr>"
                        + "".join(_cell_html(h, "th") for h in b.columns) + "</tr>")
             out += ["<tr>" + "".join(map(_cell_html, row)) + "</tr>" for row in b.rows]
             out.append("</table>")
         elif isinstance(b, Figure):
-            out.append(f'<figure id="{b.name}">{b.svg}<figcaption>{html.escape(b.caption)}'
+            out.append(f'<figure id="{b.name}">{b.svg}<figcaption>{_inline(b.caption)}'
                        f"</figcaption></figure>")
         elif isinstance(b, Bullets):
             out.append("<ul>" + "".join(f"<li>{_link(*_item(i))}</li>" for i in b.items)
@@ -179,7 +185,7 @@ def _html_blocks(blocks: Sequence[Block], sections: Sequence[Text]) -> list[str]
         else:
             cls = ' class="meta"' if b.kind == "p" and b.text.startswith("World:") else ""
             anchor = f' id="{html.escape(anchor_of(b))}"' if b.kind == "h2" else ""
-            out.append(f"<{b.kind}{anchor}{cls}>{html.escape(b.text)}</{b.kind}>")
+            out.append(f"<{b.kind}{anchor}{cls}>{_inline(b.text)}</{b.kind}>")
     return out
 
 
@@ -270,6 +276,7 @@ td.num{text-align:right;white-space:nowrap}th{background:#f2f2f2}
 .row{display:flex;gap:1.5em;align-items:flex-start;flex-wrap:wrap}.row pre{flex:1;min-width:28em;white-space:pre-wrap}
 figure{margin:1em 0;display:inline-block;vertical-align:top;max-width:100%}
 figure svg{max-width:100%;height:auto}figcaption{font-size:.85em;color:#555;max-width:60em}
+code{background:#f2f2f2;padding:0 .2em;border-radius:3px;font-size:.92em}
 pre{background:#f7f7f7;border:1px solid #ddd;padding:.8em;overflow-x:auto;font-size:.8em}
 .meta{color:#555}
 nav.toc{border:1px solid #ddd;background:#fafafa;padding:.4em 1em;display:inline-block}

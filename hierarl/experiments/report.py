@@ -64,7 +64,7 @@ from hierarl.activities.flat import FlatQ
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments import report_figures as figures
 from hierarl.experiments.document import (Block, Bullets, Contents, Document, Figure, Row,
-                                          Table, TableCell, Text)
+                                          Table, TableCell, Text, anchor_of)
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
                                          group_records, group_results, store_problems)
 from hierarl.experiments.rundir import inside, write_atomic
@@ -288,7 +288,7 @@ class MainRow:
     @property
     def final_text(self) -> str:
         """The final IQM and its interval as the table prints it, e.g. "1.070 [1.050, 1.090]"."""
-        return _ci(self.final.estimate, self.final.low, self.final.high)
+        return _ci(self.final)
 
     @property
     def learning_cost_text(self) -> str:
@@ -302,9 +302,7 @@ def main_rows(c: Comparison, main: Sequence[ConfigResult] | None = None,
     complete runs), in the page's order."""
     if main is None:
         main = main_results(c)
-    if records is None:
-        records = {**group_records(c.main),
-                   **(group_records(c.baselines) if c.baselines else {})}
+    records = _records(c) if records is None else records
     q = c.quality
     rows = []
     for r in main:
@@ -315,6 +313,11 @@ def main_rows(c: Comparison, main: Sequence[ConfigResult] | None = None,
             tuple(learning_cost(rec.trials, c.block, q.settled, q) for rec in runs),
             compute_time(runs), float(q.oriented(r.curves).max())))
     return rows
+
+
+def _records(c: Comparison) -> dict[str, list[RunRecord]]:
+    """The complete runs of the main table's agents: the main store's and the baselines'."""
+    return {**group_records(c.main), **(group_records(c.baselines) if c.baselines else {})}
 
 
 def main_results(c: Comparison) -> list[ConfigResult]:
@@ -368,11 +371,8 @@ def sensitivity_rows(c: Comparison) -> list[SensitivityRow]:
 
 def adaptation_results(c: Comparison, a: Adaptation) -> dict[str, list[AdaptationResult]]:
     """Each agent's adaptation metrics in case `a`, one per complete seed."""
-    out = {}
-    for key, runs in group_records(a.store).items():
-        at = (runs[0].config.get("change") or {}).get("at", a.at)
-        out[key] = [adaptation_metrics(r.trials, at, c.block) for r in runs]
-    return out
+    return {key: [adaptation_metrics(r.trials, _change_at(runs, a), c.block) for r in runs]
+            for key, runs in group_records(a.store).items()}
 
 
 @dataclass(frozen=True)
@@ -417,7 +417,7 @@ def findings(c: Comparison, rows: Sequence[MainRow] | None = None,
                        key=lambda s: q.oriented(np.array([s.final.estimate]))[0])
             tail.append(Finding(
                 f"every sensitivity variant completed; the best is {best.name} (final "
-                f"{_ci(best.final.estimate, best.final.low, best.final.high)})", "sensitivity"))
+                f"{_ci(best.final)})", "sensitivity"))
     ranked = sorted(rows, key=lambda r: q.oriented(np.array([r.final.estimate]))[0])
     room = max(limit - len(tail), min(3, len(ranked)))
     return ([Finding(_agent_finding(r, q), "curves") for r in ranked[:room]]
@@ -442,8 +442,10 @@ def _f(x: float | None, digits: int = 3) -> str:
     return "—" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
 
 
-def _ci(estimate: float, low: float, high: float) -> str:
-    return f"{_f(estimate)} [{_f(low)}, {_f(high)}]"
+def _ci(interval: Any) -> str:
+    """An interval (`stats.Interval`) as "1.070 [1.050, 1.090]"; "—" for None."""
+    return "—" if interval is None else (
+        f"{_f(interval.estimate)} [{_f(interval.low)}, {_f(interval.high)}]")
 
 
 def _rng() -> np.random.Generator:
@@ -470,23 +472,21 @@ def _plural(noun: str) -> str:
 
 
 def _main_section(c: Comparison, main: list[ConfigResult],
-                  colors: dict[str, str]) -> list[Block]:
-    records = {**group_records(c.main), **(group_records(c.baselines) if c.baselines else {})}
+                  styles: dict[str, tuple[str, str]]) -> list[Block]:
+    records, q = _records(c), c.quality
     curves = []
     for r in main:
         stats = r.block_stats(rng=_rng())
         curves.append(figures.Curve(r.key, np.array([s.trials.stop for s in stats]),
-                                    np.array([s.iqm for s in stats]),
-                                    np.array([s.iqm_low for s in stats]),
-                                    np.array([s.iqm_high for s in stats]), colors.get(r.key)))
-    seeds = sorted({len(r.seeds) for r in main})
-    q = c.quality
+                                    *(np.array([getattr(s, f) for s in stats])
+                                      for f in ("iqm", "iqm_low", "iqm_high")), *styles[r.key]))
     blocks: list[Block] = [
-        Text("h2", f"{q.noun.capitalize()} curves", anchor="curves"),
+        Text("h2", f"{q.noun.capitalize()} curves ({_budget(c.main)}, blocks of {c.block})",
+             anchor="curves"),
         Figure("efficiency", figures.efficiency_figure(
-            curves, "efficiency", f"{c.name}: IQM {q.noun} per block of {c.block} trials over "
-            f"{'/'.join(map(str, seeds))} seeds", f"trial (end of each block of {c.block})",
-            ylabel=q.axis, reference=q.reference, log=q.lower_is_better),
+            curves, "efficiency", f"{c.name}: IQM {q.noun} per block of {c.block} trials",
+            f"trial (end of each block of {c.block})", ylabel=q.axis, reference=q.reference,
+            log=None if q.lower_is_better else False),
             f"IQM of the block-mean {q.noun} over seeds, one point per block of {c.block} "
             "trials, with its 95 % bootstrap band; the dashed line is optimal.")]
     goals = {r.key: root_goals(records[r.key]) for r in main}
@@ -521,7 +521,7 @@ def _main_section(c: Comparison, main: list[ConfigResult],
                        ["A", "B", "P(A better than B) [95% CI]"])
         for a, b in itertools.combinations(main, 2):
             p = probability_of_improvement(q.oriented(a.final), q.oriented(b.final), rng=_rng())
-            pairs.rows.append([a.key, b.key, _ci(p.estimate, p.low, p.high)])
+            pairs.rows.append([a.key, b.key, _ci(p)])
         blocks.append(pairs)
         if differ:
             blocks.append(Text("p", _different_tasks(main, goals)))
@@ -585,11 +585,12 @@ def _baselines_note(c: Comparison) -> list[Block]:
     return [Text("p", " ".join(notes))] if notes else []
 
 
-def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[Block]:
+def _adaptation_section(c: Comparison, styles: dict[str, tuple[str, str]]) -> list[Block]:
     if not c.adaptations:
         return []
     w = max(1, c.block // 5)
-    blocks: list[Block] = [Text("h2", "Adaptation: the goal or the world changes",
+    blocks: list[Block] = [Text("h2", "Adaptation: the goal or the world changes ("
+                                + _budget(*(a.store for a in c.adaptations)) + " per case)",
                                 anchor="adaptation"), Text(
         "p", f"Each agent was trained, then the change was made at the trial shown, and it went "
         f"on. Level before: mean efficiency of the last {c.block} trials before the change. "
@@ -599,40 +600,64 @@ def _adaptation_section(c: Comparison, colors: dict[str, str]) -> list[Block]:
         f"is within {_RECOVERED:.0%} of the level before (0 = never lost anything). "
         f"Per agent: means over seeds of level and loss, median of recovery. A negative loss "
         f"means the agent did better after the change than before it (it was still learning, "
-        f"or the new task suits what it learned).")]
+        f"or the new task suits what it learned). Every figure of this section has the same "
+        f"y scale, so that they read side by side.")]
+    cases = []
     for a in c.adaptations:
-        groups = group_records(a.store)
-        failed = group_records(a.store, "failed")
+        groups, failed = group_records(a.store), group_records(a.store, "failed")
         table = Table(f"{a.name}: {a.description}".rstrip(": "),
-                       ["agent", "seeds", "level before", f"first {c.block} after (mean)",
-                        "steps lost (mean [min, max] over seeds)", "trials to recover",
-                        "failed runs (first error)"])
-        curves = []
+                      ["agent", "seeds", "level before", f"first {c.block} after (mean)",
+                       "steps lost (mean [min, max] over seeds)", "trials to recover",
+                       "failed runs (first error)"])
         for key in [k for k in failed if k not in groups]:  # every seed failed
             table.rows.append([key, "0", "—", "—", "—", "—", _failures(failed[key])])
         results = adaptation_results(c, a)
-        for key, runs in groups.items():
-            at = (runs[0].config.get("change") or {}).get("at", a.at)
-            metrics = results[key]
+        for key, metrics in results.items():
             lost = [m.steps_lost for m in metrics]
             table.rows.append([
-                key, str(len(runs)), _f(float(np.mean([m.before for m in metrics]))),
+                key, str(len(metrics)), _f(float(np.mean([m.before for m in metrics]))),
                 _f(float(np.mean([m.after_first for m in metrics]))),
                 TableCell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
-                      f"steps_lost:{a.name}:{key}"),
+                          f"steps_lost:{a.name}:{key}"),
                 median_text([m.recovery for m in metrics],
-                           f"not within {metrics[0].after_trials - w + 1}"),
+                            f"not within {metrics[0].after_trials - w + 1}"),
                 _failures(failed.get(key, []))])
-            curves.append(_around_change(key, runs, at, c.block, colors.get(key)))
-        blocks += [Text("h3", a.name), table, Figure(
-            f"adapt-{a.store.directory.name}", figures.efficiency_figure(
-                curves, f"adapt-{a.store.directory.name}",
-                f"{a.name}: efficiency around the change ({w}-trial trailing mean)", "trial",
-                change_at=a.at, band="95% bootstrap CI of the mean"),
-            f"Mean over seeds of a {w}-trial trailing mean of efficiency (computed within each "
-            f"phase, so no window mixes trials before and after the change); red line: the "
-            f"change.")]
+        curves = [_around_change(key, runs, _change_at(runs, a), c.block, styles[key])
+                  for key, runs in groups.items()]
+        cases.append((a, table, curves))
+    log = figures.needs_log([v for *_, curves in cases for k in curves for v in (*k.low, *k.high)]
+                            + [1.0])
+    for a, table, curves in cases:
+        tag = f"adapt-{a.store.directory.name}"
+        blocks += [Text("h3", f"{a.name} (change at trial {a.at}; {_budget(a.store)})"), table,
+                   Figure(tag, figures.efficiency_figure(
+                       curves, tag, f"{a.name}: efficiency around the change ({w}-trial "
+                       "trailing mean)", "trial", change_at=a.at,
+                       band="95% bootstrap CI of the mean", log=log),
+                       f"Mean over seeds of a {w}-trial trailing mean of efficiency (computed "
+                       f"within each phase, so no window mixes trials before and after the "
+                       f"change); black dash-dot line: the change.")]
     return blocks
+
+
+def _change_at(runs: Sequence[RunRecord], a: Adaptation) -> int:
+    """The trial of the change as the runs recorded it (else as comparison.json says)."""
+    return (runs[0].config.get("change") or {}).get("at", a.at)
+
+
+def _budget(*stores: RunStore | None) -> str:
+    """What the complete runs of `stores` ran, as a heading states it: "1,500 trials × 5
+    seeds" (several counts joined by "/")."""
+    groups = [g for s in stores if s is not None for g in group_records(s).values()]
+    trials = sorted({len(r.trials) for runs in groups for r in runs})
+    seeds = sorted({len(runs) for runs in groups})
+    return (f"{'/'.join(f'{t:,}' for t in trials)} trials × {'/'.join(map(str, seeds))} "
+            f"seed{'s' if seeds != [1] else ''}")
+
+
+def _first_error(runs: Sequence[RunRecord]) -> str:
+    """The first line of the first failed run's error, whole (a cell cut mid-word misleads)."""
+    return (runs[0].problem or "").splitlines()[0] if runs else ""
 
 
 def _failures(runs: Sequence[RunRecord]) -> str:
@@ -640,13 +665,11 @@ def _failures(runs: Sequence[RunRecord]) -> str:
     is a result: it must show, not vanish from the seed count)."""
     if not runs:
         return "0"
-    first = (runs[0].problem or "").splitlines()[0][:100]
-    trial = len(runs[0].trials)
-    return f"{len(runs)} ({first}; after {trial} trials)"
+    return f"{len(runs)} ({_first_error(runs)}; after {len(runs[0].trials)} trials)"
 
 
 def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int,
-                   color: str | None) -> figures.Curve:
+                   style: tuple[str, str]) -> figures.Curve:
     """The seeds' smoothed efficiency from 3 blocks before the change to the end."""
     w = max(1, block // 5)
     smoothed, xs = [], None
@@ -658,7 +681,7 @@ def _around_change(label: str, runs: Sequence[RunRecord], at: int, block: int,
     stats = block_statistics(np.array(smoothed), rng=_rng(), block=1)
     return figures.Curve(label, xs, np.array([s.mean for s in stats]),
                          np.array([s.mean_low for s in stats]),
-                         np.array([s.mean_high for s in stats]), color)
+                         np.array([s.mean_high for s in stats]), *style)
 
 
 def _trailing(trials: Sequence[dict], w: int) -> np.ndarray:
@@ -672,31 +695,25 @@ def _trailing(trials: Sequence[dict], w: int) -> np.ndarray:
 def _sensitivity_section(c: Comparison) -> list[Block]:
     if c.sensitivity is None:
         return []
-    q = c.quality
+    q, rows = c.quality, sensitivity_rows(c)
     table = Table(f"Specification sensitivity: final {q.noun} per sweep point",
-                   ["configuration", "complete seeds", "final IQM [95% CI]", "failed runs",
-                    "diverged (DivergenceError)", "first error"])
-    labels, est, low, high, notes = [], [], [], [], []
-    for row in sensitivity_rows(c):
-        ci = row.final
+                  ["configuration", "complete seeds", "final IQM [95% CI]", "failed runs",
+                   "diverged (DivergenceError)", "first error"])
+    for row in rows:
         table.rows.append([row.name, str(row.complete),
-                           TableCell(_ci(ci.estimate, ci.low, ci.high) if ci else "—",
-                                 f"sensitivity:{row.key}"),
-                           str(len(row.failed)), TableCell(str(row.diverged), f"diverged:{row.key}"),
-                           (row.failed[0].problem or "").splitlines()[0][:120]
-                           if row.failed else ""])
-        labels.append(row.name)
-        est.append(ci.estimate if ci else math.nan)
-        low.append(ci.low if ci else math.nan)
-        high.append(ci.high if ci else math.nan)
-        notes.append(f"{row.diverged} of {row.total} runs diverged" if row.diverged else "")
-    return [Text("h2", "Specification sensitivity (tinkering)", anchor="sensitivity"), Text(
+                           TableCell(_ci(row.final), f"sensitivity:{row.key}"),
+                           str(len(row.failed)),
+                           TableCell(str(row.diverged), f"diverged:{row.key}"),
+                           _first_error(row.failed)])
+    return [Text("h2", f"Specification sensitivity (tinkering): {_budget(c.sensitivity)} per "
+                       "variant", anchor="sensitivity"), Text(
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
         "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
         Figure("sensitivity", figures.interval_figure(
-            labels, est, low, high, notes, "sensitivity",
-            f"final {q.noun} per sweep point (no point: every run failed)",
+            [r.name for r in rows], [r.final for r in rows],
+            [f"{r.diverged} of {r.total} runs diverged" if r.diverged else "" for r in rows],
+            "sensitivity", f"final {q.noun} per sweep point (no point: every run failed)",
             xlabel="final " + q.axis, reference=q.reference),
             f"IQM of final {q.noun} over the complete seeds with its 95 % bootstrap CI; "
             "the right edge names the points where runs diverged.")]
@@ -712,16 +729,17 @@ def _short(label: str, point: dict) -> str:
 
 
 def _policy_section(c: Comparison) -> list[Block]:
+    """Each trained policy (a hierarchy's, a flat tabular learner's) with the explained plan;
+    a plan already printed for a policy above is pointed to, not printed again."""
     if c.quality is not EFFICIENCY:  # no step oracle: no difference table to explain a plan
         return []
     blocks: list[Block] = []
+    plans: dict[str, tuple[str, str]] = {}  # plan text: (label, anchor) of where it is shown
     for label, path in c.policies.items():
         run = TrialRun.load(path)
         hierarchy = getattr(run.agent, "hierarchy", None)
-        if hierarchy is not None:
-            blocks += _hierarchy_policy(c, label, run, hierarchy)
-        elif isinstance(getattr(run.agent, "spec", None), FlatQ):
-            blocks += _flat_policy(c, label, run)
+        if hierarchy is not None or isinstance(getattr(run.agent, "spec", None), FlatQ):
+            blocks += _policy(c, label, run, hierarchy, plans)
     return blocks
 
 
@@ -741,62 +759,71 @@ def _slug_of(label: str) -> str:
     return "".join(ch if ch.isalnum() else "-" for ch in label)
 
 
-def _hierarchy_policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any) -> list[Block]:
-    """A hierarchy's tree, and each activity's greedy map beside the explained plan."""
-    executor, world = run.agent, run.world
+def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
+            plans: dict[str, tuple[str, str]]) -> list[Block]:
+    """A hierarchy's tree and each activity's greedy map, or a flat learner's greedy effector
+    map, the first map beside the explained plan. A map of one colour says nothing a sentence
+    cannot: it is one line ("the same operator everywhere: arm+1"), not a figure."""
+    executor, slug = run.agent, _slug_of(label)
     plan_start, start = _plan_start(c, run)
-    slug = _slug_of(label)
-    blocks: list[Block] = [
-        Text("h2", f"The policy of {label}: its activity tree and what it learned"),
-        Figure(f"tree-{slug}", figures.tree_figure(
+    heading = Text("h2", f"The policy of {label}: " + (
+        "its activity tree and what it learned" if hierarchy else "its greedy effector")
+        + f" (its seed-0 run of the main part, {len(run.records):,} trials)")
+    blocks: list[Block] = [heading]
+    fixed = (f"the others fixed at the start state {figures.assignments(plan_start)} (★)")
+    if hierarchy is not None:
+        blocks += [Figure(f"tree-{slug}", figures.tree_figure(
             hierarchy, f"tree-{slug}", f"activity tree of {label}"),
             "Each arrow is an operator of the activity above it; an activity "
             "persists until its goal holds or it stops making progress."),
-        Text("h3", "ϕ-machine view beside an explained plan"), Text(
-            "p", f"Left: for each activity, the operator its learned Q function "
-            f"chooses greedily (no exploration) over two state variables, the "
-            f"others fixed at the start state {figures.assignments(plan_start)} "
-            f"(★); one colour per operator in every map; white: the activity's "
-            f"goal already holds there. Beside the "
-            f"root activity's map: the means-ends plan "
-            f"from the same start state to the same goal, with the difference "
-            f"each step reduces."),
-    ]
-    panels: list[Block] = []
-    op_colors = figures.agent_colors([op.name for node in executor.nodes.values()
-                                      for op in node.ops], palette="tab20")
-    for k, (name, binding) in enumerate(_invocations(hierarchy)):
-        m = figures.greedy_map(executor, name, start, binding)
-        tag = f"phi-{slug}-{k}"
-        bound = f" ({figures.assignments(binding)})" if binding else ""
-        panels.append(Figure(tag, figures.greedy_figure(m, plan_start, tag, op_colors),
-                              f"{name}{bound}: greedy operator over {m.x_var} × {m.y_var}"))
-    return blocks + [Row([panels[0], Text("pre", _explained_plan(executor, world, start))]),
-                     *panels[1:]]
-
-
-def _flat_policy(c: Comparison, label: str, run: TrialRun) -> list[Block]:
-    """A flat tabular learner's greedy effector map beside the explained plan."""
-    executor, world = run.agent, run.world
-    plan_start, start = _plan_start(c, run)
-    tag = f"greedy-{_slug_of(label)}"
-    m = figures.flat_greedy_map(executor, label, start)
-    learned = [m.operators[k] for k in sorted(set(m.ops[m.ops >= 0].tolist()))]
-    colors = figures.agent_colors(learned + m.operators, palette="tab20")
-    return [
-        Text("h2", f"The policy of {label}: its greedy effector"), Text(
+            Text("h3", "ϕ-machine view beside an explained plan"), Text(
+            "p", f"Left: for each activity, the operator its learned Q function chooses "
+            f"greedily (no exploration) over two state variables, {fixed}; one colour per "
+            f"operator in every map; white: the activity's goal already holds there.")]
+        colors = figures.agent_colors([op.name for node in executor.nodes.values()
+                                       for op in node.ops], palette="tab20")
+        maps = [figures.greedy_map(executor, name, start, binding)
+                for name, binding in _invocations(hierarchy)]
+        what = "operator"
+    else:
+        maps = [figures.flat_greedy_map(executor, label, start)]
+        blocks.append(Text(
             "p", f"Left: the effector its Q table chooses greedily (no exploration) over "
-            f"{m.x_var} × {m.y_var}, the other state variables fixed at the start state "
-            f"{figures.assignments(plan_start)} (★), after its seed-0 run; white: its goal "
-            f"already holds there; beige: no step was ever taken from that state, so its Q row "
-            f"is still the initial value and shows nothing learned; grey: several effectors "
-            f"share the highest Q (untried ones at their optimistic initial value, or equally "
-            f"short ways on; the learner breaks the tie at random). Beside it: the "
-            f"means-ends plan from the same start state to the same goal, with the difference "
-            f"each step reduces."),
-        Row([Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
-                      f"{label}: greedy effector over {m.x_var} × {m.y_var}"),
-              Text("pre", _explained_plan(executor, world, start))])]
+            f"{maps[0].x_var} × {maps[0].y_var}, {fixed}; white: its goal already holds there; "
+            f"beige: no step was ever taken from that state, so its Q row is still the initial "
+            f"value and shows nothing learned; grey: several effectors share the highest Q "
+            f"(untried ones at their optimistic initial value, or equally short ways on; the "
+            f"learner breaks the tie at random)."))
+        m = maps[0]
+        colors = figures.agent_colors([m.operators[k] for k in sorted(set(
+            m.ops[m.ops >= 0].tolist()))] + m.operators, palette="tab20")
+        what = "effector"
+    panels, same = [], []
+    for k, m in enumerate(maps):
+        name = m.activity + (f" ({figures.assignments(m.binding)})" if m.binding else "")
+        if m.uniform is not None:
+            holds = (" (elsewhere its goal already holds)"
+                     if np.any(m.ops == figures.GOAL_HOLDS) else "")
+            same.append(f"{name}: the same {what} everywhere over {m.x_var} × {m.y_var}: "
+                        f"{m.uniform}{holds}")
+            continue
+        tag = f"phi-{slug}-{k}" if hierarchy is not None else f"greedy-{slug}"
+        panels.append(Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
+                             f"{name}: greedy {what} over {m.x_var} × {m.y_var}"))
+    plan = _explained_plan(executor, run.world, start)
+    if plan in plans:  # the same start and goal as a policy above: the same plan
+        beside: Block = Bullets([(f"The explained plan from this start state to this goal is "
+                                  f"the one shown with the policy of {plans[plan][0]}.",
+                                  plans[plan][1])])
+    else:
+        if not plan.startswith("no explained plan"):
+            plans[plan] = (label, anchor_of(heading))
+        beside = Text("pre", plan)
+    blocks.append(Text("p", "Beside the first map: the means-ends plan from the same start "
+                            "state to the same goal, with the difference each step reduces."
+                       + (" Maps of a single colour are said in one line each." if same else "")))
+    return blocks + [Row(panels[:1] + [beside]), *panels[1:],
+                     *([Bullets(same)] if same else [])]
 
 
 def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
@@ -873,7 +900,8 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     main = main_results(c)
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")
-    colors = figures.agent_colors([r.key for r in main])
+    styles = figures.agent_styles([r.key for r in main] + [
+        k for a in c.adaptations for k in group_records(a.store)])
     html_path = Path(out_html) if out_html is not None else c.directory / "report.html"
     md_path = html_path.with_suffix(".md")
     timing = f"; computing it took {c.wall_seconds:,.0f} s" if c.wall_seconds else ""
@@ -885,7 +913,7 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         Text("h2", "Findings", anchor="findings"),
         Bullets([(f.text, f.section) for f in findings(c)]), Contents(),
         Text("h2", "How to read this report"), Text("p", _how_to_read(c.quality)),
-        *_main_section(c, main, colors), *_adaptation_section(c, colors),
+        *_main_section(c, main, styles), *_adaptation_section(c, styles),
         *_sensitivity_section(c),
         *_policy_section(c)]
     html_path.parent.mkdir(parents=True, exist_ok=True)

@@ -21,10 +21,11 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
-__all__ = ["Curve", "figure_svg", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
-           "greedy_map", "flat_greedy_map", "greedy_figure", "tree_layers"]
+__all__ = ["Curve", "figure_svg", "agent_colors", "agent_styles", "needs_log", "assignments",
+           "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure", "greedy_map",
+           "flat_greedy_map", "greedy_figure", "tree_layers"]
 
 GOAL_HOLDS, NO_CANDIDATE, UNLEARNED, TIED = -1, -2, -3, -4
 """Codes of a greedy map's cells where the learner would not choose one operator: its goal
@@ -54,7 +55,8 @@ def figure_svg(fig: Any, name: str) -> str:
 
 @dataclass(frozen=True)
 class Curve:
-    """One agent's line: x in trials, the statistic and its confidence band."""
+    """One agent's line: x in trials, the statistic and its confidence band, drawn in its
+    agent's colour and marker (`agent_styles`)."""
 
     label: str
     x: np.ndarray
@@ -62,69 +64,100 @@ class Curve:
     low: np.ndarray
     high: np.ndarray
     color: str | None = None
+    marker: str = "o"
+
+
+_MARKERS = "osD^vPX<>h"
 
 
 def agent_colors(labels: Sequence[str], palette: str = "tab10") -> dict[str, str]:
-    """One colour per name (agent, or operator), the same in every figure of a report."""
+    """One colour per name (agent, or operator), the same in every figure of a report. An
+    agent's palette leaves out tab10's grey, the colour of the optimum line."""
     colors = [matplotlib.colors.to_hex(c) for c in matplotlib.colormaps[palette].colors]
+    colors = [c for c in colors if palette != "tab10" or c != "#7f7f7f"]
     return {label: colors[i % len(colors)] for i, label in enumerate(dict.fromkeys(labels))}
 
 
-def _optimal_and_scale(ax: Any, values: Sequence[float], ylabel: str = _EFFICIENCY,
-                       reference: str = "optimal (1.0)", log: bool = True) -> None:
-    """The 1.0 line, and (where `log`) a log y axis when the curves span more than a factor
+def agent_styles(labels: Sequence[str]) -> dict[str, tuple[str, str]]:
+    """Each agent's (colour, marker), the same in every figure: a marker beside the colour so
+    that two lines on one another both show."""
+    colors = agent_colors(labels)
+    return {label: (colors[label], _MARKERS[i % len(_MARKERS)])
+            for i, label in enumerate(colors)}
+
+
+def needs_log(values: Sequence[float]) -> bool:
+    """Whether curves spanning `values` need a log y axis: where they span more than a factor
     of 5 (a learner that starts at 40x optimal would otherwise flatten every other curve onto
-    the floor)."""
-    ax.axhline(1.0, color="0.35", linewidth=0.9, linestyle="--", label=reference)
+    the floor). A report decides this once for figures read side by side."""
     finite = [v for v in values if np.isfinite(v) and v > 0]
-    if log and finite and max(finite) / min(finite) > 5:
-        ax.set_yscale("log")
-        ax.set_ylabel(ylabel + ", log scale")
-    else:
-        ax.set_ylabel(ylabel)
+    return bool(finite) and max(finite) / min(finite) > 5
 
 
 def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: str,
                       change_at: int | None = None, band: str = "95% bootstrap CI", *,
                       ylabel: str = _EFFICIENCY, reference: str = "optimal (1.0)",
-                      log: bool = True) -> str:
+                      log: bool | None = None) -> str:
     """Efficiency (or another quality, labelled `ylabel`, with its 1.0 line labelled
-    `reference`; a log axis only where `log`) against trials, one line per agent with its
-    band shaded; a dashed line at the optimum and, for an adaptation, a vertical line at the
-    trial of the change."""
+    `reference`) against trials, one line per agent with its band shaded; the optimum drawn
+    beneath every line and, for an adaptation, a black dash-dot line at the trial of the
+    change (no agent's colour). The y axis is log where `log` (None: where `needs_log`), with
+    ticks at 1, 2, 5 of each decade labelled as plain numbers.
+
+    Lines farther from the optimum are drawn first and wider, so a line that sits on another
+    (two planners both at 1.0) shows as a thin line inside a wide one; markers are staggered
+    between lines for the same reason."""
     fig = Figure(figsize=(9.0, 4.2), layout="constrained")
     ax = fig.subplots()
-    values: list[float] = []
-    for c in curves:
-        line, = ax.plot(c.x, c.y, linewidth=1.6, marker="o" if len(c.x) < 60 else None,
-                        markersize=3, label=c.label, color=c.color)
-        ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.18, linewidth=0)
-        values += list(c.low) + list(c.high)
+    ax.axhline(1.0, color="0.55", linewidth=1.0, linestyle="--", label=reference, zorder=1)
+    order = sorted(range(len(curves)), key=lambda k: -float(np.nanmean(np.abs(curves[k].y - 1))))
+    for rank, k in enumerate(order):
+        c, n = curves[k], len(curves[k].x)
+        step = max(1, n // 15)
+        line, = ax.plot(c.x, c.y, linewidth=1.2 + 1.6 * (len(order) - 1 - rank) / len(order),
+                        marker=c.marker, markersize=6 - 2.5 * rank / len(order),
+                        markevery=(rank * step // len(order), step), label=c.label,
+                        color=c.color, zorder=3 + rank)
+        ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.15, linewidth=0,
+                        zorder=2)
     if change_at is not None:
-        ax.axvline(change_at, color="firebrick", linewidth=1.2, label=f"change at trial {change_at}")
-    _optimal_and_scale(ax, values + [1.0], ylabel, reference, log)
+        ax.axvline(change_at, color="black", linewidth=1.2, linestyle="-.",
+                   label=f"change at trial {change_at}", zorder=2)
+    values = [v for c in curves for v in (*c.low, *c.high)] + [1.0]
+    if needs_log(values) if log is None else log:
+        ax.set_yscale("log")
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
+        ylabel += ", log scale"
+    ax.set_ylabel(ylabel)
     ax.set_xlabel(xlabel)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
-    ax.legend(title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
+    handles, labels = ax.get_legend_handles_labels()  # the agents in the report's order
+    first = [labels.index(c.label) for c in curves]
+    rest = [i for i in range(len(labels)) if i not in first]
+    ax.legend([handles[i] for i in first + rest], [labels[i] for i in first + rest],
+              title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
               bbox_to_anchor=(1.01, 1), borderaxespad=0)
     return figure_svg(fig, name)
 
 
-def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Sequence[float],
-                    high: Sequence[float], notes: Sequence[str], name: str, title: str, *,
-                    xlabel: str = "final " + _EFFICIENCY,
+def interval_figure(labels: Sequence[str], intervals: Sequence[Any], notes: Sequence[str],
+                    name: str, title: str, *, xlabel: str = "final " + _EFFICIENCY,
                     reference: str = "optimal (1.0)") -> str:
-    """One row per configuration: its estimate with the interval as an error bar, and a note
-    at the right edge (e.g. "2 of 2 runs diverged") for rows that have one."""
+    """One row per configuration: its estimate with the interval (`stats.Interval`; None: no
+    point) as an error bar, and a note at the right edge (e.g. "2 of 2 runs diverged") for
+    rows that have one."""
     n = len(labels)
     fig = Figure(figsize=(9.0, 1.6 + 0.35 * n), layout="constrained")
     ax = fig.subplots()
     y = np.arange(n)[::-1]
-    est = np.asarray(estimate, dtype=float)
-    ok = np.isfinite(est)
-    ax.errorbar(est[ok], y[ok], xerr=[est[ok] - np.asarray(low, float)[ok],
-                                      np.asarray(high, float)[ok] - est[ok]],
+    shown = [(yi, iv) for yi, iv in zip(y, intervals) if iv is not None]
+    est = np.array([iv.estimate for _, iv in shown])
+    ax.errorbar(est, [yi for yi, _ in shown], xerr=[est - [iv.low for _, iv in shown],
+                                                    [iv.high for _, iv in shown] - est],
                 fmt="o", color="tab:blue", capsize=3, label="final IQM, 95% bootstrap CI")
     for yi, note in zip(y, notes):
         if note:
@@ -251,6 +284,19 @@ class GreedyMap:
     ys: np.ndarray
     ops: np.ndarray
     operators: list[str]
+
+    @property
+    def uniform(self) -> str | None:
+        """What the map shows wherever the activity acts (its goal does not hold, a candidate
+        is left), where that is one thing -- one operator, or one special cell -- and so
+        nothing a sentence cannot say; else None."""
+        codes = set(np.unique(self.ops).tolist())
+        acting = codes - {GOAL_HOLDS, NO_CANDIDATE}
+        if len(acting) > 1 or (not acting and len(codes) > 1):
+            return None
+        code = min(acting or codes)
+        return self.operators[code] if code >= 0 else dict(
+            (c, label) for c, label, _ in _SPECIAL)[code]
 
 
 def _greedy(node: Any, state: tuple, params: dict) -> int:
