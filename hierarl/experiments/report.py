@@ -16,18 +16,9 @@ The metrics, and why they are defined as they are:
   later block keeps the number about learning that holds. A run whose last block is above 1.5
   never settled ("never"). Per agent: the median over seeds, a never-settled seed counting as
   infinitely costly, so the median is "never" when at least half never settled.
-* **compute time**: wall-clock seconds summed over a run's trials, divided by its decisions
-  (operator applications; a planner's decision is a primitive step) and by its trials; beside
-  that mean per trial, the median trial's seconds, since a one-off cost (the planner's model
-  table is built on its first prediction, seconds on the arm) is the mean of a run's cost but
-  not the cost of its typical trial.
-* **goals**: each trial records the root goal its efficiency was measured against. Where
-  agents pursue different goals (the arm: a hierarchy's target configuration, the flat
-  learner's and the planners' target point), the final table names each agent's goal and the
-  mean of its oracle's minimum steps, and the probability of improvement says which pairs
-  compare different tasks; where every agent has the same goal nothing is added.
-* **probability of improvement** P(A < B): that a run of A ends more efficient than a run of B
-  (`stats.probability_of_improvement` over the seeds' final efficiencies).
+* **compute time**, **goals**, **probability of improvement** and **divergence**: where they
+  are computed (`compute_time`, `_different_tasks`, `stats.probability_of_improvement`,
+  `diverged`).
 * **adaptation** (the trials before and after a change of goal or world, one run per seed):
   the *level before* is the mean efficiency of the last `block` trials before the change; the
   *steps lost* are the steps used after the change beyond what the agent would have used at its
@@ -36,8 +27,6 @@ The metrics, and why they are defined as they are:
   charged for it again; *trials to recover* is the first trial k after the change (0 = the
   change itself) from which the mean efficiency of k .. k+w-1 (w = block/5) is within 10 % of
   the level before, "not within N" when no such window starts in the N trials observed.
-* **divergence**: a sensitivity run that failed with a `DivergenceError` (its Q function left
-  `QSpec.q_limit`), counted per configuration beside the other failures.
 
 On a world without a step oracle the comparison's quality is the world's own
 (`comparison.json`'s `quality`, `results.Quality`): for `Advection` the fraction of the
@@ -95,7 +84,6 @@ class Adaptation:
 
     name: str
     store: RunStore
-    kind: str
     at: int
     description: str
 
@@ -154,7 +142,7 @@ def read_comparison(directory: "str | Path") -> Comparison:
         if lacking:
             raise SpecError(f"{path}: adaptations[{i}] lacks field(s) {lacking}")
         adaptations.append(Adaptation(a["name"], _store(directory, a["dir"], "adaptation"),
-                                      a.get("kind", ""), int(a["at"]), a.get("description", "")))
+                                      int(a["at"]), a.get("description", "")))
     policies = {label: inside(directory, p, path) for label, p in meta["policies"].items()}
     for label, p in policies.items():
         if not p.is_file():
@@ -225,10 +213,7 @@ class AdaptationResult:
 
 
 def _split(trials: Sequence[dict], at: int) -> tuple[list[dict], list[dict]]:
-    """The trials before and after the change: by their `phase` tag, else by index."""
-    if any("phase" in t for t in trials):
-        return ([t for t in trials if t.get("phase") == "before"],
-                [t for t in trials if t.get("phase") == "after"])
+    """The trials before and after the change at trial `at`."""
     return [t for t in trials if t["trial"] < at], [t for t in trials if t["trial"] >= at]
 
 
@@ -554,7 +539,8 @@ def _mean_min_steps(runs: Sequence[RunRecord]) -> float:
 
 
 def _different_tasks(main: Sequence[ConfigResult], goals: dict[str, list[dict]]) -> str:
-    """The sentence under the probability of improvement where root goals differ."""
+    """The sentence under the probability of improvement where root goals differ (the arm: a
+    hierarchy's target configuration, the flat learner's and the planners' target point)."""
     pairs = [f"{a.key} with {b.key}" for a, b in itertools.combinations(main, 2)
              if goals[a.key] != goals[b.key]]
     return (f"These agents do not all pursue one root goal (the final table names each, and "

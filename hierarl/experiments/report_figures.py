@@ -11,6 +11,7 @@ never share an id), so the same runs always give the same bytes.
 from __future__ import annotations
 
 import io
+import itertools
 import re
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -19,7 +20,6 @@ import matplotlib
 import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
@@ -34,11 +34,10 @@ already holds, every sub-activity's goal holds (no candidate under `QSpec.operat
 the initial value everywhere -- no step was ever taken from that state -- or several effectors
 share its highest Q (effectors not tried there yet, still at an optimistic initial value, or
 equally short ways on), so that its greedy effector is a coin toss."""
-_SPECIAL = ((GOAL_HOLDS, "goal already holds", "#ffffff"),
-            (NO_CANDIDATE, "no candidate left", "#bbbbbb"),
-            (UNLEARNED, "not learned (initial Q)", "#f3e9d2"),
-            (TIED, "tie for the highest Q", "#dcdcdc"))
-_FLAT_ONLY = (UNLEARNED, TIED)  # codes a hierarchy's map never has
+_SPECIAL = {GOAL_HOLDS: ("goal already holds", "#ffffff"),
+            NO_CANDIDATE: ("no candidate left", "#bbbbbb"),
+            UNLEARNED: ("not learned (initial Q)", "#f3e9d2"),
+            TIED: ("tie for the highest Q", "#dcdcdc")}
 
 _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
@@ -109,17 +108,15 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     between lines for the same reason."""
     fig = Figure(figsize=(9.0, 4.2), layout="constrained")
     ax = fig.subplots()
-    ax.axhline(1.0, color="0.55", linewidth=1.0, linestyle="--", label=reference, zorder=1)
-    order = sorted(range(len(curves)), key=lambda k: -float(np.nanmean(np.abs(curves[k].y - 1))))
-    for rank, k in enumerate(order):
-        c, n = curves[k], len(curves[k].x)
-        step = max(1, n // 15)
-        line, = ax.plot(c.x, c.y, linewidth=1.2 + 1.6 * (len(order) - 1 - rank) / len(order),
-                        marker=c.marker, markersize=6 - 2.5 * rank / len(order),
-                        markevery=(rank * step // len(order), step), label=c.label,
-                        color=c.color, zorder=3 + rank)
+    far = sorted(range(len(curves)), key=lambda k: -float(np.nanmean(np.abs(curves[k].y - 1))))
+    for c, rank in zip(curves, np.argsort(far)):  # rank 0: farthest from the optimum, beneath
+        step, top = max(1, len(c.x) // 15), rank / len(curves)
+        line, = ax.plot(c.x, c.y, linewidth=2.8 - 1.6 * top, marker=c.marker,
+                        markersize=6 - 2.5 * top, markevery=(int(rank) * step // len(curves), step),
+                        label=c.label, color=c.color, zorder=3 + rank)
         ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.15, linewidth=0,
                         zorder=2)
+    ax.axhline(1.0, color="0.55", linewidth=1.0, linestyle="--", label=reference, zorder=1)
     if change_at is not None:
         ax.axvline(change_at, color="black", linewidth=1.2, linestyle="-.",
                    label=f"change at trial {change_at}", zorder=2)
@@ -135,11 +132,7 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
-    handles, labels = ax.get_legend_handles_labels()  # the agents in the report's order
-    first = [labels.index(c.label) for c in curves]
-    rest = [i for i in range(len(labels)) if i not in first]
-    ax.legend([handles[i] for i in first + rest], [labels[i] for i in first + rest],
-              title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
+    ax.legend(title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
               bbox_to_anchor=(1.01, 1), borderaxespad=0)
     return figure_svg(fig, name)
 
@@ -295,8 +288,7 @@ class GreedyMap:
         if len(acting) > 1 or (not acting and len(codes) > 1):
             return None
         code = min(acting or codes)
-        return self.operators[code] if code >= 0 else dict(
-            (c, label) for c, label, _ in _SPECIAL)[code]
+        return self.operators[code] if code >= 0 else _SPECIAL[code][0]
 
 
 def _greedy(node: Any, state: tuple, params: dict) -> int:
@@ -319,28 +311,21 @@ def _grid(var: Any) -> np.ndarray:
     return np.linspace(var.low, var.high, 41)
 
 
-def _changes(space: Any, choose: Callable[[tuple], int], start: Sequence[float], i: int) -> int:
-    """How often the greedy choice changes along variable `i` alone, the rest at `start`."""
-    choices = []
-    for v in _grid(space.variables[i]):
-        s = list(start)
-        s[i] = float(v)
-        choices.append(choose(tuple(s)))
-    return sum(a != b for a, b in zip(choices, choices[1:]))
+def _line(space: Any, choose: Callable[[tuple], int], start: Sequence[float],
+          i: int) -> list[int]:
+    """`choose` along variable `i`'s grid, the other variables at `start`."""
+    return [choose(tuple(float(v) if k == i else x for k, x in enumerate(start)))
+            for v in _grid(space.variables[i])]
 
 
 def _map(space: Any, choose: Callable[[tuple], int], start: Sequence[float],
          axes: tuple[str, str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`choose` at every (x, y) of the two variables' grids, the others at `start`."""
     ix, iy = space.index(axes[0]), space.index(axes[1])
-    xs, ys = _grid(space.variables[ix]), _grid(space.variables[iy])
-    ops = np.empty((len(ys), len(xs)), dtype=int)
-    for j, y in enumerate(ys):
-        for i, x in enumerate(xs):
-            s = list(start)
-            s[ix], s[iy] = float(x), float(y)
-            ops[j, i] = choose(tuple(s))
-    return xs, ys, ops
+    ys = _grid(space.variables[iy])
+    ops = np.array([_line(space, choose, [float(y) if k == iy else x for k, x in
+                                          enumerate(start)], ix) for y in ys], dtype=int)
+    return _grid(space.variables[ix]), ys, ops
 
 
 def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: dict,
@@ -360,7 +345,8 @@ def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: di
 
     if axes is None:
         ranked = sorted(range(len(space)), key=lambda i: (
-            len(_grid(space.variables[i])) <= 3, -_changes(space, choose, start, i),
+            len(_grid(space.variables[i])) <= 3,
+            -sum(a != b for a, b in itertools.pairwise(_line(space, choose, start, i))),
             -space.variables[i].span, i))
         axes = (space.variables[ranked[0]].name, space.variables[ranked[1]].name)
     xs, ys, ops = _map(space, choose, start, axes)
@@ -402,31 +388,24 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
     """A greedy map as a heat map coloured by operator (`operator_colors`, shared by every
     panel so one operator has one colour), with a legend of operator names and the start
     state marked."""
-    # the special codes after the operators; a flat learner's only where a map has them, so
-    # a hierarchy's figure (which never has them) keeps its colour map
-    special = [sp for sp in _SPECIAL if sp[0] not in _FLAT_ONLY or np.any(m.ops == sp[0])]
-    names = m.operators + [label for _, label, _ in special]
-    codes = m.ops.copy()
-    for k, (code, _, _) in enumerate(special):
-        codes[m.ops == code] = len(m.operators) + k
-    colors = [operator_colors[op] for op in m.operators] + [c for _, _, c in special]
-    present = sorted(set(codes.ravel().tolist()))
+    present = sorted(set(m.ops.ravel().tolist()), key=lambda c: (c < 0, abs(c)))
+    names = [m.operators[c] if c >= 0 else _SPECIAL[c][0] for c in present]
+    colors = [operator_colors[m.operators[c]] if c >= 0 else _SPECIAL[c][1] for c in present]
+    codes = np.vectorize({c: k for k, c in enumerate(present)}.get)(m.ops)
     fig = Figure(figsize=(5.6, 3.6), layout="constrained")
     ax = fig.subplots()
     (x0, x1), (y0, y1) = _extent(m.xs), _extent(m.ys)
     ax.imshow(codes, cmap=ListedColormap(colors), vmin=-0.5, vmax=len(colors) - 0.5,
               origin="lower", extent=(x0, x1, y0, y1), aspect="auto", interpolation="nearest")
-    ax.plot([start[m.x_var]], [start[m.y_var]], marker="*", markersize=12, color="black",
-            markeredgecolor="white", linestyle="none", label="plan start")
+    star, = ax.plot([start[m.x_var]], [start[m.y_var]], marker="*", markersize=12,
+                    color="black", markeredgecolor="white", linestyle="none", label="plan start")
     ax.set_xlabel(f"{m.x_var} (state units)")
     ax.set_ylabel(f"{m.y_var} (state units)")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     bound = f" ({assignments(m.binding)})" if m.binding else ""
     ax.set_title(f"{m.activity}{bound}: greedy operator", fontsize=9)
-    handles = [Patch(fc=colors[k], ec="0.4", label=names[k]) for k in present]
-    handles.append(Line2D([], [], marker="*", color="black", linestyle="none",
-                              markersize=9, label="plan start"))
+    handles = [Patch(fc=c, ec="0.4", label=n) for c, n in zip(colors, names)] + [star]
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1),
               borderaxespad=0, title="operator", title_fontsize=7)
     return figure_svg(fig, name)
