@@ -124,6 +124,13 @@ def test_hierarl_compare_and_report_from_the_command_line(tmp_path):
     assert out.with_suffix(".md").exists()
     first = out.read_text()
     assert "<svg" in first and "tiny" in first
+    # nothing it writes names this machine's filesystem: the directory can be moved or sent
+    written = [p for p in runs.rglob("*") if p.is_file()]
+    assert len(written) > 10
+    for where in {str(runs), str(runs.resolve()), str(tmp_path.resolve())}:
+        assert [p for p in written if where.encode() in p.read_bytes()] == [], where
+    cpu = json.loads((runs / "comparison.json").read_text())["timing"]["cpu_seconds"]
+    assert cpu > 0 and "CPU-minutes" in result.output
     out.unlink()
     rebuilt = runner.invoke(app, ["report", str(runs)])
     assert rebuilt.exit_code == 0, rebuilt.output

@@ -56,7 +56,7 @@ from hierarl.experiments.document import (Block, Bullets, Contents, Document, Fi
                                           Table, TableCell, Text, anchor_of)
 from hierarl.experiments.results import (EFFICIENCY, QUALITIES, ConfigResult, Quality,
                                          group_records, group_results, store_problems)
-from hierarl.experiments.rundir import inside, write_atomic
+from hierarl.experiments.rundir import inside
 from hierarl.experiments.stats import block_statistics, median_text, probability_of_improvement
 from hierarl.experiments.store import RunRecord, RunStore
 from hierarl.experiments.trials import TrialRun, block_means
@@ -880,8 +880,9 @@ def _runs_from(directory: Path, page: Path) -> str:
 
 def write_report(directory: "str | Path", out_html: "str | Path | None" = None) -> tuple[Path, Path]:
     """Write the comparison report of `directory` as `out_html` (default
-    `directory/report.html`) and its Markdown summary beside it (same name, `.md`, with the
-    figures as SVG files in `<name>_figures/`); returns (HTML path, Markdown path)."""
+    `directory/report.html`; its suffix is .html) and its Markdown summary beside it (same
+    name, `.md`, with the figures as SVG files in `<name>_figures/`); returns (HTML path,
+    Markdown path)."""
     c = read_comparison(directory)
     main = main_results(c)
     if not main:
@@ -889,7 +890,6 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
     styles = figures.agent_styles([r.key for r in main] + [
         k for a in c.adaptations for k in group_records(a.store)])
     html_path = Path(out_html) if out_html is not None else c.directory / "report.html"
-    md_path = html_path.with_suffix(".md")
     timing = f"; computing it took {c.wall_seconds:,.0f} s" if c.wall_seconds else ""
     blocks: list[Block] = [
         Text("h1", f"Planning versus policy learning: {c.name}"), *_store_warnings(c),
@@ -902,10 +902,5 @@ def write_report(directory: "str | Path", out_html: "str | Path | None" = None) 
         *_main_section(c, main, styles), *_adaptation_section(c, styles),
         *_sensitivity_section(c),
         *_policy_section(c)]
-    html_path.parent.mkdir(parents=True, exist_ok=True)
-    document = Document(f"hierarl report: {c.name}", blocks)
-    write_atomic(html_path, document.html())
-    figure_dir = md_path.with_name(md_path.stem + "_figures")
-    figure_dir.mkdir(exist_ok=True)
-    write_atomic(md_path, document.markdown(figure_dir))
-    return html_path, md_path
+    md, page = Document(f"hierarl report: {c.name}", blocks).write(html_path.with_suffix(""))
+    return page, md
