@@ -232,6 +232,7 @@ def test_the_page_opens_with_findings_and_contents_whose_links_resolve(report):
         ">How to read this report</h2>")
     targets = set(re.findall(r'href="#([^"]+)"', page))
     ids = set(re.findall(r'id="([^"]+)"', page))
+    assert len(ids) == len(re.findall(r'\sid="([^"]+)"', page))  # each id once, SVGs' too
     assert {"findings", "curves", "adaptation", "sensitivity"} <= targets <= ids
     findings_list = page[page.index(">Findings</h2>"):page.index('<nav class="toc">')]
     assert findings_list.count("<li>") >= 3

@@ -224,7 +224,7 @@ def _markdown(blocks: Sequence[Block], figure_dir: Path | None,
         elif isinstance(b, Bullets):
             out += [f"- {link(*_item(i))}" for i in b.items]
         elif isinstance(b, Contents):
-            out += [f"- {link(h.text, anchor_of(h))}" for h in sections]
+            out += ["**Contents**", ""] + [f"- {link(h.text, anchor_of(h))}" for h in sections]
         elif b.kind == "pre":
             out += ["```", b.text, "```"]
         elif b.kind == "h2":  # an explicit anchor, so the links work in any Markdown viewer

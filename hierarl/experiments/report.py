@@ -587,7 +587,7 @@ def _adaptation_section(c: Comparison, styles: dict[str, tuple[str, str]]) -> li
         f"Per agent: means over seeds of level and loss, median of recovery. A negative loss "
         f"means the agent did better after the change than before it (it was still learning, "
         f"or the new task suits what it learned). Every figure of this section has the same "
-        f"y scale, so that they read side by side.")]
+        f"y axis, so that they read side by side.")]
     cases = []
     for a in c.adaptations:
         groups, failed = group_records(a.store), group_records(a.store, "failed")
@@ -611,15 +611,18 @@ def _adaptation_section(c: Comparison, styles: dict[str, tuple[str, str]]) -> li
         curves = [_around_change(key, runs, _change_at(runs, a), c.block, styles[key])
                   for key, runs in groups.items()]
         cases.append((a, table, curves))
-    log = figures.needs_log([v for *_, curves in cases for k in curves for v in (*k.low, *k.high)]
-                            + [1.0])
+    values = [v for *_, curves in cases for k in curves for v in (*k.low, *k.high) if v > 0]
+    log = figures.needs_log(values + [1.0])
+    pad = 1.08 if log else 0.03 * (max(values) - min(values))  # one y range for every case
+    ylim = (min(values) / pad, max(values) * pad) if log else (min(values) - pad,
+                                                                max(values) + pad)
     for a, table, curves in cases:
         tag = f"adapt-{a.store.directory.name}"
         blocks += [Text("h3", f"{a.name} (change at trial {a.at}; {_budget(a.store)})"), table,
                    Figure(tag, figures.efficiency_figure(
                        curves, tag, f"{a.name}: efficiency around the change ({w}-trial "
                        "trailing mean)", "trial", change_at=a.at,
-                       band="95% bootstrap CI of the mean", log=log),
+                       band="95% bootstrap CI of the mean", log=log, ylim=ylim),
                        f"Mean over seeds of a {w}-trial trailing mean of efficiency (computed "
                        f"within each phase, so no window mixes trials before and after the "
                        f"change); black dash-dot line: the change.")]
@@ -696,13 +699,13 @@ def _sensitivity_section(c: Comparison) -> list[Block]:
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
         "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
-        Figure("sensitivity", figures.interval_figure(
+        Figure("sensitivity-finals", figures.interval_figure(
             [r.name for r in rows], [r.final for r in rows],
             [f"{r.diverged} of {r.total} runs diverged" if r.diverged else "" for r in rows],
-            "sensitivity", f"final {q.noun} per sweep point (no point: every run failed)",
+            "sensitivity-finals", f"final {q.noun} per sweep point (no point: every run failed)",
             xlabel="final " + q.axis, reference=q.reference),
             f"IQM of final {q.noun} over the complete seeds with its 95 % bootstrap CI; "
-            "the right edge names the points where runs diverged.")]
+            "a red label names the points where runs diverged.")]
 
 
 def _short(label: str, point: dict) -> str:
@@ -754,7 +757,7 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
     plan_start, start = _plan_start(c, run)
     heading = Text("h2", f"The policy of {label}: " + (
         "its activity tree and what it learned" if hierarchy else "its greedy effector")
-        + f" (its seed-0 run of the main part, {len(run.records):,} trials)")
+        + f" (its seed-0 run of the main part, {len(run.records):,} trials)", f"policy-{slug}")
     blocks: list[Block] = [heading]
     fixed = (f"the others fixed at the start state {figures.assignments(plan_start)} (★)")
     if hierarchy is not None:

@@ -48,8 +48,10 @@ def figure_svg(fig: Any, name: str) -> str:
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"hierarl-{name}"}):
         fig.savefig(buf, format="svg", metadata={"Date": None})
     text = buf.getvalue()
-    # inline: no XML declaration or DOCTYPE, and no RDF metadata block (nothing a reader needs)
-    return re.sub(r"\s*<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)
+    # inline: no XML declaration or DOCTYPE, no RDF metadata block (nothing a reader needs),
+    # and no group ids ("axes_1" in every figure, never referenced): a page's ids are unique
+    text = re.sub(r"\s*<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)
+    return re.sub(r'<g id="[^"]*"', "<g", text)
 
 
 @dataclass(frozen=True)
@@ -96,37 +98,38 @@ def needs_log(values: Sequence[float]) -> bool:
 def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: str,
                       change_at: int | None = None, band: str = "95% bootstrap CI", *,
                       ylabel: str = _EFFICIENCY, reference: str = "optimal (1.0)",
-                      log: bool | None = None) -> str:
+                      log: bool | None = None, ylim: tuple[float, float] | None = None) -> str:
     """Efficiency (or another quality, labelled `ylabel`, with its 1.0 line labelled
     `reference`) against trials, one line per agent with its band shaded; the optimum drawn
     beneath every line and, for an adaptation, a black dash-dot line at the trial of the
     change (no agent's colour). The y axis is log where `log` (None: where `needs_log`), with
-    ticks at 1, 2, 5 of each decade labelled as plain numbers.
+    ticks at 1, 2, 5 of each decade (finer within a factor of 4) labelled as plain numbers;
+    `ylim` fixes its range, so that figures read side by side share one.
 
-    Lines farther from the optimum are drawn first and wider, so a line that sits on another
-    (two planners both at 1.0) shows as a thin line inside a wide one; markers are staggered
-    between lines for the same reason."""
+    Lines farther from the optimum are drawn first, and the nearest one thinner than the rest,
+    so a line that sits on another (two planners both at 1.0) shows as a thin line inside a
+    wide one; each line has its markers at other points than every other line's."""
     fig = Figure(figsize=(9.0, 4.2), layout="constrained")
     ax = fig.subplots()
     far = sorted(range(len(curves)), key=lambda k: -float(np.nanmean(np.abs(curves[k].y - 1))))
     for c, rank in zip(curves, np.argsort(far)):  # rank 0: farthest from the optimum, beneath
-        step, top = max(1, len(c.x) // 15), rank / len(curves)
-        line, = ax.plot(c.x, c.y, linewidth=2.8 - 1.6 * top, marker=c.marker,
-                        markersize=6 - 2.5 * top, markevery=(int(rank) * step // len(curves), step),
-                        label=c.label, color=c.color, zorder=3 + rank)
+        step, top = max(len(curves), len(c.x) // 12), rank == len(curves) - 1
+        line, = ax.plot(c.x, c.y, linewidth=1.3 if top else 2.4, marker=c.marker,
+                        markersize=5 if top else 6.5, label=c.label, color=c.color,
+                        markevery=(int(rank), step) if len(c.x) > step else None,
+                        zorder=3 + rank)
         ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.15, linewidth=0,
                         zorder=2)
     ax.axhline(1.0, color="0.55", linewidth=1.0, linestyle="--", label=reference, zorder=1)
     if change_at is not None:
         ax.axvline(change_at, color="black", linewidth=1.2, linestyle="-.",
                    label=f"change at trial {change_at}", zorder=2)
-    values = [v for c in curves for v in (*c.low, *c.high)] + [1.0]
+    values = [v for c in curves for v in (*c.low, *c.high) if 0 < v < np.inf]
+    values += [1.0, *(ylim or ())]
+    if ylim is not None:
+        ax.set_ylim(*ylim)
     if needs_log(values) if log is None else log:
-        ax.set_yscale("log")
-        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.yaxis.set_minor_formatter(NullFormatter())
-        ylabel += ", log scale"
+        ylabel += _log_scale(ax, "y", values)
     ax.set_ylabel(ylabel)
     ax.set_xlabel(xlabel)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -137,12 +140,26 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     return figure_svg(fig, name)
 
 
+def _log_scale(ax: Any, which: str, values: Sequence[float]) -> str:
+    """Make axis `which` of `ax` log, with ticks at 1, 2, 5 of each decade (finer where
+    `values` span less than a factor of 4: a decade may hold no tick at all) labelled as
+    plain numbers; the label's suffix."""
+    getattr(ax, f"set_{which}scale")("log")
+    axis = getattr(ax, f"{which}axis")
+    wide = max(values) / min(values) > 4
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0) if wide else
+                                      (1.0, 1.2, 1.5, 2.0, 3.0, 5.0, 7.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+    return ", log scale"
+
+
 def interval_figure(labels: Sequence[str], intervals: Sequence[Any], notes: Sequence[str],
                     name: str, title: str, *, xlabel: str = "final " + _EFFICIENCY,
                     reference: str = "optimal (1.0)") -> str:
     """One row per configuration: its estimate with the interval (`stats.Interval`; None: no
-    point) as an error bar, and a note at the right edge (e.g. "2 of 2 runs diverged") for
-    rows that have one."""
+    point) as an error bar, and its note (e.g. "2 of 2 runs diverged"), where it has one, in
+    red beside its label (where it never hides a point); a log axis where `needs_log`."""
     n = len(labels)
     fig = Figure(figsize=(9.0, 1.6 + 0.35 * n), layout="constrained")
     ax = fig.subplots()
@@ -152,13 +169,14 @@ def interval_figure(labels: Sequence[str], intervals: Sequence[Any], notes: Sequ
     ax.errorbar(est, [yi for yi, _ in shown], xerr=[est - [iv.low for _, iv in shown],
                                                     [iv.high for _, iv in shown] - est],
                 fmt="o", color="tab:blue", capsize=3, label="final IQM, 95% bootstrap CI")
-    for yi, note in zip(y, notes):
-        if note:
-            ax.annotate(note, (1.0, yi), xycoords=("axes fraction", "data"), ha="right",
-                        va="center", fontsize=8, color="firebrick",
-                        xytext=(-4, 0), textcoords="offset points")
     ax.axvline(1.0, color="0.35", linewidth=0.9, linestyle="--", label=reference)
-    ax.set_yticks(y, labels, fontsize=8)
+    ax.set_yticks(y, [f"{label} ({note})" if note else label
+                      for label, note in zip(labels, notes)], fontsize=8)
+    for tick, note in zip(ax.get_yticklabels(), notes):
+        tick.set_color("firebrick" if note else "black")
+    values = [v for _, iv in shown for v in (iv.low, iv.high) if 0 < v < np.inf] + [1.0]
+    if needs_log(values):
+        xlabel += _log_scale(ax, "x", values)
     ax.set_ylim(-0.7, n - 0.3)
     ax.set_xlabel(xlabel)
     ax.set_title(title, fontsize=10)
