@@ -11,6 +11,7 @@ never share an id), so the same runs always give the same bytes.
 from __future__ import annotations
 
 import io
+import itertools
 import re
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
@@ -19,12 +20,12 @@ import matplotlib
 import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
 
-__all__ = ["Curve", "figure_svg", "agent_colors", "assignments", "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure",
-           "greedy_map", "flat_greedy_map", "greedy_figure", "tree_layers"]
+__all__ = ["Curve", "figure_svg", "agent_colors", "agent_styles", "needs_log", "assignments",
+           "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure", "greedy_map",
+           "flat_greedy_map", "greedy_figure", "tree_layers"]
 
 GOAL_HOLDS, NO_CANDIDATE, UNLEARNED, TIED = -1, -2, -3, -4
 """Codes of a greedy map's cells where the learner would not choose one operator: its goal
@@ -33,11 +34,10 @@ already holds, every sub-activity's goal holds (no candidate under `QSpec.operat
 the initial value everywhere -- no step was ever taken from that state -- or several effectors
 share its highest Q (effectors not tried there yet, still at an optimistic initial value, or
 equally short ways on), so that its greedy effector is a coin toss."""
-_SPECIAL = ((GOAL_HOLDS, "goal already holds", "#ffffff"),
-            (NO_CANDIDATE, "no candidate left", "#bbbbbb"),
-            (UNLEARNED, "not learned (initial Q)", "#f3e9d2"),
-            (TIED, "tie for the highest Q", "#dcdcdc"))
-_FLAT_ONLY = (UNLEARNED, TIED)  # codes a hierarchy's map never has
+_SPECIAL = {GOAL_HOLDS: ("goal already holds", "#ffffff"),
+            NO_CANDIDATE: ("no candidate left", "#bbbbbb"),
+            UNLEARNED: ("not learned (initial Q)", "#f3e9d2"),
+            TIED: ("tie for the highest Q", "#dcdcdc")}
 
 _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
@@ -48,13 +48,16 @@ def figure_svg(fig: Any, name: str) -> str:
     with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": f"hierarl-{name}"}):
         fig.savefig(buf, format="svg", metadata={"Date": None})
     text = buf.getvalue()
-    # inline: no XML declaration or DOCTYPE, and no RDF metadata block (nothing a reader needs)
-    return re.sub(r"\s*<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)
+    # inline: no XML declaration or DOCTYPE, no RDF metadata block (nothing a reader needs),
+    # and no group ids ("axes_1" in every figure, never referenced): a page's ids are unique
+    text = re.sub(r"\s*<metadata>.*?</metadata>", "", text[text.index("<svg"):], flags=re.S)
+    return re.sub(r'<g id="[^"]*"', "<g", text)
 
 
 @dataclass(frozen=True)
 class Curve:
-    """One agent's line: x in trials, the statistic and its confidence band."""
+    """One agent's line: x in trials, the statistic and its confidence band, drawn in its
+    agent's colour and marker (`agent_styles`)."""
 
     label: str
     x: np.ndarray
@@ -62,48 +65,74 @@ class Curve:
     low: np.ndarray
     high: np.ndarray
     color: str | None = None
+    marker: str = "o"
+
+
+_MARKERS = "osD^vPX<>h"
 
 
 def agent_colors(labels: Sequence[str], palette: str = "tab10") -> dict[str, str]:
-    """One colour per name (agent, or operator), the same in every figure of a report."""
+    """One colour per name (agent, or operator), the same in every figure of a report. An
+    agent's palette leaves out tab10's grey, the colour of the optimum line."""
     colors = [matplotlib.colors.to_hex(c) for c in matplotlib.colormaps[palette].colors]
+    colors = [c for c in colors if palette != "tab10" or c != "#7f7f7f"]
     return {label: colors[i % len(colors)] for i, label in enumerate(dict.fromkeys(labels))}
 
 
-def _optimal_and_scale(ax: Any, values: Sequence[float], ylabel: str = _EFFICIENCY,
-                       reference: str = "optimal (1.0)", log: bool = True) -> None:
-    """The 1.0 line, and (where `log`) a log y axis when the curves span more than a factor
+def agent_styles(labels: Sequence[str]) -> dict[str, tuple[str, str]]:
+    """Each agent's (colour, marker), the same in every figure: a marker beside the colour so
+    that two lines on one another both show."""
+    colors = agent_colors(labels)
+    return {label: (colors[label], _MARKERS[i % len(_MARKERS)])
+            for i, label in enumerate(colors)}
+
+
+def needs_log(values: Sequence[float]) -> bool:
+    """Whether curves spanning `values` need a log y axis: where they span more than a factor
     of 5 (a learner that starts at 40x optimal would otherwise flatten every other curve onto
-    the floor)."""
-    ax.axhline(1.0, color="0.35", linewidth=0.9, linestyle="--", label=reference)
+    the floor). A report decides this once for figures read side by side."""
     finite = [v for v in values if np.isfinite(v) and v > 0]
-    if log and finite and max(finite) / min(finite) > 5:
-        ax.set_yscale("log")
-        ax.set_ylabel(ylabel + ", log scale")
-    else:
-        ax.set_ylabel(ylabel)
+    return bool(finite) and max(finite) / min(finite) > 5
 
 
 def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: str,
                       change_at: int | None = None, band: str = "95% bootstrap CI", *,
                       ylabel: str = _EFFICIENCY, reference: str = "optimal (1.0)",
-                      log: bool = True) -> str:
+                      log: bool | None = None, ylim: tuple[float, float] | None = None) -> str:
     """Efficiency (or another quality, labelled `ylabel`, with its 1.0 line labelled
-    `reference`; a log axis only where `log`) against trials, one line per agent with its
-    band shaded; a dashed line at the optimum and, for an adaptation, a vertical line at the
-    trial of the change."""
+    `reference`) against trials, one line per agent with its band shaded; the optimum drawn
+    beneath every line and, for an adaptation, a black dash-dot line at the trial of the
+    change (no agent's colour). The y axis is log where `log` (None: where `needs_log`), with
+    ticks at 1, 2, 5 of each decade (finer within a factor of 4) labelled as plain numbers;
+    `ylim` fixes its range, so that figures read side by side share one.
+
+    Lines farther from the optimum are drawn first, and the nearest one thinner than the rest,
+    so a line that sits on another (two planners both at 1.0) shows as a thin line inside a
+    wide one; each line has its markers at other points than every other line's."""
     fig = Figure(figsize=(9.0, 4.2), layout="constrained")
     ax = fig.subplots()
-    values: list[float] = []
-    for c in curves:
-        line, = ax.plot(c.x, c.y, linewidth=1.6, marker="o" if len(c.x) < 60 else None,
-                        markersize=3, label=c.label, color=c.color)
-        ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.18, linewidth=0)
-        values += list(c.low) + list(c.high)
+    far = sorted(range(len(curves)), key=lambda k: -float(np.nanmean(np.abs(curves[k].y - 1))))
+    for c, rank in zip(curves, np.argsort(far)):  # rank 0: farthest from the optimum, beneath
+        step, top = max(len(curves), len(c.x) // 12), rank == len(curves) - 1
+        line, = ax.plot(c.x, c.y, linewidth=1.3 if top else 2.4, marker=c.marker,
+                        markersize=5 if top else 6.5, label=c.label, color=c.color,
+                        markevery=(int(rank), step) if len(c.x) > step else None,
+                        zorder=3 + rank)
+        ax.fill_between(c.x, c.low, c.high, color=line.get_color(), alpha=0.15, linewidth=0,
+                        zorder=2)
+    ax.axhline(1.0, color="0.55", linewidth=1.0, linestyle="--", label=reference, zorder=1)
     if change_at is not None:
-        ax.axvline(change_at, color="firebrick", linewidth=1.2, label=f"change at trial {change_at}")
-    _optimal_and_scale(ax, values + [1.0], ylabel, reference, log)
+        ax.axvline(change_at, color="black", linewidth=1.2, linestyle="-.",
+                   label=f"change at trial {change_at}", zorder=2)
+    values = [v for c in curves for v in (*c.low, *c.high) if 0 < v < np.inf]
+    values += [1.0, *(ylim or ())]
+    if ylim is not None:
+        ax.set_ylim(*ylim)
+    if needs_log(values) if log is None else log:
+        ylabel += _log_scale(ax, "y", values)
+    ax.set_ylabel(ylabel)
     ax.set_xlabel(xlabel)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.25)
     ax.legend(title=f"agent\n(band: {band})", fontsize=8, title_fontsize=8, loc="upper left",
@@ -111,28 +140,43 @@ def efficiency_figure(curves: Sequence[Curve], name: str, title: str, xlabel: st
     return figure_svg(fig, name)
 
 
-def interval_figure(labels: Sequence[str], estimate: Sequence[float], low: Sequence[float],
-                    high: Sequence[float], notes: Sequence[str], name: str, title: str, *,
-                    xlabel: str = "final " + _EFFICIENCY,
+def _log_scale(ax: Any, which: str, values: Sequence[float]) -> str:
+    """Make axis `which` of `ax` log, with ticks at 1, 2, 5 of each decade (finer where
+    `values` span less than a factor of 4: a decade may hold no tick at all) labelled as
+    plain numbers; the label's suffix."""
+    getattr(ax, f"set_{which}scale")("log")
+    axis = getattr(ax, f"{which}axis")
+    wide = max(values) / min(values) > 4
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0) if wide else
+                                      (1.0, 1.2, 1.5, 2.0, 3.0, 5.0, 7.0)))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+    return ", log scale"
+
+
+def interval_figure(labels: Sequence[str], intervals: Sequence[Any], notes: Sequence[str],
+                    name: str, title: str, *, xlabel: str = "final " + _EFFICIENCY,
                     reference: str = "optimal (1.0)") -> str:
-    """One row per configuration: its estimate with the interval as an error bar, and a note
-    at the right edge (e.g. "2 of 2 runs diverged") for rows that have one."""
+    """One row per configuration: its estimate with the interval (`stats.Interval`; None: no
+    point) as an error bar, and its note (e.g. "2 of 2 runs diverged"), where it has one, in
+    red beside its label (where it never hides a point); a log axis where `needs_log`."""
     n = len(labels)
     fig = Figure(figsize=(9.0, 1.6 + 0.35 * n), layout="constrained")
     ax = fig.subplots()
     y = np.arange(n)[::-1]
-    est = np.asarray(estimate, dtype=float)
-    ok = np.isfinite(est)
-    ax.errorbar(est[ok], y[ok], xerr=[est[ok] - np.asarray(low, float)[ok],
-                                      np.asarray(high, float)[ok] - est[ok]],
+    shown = [(yi, iv) for yi, iv in zip(y, intervals) if iv is not None]
+    est = np.array([iv.estimate for _, iv in shown])
+    ax.errorbar(est, [yi for yi, _ in shown], xerr=[est - [iv.low for _, iv in shown],
+                                                    [iv.high for _, iv in shown] - est],
                 fmt="o", color="tab:blue", capsize=3, label="final IQM, 95% bootstrap CI")
-    for yi, note in zip(y, notes):
-        if note:
-            ax.annotate(note, (1.0, yi), xycoords=("axes fraction", "data"), ha="right",
-                        va="center", fontsize=8, color="firebrick",
-                        xytext=(-4, 0), textcoords="offset points")
     ax.axvline(1.0, color="0.35", linewidth=0.9, linestyle="--", label=reference)
-    ax.set_yticks(y, labels, fontsize=8)
+    ax.set_yticks(y, [f"{label} ({note})" if note else label
+                      for label, note in zip(labels, notes)], fontsize=8)
+    for tick, note in zip(ax.get_yticklabels(), notes):
+        tick.set_color("firebrick" if note else "black")
+    values = [v for _, iv in shown for v in (iv.low, iv.high) if 0 < v < np.inf] + [1.0]
+    if needs_log(values):
+        xlabel += _log_scale(ax, "x", values)
     ax.set_ylim(-0.7, n - 0.3)
     ax.set_xlabel(xlabel)
     ax.set_title(title, fontsize=10)
@@ -252,6 +296,18 @@ class GreedyMap:
     ops: np.ndarray
     operators: list[str]
 
+    @property
+    def uniform(self) -> str | None:
+        """What the map shows wherever the activity acts (its goal does not hold, a candidate
+        is left), where that is one thing -- one operator, or one special cell -- and so
+        nothing a sentence cannot say; else None."""
+        codes = set(np.unique(self.ops).tolist())
+        acting = codes - {GOAL_HOLDS, NO_CANDIDATE}
+        if len(acting) > 1 or (not acting and len(codes) > 1):
+            return None
+        code = min(acting or codes)
+        return self.operators[code] if code >= 0 else _SPECIAL[code][0]
+
 
 def _greedy(node: Any, state: tuple, params: dict) -> int:
     """The operator `node` would choose at `state` with no exploration: the highest Q among its
@@ -273,28 +329,21 @@ def _grid(var: Any) -> np.ndarray:
     return np.linspace(var.low, var.high, 41)
 
 
-def _changes(space: Any, choose: Callable[[tuple], int], start: Sequence[float], i: int) -> int:
-    """How often the greedy choice changes along variable `i` alone, the rest at `start`."""
-    choices = []
-    for v in _grid(space.variables[i]):
-        s = list(start)
-        s[i] = float(v)
-        choices.append(choose(tuple(s)))
-    return sum(a != b for a, b in zip(choices, choices[1:]))
+def _line(space: Any, choose: Callable[[tuple], int], start: Sequence[float],
+          i: int) -> list[int]:
+    """`choose` along variable `i`'s grid, the other variables at `start`."""
+    return [choose(tuple(float(v) if k == i else x for k, x in enumerate(start)))
+            for v in _grid(space.variables[i])]
 
 
 def _map(space: Any, choose: Callable[[tuple], int], start: Sequence[float],
          axes: tuple[str, str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`choose` at every (x, y) of the two variables' grids, the others at `start`."""
     ix, iy = space.index(axes[0]), space.index(axes[1])
-    xs, ys = _grid(space.variables[ix]), _grid(space.variables[iy])
-    ops = np.empty((len(ys), len(xs)), dtype=int)
-    for j, y in enumerate(ys):
-        for i, x in enumerate(xs):
-            s = list(start)
-            s[ix], s[iy] = float(x), float(y)
-            ops[j, i] = choose(tuple(s))
-    return xs, ys, ops
+    ys = _grid(space.variables[iy])
+    ops = np.array([_line(space, choose, [float(y) if k == iy else x for k, x in
+                                          enumerate(start)], ix) for y in ys], dtype=int)
+    return _grid(space.variables[ix]), ys, ops
 
 
 def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: dict,
@@ -314,7 +363,8 @@ def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: di
 
     if axes is None:
         ranked = sorted(range(len(space)), key=lambda i: (
-            len(_grid(space.variables[i])) <= 3, -_changes(space, choose, start, i),
+            len(_grid(space.variables[i])) <= 3,
+            -sum(a != b for a, b in itertools.pairwise(_line(space, choose, start, i))),
             -space.variables[i].span, i))
         axes = (space.variables[ranked[0]].name, space.variables[ranked[1]].name)
     xs, ys, ops = _map(space, choose, start, axes)
@@ -356,31 +406,24 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
     """A greedy map as a heat map coloured by operator (`operator_colors`, shared by every
     panel so one operator has one colour), with a legend of operator names and the start
     state marked."""
-    # the special codes after the operators; a flat learner's only where a map has them, so
-    # a hierarchy's figure (which never has them) keeps its colour map
-    special = [sp for sp in _SPECIAL if sp[0] not in _FLAT_ONLY or np.any(m.ops == sp[0])]
-    names = m.operators + [label for _, label, _ in special]
-    codes = m.ops.copy()
-    for k, (code, _, _) in enumerate(special):
-        codes[m.ops == code] = len(m.operators) + k
-    colors = [operator_colors[op] for op in m.operators] + [c for _, _, c in special]
-    present = sorted(set(codes.ravel().tolist()))
+    present = sorted(set(m.ops.ravel().tolist()), key=lambda c: (c < 0, abs(c)))
+    names = [m.operators[c] if c >= 0 else _SPECIAL[c][0] for c in present]
+    colors = [operator_colors[m.operators[c]] if c >= 0 else _SPECIAL[c][1] for c in present]
+    codes = np.vectorize({c: k for k, c in enumerate(present)}.get)(m.ops)
     fig = Figure(figsize=(5.6, 3.6), layout="constrained")
     ax = fig.subplots()
     (x0, x1), (y0, y1) = _extent(m.xs), _extent(m.ys)
     ax.imshow(codes, cmap=ListedColormap(colors), vmin=-0.5, vmax=len(colors) - 0.5,
               origin="lower", extent=(x0, x1, y0, y1), aspect="auto", interpolation="nearest")
-    ax.plot([start[m.x_var]], [start[m.y_var]], marker="*", markersize=12, color="black",
-            markeredgecolor="white", linestyle="none", label="plan start")
+    star, = ax.plot([start[m.x_var]], [start[m.y_var]], marker="*", markersize=12,
+                    color="black", markeredgecolor="white", linestyle="none", label="plan start")
     ax.set_xlabel(f"{m.x_var} (state units)")
     ax.set_ylabel(f"{m.y_var} (state units)")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     bound = f" ({assignments(m.binding)})" if m.binding else ""
     ax.set_title(f"{m.activity}{bound}: greedy operator", fontsize=9)
-    handles = [Patch(fc=colors[k], ec="0.4", label=names[k]) for k in present]
-    handles.append(Line2D([], [], marker="*", color="black", linestyle="none",
-                              markersize=9, label="plan start"))
+    handles = [Patch(fc=c, ec="0.4", label=n) for c, n in zip(colors, names)] + [star]
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1),
               borderaxespad=0, title="operator", title_fontsize=7)
     return figure_svg(fig, name)
