@@ -95,6 +95,27 @@ def test_same_seed_same_arena_and_trajectory():
     assert run(4)[0] != run(5)[0]
 
 
+def test_turn_noise_perturbs_steps_from_the_reset_generator_and_leaves_the_model_nominal():
+    def run(noise, seed):
+        world = Navigation("random", seed=3, turn_noise=noise)
+        rng = np.random.default_rng(seed)
+        world.reset(rng)
+        return world, [world.step(int(e)) for e in rng.integers(0, 5, size=300)]
+
+    exact, noisy = run(0.0, 7), run(10.0, 7)
+    assert noisy[1] == run(10.0, 7)[1]                       # a function of the seed
+    assert noisy[1] != run(10.0, 8)[1] and noisy[1] != exact[1]
+    world = noisy[0]
+    world.set_pose(5.0, 5.0, 90.0)
+    for e in range(5):                                        # the model has no noise
+        assert world.model(world.state, e)[10] == pytest.approx((90.0 + TURNS[e]) % 360.0)
+    errors = []
+    for _ in range(2000):                                     # the heading error per step
+        h = world.state[10]
+        errors.append((world.step(0)[10] - h + 180.0) % 360.0 - 180.0)
+    assert abs(np.mean(errors)) < 1.0 and np.std(errors) == pytest.approx(10.0, rel=0.1)
+
+
 def test_obstacles_can_be_added_and_removed_during_a_trial():
     world = Navigation("empty")
     world.set_pose(5.0, 5.0, 0.0)
@@ -108,6 +129,7 @@ def test_obstacles_can_be_added_and_removed_during_a_trial():
 @pytest.mark.parametrize("kwargs, field", [
     ({"arena": "maze"}, "arena"), ({"radius": -1.0}, "radius"), ({"n_obstacles": -2}, "n_obstacles"),
     ({"step_length": float("nan")}, "step_length"), ({"goal": (20.0, 1.0)}, "goal"),
+    ({"turn_noise": -5.0}, "turn_noise"), ({"turn_noise": float("inf")}, "turn_noise"),
 ])
 def test_bad_arguments_are_clear_errors(kwargs, field):
     with pytest.raises(WorldError, match=field):

@@ -15,7 +15,7 @@ from hierarl.examples import obtain
 from hierarl.shaping import MemoryGuided, MemoryGuidedLearner, transfer_executor, transfer_learner
 from hierarl.domains.decision_tree import train_tree, tree_episode, tree_transfer
 from hierarl.domains.navigation.tasks import (WALL_AVOIDANCE, WALL_FOLLOWING, is_wall_following,
-                                              navigation_learner, run_task)
+                                              navigation_learner, navigation_spec, run_task)
 from hierarl.domains.decision_tree.task import _learner
 from hierarl.worlds import DecisionTree, GripperBlock, Navigation
 
@@ -138,3 +138,59 @@ def test_wall_avoidance_learning_cuts_collisions_and_runs_are_reproducible():
     with pytest.raises(SpecError, match="multiple of block"):
         run_task(Navigation(), WALL_AVOIDANCE, navigation_learner(Navigation()), 1500,
                  np.random.default_rng(0), block=1000)
+
+
+def _guided(selection: str, q: list[float], old_q: list[float], epsilon: float = 0.5):
+    """A memory-guided navigation learner whose Q and old Q at one state are set exactly (a
+    dense CMAC with step 1 moves its prediction all the way to the target)."""
+    world = Navigation("empty")
+    spec = navigation_spec(alpha=1.0, exploration=hr.EpsilonGreedy(epsilon))
+    new, old = navigation_learner(world, spec), navigation_learner(world, spec)
+    x = np.full(8, 0.4)
+    for learner, values in ((new, q), (old, old_q)):
+        for a, v in enumerate(values):
+            learner.approximators[a].learn_one(x, v)
+    guided = transfer_learner(new, old, "memory-guided",
+                              MemoryGuided(1.0, 0.1, 1000, selection=selection))
+    assert guided.q_values(x) == pytest.approx(q) and guided.old.q_values(x) == pytest.approx(old_q)
+    return guided, x
+
+
+def _choices(learner, x, n: int = 400, decisions: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    counts = np.zeros(learner.n_ops)
+    for t in range(n):
+        learner.decisions = decisions
+        counts[learner.select(learner.values(x), rng, t)] += 1
+    return counts / n
+
+
+def test_greedy_memory_guidance_chooses_best_on_w1_q_plus_w2_old_q():
+    # Eval = Q + 0.1 oldQ = [0, 0.30, 0.35, 0, 0]: its best is operator 2, not Q's best (1),
+    # and it is chosen on every decision despite the spec's epsilon of 0.5
+    q, old_q = [0.0, 0.3, 0.25, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0, 0.0]
+    greedy, x = _guided("greedy", q, old_q)
+    assert list(_choices(greedy, x)) == [0, 0, 1, 0, 0]
+    assert list(_choices(greedy, x, decisions=1000)) == [0, 1, 0, 0, 0]   # W2 at 0: Q's best
+    # the epsilon-greedy variant, kept by name: the best of Eval 1 - epsilon of the time, each
+    # other operator epsilon / 4
+    shares = _choices(_guided("epsilon-greedy", q, old_q)[0], x, n=4000)
+    assert shares[2] == pytest.approx(0.5, abs=0.04)
+    assert shares[[0, 1, 3, 4]] == pytest.approx([0.125] * 4, abs=0.03)
+
+
+def test_greedy_memory_guidance_breaks_ties_on_eval_uniformly():
+    # Eval = [0.2, 0.2, 0.1, 0.1, 0.1] from Q = 0.1 everywhere and oldQ = 1 on operators 0, 1
+    tied, x = _guided("greedy", [0.1] * 5, [1.0, 1.0, 0.0, 0.0, 0.0])
+    shares = _choices(tied, x, n=2000)
+    assert shares[0] + shares[1] == 1.0 and shares[0] == pytest.approx(0.5, abs=0.05)
+
+
+def test_memory_guided_selection_is_validated_and_selectable_in_the_spec():
+    from hierarl.experiments.procedures.continuing_transfer import TransferMethod
+
+    with pytest.raises(SpecError, match="selection"):
+        MemoryGuided(selection="best")
+    assert MemoryGuided().selection == "epsilon-greedy"      # the default measured so far
+    method = TransferMethod(transfer="memory-guided", selection="greedy")
+    assert method.guide() == MemoryGuided(1.0, 0.1, 50_000, "greedy")

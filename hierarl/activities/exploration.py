@@ -13,11 +13,12 @@ import numpy as np
 
 from hierarl.errors import SpecError
 
-__all__ = ["Exploration", "EpsilonGreedy", "Softmax"]
+__all__ = ["Exploration", "EpsilonGreedy", "Softmax", "greedy"]
 
 
-def _greedy(q: list[float], rng: np.random.Generator) -> int:
-    """Index of the largest value; ties broken uniformly (all-zero Q at the start is a tie)."""
+def greedy(q: list[float], rng: np.random.Generator) -> int:
+    """Index of the largest value; ties broken uniformly (all-zero Q at the start is a tie) --
+    "choose best", with no exploration of its own; `rng` is drawn from only on a tie."""
     best = max(q)
     if q.count(best) == 1:
         return q.index(best)
@@ -63,12 +64,12 @@ class EpsilonGreedy(Exploration):
 
     def select(self, q: list[float], rng: np.random.Generator, trial: int) -> int:
         best = max(q)
-        greedy = q.index(best) if q.count(best) == 1 else _greedy(q, rng)
+        choice = q.index(best) if q.count(best) == 1 else greedy(q, rng)
         eps = self.epsilon if self.decay_trials is None else self.epsilon_at(trial)
         if len(q) > 1 and rng.random() < eps:
             other = int(rng.integers(len(q) - 1))
-            return other + (other >= greedy)
-        return greedy
+            return other + (other >= choice)
+        return choice
 
 
 @dataclass(frozen=True)

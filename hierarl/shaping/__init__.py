@@ -8,11 +8,11 @@ __all__ = ["COST_SHAPES", "BeliefCritic", "ContinuityPenalty", "CostReward", "De
            "DistancePotential", "LearnedPotential", "Potential", "PotentialShaping", "Reward",
            "reward_with_states"]
 
-from hierarl.shaping.transfer import (TRANSFERS, MemoryGuided, MemoryGuidedLearner, Transfer,
-                                      transfer_executor, transfer_learner)
+from hierarl.shaping.transfer import (SELECTIONS, TRANSFERS, MemoryGuided, MemoryGuidedLearner,
+                                      Selection, Transfer, transfer_executor, transfer_learner)
 
-__all__ += ["TRANSFERS", "MemoryGuided", "MemoryGuidedLearner", "Transfer", "transfer_executor",
-            "transfer_learner"]
+__all__ += ["SELECTIONS", "TRANSFERS", "MemoryGuided", "MemoryGuidedLearner", "Selection",
+            "Transfer", "transfer_executor", "transfer_learner"]
 
 from hierarl.shaping.learned import (SHAPING_FITS, SHAPING_FORMS, AgentSpaceWorld, LearnedShaping,
                                      ShapingInitializer, greedy_values, sense_ahead)

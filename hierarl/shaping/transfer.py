@@ -13,7 +13,10 @@ first (wall avoidance) on the same world and operators, only the reward changed.
   alone, while operators are *chosen* by `Eval(s, a) = W1 Q(s, a) + W2 oldQ(s, a)` with the old
   values kept apart, frozen, and W2 decaying to 0 on a schedule (W1 = 1, W2 = 0.1 -> 0 by
   50,000 steps in the paper), so the old policy biases early exploration and the final policy
-  rests on the new values only.
+  rests on the new values only. The paper chooses *best* on Eval ("a version of choose best
+  exploration with an evaluation function"): `selection="greedy"`. The project's first form,
+  which kept the new task's own exploration (epsilon-greedy) on Eval, stays the default under
+  the name `"epsilon-greedy"`, so the numbers measured with it are reproduced as they were.
 
 All three work on `ActivityLearner`s, so any activity can be shaped whose operators (names and
 order) and features match between the two tasks: `transfer_learner` for one learner,
@@ -29,18 +32,25 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from hierarl.activities.exploration import greedy
 from hierarl.activities.learner import ActivityLearner
 from hierarl.errors import SpecError
 
 if TYPE_CHECKING:
     from hierarl.activities.control import Executor
 
-__all__ = ["MemoryGuided", "MemoryGuidedLearner", "TRANSFERS", "Transfer", "transfer_learner",
-           "transfer_executor"]
+__all__ = ["MemoryGuided", "MemoryGuidedLearner", "TRANSFERS", "Transfer", "Selection",
+           "SELECTIONS", "transfer_learner", "transfer_executor"]
 
 Transfer = Literal["scratch", "direct", "memory-guided"]
 TRANSFERS: tuple[str, ...] = ("scratch", "direct", "memory-guided")
 """The transfer methods, by name."""
+
+Selection = Literal["greedy", "epsilon-greedy"]
+SELECTIONS: tuple[str, ...] = ("greedy", "epsilon-greedy")
+"""How memory-guided exploration chooses on Eval: the paper's choose-best ("greedy", ties
+broken uniformly), or the new task's own exploration strategy ("epsilon-greedy": the spec's,
+whatever it is)."""
 
 
 @dataclass(frozen=True)
@@ -50,11 +60,15 @@ class MemoryGuided:
     `w2` falls linearly from its value at the learner's first decision to 0 at `decay_steps`
     decisions (for an activity over primitive effectors, a decision is a step); the paper says
     only that W2 "decayed to 0 by 50,000 steps", and linear is the simplest schedule that does.
+    `selection` is how an operator is chosen on Eval (`SELECTIONS`): "greedy" is the paper's
+    rule, for the whole run (after W2 reaches 0, choose best on W1 Q); "epsilon-greedy", the
+    default, is the learner's own exploration.
     """
 
     w1: float = 1.0
     w2: float = 0.1
     decay_steps: int = 50_000
+    selection: Selection = "epsilon-greedy"
 
     def __post_init__(self) -> None:
         for name in ("w1", "w2"):
@@ -68,6 +82,9 @@ class MemoryGuided:
         d = self.decay_steps
         if isinstance(d, bool) or not isinstance(d, int) or d < 1:
             raise SpecError(f"MemoryGuided.decay_steps: got {d!r}; valid values are integers >= 1")
+        if self.selection not in SELECTIONS:
+            raise SpecError(f"MemoryGuided.selection: got {self.selection!r}; valid values are "
+                            f"{list(SELECTIONS)}")
 
     def w2_at(self, decisions: int) -> float:
         """W2 after `decisions` decisions: `w2 * max(0, 1 - decisions / decay_steps)`."""
@@ -98,6 +115,13 @@ class MemoryGuidedLearner(ActivityLearner):
         if w2 == 0.0:
             return [w1 * v for v in q] if w1 != 1.0 else q
         return [w1 * v + w2 * o for v, o in zip(q, self.old.q_values(x))]
+
+    def select(self, q: list[float], rng: np.random.Generator, trial: int) -> int:
+        """The operator for Eval values `q` (from `values`): the best ("greedy", ties broken
+        uniformly) or by the learner's exploration strategy ("epsilon-greedy")."""
+        if self.guide.selection == "greedy":
+            return greedy(q, rng)
+        return self._select(q, rng, trial)
 
 
 def _n_features(learner: ActivityLearner) -> int | None:

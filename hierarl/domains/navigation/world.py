@@ -27,6 +27,13 @@ shape it overlaps (`_backs_out`); it backs out over one or more steps and is the
 rule above again. With `step_length <= radius` such a move cannot cross a shape to its far
 side (leaving it there needs more than `radius` of travel), so it is a move out, never through.
 
+Motion noise (`turn_noise`, degrees; 0 by default): the paper's robot is a physical one, and it
+names "inherent noise in the sensors and the actuators" as what a simulator leaves out. With
+`turn_noise > 0`, `step` adds a Gaussian error of that standard deviation to every turn before
+the move, drawn from the generator last passed to `reset` (before any reset, one seeded with
+`seed`), so a run stays a function of its seed. `model` and `_transition` stay the nominal,
+noise-free motion: what a planner can predict.
+
 Departure from the issue's wording ("a blocked move leaves the pose unchanged"): the position
 is unchanged, the turn is kept. With the heading frozen too, a robot facing a corner could be
 blocked under every one of the five actions and stuck for good, which no sonar reading would
@@ -103,6 +110,9 @@ class Navigation(World):
         the same obstacles. Start poses come from the generator passed to `reset`.
     radius, step_length, sonar_range : float
         The robot's radius, its advance per step, and the sonars' range.
+    turn_noise : float
+        Standard deviation in degrees of the Gaussian error `step` adds to every turn (0: the
+        exact motion; see the module docstring).
     goal : (x, y) or None
         The go-to-goal point behind `default_goal` (default: near the room's far corner).
     goal_radius, goal_tolerance : float
@@ -114,7 +124,7 @@ class Navigation(World):
     def __init__(self, arena: Literal["empty", "loop", "random"] = "empty", *,
                  size: float = 10.0, n_obstacles: int = 8, seed: int = 0,
                  radius: float = 0.25, step_length: float = 0.2, sonar_range: float = 2.0,
-                 goal: Sequence[float] | None = None, goal_radius: float = 0.5,
+                 turn_noise: float = 0.0, goal: Sequence[float] | None = None, goal_radius: float = 0.5,
                  goal_tolerance: float = 1e-6) -> None:
         if arena not in ARENAS:
             raise WorldError(f"Navigation arena={arena!r}; valid arenas are {list(ARENAS)}")
@@ -129,6 +139,12 @@ class Navigation(World):
         self.radius = _positive("radius", radius)
         self.step_length = _positive("step_length", step_length)
         self.sonar_range = _positive("sonar_range", sonar_range)
+        if isinstance(turn_noise, bool) or not isinstance(turn_noise, (int, float)) or not (
+                math.isfinite(turn_noise) and turn_noise >= 0):
+            raise WorldError(f"Navigation turn_noise must be a finite number of degrees >= 0, "
+                             f"got {turn_noise!r}")
+        self.turn_noise = float(turn_noise)
+        self._motion = np.random.default_rng(seed)
         self.goal_radius = _positive("goal_radius", goal_radius)
         self.goal_tolerance = _positive("goal_tolerance", goal_tolerance)
         if 4 * self.radius >= self.size:
@@ -166,7 +182,8 @@ class Navigation(World):
     def __repr__(self) -> str:
         return (f"Navigation(arena={self.arena!r}, size={self.size:g}, n_obstacles="
                 f"{self.n_obstacles}, seed={self.seed}, radius={self.radius:g}, step_length="
-                f"{self.step_length:g}, sonar_range={self.sonar_range:g}, goal={self.goal})")
+                f"{self.step_length:g}, sonar_range={self.sonar_range:g}, turn_noise="
+                f"{self.turn_noise:g}, goal={self.goal})")
 
     # -- geometry -------------------------------------------------------------------------
     def _add_wall(self, a: tuple[float, float], b: tuple[float, float]) -> None:
@@ -270,11 +287,30 @@ class Navigation(World):
         bearing = (math.degrees(math.atan2(gy - y, gx - x)) - heading + 180.0) % 360.0 - 180.0
         return (*self._sense(x, y, heading), x, y, heading, bumped, gap, bearing)
 
-    def _transition(self, state: State, effector: int) -> State:
+    def _check_effector(self, effector: int) -> None:
         if not 0 <= effector < len(TURNS):
             raise WorldError(f"navigation has effectors 0..{len(TURNS) - 1} "
                              f"({[e.name for e in self.effectors]}), got {effector!r}")
+
+    def _transition(self, state: State, effector: int) -> State:
+        self._check_effector(effector)
         return self._observe(*self.move(state[_X], state[_Y], state[_HEADING], effector))
+
+    def reset(self, rng: np.random.Generator) -> State:
+        """Draw a start pose from `rng`, which also draws the motion noise from now on."""
+        self._motion = rng
+        return super().reset(rng)
+
+    def step(self, effector: int) -> State:
+        """The nominal step (`_transition`), or with `turn_noise` the turn perturbed by a
+        Gaussian error drawn from the generator of the last `reset`."""
+        if not self.turn_noise:
+            return super().step(effector)
+        self._check_effector(effector)
+        state = self.state
+        heading = state[_HEADING] + self._motion.normal(0.0, self.turn_noise)
+        self.state = self._observe(*self.move(state[_X], state[_Y], heading, effector))
+        return self.state
 
     def move(self, x: float, y: float, heading: float, effector: int
              ) -> tuple[float, float, float, int]:

@@ -52,7 +52,7 @@ from hierarl.experiments.procedures import Procedure, Summary
 from hierarl.experiments.seeds import SeedCount, generator, stream
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore, run_id
-from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, transfer_learner
+from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, Selection, transfer_learner
 
 __all__ = ["TransferMethod", "ContinuingTransferSpec", "TransferCell",
            "ContinuingTransferProcedure", "CONTINUING_TRANSFER", "PUBLISHED_STEPS"]
@@ -65,16 +65,18 @@ PUBLISHED_STEPS = {"memory-guided": "20,000", "scratch": "50,000", "direct": "> 
 
 
 class TransferMethod(_Spec):
-    """How the second task uses the first's values (`transfer_learner`); W1, W2 and W2's
-    decay are memory-guided exploration's (ignored by the others)."""
+    """How the second task uses the first's values (`transfer_learner`); W1, W2, W2's decay
+    and the selection on Eval ("greedy": the paper's choose-best; "epsilon-greedy": the
+    spec's epsilon) are memory-guided exploration's (ignored by the others)."""
 
     transfer: Literal["scratch", "direct", "memory-guided"]
     w1: Annotated[float, Field(gt=0)] = 1.0
     w2: Annotated[float, Field(ge=0)] = 0.1
     decay_steps: PositiveInt = 50_000
+    selection: Selection = "epsilon-greedy"
 
     def guide(self) -> MemoryGuided:
-        return MemoryGuided(self.w1, self.w2, self.decay_steps)
+        return MemoryGuided(self.w1, self.w2, self.decay_steps, self.selection)
 
 
 class ContinuingTransferSpec(_Spec):
@@ -84,7 +86,9 @@ class ContinuingTransferSpec(_Spec):
     name: str = "peterson_2001"
     arena: Literal["empty", "loop", "random"] = "empty"
     size: Annotated[float, Field(gt=0)] = 10.0
+    n_obstacles: Annotated[int, Field(ge=0)] = 8
     sonar_range: Annotated[float, Field(gt=0)] = 2.0
+    turn_noise: Annotated[float, Field(ge=0)] = 0.0
     avoidance_steps: PositiveInt = 30_000
     following_steps: PositiveInt = 60_000
     block: PositiveInt = 1000
@@ -113,7 +117,8 @@ class ContinuingTransferSpec(_Spec):
     def world(self, index: int) -> Navigation:
         """The arena of seed index `index`."""
         layout = int(stream(self.seed, index, "arena").generate_state(1)[0])
-        return Navigation(self.arena, seed=layout, size=self.size, sonar_range=self.sonar_range)
+        return Navigation(self.arena, seed=layout, size=self.size, n_obstacles=self.n_obstacles,
+                          sonar_range=self.sonar_range, turn_noise=self.turn_noise)
 
 
 def _blocks(phase: str, record: TaskRecord) -> list[dict]:
