@@ -79,6 +79,21 @@ def test_in_the_10_room_every_method_learns_wall_following_and_direct_transfer_d
         rows["scratch"]["steps_to_criterion"]["mean"]
 
 
+@pytest.mark.slow
+def test_in_the_regime_learning_from_scratch_takes_the_papers_tens_of_thousands_of_steps(
+        tmp_path):
+    """The calibration (experiments/README): with a noisy robot in the cluttered 30 x 30 room,
+    scratch's median steps to the 50 % criterion over the first 3 seed indices is within the
+    issue's band around the paper's 50,000, and its curves end well below the exact robot's
+    ~90 % (~2.5 CPU-min)."""
+    spec = load_experiment(EXPERIMENTS / "peterson_2001_regime.toml",
+                           ["seeds=3", 'methods={scratch = {transfer = "scratch"}}'])
+    run_experiment(spec, tmp_path, backend="sequential")
+    row = write_summary(spec, tmp_path).data["scratch"]
+    assert 40_000 <= sorted(row["per_seed"])[1] <= 60_000
+    assert row["censored"] == 0 and 0.4 < row["final_following"] < 0.7
+
+
 def test_the_named_configurations_and_bad_values():
     sparse = _spec("peterson_2001_sparse_walls.toml")
     assert (sparse.size, sparse.criterion, sparse.gamma) == (20.0, 0.5, 0.95)
@@ -89,6 +104,13 @@ def test_the_named_configurations_and_bad_values():
     assert [c.index for c in procedure_of(field).cells(field)] == [0, 1] * 3
     fresh = _spec("peterson_2001_obstacle_field.toml", "seed=99")
     assert fresh.world(0).seed != field.world(0).seed
+    regime = _spec("peterson_2001_regime.toml")
+    world = regime.world(0)
+    assert (world.size, world.n_obstacles, world.sonar_range, world.turn_noise) == \
+        (30.0, 27, 1.0, 30.0) and len(world.elements()) == 27
+    assert regime.methods["memory-guided"].guide().selection == "greedy"
+    summary, records = _run(regime, "memory-guided")
+    assert (summary, records) == _run(regime, "memory-guided")  # noise from the seed streams
     for bad, field_name in (("arena=room-20", "arena"), ("following_steps=1700", "block"),
                             ("methods.x.transfer=copy", "transfer"), ("window=9", "window")):
         with pytest.raises(SpecError, match=field_name):

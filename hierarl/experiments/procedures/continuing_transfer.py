@@ -30,7 +30,10 @@ length and is reported as censored. The paper's figures: 20,000 (memory-guided),
 Published specs, one per configuration (each is its own experiment: its own arena, budgets
 and criterion, summarised against the paper on its own): `experiments/peterson_2001.toml`
 (`room-10`), `experiments/peterson_2001_sparse_walls.toml` and
-`experiments/peterson_2001_obstacle_field.toml`; the reasons for each are in their comments.
+`experiments/peterson_2001_obstacle_field.toml`, and `experiments/peterson_2001_regime.toml`
+(a noisy robot, `turn_noise`, in a cluttered room of `n_obstacles`: the regime where learning
+from scratch takes tens of thousands of steps, as in the paper); the reasons for each are in
+their comments.
 """
 
 from __future__ import annotations
@@ -221,8 +224,10 @@ def _document(spec: ContinuingTransferSpec, data: dict, runs: dict[str, dict[int
               ) -> Document:
     intro = (f"Wall avoidance ({spec.avoidance_steps:,} steps), then wall following "
              f"({spec.following_steps:,} steps) by each method from the same avoidance "
-             f"learner, in the {spec.arena} arena ({spec.size:g} x {spec.size:g}, sonar range "
-             f"{spec.sonar_range:g}); alpha {spec.alpha:g}, gamma {spec.gamma:g}, epsilon "
+             f"learner, in the {spec.arena} arena ({spec.size:g} x {spec.size:g}"
+             f"{f', {spec.n_obstacles} obstacles' if spec.arena == 'random' else ''}, sonar "
+             f"range {spec.sonar_range:g}"
+             f"{f', turn noise {spec.turn_noise:g} degrees (sd)' if spec.turn_noise else ''}); alpha {spec.alpha:g}, gamma {spec.gamma:g}, epsilon "
              f"{spec.epsilon:g}. Steps to criterion: the first {spec.window} consecutive "
              f"blocks of {spec.block:,} steps with at least {spec.criterion:.0%} of the steps "
              f"wall following (a run that never gets there counts its whole length). Mean over "
