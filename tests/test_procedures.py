@@ -65,7 +65,8 @@ CASES = [
                                    "ppo.n_steps=64"), "learners", extra="baselines"),
     *(Case(f"peterson_2001{variant}.toml", ("avoidance_steps=1000", "following_steps=1500",
                                             "block=500", "window=1", f"seeds={n}"), "methods")
-      for variant, n in (("", 2), ("_sparse_walls", 1), ("_obstacle_field", 1))),
+      for variant, n in (("", 2), ("_sparse_walls", 1), ("_obstacle_field", 1),
+                         ("_regime", 1))),
 ]
 IDS = [c.spec.removesuffix(".toml") for c in CASES]
 RUNNABLE = [pytest.param(c, id=i, marks=pytest.mark.skipif(
