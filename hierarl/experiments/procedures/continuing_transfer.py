@@ -30,7 +30,10 @@ length and is reported as censored. The paper's figures: 20,000 (memory-guided),
 Published specs, one per configuration (each is its own experiment: its own arena, budgets
 and criterion, summarised against the paper on its own): `experiments/peterson_2001.toml`
 (`room-10`), `experiments/peterson_2001_sparse_walls.toml` and
-`experiments/peterson_2001_obstacle_field.toml`; the reasons for each are in their comments.
+`experiments/peterson_2001_obstacle_field.toml`, and `experiments/peterson_2001_regime.toml`
+(a noisy robot, `turn_noise`, in a cluttered room of `n_obstacles`: the regime where learning
+from scratch takes tens of thousands of steps, as in the paper); the reasons for each are in
+their comments.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ from hierarl.experiments.document import Document, Figure, Table, TableCell, Tex
 from hierarl.experiments.procedures import CellModel, Procedure, Summary
 from hierarl.experiments.seeds import SeedCount, generator, stream
 from hierarl.experiments.stats import mean_interval
-from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, transfer_learner
+from hierarl.shaping.transfer import TRANSFERS, MemoryGuided, Selection, transfer_learner
 
 __all__ = ["TransferMethod", "ContinuingTransferSpec", "TransferCell",
            "ContinuingTransferProcedure", "CONTINUING_TRANSFER", "PUBLISHED_STEPS"]
@@ -63,16 +66,18 @@ PUBLISHED_STEPS = {"memory-guided": "20,000", "scratch": "50,000", "direct": "> 
 
 
 class TransferMethod(_Spec):
-    """How the second task uses the first's values (`transfer_learner`); W1, W2 and W2's
-    decay are memory-guided exploration's (ignored by the others)."""
+    """How the second task uses the first's values (`transfer_learner`); W1, W2, W2's decay
+    and the selection on Eval ("greedy": the paper's choose-best; "epsilon-greedy": the
+    spec's epsilon) are memory-guided exploration's (ignored by the others)."""
 
     transfer: Literal["scratch", "direct", "memory-guided"]
     w1: Annotated[float, Field(gt=0)] = 1.0
     w2: Annotated[float, Field(ge=0)] = 0.1
     decay_steps: PositiveInt = 50_000
+    selection: Selection = "epsilon-greedy"
 
     def guide(self) -> MemoryGuided:
-        return MemoryGuided(self.w1, self.w2, self.decay_steps)
+        return MemoryGuided(self.w1, self.w2, self.decay_steps, self.selection)
 
 
 class ContinuingTransferSpec(_Spec):
@@ -82,7 +87,9 @@ class ContinuingTransferSpec(_Spec):
     name: str = "peterson_2001"
     arena: Literal["empty", "loop", "random"] = "empty"
     size: Annotated[float, Field(gt=0)] = 10.0
+    n_obstacles: Annotated[int, Field(ge=0)] = 8
     sonar_range: Annotated[float, Field(gt=0)] = 2.0
+    turn_noise: Annotated[float, Field(ge=0)] = 0.0
     avoidance_steps: PositiveInt = 30_000
     following_steps: PositiveInt = 60_000
     block: PositiveInt = 1000
@@ -111,7 +118,8 @@ class ContinuingTransferSpec(_Spec):
     def world(self, index: int) -> Navigation:
         """The arena of seed index `index`."""
         layout = int(stream(self.seed, index, "arena").generate_state(1)[0])
-        return Navigation(self.arena, seed=layout, size=self.size, sonar_range=self.sonar_range)
+        return Navigation(self.arena, seed=layout, size=self.size, n_obstacles=self.n_obstacles,
+                          sonar_range=self.sonar_range, turn_noise=self.turn_noise)
 
 
 def _blocks(phase: str, record: TaskRecord) -> list[dict]:
@@ -205,8 +213,10 @@ def _document(spec: ContinuingTransferSpec, data: dict, runs: dict[str, dict[int
               ) -> Document:
     intro = (f"Wall avoidance ({spec.avoidance_steps:,} steps), then wall following "
              f"({spec.following_steps:,} steps) by each method from the same avoidance "
-             f"learner, in the {spec.arena} arena ({spec.size:g} x {spec.size:g}, sonar range "
-             f"{spec.sonar_range:g}); alpha {spec.alpha:g}, gamma {spec.gamma:g}, epsilon "
+             f"learner, in the {spec.arena} arena ({spec.size:g} x {spec.size:g}"
+             f"{f', {spec.n_obstacles} obstacles' if spec.arena == 'random' else ''}, sonar "
+             f"range {spec.sonar_range:g}"
+             f"{f', turn noise {spec.turn_noise:g} degrees (sd)' if spec.turn_noise else ''}); alpha {spec.alpha:g}, gamma {spec.gamma:g}, epsilon "
              f"{spec.epsilon:g}. Steps to criterion: the first {spec.window} consecutive "
              f"blocks of {spec.block:,} steps with at least {spec.criterion:.0%} of the steps "
              f"wall following (a run that never gets there counts its whole length). Mean over "
