@@ -17,6 +17,7 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
+from hierarl._transient import Transient
 from hierarl.errors import HierarchyError, WorldError
 
 __all__ = ["StateVar", "StateSpace", "MappedState", "Maximize", "Minimize"]
@@ -145,7 +146,7 @@ class StateSpace:
                 raise WorldError(f"{v.name}={x} is outside [{v.low}, {v.high}]")
 
 
-class MappedState:
+class MappedState(Transient):
     """The mapped state of one activity: its features and its distance to a goal.
 
     Parameters
@@ -164,7 +165,8 @@ class MappedState:
         Where every variable is discrete, mapped vectors are memoised by (state, goal), up to
         this many (then the memo starts afresh): the same few states recur endlessly in a
         discrete world, and mapping is a large share of a decision's cost. The cached arrays
-        are shared, so callers must not modify them.
+        are shared, so callers must not modify them. A pickle (a checkpoint) leaves the memo
+        out (`hierarl._transient`); it refills as the run goes on.
 
     Features are ordered: non-goal variables in space order, then one (over, under) pair per goal
     variable in `goal_vars` order. Without tolerances `distance` is the sum of the mapped goal
@@ -173,6 +175,8 @@ class MappedState:
     0)`, so the distance is 0 -- and the goal holds -- exactly when every goal variable is
     within its tolerance, and the executors' progress and patience tests need no other rule.
     """
+
+    _transient = ("_memo",)
 
     def __init__(self, space: StateSpace, goal_vars: Sequence["StateVar | str"], *,
                  scaled: bool = False, tolerance: float = 1e-9, cache_size: int = 200_000):

@@ -32,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import fcntl
+import gzip
 import inspect
 import json
 import os
@@ -182,8 +183,12 @@ def load_pickle(path: "str | Path", what: str, expected: type,
     """
     path = Path(path)
     try:
-        with open(path, "rb") as f:
-            obj = _RunDirUnpickler(f, path, allow).load()
+        with open(path, "rb") as raw:
+            packed = raw.read(2) == _GZIP_MAGIC  # `dump_pickle`'s; a plain pickle loads too
+            raw.seek(0)
+            with (gzip.GzipFile(fileobj=raw, mode="rb") if packed
+                  else contextlib.nullcontext(raw)) as f:
+                obj = _RunDirUnpickler(f, path, allow).load()
     except HierarlError:
         raise
     except OSError as e:
@@ -196,10 +201,19 @@ def load_pickle(path: "str | Path", what: str, expected: type,
     return obj
 
 
+_GZIP_MAGIC = b"\x1f\x8b"
+
+
 def dump_pickle(path: "str | Path", obj: Any) -> None:
-    """Pickle `obj` to `path` atomically (see `atomic_file`)."""
-    with atomic_file(path) as f:
-        pickle.dump(obj, f, protocol=pickle.HIGHEST_PROTOCOL)
+    """Pickle `obj` to `path` atomically (see `atomic_file`), gzip-compressed at level 1.
+
+    A run's learned state is mostly small numbers in float64 (a discrete world's features
+    and targets, trial counters in int64) and its records repeat the same keys, so the
+    fastest zlib level shrinks a checkpoint about eightfold for about a third more time
+    (measured in `benchmarks/bench_checkpoint.py`); `load_pickle` reads either form."""
+    with atomic_file(path) as f, gzip.GzipFile(fileobj=f, mode="wb", compresslevel=1,
+                                                mtime=0) as packed:
+        pickle.dump(obj, packed, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 # ---------------------------------------------------------------------------------- writing
