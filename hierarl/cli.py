@@ -26,6 +26,7 @@ from rich.table import Table as RichTable
 from hierarl.errors import HierarlError, SpecError
 
 if TYPE_CHECKING:
+    from hierarl.experiments.callbacks import Checkpoint
     from hierarl.experiments.results import Quality
     from hierarl.experiments.trials import TrialRun
 
@@ -83,6 +84,9 @@ def trials(
     resume: bool = typer.Option(False, help="Continue an interrupted run in OUT from its last "
                                 "checkpoint instead of starting afresh."),
     checkpoint_every: int = typer.Option(100, min=1, help="Trials between checkpoints."),
+    checkpoint_seconds: float = typer.Option(30.0, min=0, help="Also checkpoint whenever "
+                                             "this many seconds have passed since the last "
+                                             "checkpoint (0: by trial count only)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=_QUIET_HELP),
 ) -> None:
@@ -93,6 +97,7 @@ def trials(
     from hierarl.domains.registry import did_you_mean
     from hierarl.experiments.rundir import writer_lock
     from hierarl.experiments.spec import agent_spec
+    from hierarl.experiments.callbacks import Checkpoint
     from hierarl.experiments.trials import TrialRun
 
     held = contextlib.ExitStack()  # the directory's writer lock, released on every exit
@@ -128,7 +133,8 @@ def trials(
             # is written to OUT
             run = TrialRun(w, entry.factory(), trials, seed, max_steps=max_steps, config=config)
             held.enter_context(writer_lock(out, "hierarl trials"))
-        _run_with_progress(run, out, checkpoint, checkpoint_every, quiet)
+        _run_with_progress(run, out, Checkpoint(checkpoint, checkpoint_every,
+                                                 seconds=checkpoint_seconds or None), quiet)
         result = run.result()
         result.write(out, block=block)
         checkpoint.unlink(missing_ok=True)
@@ -158,11 +164,11 @@ def _same_run(run: TrialRun, checkpoint: Path, **flags: object) -> None:
                           "--resume to start afresh")
 
 
-def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int,
+def _run_with_progress(run: TrialRun, out: Path, checkpoint: "Checkpoint",
                        quiet: bool = False) -> None:
-    """Run `run` to its end with a `Checkpoint` every `every` trials and the trials' progress
-    (`_Progress`: every 10 % of them off a terminal) with the mean efficiency of the last 50."""
-    from hierarl.experiments.callbacks import Callback, CallbackList, Checkpoint
+    """Run `run` to its end with `checkpoint` and the trials' progress (`_Progress`: every
+    10 % of them off a terminal) with the mean efficiency of the last 50."""
+    from hierarl.experiments.callbacks import Callback, CallbackList
 
     class _Lines(Callback):
         window: list[float] = []
@@ -179,7 +185,7 @@ def _run_with_progress(run: TrialRun, out: Path, checkpoint: Path, every: int,
 
     out.mkdir(parents=True, exist_ok=True)
     with _Progress("trials", quiet, fraction=0.1) as progress:
-        run.run(CallbackList([_Lines(), Checkpoint(checkpoint, every)]))
+        run.run(CallbackList([_Lines(), checkpoint]))
 
 
 def _duration(seconds: float) -> str:

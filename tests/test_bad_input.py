@@ -105,6 +105,7 @@ CASES: list[tuple[str, list[str], str]] = [
       for flag, value in [("--seed", "-1"), ("--trials", "0"), ("--trials", "-5"),
                           ("--trials", "many"), ("--max-steps", "0"), ("--block", "0"),
                           ("--checkpoint-every", "0"), ("--spec", "best"),
+                          ("--checkpoint-seconds", "-1"), ("--checkpoint-seconds", "nan"),
                           ("--executor", "sideways"), ("--seed", "1.5")]),
     *(("trials world " + w, ["trials", w, "--out", "{out}"], "gripper")
       for w in ["mars", "griper", "GRIPPER", "", "navigaton", "arm2", "rod rod"]),

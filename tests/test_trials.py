@@ -198,6 +198,81 @@ def test_a_resumed_run_continues_exactly_as_the_uninterrupted_one(tmp_path, fast
     assert len(resumed.result().records) == 12
 
 
+class _Killed(Exception):
+    """What a test raises from a callback to stop a run as a kill would."""
+
+
+def test_a_run_killed_after_a_checkpoint_by_the_clock_resumes_to_the_same_records(
+        tmp_path, fast_spec):
+    """Checkpoints by elapsed time on a fake clock (12 s per trial, a save due every 30 s,
+    none by count): saved at trials 3, 6, 9; killed at trial 11, the run resumes from
+    trial 9 and ends exactly as the uninterrupted run."""
+    from hierarl.experiments import TrialRun
+    from hierarl.experiments.callbacks import CallbackList, Checkpoint
+
+    def make():
+        world = hr.GripperBlock()
+        return TrialRun(world, HierarchicalQ(obtain(world), fast_spec), trials=14, seed=5,
+                        max_steps=300)
+
+    clock = {"now": 100.0}
+    saved: list[int] = []
+
+    def tick(record):
+        clock["now"] += 12.0
+        if record["trial"] == 10:
+            raise _Killed
+
+    path = tmp_path / "run.ckpt"
+    checkpoint = Checkpoint(path, every=1000, seconds=30.0, clock=lambda: clock["now"])
+    watch = OnTrial(lambda r: saved.append(len(TrialRun.load(path).records))
+                    if path.exists() else None)
+    killed = make()
+    with pytest.raises(_Killed):
+        killed.run(CallbackList([OnTrial(tick), checkpoint, watch]))
+    assert sorted(set(saved)) == [3, 6, 9]
+    resumed = TrialRun.load(path)
+    assert len(resumed.records) == 9
+    resumed.run()
+    whole = make()
+    whole.run()
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rs]  # noqa
+    assert strip(resumed.records) == strip(whole.records)
+
+
+@pytest.mark.parametrize("seconds", [0, -1.0, float("nan"), float("inf"), True, "30"])
+def test_checkpoint_seconds_must_be_a_positive_number(tmp_path, seconds):
+    from hierarl.experiments.callbacks import Checkpoint
+
+    with pytest.raises(SpecError, match="checkpoint seconds"):
+        Checkpoint(tmp_path / "c", seconds=seconds)
+
+
+def test_a_checkpoint_leaves_the_mapped_state_memo_out_and_compresses(tmp_path, fast_spec):
+    """The memo (a cache) is not in the file: the loaded run's memos are empty, the file is
+    smaller than the memo alone pickled, and the resumed run maps states as before."""
+    import pickle
+
+    from hierarl.experiments import TrialRun
+
+    world = hr.GripperBlock()
+    run = TrialRun(world, HierarchicalQ(obtain(world), fast_spec), trials=30, seed=1)
+    for _ in range(20):
+        run.step()
+    memos = [node.mapped._memo for node in run.agent.nodes.values()]
+    held = sum(map(len, memos))
+    assert held > 100
+    run.save(tmp_path / "run.ckpt")
+    assert (tmp_path / "run.ckpt").read_bytes()[:2] == b"\x1f\x8b"  # gzip
+    assert (tmp_path / "run.ckpt").stat().st_size < len(pickle.dumps(memos))
+    loaded = TrialRun.load(tmp_path / "run.ckpt")
+    assert all(node.mapped._memo == {} for node in loaded.agent.nodes.values())
+    for node, theirs in zip(run.agent.nodes.values(), loaded.agent.nodes.values()):
+        for (state, goal), x in list(node.mapped._memo.items())[:20]:
+            assert np.array_equal(theirs.mapped.map(state, goal), x)
+    assert sum(map(len, memos)) == held  # saving leaves the live run's memos alone
+
+
 def test_loading_something_else_is_a_spec_error(tmp_path):
     import pickle
 

@@ -23,6 +23,8 @@ The moments of an experiment, in the order the engine reaches them:
 
 from __future__ import annotations
 
+import math
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Sequence
 
@@ -98,15 +100,40 @@ def _positive(name: str, value: int) -> int:
 
 
 class Checkpoint(Callback):
-    """Saves the whole run to `path` every `every` trials (not after the last: a finished run
-    is written as results), atomically, so a kill loses at most `every` trials."""
+    """Saves the whole run to `path` every `every` trials and, with `seconds`, also whenever
+    that long has passed since the last save (or the run's start), atomically, so a kill loses
+    at most `every` trials or about `seconds` of work. Never after the last trial: a finished
+    run is written as results.
 
-    def __init__(self, path: "str | Path", every: int = 100):
+    The clock matters for runs whose trials are slow (a deep-RL baseline, a planner searching
+    a changed world), where 100 trials can be an hour; a checkpoint costs tens of
+    milliseconds (the memos are left out, `hierarl._transient`), so a save every 30 s is
+    cheap. `clock` is where the time comes from (`time.monotonic`; a test passes its own).
+    """
+
+    def __init__(self, path: "str | Path", every: int = 100, *, seconds: float | None = None,
+                 clock: Callable[[], float] = time.monotonic):
         self.path, self.every = Path(path), _positive("checkpoint every", every)
+        if seconds is not None and not (isinstance(seconds, (int, float))
+                                        and not isinstance(seconds, bool)
+                                        and math.isfinite(seconds) and seconds > 0):
+            raise SpecError(f"checkpoint seconds must be a number > 0 (or None: by trial "
+                            f"count only), got {seconds!r}")
+        self.seconds, self.clock = seconds, clock
+        self._last = 0.0
+
+    def on_run_start(self, run: "TrialRun") -> None:
+        self._last = self.clock()
 
     def on_trial(self, run: "TrialRun", record: dict) -> None:
-        if len(run.records) % self.every == 0 and not run.done:
+        if run.done:
+            return
+        due = len(run.records) % self.every == 0
+        if not due and self.seconds is not None:
+            due = self.clock() - self._last >= self.seconds
+        if due:
             run.save(self.path)
+            self._last = self.clock()
 
 
 class Evaluation(Callback):
