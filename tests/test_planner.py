@@ -302,3 +302,57 @@ def test_an_unreachable_goal_makes_the_agent_explore_until_the_step_cap():
         steps, success, info = agent.reach(world, (8, -1, 5, 7, 0), LIFT, max_steps=300)
     assert not success and steps == 300
     assert info["failed_plans"] >= 1 and "gripping" in str(agent.last_error)
+
+
+# ------------------------------------------------------------------------------ the memos
+
+
+def _steps_of(plan):
+    return [(s.operator, s.predicted, str(s.reduces), str(s.serves)) for s in plan]
+
+
+def test_remembered_plans_and_estimates_are_the_ones_a_fresh_planner_makes():
+    """After a world change (block width 5 -> 3) the declared table is wrong and the planner
+    searches; its memos (estimates, successors, plans, per table version) must not change a
+    single plan: a planner without memos on the same table makes the same ones, or fails
+    alike. A repeated call is answered from the memo (the same object); a table change
+    empties it."""
+    world, narrow = GripperBlock(), GripperBlock(block_width=3)
+    agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    for _ in range(3):  # the table has learned part of the change: the planner must search
+        agent.reach(narrow, narrow.reset(rng), LIFT, max_steps=1000)
+    planner, methods = agent.planner, set()
+    for start in held_out_starts(narrow, 8):
+        fresh = MeansEnds(agent.table, max_expansions=planner.max_expansions)
+        try:
+            mine = planner.plan(start, LIFT)
+        except PlanningError as error:
+            with pytest.raises(PlanningError, match=re.escape(str(error))):
+                fresh.plan(start, LIFT)
+            continue
+        methods.add(mine.method)
+        theirs = fresh.plan(start, LIFT)
+        assert _steps_of(mine) == _steps_of(theirs) and mine.method == theirs.method
+        assert planner.plan(start, LIFT) is mine
+        assert planner.estimate(start, LIFT) == fresh.estimate(start, LIFT)
+    assert "search" in methods
+    version = agent.table.version
+    start = narrow.reset(rng)
+    before = planner.plan(start, LIFT)
+    agent.table.observe((5.0, -1.0, 0.0, 0.0, 0.0), "aperture-1", (5.0, -1.0, 0.0, 0.0, 0.0))
+    assert agent.table.version != version
+    assert planner.plan(start, LIFT) is not before
+
+
+def test_a_pickled_planner_leaves_its_memos_out_and_plans_alike():
+    import pickle
+
+    world = GripperBlock()
+    planner = MeansEnds(gripper_table(world))
+    starts = held_out_starts(world, 10)
+    plans = [planner.plan(s, LIFT) for s in starts]
+    assert planner._plans and planner._estimates
+    twin = pickle.loads(pickle.dumps(planner))
+    assert not twin._plans and not twin._estimates and not twin._successors
+    assert [_steps_of(twin.plan(s, LIFT)) for s in starts] == [_steps_of(p) for p in plans]

@@ -29,6 +29,15 @@ table can reduce; `plan(state, goal, region)` plans by the backbone alone toward
 where it holds, under an admissible bound from the table (`region.py` says why), so those plans
 are optimal under the table.
 
+**Memos.** A plan and an estimate are functions of the table as it stands (`table.version`),
+the start state and the goal, so both are remembered until the table changes: the estimate per
+(goal, state), which A* asks for every state it reaches and again for the same states in the
+next search, and the plan (or the `PlanningError`) per (start, goal, region). A trial agent
+plans from a few recurring start states; where its table no longer fits the world (a changed
+world, before the table has learned the change) means-ends analysis fails and every plan is an
+A* search, so without the memos each trial paid for a whole search again. Both are caches, left
+out of pickles (`hierarl._transient`), and each is emptied when it reaches `_MEMO_SIZE` entries.
+
 **Failure.** An unreachable goal, or one the bound does not reach, raises `PlanningError`
 naming the difference that could not be reduced: a goal value outside its variable's bounds; a
 difference no operator in the table reduces (found before any search); or the difference left
@@ -42,6 +51,7 @@ import itertools
 import math
 from typing import Callable, Mapping, NamedTuple, Sequence
 
+from hierarl._transient import Transient
 from hierarl.errors import PlanningError, SpecError
 from hierarl.planner.conditions import Precondition, _compile, _gap, _holds, _Test
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
@@ -50,6 +60,11 @@ from hierarl.planner.table import DifferenceTable, Effect
 from hierarl.worlds.base import State
 
 __all__ = ["MeansEnds"]
+
+_MEMO_SIZE = 200_000
+"""Most states (or plans) one memo remembers; a memo that reaches it starts afresh."""
+_GOALS = 64
+"""Most goals whose estimates are remembered at once."""
 
 _Route = tuple[float, int, int, str, Effect, tuple[_Test, ...]]
 """(cost, table order, repeats, operator, effect, its compiled preconditions)."""
@@ -69,7 +84,7 @@ class _Exhausted(Exception):
     """Means-ends analysis used up its prediction budget."""
 
 
-class MeansEnds:
+class MeansEnds(Transient):
     """A means-ends planner over `table`.
 
     Parameters
@@ -101,6 +116,11 @@ class MeansEnds:
         self._version = -1
         self._routes: list[list[tuple[str, Effect, tuple[_Test, ...]]]] = []
         self._steps: list[tuple[float, float]] = []
+        self._estimates: dict[tuple, dict[State, tuple]] = {}  # goal -> state -> estimate
+        self._successors: dict[State, tuple[tuple[str, State], ...]] = {}
+        self._plans: dict[tuple, "Plan | PlanningError"] = {}
+
+    _transient = ("_estimates", "_successors", "_plans")
 
     def __repr__(self) -> str:
         return (f"MeansEnds({self.table!r}, max_expansions={self.max_expansions}, "
@@ -111,15 +131,32 @@ class MeansEnds:
              region: GoalRegion | None = None) -> Plan:
         """A plan from `state` to a state where every `goal` variable has its value, or, for
         a goal on a derived quantity, to a state of its `region` (`GoalRegion`: A* under
-        the region's admissible bound, so the plan is a shortest one under the table)."""
+        the region's admissible bound, so the plan is a shortest one under the table).
+
+        The same call at the same table version returns the same plan (the same `Plan`
+        object, or raises the same `PlanningError` again): see the module's "Memos"."""
         state = tuple(state)
-        if region is not None:
-            self._sync()
-            return self._plan_region(state, region)
+        self._sync()
+        key = (state, tuple(goal.items()), region)
+        found = self._plans.get(key)
+        if found is None:
+            try:
+                found = (self._plan_region(state, region) if region is not None
+                         else self._plan(state, goal))
+            except PlanningError as error:
+                found = error
+            if len(self._plans) >= _MEMO_SIZE:
+                self._plans.clear()
+            self._plans[key] = found
+        if isinstance(found, PlanningError):
+            raise found.with_traceback(None)
+        return found
+
+    def _plan(self, state: State, goal: Mapping[str, float]) -> Plan:
+        """`plan` toward `goal` on the table's variables: means-ends analysis, else A*."""
         targets = self._targets(state, goal)
         space = self.table.space
         root = Subgoal(tuple(t.source for t in targets))
-        self._sync()
         if all(_gap(state[t.index], t) == 0 for t in targets):
             return Plan(space, state, goal, [])
         _, blocked, _ = self._estimate(state, targets)
@@ -178,6 +215,7 @@ class MeansEnds:
         self._routes = [self.table._rules_on(i) for i in range(len(space))]
         self._steps = [self.table.step_sizes(v.name) for v in space]
         self._version = version
+        self._estimates, self._successors, self._plans = {}, {}, {}
 
     # -- differences and their costs --------------------------------------------------------
     def _difference(self, state: State, test: _Test) -> Difference:
@@ -230,14 +268,38 @@ class MeansEnds:
         return sum((_gap(nxt[t.index], t) < g) - (_gap(nxt[t.index], t) > g)
                    for t in others for g in (_gap(state[t.index], t),))
 
-    def _estimate(self, state: State, targets: Sequence[_Test]
+    def _estimate(self, state: State, targets: Sequence[_Test], memo: dict | None = None
                   ) -> tuple[float, "tuple[_Test, _Test] | None", list[tuple[_Test, str, _Test]]]:
-        """The means-ends estimate of the steps to meet `targets` from `state`.
+        """The means-ends estimate of the steps to meet `targets` from `state`, remembered
+        until the table changes (in `memo`, `_estimates_for(targets)` if not given; the
+        caller must not modify the trace).
 
         Returns (estimate, blocked, trace): `blocked` is (an unmet condition no operator
         reduces, the goal condition it serves) or None; `trace` lists (precondition, the
         operator that needs it, the condition that operator reduces), for justifying steps.
         """
+        memo = self._estimates_for(targets) if memo is None else memo
+        found = memo.get(state)
+        if found is None:
+            if len(memo) >= _MEMO_SIZE:
+                memo.clear()
+            found = memo[state] = self._regress(state, targets)
+        return found
+
+    def _estimates_for(self, targets: Sequence[_Test]) -> dict[State, tuple]:
+        """The memo of `_estimate` for the goal `targets` test (a search takes it once)."""
+        goal = tuple(t.source for t in targets)
+        memo = self._estimates.get(goal)
+        if memo is None:
+            if len(self._estimates) >= _GOALS:
+                self._estimates.clear()
+            memo = self._estimates[goal] = {}
+        return memo
+
+    def _regress(self, state: State, targets: Sequence[_Test]
+                 ) -> tuple[float, "tuple[_Test, _Test] | None", list[tuple[_Test, str, _Test]]]:
+        """`_estimate` computed: the unmet conditions regressed through the cheapest
+        operator of each, once per variable."""
         needed = [(t, t) for t in targets if _gap(state[t.index], t) > 0]
         claimed = {t.index for t in targets}
         trace: list[tuple[_Test, str, _Test]] = []
@@ -321,9 +383,11 @@ class MeansEnds:
     def _astar(self, start: State, done: Callable[[State], bool],
                heuristic: Callable[[list[State]], Sequence[float]]) -> _Searched:
         """A* over `table.predict` from `start` to a state where `done` holds; `heuristic`
-        estimates a list of states at once (an expansion's successors)."""
-        operators = self.table.operators
-        predict = self.table.predict
+        estimates a list of states at once (an expansion's successors) and must be 0 wherever
+        `done` holds (both of this planner's are: an estimate or bound of 0 steps), so `done`
+        is asked only of states estimated at 0. The innermost loop of a search: locals, no
+        helper calls beyond the remembered successors and estimates."""
+        expand, pop, push, inf = self._expand, heapq.heappop, heapq.heappush, math.inf
         h0 = heuristic([start])[0]
         tie = itertools.count()
         frontier = [(h0, h0, next(tie), start)]
@@ -331,12 +395,12 @@ class MeansEnds:
         parent: dict[State, tuple[State, str]] = {}
         closed: set[State] = set()
         best = (h0, start)
-        expansions = 0
-        while frontier and expansions < self.max_expansions:
-            _, h, _, s = heapq.heappop(frontier)
+        expansions, most = 0, self.max_expansions
+        while frontier and expansions < most:
+            _, h, _, s = pop(frontier)
             if s in closed:
                 continue
-            if done(s):
+            if h == 0 and done(s):
                 path = []
                 while s in parent:
                     s, op = parent[s]
@@ -344,22 +408,34 @@ class MeansEnds:
                 return _Searched(path[::-1], best[1], expansions, False)
             closed.add(s)
             expansions += 1
-            best = min(best, (h, s))
+            if (h, s) < best:
+                best = (h, s)
             g = cost[s] + 1
             successors: dict[State, str] = {}
-            for op in operators:
-                nxt = predict(s, op)
-                if nxt in successors or nxt in closed or g >= cost.get(nxt, math.inf):
+            for op, nxt in expand(s):
+                if nxt in successors or nxt in closed or g >= cost.get(nxt, inf):
                     continue
                 successors[nxt] = op
             if not successors:
                 continue
             for (nxt, op), hn in zip(successors.items(), heuristic(list(successors))):
-                if hn == math.inf:
+                if hn == inf:
                     continue
                 cost[nxt], parent[nxt] = g, (s, op)
-                heapq.heappush(frontier, (g + hn, hn, next(tie), nxt))
+                push(frontier, (g + hn, hn, next(tie), nxt))
         return _Searched(None, best[1], expansions, bool(frontier))
+
+    def _expand(self, state: State) -> tuple[tuple[str, State], ...]:
+        """(operator, predicted state) for every operator in table order, remembered until
+        the table changes: successive searches expand mostly the same states."""
+        found = self._successors.get(state)
+        if found is None:
+            if len(self._successors) >= _MEMO_SIZE:
+                self._successors.clear()
+            predict = self.table.predict
+            found = self._successors[state] = tuple((op, predict(state, op))
+                                                    for op in self.table.operators)
+        return found
 
     def _why(self, searched: _Searched) -> str:
         if searched.exhausted:
@@ -370,8 +446,14 @@ class MeansEnds:
     def _search(self, start: State, goal: Mapping[str, float], targets: tuple[_Test, ...],
                 root: Subgoal) -> Plan:
         """A* with the means-ends estimate; the plan or `PlanningError`."""
+        memo = self._estimates_for(targets)
+        estimate = self._estimate
+
+        def heuristic(states: list[State]) -> list[float]:
+            return [(memo.get(s) or estimate(s, targets, memo))[0] for s in states]
+
         searched = self._astar(start, lambda s: all(_gap(s[t.index], t) == 0 for t in targets),
-                               lambda states: [self._estimate(s, targets)[0] for s in states])
+                               heuristic)
         if searched.path is not None:
             return Plan(self.table.space, start, goal,
                         self._justify(searched.path, targets, root),
