@@ -65,3 +65,41 @@ def test_no_local_worker_outlives_a_killed_driver(tmp_path):
     for pid in left:  # do not leave them computing after a failure either
         os.kill(pid, signal.SIGKILL)
     assert not left, f"workers {left} still ran 10 s after their driver was killed"
+
+
+def test_the_costliest_cells_start_first_and_the_order_changes_no_record(tmp_path):
+    """Cells are submitted by descending `cost` (a hierarchy's trials cost more than a
+    planner's, more trials more than fewer), across batches; a store written in that order
+    holds the records of each cell computed alone."""
+    from hierarl.experiments.callbacks import Callback
+    from hierarl.experiments.engine import Batch, execute, run_batches
+    from hierarl.experiments.spec import ExperimentSpec, expand
+    from hierarl.experiments.store import RunStore
+
+    def spec(name, trials):
+        return ExperimentSpec.model_validate({
+            "name": name, "trials": trials, "seeds": 1, "max_steps": 200,
+            "world": {"kind": "gripper"},
+            "agents": {"planner": {"kind": "planner", "mode": "declared"},
+                       "q": {"kind": "hierarchy", "spec": {"approximator": "LinearLMS"}}}})
+
+    small, large = expand(spec("small", 3)), expand(spec("large", 6))
+    assert [c.cost for c in small] == [3.0, 30.0] and [c.cost for c in large] == [6.0, 60.0]
+    order: list[str] = []
+
+    class _Order(Callback):
+        def on_result(self, outcome):
+            order.append(outcome.run_id)
+
+    batches = [Batch(tmp_path / "small", "small", small, {}),
+               Batch(tmp_path / "large", "large", large, {})]
+    run_batches(batches, backend="sequential", callback=_Order())
+    by_cost = sorted(small + large, key=lambda c: -c.cost)
+    assert order == [c.run_id for c in by_cost]
+    keys = ("trial", "start", "steps", "decisions", "efficiency", "success", "invocations")
+    strip = lambda rs: [{k: r[k] for k in keys} for r in rs]  # noqa: E731 (no timings)
+    for batch in batches:
+        store = RunStore(batch.out)
+        for cell in batch.cells:
+            alone = execute(cell)
+            assert strip(store.record(cell.run_id).trials) == strip(alone.records)

@@ -57,6 +57,12 @@ class Cell(Protocol):
     reader can check that a run file is the cell it claims to be. `execute` appends each record
     to `records` as it is made -- what a failed cell keeps -- and returns the run's summary and,
     when `keep` is true, the trained run pickled (for what only a trained agent can show).
+
+    A cell may also have a `cost`: a rough relative estimate of its compute (e.g. trials times
+    a per-trial cost of its agent). The engine submits the costliest cells first, so that on a
+    pool the long ones do not start last and leave the other workers idle at the end
+    (longest-processing-time-first scheduling); a cell without one counts as 0. It decides
+    only the order cells start in, never a number.
     """
 
     label: str
@@ -263,6 +269,7 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep,
                                                skipped=[c.run_id for c in cells
                                                         if c.run_id in done])
         todo += [(store, c) for c in cells if c.run_id not in done]
+    todo.sort(key=lambda job: -_cost(job[1]))  # stable: equal costs keep their order
     for batch in batches:  # every manifest before the first cell starts
         RunStore(batch.out).write_manifest(
             batch.name, [c.run_id for c in results[Path(batch.out)].runs], batch.spec,
@@ -285,6 +292,15 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep,
     for result in results.values():
         result.wall_seconds = time.perf_counter() - t0
     return results
+
+
+def _cost(cell: Cell) -> float:
+    """The cell's `cost` (0 without one), refused unless it is a number >= 0."""
+    cost = getattr(cell, "cost", 0.0)
+    if isinstance(cost, bool) or not isinstance(cost, (int, float)) or not cost >= 0:
+        raise SpecError(f"cell {cell.label!r}: cost must be a number >= 0 (a relative "
+                        f"estimate of its compute), got {cost!r}")
+    return float(cost)
 
 
 def _task(i: int, cell: Cell, keep: bool, driver: int | None) -> tuple[int, RunOutcome]:

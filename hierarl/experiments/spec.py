@@ -221,6 +221,11 @@ class _AgentSpec(_Spec):
     extra: ClassVar[str | None] = None
     """The extra (`hierarl.extras`) the agent needs, if any."""
 
+    trial_cost: ClassVar[float] = 1.0
+    """A rough relative CPU cost of one of its trials (about a millisecond on the gripper
+    for a planner or a flat table), by which the engine starts the longest runs first
+    (`RunConfig.cost`); it orders work and never changes a result."""
+
     @classmethod
     def missing(cls) -> str | None:
         """None where the agent can run on this install, else the command that installs what
@@ -234,6 +239,7 @@ class HierarchySpec(_AgentSpec):
 
     kind: Literal["hierarchy"] = "hierarchy"
     policy_view: ClassVar[bool] = True
+    trial_cost: ClassVar[float] = 10.0  # its learners' updates every decision
     name: str = "obtain"
     preset: Literal[tuple(PRESETS)] = "default"
     executor: Literal[tuple(CONTROLS)] = "persistent"
@@ -339,6 +345,7 @@ class BaselineSpec(_AgentSpec):
 
     kind: Literal["sb3"] = "sb3"
     extra: ClassVar[str | None] = "baselines"
+    trial_cost: ClassVar[float] = 1000.0  # ~1 s: a network update per step of a 1000-step trial
     algorithm: Literal["DQN", "PPO"] = "DQN"
     learning_rate: float | None = None
     gamma: float = 0.99
@@ -410,6 +417,7 @@ class DQNJointsSpec(_AgentSpec):
 
     kind: Literal["dqn-joints"] = "dqn-joints"
     extra: ClassVar[str | None] = "baselines"
+    trial_cost: ClassVar[float] = 1000.0  # a network update per step, as SB3's
     hidden: tuple[int, ...] = (50, 50, 50)
     learning_rate: float = 1e-4
     gamma: float = 0.95
@@ -580,6 +588,12 @@ class RunConfig(_Spec):
     def run_id(self) -> str:
         """The run store's id of this config (with the spec version) and seed."""
         return run_id(self.stored_config(), self.seed)
+
+    @property
+    def cost(self) -> float:
+        """The engine's estimate of this run's compute (`Cell.cost`): trials times its
+        agent's `trial_cost`."""
+        return self.trials * self.agent.trial_cost
 
     def build(self) -> tuple[World, AgentFactory, dict[str, Any]]:
         """`(world, factory, kwargs)` for `TrialRun(world, factory, **kwargs)`."""
