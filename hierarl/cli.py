@@ -580,7 +580,8 @@ def compare(
     gone = sum(diverged(e) for e in errors)
     _err.print(f"{timing['computed']} run(s) computed, {timing['kept']} kept, {gone} diverged "
                f"(results of their variants, above), {len(errors) - gone} failed (recorded in "
-               f"their stores) in {timing['wall_seconds']:.0f} s", highlight=False)
+               f"their stores) in {timing['wall_seconds']:.0f} s ({timing['cpu_seconds']:.0f} "
+               f"CPU-seconds over the computed runs)", highlight=False)
     _err.print(f"wrote {html} and {md}; runs in {out}", highlight=False)
 
 

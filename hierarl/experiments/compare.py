@@ -222,7 +222,12 @@ def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs:
 
     labels = {c.run_id: c.label for c in expand(parts["main"]) if keep(c)}
 
+    cpu = [0.0]  # the computed runs' CPU seconds, summed: the comparison's cost
+
     class _Policies(Callback):
+        def on_result(self, outcome: RunOutcome) -> None:
+            cpu[0] += outcome.cpu_seconds
+
         def before_commit(self, outcome: RunOutcome) -> None:
             # before the run is committed, atomically: a kill at any moment leaves a complete
             # run with its whole policy, or a run that a resume recomputes
@@ -253,7 +258,7 @@ def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs:
         "failed": {str(d.relative_to(directory)): r.failed for d, r in results.items()
                    if r.failed},
         "timing": {"wall_seconds": time.perf_counter() - t0, "backend": backend,
-                   "n_jobs": n_jobs,
+                   "n_jobs": n_jobs, "cpu_seconds": cpu[0],
                    "computed": sum(len(r.computed) for r in results.values()),
                    "kept": sum(len(r.skipped) for r in results.values())},
         "spec": spec.model_dump(mode="json"),

@@ -97,6 +97,7 @@ class RunOutcome:
     summary: dict | None
     error: str | None = None
     wall_seconds: float = 0.0
+    cpu_seconds: float = 0.0  # the worker's CPU time for the cell (all its threads)
     trained: bytes | None = field(default=None, repr=False)
     seed: Any = None  # the cell's seed, for a progress line that names the run
 
@@ -125,18 +126,19 @@ class SweepResult:
 def execute(cell: Cell, keep: bool = False) -> RunOutcome:
     """Run one cell to the end (in a worker); any exception becomes a failed outcome that keeps
     the records made before it, so one bad cell never stops an experiment."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     records: list[dict] = []
     try:
         summary, trained = cell.execute(records, keep)
         return RunOutcome(cell.run_id, cell.label, records, summary,
                           wall_seconds=time.perf_counter() - t0, seed=cell.seed,
-                          trained=trained)
+                          trained=trained, cpu_seconds=time.process_time() - c0)
     except Exception as exc:  # noqa: BLE001 -- recorded with its traceback, never swallowed
         tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
         error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
         return RunOutcome(cell.run_id, cell.label, records, None, error=error,
-                          wall_seconds=time.perf_counter() - t0, seed=cell.seed)
+                          wall_seconds=time.perf_counter() - t0, seed=cell.seed,
+                          cpu_seconds=time.process_time() - c0)
 
 
 def _write(store: RunStore, cell: Cell, outcome: RunOutcome) -> None:
