@@ -29,8 +29,8 @@ class WorldError(HierarlError, ValueError):
 
 
 class DivergenceError(HierarlError, ArithmeticError):
-    """A Q value became non-finite (or left `QSpec.q_limit`); learning stopped instead of
-    propagating it."""
+    """A Q value became non-finite (or left `QSpec.q_limit`, or stayed past `QSpec.q_bound`
+    for `q_bound_trials` trials); learning stopped instead of propagating it."""
 
     def __init__(self, activity: str, operator: str, trial: int, value: float) -> None:
         self.activity, self.operator, self.trial, self.value = activity, operator, trial, value

@@ -114,7 +114,7 @@ def test_describe_is_plain_and_json_serialisable():
         json.dumps(d)
         assert set(d) == {"state", "operators", "approximator", "reward", "terminal_reward",
                           "alpha", "gamma", "exploration", "patience", "no_progress",
-                          "q_limit"}
+                          "q_limit", "q_bound", "q_bound_trials"}
     assert QSpec.utgoff_cohen_1998().describe()["approximator"] == "ObliqueLinearTree"
     assert QSpec.paper_as_run().describe()["approximator"] == "ObliqueLinearTree(max_leaves=1)"
 
@@ -412,6 +412,33 @@ def test_a_diverging_q_function_is_reported_before_it_overflows(approximator, se
         assert err.value == 245 * r and max(stored) == 244 * r
     else:
         assert max(stored) > limit - r * (1 + 1e-12)   # it grew all the way to the limit
+
+
+def test_q_values_past_q_bound_in_consecutive_trials_are_divergence():
+    """Past q_bound (below q_limit) in 3 consecutive trials: divergence in the third, with
+    the learned values kept; a trial within the bound, or a gap, starts the count afresh;
+    without q_bound the same values are learned."""
+    spec = QSpec(approximator=LinearLMS, q_bound=100.0, q_bound_trials=3)
+    lr = ActivityLearner("Act", ["a", "b"], 2, spec)
+    for trial in (0, 1, 3, 4):  # the gap after trial 1 restarts the count
+        lr.update(X, 0, 0.0, 500.0, None, steps=1, done=False, trial=trial)
+        lr.update(X, 0, 0.0, 500.0, None, steps=1, done=False, trial=trial)  # one per trial
+    lr.update(X, 1, 0.0, 1.0, None, steps=1, done=False, trial=5)  # within: no count
+    lr.update(X, 0, 0.0, 500.0, None, steps=1, done=False, trial=7)
+    lr.update(X, 0, 0.0, 500.0, None, steps=1, done=False, trial=8)
+    with pytest.raises(DivergenceError) as e:
+        lr.update(X, 1, 0.0, -500.0, None, steps=1, done=False, trial=9)
+    assert (e.value.trial, e.value.operator, e.value.value) == (9, "b", -500.0)
+    free = ActivityLearner("Act", ["a", "b"], 2, QSpec(approximator=LinearLMS))
+    for trial in range(10):
+        free.update(X, 0, 0.0, 500.0, None, steps=1, done=False, trial=trial)
+
+
+@pytest.mark.parametrize("field, value", [("q_bound", 0), ("q_bound", math.nan),
+                                          ("q_bound_trials", 0), ("q_bound_trials", 1.5)])
+def test_q_bound_and_its_trials_are_validated(field, value):
+    with pytest.raises(SpecError, match=f"QSpec.{field}"):
+        QSpec(**{field: value})
 
 
 def test_q_limit_must_be_positive():

@@ -102,6 +102,16 @@ class QSpec:
         like a non-finite one: a diverging Q function grows for thousands of updates before it
         overflows, failing every trial meanwhile, and the paper's distance rewards are
         bounded by the variables' spans.
+    q_bound : float > 0 or None
+        With `q_bound_trials`: a learner whose Q values or targets pass +/- this in each of
+        `q_bound_trials` consecutive trials is reported as diverged (`DivergenceError`)
+        there, instead of after the thousands of capped trials it takes to reach `q_limit`
+        (a gamma 0.95 hierarchy passes 1,000 about a hundred trials before 1e6). The
+        distance-reduction rewards telescope, so no Q value of them exceeds twice the largest
+        distance to the goal; a bound well beyond that is clear divergence. None (the
+        default): `q_limit` alone.
+    q_bound_trials : int >= 1
+        The consecutive trials `q_bound` must be passed in.
     """
 
     state: Literal["mapped", "mapped-scaled"] = "mapped-scaled"
@@ -116,6 +126,8 @@ class QSpec:
     patience: int = 4
     no_progress: Literal["retry", "exclude"] = "exclude"
     q_limit: float = 1e6
+    q_bound: float | None = None
+    q_bound_trials: int = 10
 
     def __post_init__(self) -> None:
         def bad(name: str, value: object, valid: str) -> SpecError:
@@ -148,6 +160,11 @@ class QSpec:
             raise bad("no_progress", self.no_progress, "'retry' or 'exclude'")
         if not (real(self.q_limit) and self.q_limit > 0):
             raise bad("q_limit", self.q_limit, "a positive number")
+        if self.q_bound is not None and not (real(self.q_bound) and self.q_bound > 0):
+            raise bad("q_bound", self.q_bound, "a positive number or None")
+        if (isinstance(self.q_bound_trials, bool) or not isinstance(self.q_bound_trials, int)
+                or self.q_bound_trials < 1):
+            raise bad("q_bound_trials", self.q_bound_trials, "an integer >= 1")
 
     @classmethod
     def utgoff_cohen_1998(cls) -> "QSpec":
@@ -223,6 +240,9 @@ class ActivityLearner:
         self._gamma = spec.gamma
         self._terminal = spec.terminal_reward
         self._limit = spec.q_limit
+        # one comparison pair in `update` for both bounds; `_past` tells them apart
+        self._bound = min(spec.q_limit, spec.q_bound or math.inf)
+        self._past = (-1, 0)  # (the last trial with a value past q_bound, consecutive ones)
 
     def q_values(self, x: np.ndarray) -> list[float]:
         """Q(x, op) for every operator, in operator order."""
@@ -254,11 +274,26 @@ class ActivityLearner:
             target = reward + self._gamma ** max(steps, 1) * max(self.q_values(x_next))
         else:
             target = reward
+        bound = self._bound
+        if not (-bound <= target <= bound and -bound <= old <= bound):  # False for nan too
+            self._out_of_bounds(op, old, target, trial)
+        self.approximators[op].learn_one(x, target)
+
+    def _out_of_bounds(self, op: int, old: float, target: float, trial: int) -> None:
+        """`old` or `target` is past `q_bound` or `q_limit` (or not finite): raise
+        `DivergenceError` past `q_limit`, or once `q_bound` has been passed in
+        `q_bound_trials` consecutive trials; else count this trial."""
         limit = self._limit
-        if not (-limit <= target <= limit and -limit <= old <= limit):  # False for nan too
+        value = old if -self._bound <= target <= self._bound else target
+        if not (-limit <= target <= limit and -limit <= old <= limit):
             raise DivergenceError(self.activity, self.operator_names[op], trial,
                                   old if -limit <= target <= limit else target)
-        self.approximators[op].learn_one(x, target)
+        last, run = self._past
+        if trial != last:
+            run = run + 1 if trial == last + 1 else 1
+            self._past = (trial, run)
+            if run >= self.spec.q_bound_trials:
+                raise DivergenceError(self.activity, self.operator_names[op], trial, value)
 
 
 PRESETS: dict[str, Callable[[], QSpec]] = {

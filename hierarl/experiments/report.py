@@ -37,7 +37,7 @@ The metrics, and why they are defined as they are:
   change itself) from which the mean efficiency of k .. k+w-1 (w = block/5) is within 10 % of
   the level before, "not within N" when no such window starts in the N trials observed.
 * **divergence**: a sensitivity run that failed with a `DivergenceError` (its Q function left
-  `QSpec.q_limit`), counted per configuration beside the other failures.
+  `QSpec.q_limit`, or stayed past `QSpec.q_bound` for `q_bound_trials` trials), counted per configuration beside the other failures.
 
 On a world without a step oracle the comparison's quality is the world's own
 (`comparison.json`'s `quality`, `results.Quality`): for `Advection` the fraction of the
@@ -325,7 +325,7 @@ def main_results(c: Comparison) -> list[ConfigResult]:
 
 def diverged(problem: str | None) -> bool:
     """Whether a failed run's recorded error is a divergence (its Q function left
-    `QSpec.q_limit`): an expected outcome of a specification, not a fault of the run."""
+    `QSpec.q_limit` or stayed past `QSpec.q_bound`): an expected outcome of a specification, not a fault of the run."""
     return (problem or "").startswith("DivergenceError")
 
 
@@ -693,7 +693,8 @@ def _sensitivity_section(c: Comparison) -> list[Block]:
     return [Text("h2", "Specification sensitivity (tinkering)", anchor="sensitivity"), Text(
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
-        "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
+        "with DivergenceError stopped because a Q value left QSpec.q_limit or stayed past "
+        "QSpec.q_bound."), table,
         Figure("sensitivity", figures.interval_figure(
             labels, est, low, high, notes, "sensitivity",
             f"final {q.noun} per sweep point (no point: every run failed)",

@@ -170,6 +170,8 @@ class QSpecFields(_Spec):
     exploration: EpsilonGreedySpec | None = None
     patience: int | None = None
     q_limit: float | None = None
+    q_bound: float | None = None
+    q_bound_trials: int | None = None
     no_progress: _optional("no_progress") = None
 
     @field_validator("*")
