@@ -27,6 +27,9 @@ The metrics, and why they are defined as they are:
   charged for it again; *trials to recover* is the first trial k after the change (0 = the
   change itself) from which the mean efficiency of k .. k+w-1 (w = block/5) is within 10 % of
   the level before, "not within N" when no such window starts in the N trials observed.
+* **divergence**: a sensitivity run that failed with a `DivergenceError` (its Q function left
+  `QSpec.q_limit`, or stayed past `QSpec.q_bound` for `q_bound_trials` trials), counted per
+  configuration beside the other failures.
 
 On a world without a step oracle the comparison's quality is the world's own
 (`comparison.json`'s `quality`, `results.Quality`): for `Advection` the fraction of the
@@ -345,7 +348,8 @@ def main_table(rows: Sequence[MainRow], q: Quality,
 
 def diverged(problem: str | None) -> bool:
     """Whether a failed run's recorded error is a divergence (its Q function left
-    `QSpec.q_limit`): an expected outcome of a specification, not a fault of the run."""
+    `QSpec.q_limit` or stayed past `QSpec.q_bound`): an expected outcome of a specification,
+    not a fault of the run."""
     return (problem or "").startswith("DivergenceError")
 
 
@@ -715,7 +719,8 @@ def _sensitivity_section(c: Comparison) -> list[Block]:
                        "variant", anchor="sensitivity"), Text(
         "p", "Every sweep point of the sensitivity store: which specification choices "
         "(α, γ, ε, patience, approximator) learn well, and which diverge — a run that fails "
-        "with DivergenceError stopped because a Q value left QSpec.q_limit."), table,
+        "with DivergenceError stopped because a Q value left QSpec.q_limit or stayed past "
+        "QSpec.q_bound."), table,
         Figure("sensitivity-finals", figures.interval_figure(
             [r.name for r in rows], [r.final for r in rows],
             [f"{r.diverged} of {r.total} runs diverged" if r.diverged else "" for r in rows],

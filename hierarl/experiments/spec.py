@@ -208,6 +208,8 @@ class QSpecFields(_Spec):
     exploration: EpsilonGreedySpec | None = None
     patience: int | None = None
     q_limit: float | None = None
+    q_bound: float | None = None
+    q_bound_trials: int | None = None
     no_progress: _optional("no_progress") = None
 
     @field_validator("*")
@@ -259,6 +261,11 @@ class _AgentSpec(_Spec):
     extra: ClassVar[str | None] = None
     """The extra (`hierarl.extras`) the agent needs, if any."""
 
+    trial_cost: ClassVar[float] = 1.0
+    """A rough relative CPU cost of one of its trials (about a millisecond on the gripper
+    for a planner or a flat table), by which the engine starts the longest runs first
+    (`RunConfig.cost`); it orders work and never changes a result."""
+
     @classmethod
     def missing(cls) -> str | None:
         """None where the agent can run on this install, else the command that installs what
@@ -272,6 +279,7 @@ class HierarchySpec(_AgentSpec):
 
     kind: Literal["hierarchy"] = "hierarchy"
     policy_view: ClassVar[bool] = True
+    trial_cost: ClassVar[float] = 10.0  # its learners' updates every decision
     name: str = "obtain"
     preset: Literal[tuple(PRESETS)] = "default"
     executor: Literal[tuple(CONTROLS)] = "persistent"
@@ -323,7 +331,7 @@ the goal (`goal_reward`; None: the step cost).""", kind="sarsa", base=FlatSpec,
 BaselineSpec = _spec_of(SB3, "BaselineSpec", """A Stable-Baselines3 agent (`SB3`, the
 `baselines` extra): DQN or PPO through the Gymnasium adapter. `missing()` says what to install
 where the extra is absent, so that a comparison can leave the agent out instead of failing.""",
-                        kind="sb3", extra="baselines")
+                        kind="sb3", extra="baselines", trial_cost=1000.0)
 
 FlowBaselineSpec = _spec_of(SB3Flow, "FlowBaselineSpec", """Stable-Baselines3 on a flow world
 (`SB3Flow`): PPO with a continuous actuator (or, with `continuous = false`, DQN or PPO over the
@@ -346,7 +354,7 @@ there): identifies delay and gain by least squares, then cancels.""",
 
 DQNJointsSpec = _spec_of(DQNJoints, "DQNJointsSpec", """The curriculum thesis's DQN with one
 3-way head per joint (`DQNJoints`, the `baselines` extra: torch), on a planar arm; left out
-where the extra is missing.""", kind="dqn-joints", extra="baselines")
+where the extra is missing.""", kind="dqn-joints", extra="baselines", trial_cost=1000.0)
 
 
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
@@ -506,6 +514,12 @@ class RunConfig(_Spec):
     def run_id(self) -> str:
         """The run store's id of this config (with the spec version) and seed."""
         return run_id(self.stored_config(), self.seed)
+
+    @property
+    def cost(self) -> float:
+        """The engine's estimate of this run's compute (`Cell.cost`): trials times its
+        agent's `trial_cost`."""
+        return self.trials * self.agent.trial_cost
 
     def build(self) -> tuple[World, AgentFactory, dict[str, Any]]:
         """`(world, factory, kwargs)` for `TrialRun(world, factory, **kwargs)`."""
