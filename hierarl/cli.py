@@ -84,7 +84,8 @@ class ExecutorName(str, Enum):
 def _fail(message: str) -> None:
     """The one line of a refusal, exit 2; the message is text (a label, a path, an install
     hint such as hierarl[ray]), never markup."""
-    _err.print(f"[bold red]error:[/] {escape(message)}", markup=True, highlight=False)
+    _err.print(f"[bold red]error:[/] {escape(message)}", markup=True, highlight=False,
+               soft_wrap=True)  # one line however long: a log reader greps it whole
     raise typer.Exit(2)
 
 
