@@ -135,8 +135,6 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "utgoff-cohen-1998": "hierarl run experiments/utgoff_cohen_1998.toml: ~15 CPU-minutes, "
-                         "projected at 2.5 hours of wall time at load average 11, stopped",
     "konidaris-barto-2006": "hierarl run experiments/konidaris_barto_2006.toml: ~55 CPU-minutes",
     "curriculum-push": "hierarl run experiments/curriculum_push.toml: ~40 CPU-minutes",
 }
