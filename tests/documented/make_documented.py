@@ -135,7 +135,9 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "konidaris-barto-2006": "hierarl run experiments/konidaris_barto_2006.toml: ~55 CPU-minutes",
+    "konidaris-barto-2006": "the paper's figures beside ours, copied from the summary of hierarl run "
+                            "experiments/konidaris_barto_2006.toml (380 s on 2 cores, 2026-12-18): "
+                            "not the procedure's own table, so not rendered from it yet",
     "curriculum-push": "hierarl run experiments/curriculum_push.toml: ~40 CPU-minutes",
 }
 """Tables with markers but no stored data yet, and why."""
