@@ -263,7 +263,7 @@ def _text(interval: dict, fmt: str) -> str:
     """A mean with its interval (just the value for one seed)."""
     if interval["n"] == 1:
         return f"{interval['mean']:{fmt}}"
-    return f"{interval['mean']:{fmt}} [{interval['low']:{fmt}}, {interval['high']:{fmt}}]"
+    return TableCell.interval(interval, fmt).text
 
 
 def _document(spec: FlowControlSpec, data: dict) -> Document:
