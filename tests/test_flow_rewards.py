@@ -9,7 +9,7 @@ import pickle
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from hierarl.domains.advection import (Arrival, DisplacementConservation, HistoryBelief,
@@ -129,6 +129,9 @@ def test_the_thesis_belief_is_invariant_to_the_scalar_it_fits(waves, noise, alph
     scalar": adding any multiple of the arriving waves to the controls, or scaling the waves
     by any k != 0, leaves every disagreement unchanged."""
     w = np.asarray(waves)
+    # the scalar is fitted to the arriving waves: with (nearly) none there is no scalar to be
+    # invariant to (a wave of 1e-160 makes the fit a division by a denormal)
+    assume(np.abs(w).max() > 1e-3)
     base = _belief_values(w, noise)
     shifted = _belief_values(w, np.asarray(noise) + alpha * w[:-1])
     scaled = _belief_values((-k if flip else k) * w, noise)
