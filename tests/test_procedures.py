@@ -105,7 +105,8 @@ def test_a_reduced_published_spec_runs_and_summarises(case, tmp_path):
     summary = write_summary(spec, tmp_path)
     assert summary.data and (tmp_path / "summary.md").read_text().strip()
     assert "<table>" in (tmp_path / "summary.html").read_text()
-    json.loads((tmp_path / "summary.json").read_text())
+    stored = json.loads((tmp_path / "summary.json").read_text())  # renders as it printed
+    assert procedure_of(spec).document(spec, stored).markdown() == summary.document.markdown()
     assert not RunStore(tmp_path).audit().incomplete
     (tmp_path / "summary.md").unlink()
     cli = CliRunner()

@@ -70,8 +70,8 @@ from hierarl.experiments.trials import TrialRun
 __all__ = ["Adaptation", "Comparison", "AdaptationResult", "read_comparison", "learning_cost",
            "ComputeTime", "compute_time", "root_goals", "adaptation_metrics", "write_report",
            "comparison_problems", "MainRow", "main_rows", "main_results", "main_table", "SensitivityRow",
-           "sensitivity_rows", "adaptation_results", "diverged", "Finding", "findings", "SETTLED",
-           "RNG_SEED"]
+           "sensitivity_rows", "adaptation_results", "adaptation_table", "diverged", "Finding",
+           "findings", "SETTLED", "RNG_SEED"]
 
 SETTLED = EFFICIENCY.settled
 """Efficiency a learner must stay at or under for its learning cost to end (issue #5)."""
@@ -611,27 +611,9 @@ def _adaptation_section(c: Comparison, styles: dict[str, tuple[str, str]]) -> li
         f"y axis, so that they read side by side.")]
     cases = []
     for a in c.adaptations:
-        groups, failed = group_records(a.store), group_records(a.store, "failed")
-        table = Table(f"{a.name}: {a.description}".rstrip(": "),
-                      ["agent", "seeds", "level before", f"first {c.block} after (mean)",
-                       "steps lost (mean [min, max] over seeds)", "trials to recover",
-                       "failed runs (first error)"])
-        for key in [k for k in failed if k not in groups]:  # every seed failed
-            table.rows.append([key, "0", "—", "—", "—", "—", _failures(failed[key])])
-        results = adaptation_results(c, a)
-        for key, metrics in results.items():
-            lost = [m.steps_lost for m in metrics]
-            table.rows.append([
-                key, str(len(metrics)), _f(float(np.mean([m.before for m in metrics]))),
-                _f(float(np.mean([m.after_first for m in metrics]))),
-                TableCell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
-                          f"steps_lost:{a.name}:{key}"),
-                median_text([m.recovery for m in metrics],
-                            f"not within {metrics[0].after_trials - w + 1}"),
-                _failures(failed.get(key, []))])
         curves = [_around_change(key, runs, _change_at(runs, a), c.block, styles[key])
-                  for key, runs in groups.items()]
-        cases.append((a, table, curves))
+                  for key, runs in group_records(a.store).items()]
+        cases.append((a, adaptation_table(c, a), curves))
     values = [v for *_, curves in cases for k in curves for v in (*k.low, *k.high) if v > 0]
     log = figures.needs_log(values + [1.0])
     pad = 1.08 if log else 0.03 * (max(values) - min(values))  # one y range for every case
@@ -648,6 +630,30 @@ def _adaptation_section(c: Comparison, styles: dict[str, tuple[str, str]]) -> li
                        f"within each phase, so no window mixes trials before and after the "
                        f"change); black dash-dot line: the change.")]
     return blocks
+
+
+def adaptation_table(c: Comparison, a: Adaptation) -> Table:
+    """One adaptation case's table: per agent, the level before the change, the first block
+    after it, the steps lost, the trials to recover and the failed runs."""
+    w = max(1, c.block // 5)
+    groups, failed = group_records(a.store), group_records(a.store, "failed")
+    table = Table(f"{a.name}: {a.description}".rstrip(": "),
+                  ["agent", "seeds", "level before", f"first {c.block} after (mean)",
+                   "steps lost (mean [min, max] over seeds)", "trials to recover",
+                   "failed runs (first error)"])
+    for key in [k for k in failed if k not in groups]:  # every seed failed
+        table.rows.append([key, "0", "—", "—", "—", "—", _failures(failed[key])])
+    for key, metrics in adaptation_results(c, a).items():
+        lost = [m.steps_lost for m in metrics]
+        table.rows.append([
+            key, str(len(metrics)), _f(float(np.mean([m.before for m in metrics]))),
+            _f(float(np.mean([m.after_first for m in metrics]))),
+            TableCell(f"{np.mean(lost):,.0f} [{min(lost):,.0f}, {max(lost):,.0f}]",
+                      f"steps_lost:{a.name}:{key}"),
+            median_text([m.recovery for m in metrics],
+                        f"not within {metrics[0].after_trials - w + 1}"),
+            _failures(failed.get(key, []))])
+    return table
 
 
 def _change_at(runs: Sequence[RunRecord], a: Adaptation) -> int:

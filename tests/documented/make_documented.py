@@ -30,6 +30,7 @@ import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Callable
 
@@ -69,8 +70,9 @@ class DocumentedTable:
 
 
 def _as_json(data: dict) -> dict:
-    """`data` as its JSON file holds it (tuples as lists, floats by their shortest repr)."""
-    return json.loads(json.dumps(data, sort_keys=True))
+    """`data` as its JSON file holds it (tuples as lists, keys as strings, floats by their
+    shortest repr), in its own order (a summary lists entries in its spec's order)."""
+    return json.loads(json.dumps(data, default=str))
 
 
 def without_wall_clock(data):
@@ -93,44 +95,79 @@ def _markdown(tables: list) -> str:
 
 # ---------------------------------------------------------------- hierarl compare
 
-def _comparison_data(out: Path) -> dict:
+def _comparison_data(out: Path, adaptation: bool = True) -> dict:
     """The main table's rows of the comparison in `out` (`report.main_rows`, what both the
-    page and the verdict `hierarl compare` prints are made from)."""
-    from hierarl.experiments.report import main_rows, read_comparison
+    page and the verdict `hierarl compare` prints are made from), and with `adaptation` each
+    adaptation case's table as the report shows it (its cells' text)."""
+    from hierarl.experiments.report import adaptation_table, main_rows, read_comparison
 
     c = read_comparison(out)
-    return _as_json({"quality": c.quality.name,
-                     "left_out": sorted(c.left_out),
-                     "rows": [r.to_json() for r in main_rows(c)]})
+    data = {"quality": c.quality.name, "left_out": sorted(c.left_out),
+            "rows": [r.to_json() for r in main_rows(c)]}
+    if adaptation:
+        data["adaptation"] = [{"caption": t.caption, "columns": t.columns,
+                               "rows": [[getattr(x, "text", x) for x in row] for row in t.rows]}
+                              for t in (adaptation_table(c, a) for a in c.adaptations)]
+    return _as_json(data)
 
 
 def _comparison_table(data: dict) -> str:
+    from hierarl.experiments.document import Table
     from hierarl.experiments.report import MainRow, main_table
     from hierarl.experiments.results import QUALITIES
 
     rows = [MainRow.from_json(r) for r in data["rows"]]
-    return _markdown([main_table(rows, QUALITIES[data["quality"]])])
+    return _markdown([main_table(rows, QUALITIES[data["quality"]])]
+                     + [Table(**t) for t in data.get("adaptation", [])])
 
 
-# ---------------------------------------------------------------- hierarl run (trials)
+def compare_table(name: str, spec: str | None = None, readmes: tuple[str, ...] =
+                  ("experiments/README.md",), extra: str | None = None,
+                  adaptation: bool = True) -> DocumentedTable:
+    """The main table (and the adaptation tables) of `hierarl compare experiments/SPEC` (the
+    built-in comparison without `spec`)."""
+    return DocumentedTable(name, readmes, ("compare", *([f"experiments/{spec}"] if spec else []),
+                                           "--out", "{out}", "-j", "2"),
+                           partial(_comparison_data, adaptation=adaptation), _comparison_table,
+                           extra)
+
+
+# ---------------------------------------------------------------- hierarl run (a procedure)
 
 def _summary_data(out: Path) -> dict:
-    return json.loads((out / "summary.json").read_text())
+    """The spec the store in `out` records and its procedure's summary of the store, made by
+    the code at HEAD (`--from` a store summarises it again)."""
+    from hierarl.experiments.procedures import spec_of_store, summarize
+
+    spec = spec_of_store(out)
+    return _as_json({"spec": spec.model_dump(mode="json"), "summary": summarize(spec, out).data})
 
 
 def _summary_tables(data: dict) -> str:
+    """The tables of the procedure's document of the stored summary (`Procedure.document`)."""
     from hierarl.experiments.document import Table
-    from hierarl.experiments.procedures.trials import summary_document
+    from hierarl.experiments.procedures import procedure
 
-    return _markdown([b for b in summary_document(data).blocks if isinstance(b, Table)])
+    proc = procedure(data["spec"].get("procedure", "trials"))
+    spec = proc.spec_model.model_validate(data["spec"])
+    return _markdown([b for b in proc.document(spec, data["summary"]).blocks
+                      if isinstance(b, Table)])
+
+
+def spec_table(name: str, spec: str, readmes: tuple[str, ...] = ("experiments/README.md",),
+               extra: str | None = None) -> DocumentedTable:
+    """The summary tables of `hierarl run experiments/SPEC`."""
+    return DocumentedTable(name, readmes, ("run", f"experiments/{spec}", "--out", "{out}",
+                                           "-j", "2"), _summary_data, _summary_tables, extra)
 
 
 TABLES = [
-    DocumentedTable("compare-gripper", ("README.md",), ("compare", "--out", "{out}", "-j", "2"),
-                    _comparison_data, _comparison_table, extra="baselines"),
-    DocumentedTable("utgoff-cohen-1998", ("README.md", "experiments/README.md"),
-                    ("run", "experiments/utgoff_cohen_1998.toml", "--out", "{out}", "-j", "2"),
-                    _summary_data, _summary_tables),
+    compare_table("compare-gripper", readmes=("README.md",), extra="baselines",
+                  adaptation=False),  # the README says what its adaptation cases measure
+    spec_table("utgoff-cohen-1998", "utgoff_cohen_1998.toml",
+               ("README.md", "experiments/README.md")),
+    spec_table("konidaris-barto-2006", "konidaris_barto_2006.toml"),
+    spec_table("curriculum-push", "curriculum_push.toml"),
 ]
 """Every generated table, by the name its README markers carry."""
 
@@ -171,7 +208,7 @@ def regenerate(table: DocumentedTable, source: Path | None = None) -> None:
             data = table.run(Path(tmp) / "out")
     else:
         data = table.measure(source)
-    table.data_file.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    table.data_file.write_text(json.dumps(data, indent=1) + "\n")
     for name in table.readmes:
         readme = ROOT / name
         readme.write_text(_rewrite(readme.read_text(), table.name, table.render(data)))

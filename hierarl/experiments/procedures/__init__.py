@@ -8,7 +8,9 @@ writes the procedure's summary. A procedure is three things:
 * `spec_model`: the pydantic model of its spec files (validated once, at load);
 * `cells(spec)`: the spec's cells, each with an id that depends on its own config and seed only;
 * `summarize(spec, out)`: a `Summary` of the store at `out` -- a `Document` (rendered to the
-  terminal, Markdown and HTML) and the same numbers as plain data (`summary.json`).
+  terminal, Markdown and HTML) and the same numbers as plain data (`summary.json`);
+* `document(spec, data)`: that document from the data alone, so a stored summary (a table the
+  READMEs document, `tests/documented/`) renders again as `hierarl run` printed it.
 
 The procedures are registered by name below and imported when first named, so loading a spec
 imports only its own procedure's code.
@@ -83,6 +85,9 @@ class Procedure:
         return done
 
     def summarize(self, spec: Any, out: Path) -> Summary:
+        raise NotImplementedError
+
+    def document(self, spec: Any, data: dict) -> Document:
         raise NotImplementedError
 
 
@@ -179,11 +184,12 @@ def summarize(spec: BaseModel, out: "str | Path", **options: Any) -> Summary:
 def write_summary(spec: BaseModel, out: "str | Path", to: "str | Path | None" = None,
                   **options: Any) -> Summary:
     """Summarise the store `out` and write `summary.json`, `summary.md` and `summary.html`
-    into `to` (default: beside the store's runs)."""
+    into `to` (default: beside the store's runs). `summary.json` keeps the data's order (the
+    spec's), so that the procedure's `document` of it lists entries as the summary did."""
     result = summarize(spec, out, **options)
     to = Path(out if to is None else to)
     to.mkdir(parents=True, exist_ok=True)
-    write_atomic(to / "summary.json", json.dumps(result.data, indent=1, sort_keys=True,
+    write_atomic(to / "summary.json", json.dumps(result.data, indent=1,
                                                  default=str) + "\n")
     result.document.write(to / "summary")
     return result

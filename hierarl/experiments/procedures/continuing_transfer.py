@@ -188,29 +188,40 @@ class ContinuingTransferProcedure(Procedure):
 
     def summarize(self, spec: ContinuingTransferSpec, out: Path) -> Summary:
         """Per method: steps to criterion over seeds (mean, 95 % bootstrap interval, per
-        seed), the censored runs, the final wall-following share, the paper's figure; and
-        the learning curves as a figure."""
+        seed), the censored runs, the final wall-following share, the paper's figure, the
+        paired difference in steps to criterion against the spec's first method (seed index
+        by seed index: each pair transfers from the same avoidance learner in the same
+        arena), and the learning curve (mean and range over seeds) for the figure."""
         runs: dict[str, dict[int, dict]] = {}
         for cell, summary in self.finished(spec, out):
             runs.setdefault(cell.method, {})[cell.index] = summary
         data = {}
+        reference = next(iter(spec.methods))
         for name, method in spec.methods.items():
             if name in runs:
-                seeds = [runs[name][k] for k in sorted(runs[name])]
-                data[name] = _entry(seeds, method, spec.seed)
-        return Summary(_document(spec, data, runs), data)
+                data[name] = _entry(runs[name], runs.get(reference, {}), method, spec.seed)
+        return Summary(self.document(spec, data), data)
+
+    def document(self, spec: ContinuingTransferSpec, data: dict) -> Document:
+        return _document(spec, data)
 
 
-def _entry(runs: list[dict], method: TransferMethod, seed: int) -> dict:
-    steps = [r["steps_to_criterion"] for r in runs]
+def _entry(runs: dict[int, dict], reference: dict[int, dict], method: TransferMethod,
+           seed: int) -> dict:
+    steps = [runs[k]["steps_to_criterion"] for k in sorted(runs)]
+    paired = [runs[k]["steps_to_criterion"] - reference[k]["steps_to_criterion"]
+              for k in sorted(runs) if k in reference]
+    curves = np.array([runs[k]["following"] for k in sorted(runs)])
     return {"transfer": method.transfer, "steps_to_criterion": mean_interval(steps, seed),
-            "per_seed": steps, "censored": sum(r["censored"] for r in runs),
-            "final_following": float(np.mean([np.mean(r["following"][-10:]) for r in runs])),
+            "per_seed": steps, "censored": sum(r["censored"] for r in runs.values()),
+            "final_following": float(np.mean(curves[:, -10:])),
+            "paired_difference": mean_interval(paired, seed) if paired else None,
+            "curve": {"mean": curves.mean(axis=0).tolist(), "low": curves.min(axis=0).tolist(),
+                      "high": curves.max(axis=0).tolist()},
             "paper": PUBLISHED_STEPS[method.transfer]}
 
 
-def _document(spec: ContinuingTransferSpec, data: dict, runs: dict[str, dict[int, dict]]
-              ) -> Document:
+def _document(spec: ContinuingTransferSpec, data: dict) -> Document:
     intro = (f"Wall avoidance ({spec.avoidance_steps:,} steps), then wall following "
              f"({spec.following_steps:,} steps) by each method from the same avoidance "
              f"learner, in the {spec.arena} arena ({spec.size:g} x {spec.size:g}"
@@ -223,18 +234,21 @@ def _document(spec: ContinuingTransferSpec, data: dict, runs: dict[str, dict[int
              f"seeds [95 % bootstrap CI].")
     table = Table(f"{spec.name}: steps to the wall-following criterion",
                   ["method", "seeds", "steps to criterion", "per seed", "never reached",
-                   "final % following", "paper"])
+                   "final % following", f"paired difference from {next(iter(spec.methods))}",
+                   "paper"])
     for name, s in data.items():
-        i = s["steps_to_criterion"]
+        i, d = s["steps_to_criterion"], s["paired_difference"]
         table.rows.append([name, str(i["n"]),
                            TableCell.interval(i, ",.0f", f"{name}.steps_to_criterion"),
                            " ".join(f"{v:,}" for v in s["per_seed"]),
                            TableCell(str(s["censored"]), f"{name}.censored"),
                            TableCell(f"{100 * s['final_following']:.0f}",
                                      f"{name}.final_following"),
+                           "-" if d is None or name == next(iter(spec.methods))
+                           else TableCell.interval(d, "+,.0f", f"{name}.paired_difference"),
                            s["paper"]])
-    n = max(len(r) for r in runs.values())
-    figure = Figure(f"{spec.name}-curves", _curves_svg(spec, runs, f"{spec.name}-curves"),
+    n = max(s["steps_to_criterion"]["n"] for s in data.values())
+    figure = Figure(f"{spec.name}-curves", _curves_svg(spec, data, f"{spec.name}-curves"),
                     f"Share of steps wall following against wall-following steps, mean over "
                     f"{n} seed(s) with the range of the seeds shaded, one line per method; "
                     f"the dotted line is the criterion (the paper's Figures 1, 2, 6 and 7 in "
@@ -242,21 +256,18 @@ def _document(spec: ContinuingTransferSpec, data: dict, runs: dict[str, dict[int
     return Document(spec.name, [Text("h1", spec.name), Text("p", intro), table, figure])
 
 
-def _curves_svg(spec: ContinuingTransferSpec, runs: dict[str, dict[int, dict]],
-                name: str) -> str:
+def _curves_svg(spec: ContinuingTransferSpec, data: dict, name: str) -> str:
     from matplotlib.figure import Figure as MplFigure
 
     from hierarl.experiments.report_figures import figure_svg
 
     fig = MplFigure(figsize=(7, 4), layout="constrained")
     ax = fig.add_subplot()
-    for method in spec.methods:
-        if method not in runs:
-            continue
-        curves = np.array([r["following"] for r in runs[method].values()]) * 100
-        steps = spec.block * np.arange(1, curves.shape[1] + 1)
-        ax.plot(steps, curves.mean(axis=0), label=method)
-        ax.fill_between(steps, curves.min(axis=0), curves.max(axis=0), alpha=0.2)
+    for method, s in data.items():
+        curve = {k: 100 * np.array(v) for k, v in s["curve"].items()}
+        steps = spec.block * np.arange(1, len(curve["mean"]) + 1)
+        ax.plot(steps, curve["mean"], label=method)
+        ax.fill_between(steps, curve["low"], curve["high"], alpha=0.2)
     ax.axhline(spec.criterion * 100, color="gray", ls=":", lw=1, label="criterion")
     ax.set_xlabel("wall-following steps")
     ax.set_ylabel("% of steps wall following")

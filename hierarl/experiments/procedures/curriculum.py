@@ -315,7 +315,10 @@ class CurriculumProcedure(Procedure):
         for cell, summary in self.finished(spec, out):
             groups.setdefault(cell.curriculum, []).append(summary)
         data = {name: _entry(groups[name], spec.seed) for name in spec.curricula if name in groups}
-        return Summary(_document(spec, data), data)
+        return Summary(self.document(spec, data), data)
+
+    def document(self, spec: CurriculumSpec, data: dict) -> Document:
+        return _document(spec, data)
 
 
 def _entry(runs: list[dict], seed: int) -> dict:

@@ -231,7 +231,10 @@ class FlowShapesProcedure(Procedure):
             raise SpecError(f"no finished run of {spec.name!r} in {out}")
         data = {"episode_steps": steps, "left_out": spec.left_out(),
                 "agents": {label: _entry(spec, steps, mine) for label, mine in runs.items()}}
-        return Summary(_document(spec, data), data)
+        return Summary(self.document(spec, data), data)
+
+    def document(self, spec: FlowControlSpec, data: dict) -> Document:
+        return _document(spec, data)
 
 
 def _entry(spec: FlowControlSpec, steps: int,

@@ -261,7 +261,10 @@ class ShapingTransferProcedure(Procedure):
         for (layout, agent), runs in groups.items():
             if runs:
                 data.setdefault(layout, {})[agent] = _entry(runs, spec.test_max_steps, spec.seed)
-        return Summary(_document(spec, data), data)
+        return Summary(self.document(spec, data), data)
+
+    def document(self, spec: ShapingTransferSpec, data: dict) -> Document:
+        return _document(spec, data)
 
 
 def _entry(runs: list[dict], cap: int, seed: int) -> dict:

@@ -66,7 +66,10 @@ class TrialsProcedure(Procedure):
         if spec.evaluate is not None:
             data["evaluate"] = spec.evaluate.model_dump(mode="json")
             data["evaluation"] = _evaluations(store, spec.seed)
-        return Summary(summary_document(data), data)
+        return Summary(self.document(spec, data), data)
+
+    def document(self, spec: ExperimentSpec, data: dict) -> Document:
+        return summary_document(data)
 
 
 def summary_document(data: dict) -> Document:
