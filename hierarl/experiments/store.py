@@ -392,7 +392,7 @@ class RunStore:
         reported as not this store's (`audit`) and never counted."""
         manifest = {"schema": SCHEMA, "sweep": sweep_name,
                     "runs": [_check_run_id(r) for r in run_ids], "spec": spec}
-        text = json.dumps(manifest, indent=2, sort_keys=True, default=_plain) + "\n"
+        text = json.dumps(manifest, indent=2, default=_plain) + "\n"  # the spec's own order
         existing = self.read_manifest()
         edited = edit and existing is not None and existing.get("sweep") == sweep_name
         if existing is not None and existing != json.loads(text) and not edited:

@@ -189,14 +189,14 @@ class ContinuingTransferProcedure(Procedure):
     def summarize(self, spec: ContinuingTransferSpec, out: Path) -> Summary:
         """Per method: steps to criterion over seeds (mean, 95 % bootstrap interval, per
         seed), the censored runs, the final wall-following share, the paper's figure, the
-        paired difference in steps to criterion against the spec's first method (seed index
-        by seed index: each pair transfers from the same avoidance learner in the same
-        arena), and the learning curve (mean and range over seeds) for the figure."""
+        paired difference in steps to criterion from learning from scratch (seed index by
+        seed index: each pair transfers from the same avoidance learner in the same arena),
+        and the learning curve (mean and range over seeds) for the figure."""
         runs: dict[str, dict[int, dict]] = {}
         for cell, summary in self.finished(spec, out):
             runs.setdefault(cell.method, {})[cell.index] = summary
         data = {}
-        reference = next(iter(spec.methods))
+        reference = _reference(spec)
         for name, method in spec.methods.items():
             if name in runs:
                 data[name] = _entry(runs[name], runs.get(reference, {}), method, spec.seed)
@@ -204,6 +204,13 @@ class ContinuingTransferProcedure(Procedure):
 
     def document(self, spec: ContinuingTransferSpec, data: dict) -> Document:
         return _document(spec, data)
+
+
+def _reference(spec: ContinuingTransferSpec) -> str:
+    """The method the others are paired with: the first that learns from scratch (else the
+    first)."""
+    return next((n for n, m in spec.methods.items() if m.transfer == "scratch"),
+                next(iter(spec.methods)))
 
 
 def _entry(runs: dict[int, dict], reference: dict[int, dict], method: TransferMethod,
@@ -234,7 +241,7 @@ def _document(spec: ContinuingTransferSpec, data: dict) -> Document:
              f"seeds [95 % bootstrap CI].")
     table = Table(f"{spec.name}: steps to the wall-following criterion",
                   ["method", "seeds", "steps to criterion", "per seed", "never reached",
-                   "final % following", f"paired difference from {next(iter(spec.methods))}",
+                   "final % following", f"paired difference from {_reference(spec)}",
                    "paper"])
     for name, s in data.items():
         i, d = s["steps_to_criterion"], s["paired_difference"]
@@ -244,7 +251,7 @@ def _document(spec: ContinuingTransferSpec, data: dict) -> Document:
                            TableCell(str(s["censored"]), f"{name}.censored"),
                            TableCell(f"{100 * s['final_following']:.0f}",
                                      f"{name}.final_following"),
-                           "-" if d is None or name == next(iter(spec.methods))
+                           "-" if d is None or name == _reference(spec)
                            else TableCell.interval(d, "+,.0f", f"{name}.paired_difference"),
                            s["paper"]])
     n = max(s["steps_to_criterion"]["n"] for s in data.values())
