@@ -155,10 +155,12 @@ def _summary_tables(data: dict) -> str:
 
 
 def spec_table(name: str, spec: str, readmes: tuple[str, ...] = ("experiments/README.md",),
-               extra: str | None = None) -> DocumentedTable:
-    """The summary tables of `hierarl run experiments/SPEC`."""
+               extra: str | None = None, sets: tuple[str, ...] = ()) -> DocumentedTable:
+    """The summary tables of `hierarl run experiments/SPEC` (with `--set S` for each of
+    `sets`)."""
     return DocumentedTable(name, readmes, ("run", f"experiments/{spec}", "--out", "{out}",
-                                           "-j", "2"), _summary_data, _summary_tables, extra)
+                                           "-j", "2", *(f"--set={s}" for s in sets)),
+                           _summary_data, _summary_tables, extra)
 
 
 TABLES = [
