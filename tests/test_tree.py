@@ -357,3 +357,46 @@ def test_a_feature_that_barely_varied_gets_no_slope_after_a_split():
     assert tree.n_leaves_ >= 2
     for x0 in (-0.5, 0.5):
         assert abs(tree.predict_one(np.array([x0, 1.0])) - 0.5) < 0.5
+
+
+# ---------------------------------------------------------------------- the split test's shortcut
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 8), st.integers(2, 200), st.integers(0, 2**32 - 1),
+       st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 3.0, 0.1, -0.3, 1e-300, 7.25e12]))
+def test_a_constant_target_is_skipped_only_where_the_full_test_would_refuse(d, n, seed, v):
+    """`_constant_target` lets a split check return before its two least-squares fits; it
+    may say so only where those fits give the squared error 0.0 that the `fit_tolerance` test
+    refuses to split (equal to the targets' spread, 0.0), on any buffer of features: constant
+    columns, repeated and duplicated ones."""
+    from hierarl.approximators import tree
+
+    rng = np.random.default_rng(seed)
+    x = rng.integers(-5, 6, (n, d)).astype(float) * rng.choice([1.0, 0.1, 1e20])
+    x[:, rng.random(d) < 0.4] = rng.choice([0.0, 2.0, 0.7])
+    if d > 2:
+        x[:, -1] = x[:, 0] - x[:, 1]
+    y = np.full(n, v)
+    if not tree._constant_target(x, y):
+        # only a mean that rounds away from v may make it refuse a constant target
+        keep = np.full(tree._n_inliers(n), v)
+        assert keep.mean() != v or not np.isfinite(v)
+        return
+    xk, yk = tree._inliers(x, y)
+    assert tree._lstsq(xk, yk)[2] == 0.0
+    assert float(np.sum((yk - yk.mean()) ** 2)) == 0.0
+
+
+def test_no_constant_target_shortcut_for_varied_or_non_finite_targets():
+    from hierarl.approximators import tree
+
+    x = np.random.default_rng(0).standard_normal((50, 3))
+    y = np.ones(50)
+    assert tree._constant_target(x, y)
+    y[7] = 1.0 + 2.0**-52  # one target off by an ulp
+    assert not tree._constant_target(x, y)
+    assert not tree._constant_target(x, np.full(50, np.inf))
+    assert not tree._constant_target(x, np.full(50, np.nan))
+    x[3, 1] = np.nan
+    assert not tree._constant_target(x, np.ones(50))

@@ -53,6 +53,7 @@ _RIDGE = 1e-9  # relative ridge keeping normal equations solvable on duplicated 
 # prediction as soon as a query varies along it.
 _RCOND = 1e-6
 _OUTLIER_FRACTION = 0.05  # worst-fitted share of a buffer the split test leaves out
+_CONSTANT_TARGET_X_BOUND = 1e60  # `_constant_target`'s features: their Gram stays below 1e150
 _VAR_FLOOR = 1e-12  # EM experts' noise variance floor, relative to the targets' (exact fits)
 _REFIT_MIN_GAIN = 0.05  # re-fitting a split (and resetting its children) must earn this much
 _GATE_NEWTON_STEPS = 2  # Newton steps for the logistic gate per EM round
@@ -312,6 +313,8 @@ class ObliqueLinearTree(IncrementalRegressor):
     def _try_split(self, leaf: _Node) -> None:
         """Split the leaf if two linear fits on its buffer's inliers overwhelmingly beat one."""
         x, y, t = leaf.samples()
+        if _constant_target(x, y):  # the test's answer, without its two least-squares fits
+            return
         d = x.shape[1]
         xk, yk = _inliers(x, y)
         n = xk.shape[0]
@@ -536,9 +539,36 @@ def _inliers(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     coef, intercept, _ = _lstsq(x, y)
     err = y - exact.matmul(x, coef) - intercept
-    n_keep = y.shape[0] - int(_OUTLIER_FRACTION * y.shape[0])
+    n_keep = _n_inliers(y.shape[0])
     keep = np.sort(np.argpartition(err * err, n_keep - 1)[:n_keep])
     return x[keep], y[keep]
+
+
+def _n_inliers(n: int) -> int:
+    """How many of `n` buffered samples `_inliers` keeps."""
+    return n - int(_OUTLIER_FRACTION * n)
+
+
+def _constant_target(x: np.ndarray, y: np.ndarray) -> bool:
+    """Whether the split test on `(x, y)` is sure to find one linear fit exact, and so to
+    return at `fit_tolerance` without splitting: 70 % of the faithful hierarchy's checks, whose
+    leaves saw one reward only.
+
+    Sure when every target is the same `v` and the mean of the inliers' `v`s is exactly `v`
+    (it is for the small integers and halves of such rewards; it need not be for 0.1): the
+    inliers' centred targets are then all zeros, so their least-squares coefficients are
+    zeros (Cholesky's solve or the eigenvector projection of a zero right-hand side), the
+    residuals `0 - x.0` zeros, and the fit's squared error is 0.0, which is not above
+    `fit_tolerance` times the targets' squared spread, also 0.0. That argument needs every
+    product finite: features of magnitude at most `_CONSTANT_TARGET_X_BOUND` keep the Gram
+    matrix below `exact.eigh`'s bound for its shortcuts."""
+    v = y[0]
+    return bool(
+        np.isfinite(v)
+        and (y == v).all()
+        and np.full(_n_inliers(y.shape[0]), v).mean() == v
+        and np.abs(x).max() <= _CONSTANT_TARGET_X_BOUND
+    )
 
 
 def _split_rss(x: np.ndarray, y: np.ndarray, right: np.ndarray) -> float:
