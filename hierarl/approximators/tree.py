@@ -53,7 +53,7 @@ _RIDGE = 1e-9  # relative ridge keeping normal equations solvable on duplicated 
 # prediction as soon as a query varies along it.
 _RCOND = 1e-6
 _OUTLIER_FRACTION = 0.05  # worst-fitted share of a buffer the split test leaves out
-_CONSTANT_TARGET_X_BOUND = 1e60  # `_constant_target`'s features: their Gram stays below 1e150
+_CONSTANT_TARGET_X_BOUND = 1e60  # `_constant_target`'s features: every product stays finite
 _VAR_FLOOR = 1e-12  # EM experts' noise variance floor, relative to the targets' (exact fits)
 _REFIT_MIN_GAIN = 0.05  # re-fitting a split (and resetting its children) must earn this much
 _GATE_NEWTON_STEPS = 2  # Newton steps for the logistic gate per EM round
@@ -561,7 +561,7 @@ def _constant_target(x: np.ndarray, y: np.ndarray) -> bool:
     residuals `0 - x.0` zeros, and the fit's squared error is 0.0, which is not above
     `fit_tolerance` times the targets' squared spread, also 0.0. That argument needs every
     product finite: features of magnitude at most `_CONSTANT_TARGET_X_BOUND` keep the Gram
-    matrix below `exact.eigh`'s bound for its shortcuts."""
+    matrix's entries below 1e150, far from overflow."""
     v = y[0]
     return bool(
         np.isfinite(v)
