@@ -27,7 +27,7 @@ for _module, _names in {
     "hierarl.domains": ("Domain", "declared_table", "make_world", "register_domain",
                         "world_names"),
     "hierarl.domains.advection": ("CancellingController", "DisplacementConservation",
-                                  "VecAdvection"),
+                                  "ScoredAdvection", "VecAdvection"),
     "hierarl.baselines.flow_vec_env": ("AdvectionVecEnv",),
     "hierarl.shaping": ("HyperbolicReward", "RandomNetworkDistillation"),
     "hierarl.domains.navigation": ("LatticePlanner",),
@@ -86,7 +86,7 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
     from hierarl.domains import Domain, declared_table, make_world, register_domain, world_names
     from hierarl.baselines.flow_vec_env import AdvectionVecEnv
     from hierarl.domains.advection import (CancellingController, DisplacementConservation,
-                                           VecAdvection)
+                                           ScoredAdvection, VecAdvection)
     from hierarl.shaping import HyperbolicReward, RandomNetworkDistillation
     from hierarl.domains.gripper import GripperBlock
     from hierarl.domains.navigation import LatticePlanner

@@ -25,6 +25,7 @@ import numpy as np
 
 from hierarl.activities.activity import (Activity, Target, bound_params, compile_goal,
                                          resolve_goal)
+from hierarl.activities.exploration import greedy
 from hierarl.activities.hierarchy import Hierarchy, as_binding
 from hierarl.activities.learner import ActivityLearner, QSpec
 from hierarl.errors import SpecError
@@ -180,6 +181,29 @@ class Executor:
             self._run_root()
         return TrialOutcome(self._steps, self._decisions, self._done, dict(self._invocations))
 
+    def evaluate(self, start: State, rng: np.random.Generator) -> TrialOutcome:
+        """One greedy episode from `start` with learning paused: the operator of highest
+        value at every choice (ties broken by `rng`), no Q function updated, the executor's
+        own generator untouched (the evaluation protocol, `experiments.evaluation.probe`).
+
+        Rewards are still computed on the way, so a shaping term that keeps a history (or
+        trains a network: curiosity) advances: test a copy, as the probe does. Only for a
+        hierarchy of one activity (the flow learners' `Cancel`): with sub-activities it is
+        not implemented, and the SpecError says to test with learning on instead."""
+        if len(self.nodes) > 1:
+            raise SpecError(f"{type(self).__name__}: greedy evaluation with learning paused is "
+                            f"implemented for one-activity hierarchies only, this one has "
+                            f"{sorted(self.nodes)}; test it with learning on (learn=True, a "
+                            f"spec's `test_learning = true`)")
+        learners = {name: node.learner for name, node in self.nodes.items()}
+        try:
+            for node in self.nodes.values():
+                node.learner = _Paused(node.learner, rng)
+            return self.run_trial(start, 0)
+        finally:
+            for name, node in self.nodes.items():
+                node.learner = learners[name]
+
     def _run_root(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -213,6 +237,20 @@ class Executor:
 
     def _exhausted(self) -> bool:
         return self._steps >= self.max_steps or self._decisions >= self.max_decisions
+
+
+class _Paused:
+    """An activity's learner with learning paused, for `Executor.evaluate`: its values,
+    greedy selection (ties broken by the test's generator) and no update."""
+
+    def __init__(self, learner: ActivityLearner, rng: np.random.Generator):
+        self.values, self._rng = learner.values, rng
+
+    def select(self, q: list[float], rng: np.random.Generator, trial: int) -> int:
+        return greedy(q, self._rng)
+
+    def update(self, *args: object) -> None:
+        """Learning is paused: nothing is backed up."""
 
 
 class PersistentExecutor(Executor):

@@ -248,6 +248,31 @@ class SB3Agent(GoalAgent):
                             info={"learned_steps": int(model.num_timesteps)})
 
 
+    def evaluate(self, start: State, rng: np.random.Generator) -> TrialOutcome:
+        """One episode from `start` by the policy's deterministic action (PPO's mean, DQN's
+        argmax) with learning paused: nothing stored or trained, no generator drawn from
+        (`rng` is unused; the evaluation protocol, `experiments.evaluation.probe`). The world
+        is stepped directly, not through the env SB3 learns in."""
+        world, goal = self.world, self.goal
+        state = world.set_state(start)
+        steps, done = 0, self._ends(state)
+        while not done and steps < self.max_steps:
+            action, _ = self.model.predict(self._env._observe(np.asarray(state)),
+                                           deterministic=True)
+            state = self._act(action)
+            steps += 1
+            done = self._ends(state)
+        return TrialOutcome(steps, steps, world.goal_holds(state, goal))
+
+    def _act(self, action: Any) -> State:
+        """Apply the policy's `action` to the world (the goal task: an effector number)."""
+        return self.world.step(int(np.asarray(action).reshape(-1)[0]))
+
+    def _ends(self, state: State) -> bool:
+        """Whether an episode ends at `state` (the goal task: where the goal holds)."""
+        return self.world.goal_holds(state, self.goal)
+
+
 # --- the env ----------------------------------------------------------------------------
 
 class _TrialEnv(WorldEnv):

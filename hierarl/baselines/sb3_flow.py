@@ -29,7 +29,7 @@ from gymnasium import spaces
 from hierarl.baselines.sb3 import SB3, SB3Agent, _TrialEnv
 from hierarl.errors import SpecError
 from hierarl.domains.advection.world import Advection
-from hierarl.domains.advection.env import shaped_step
+from hierarl.domains.advection.env import apply_action, shaped_step
 from hierarl.worlds.base import World
 
 __all__ = ["SB3Flow", "SB3FlowAgent"]
@@ -119,6 +119,14 @@ class SB3FlowAgent(SB3Agent):
             return _FlowVecTrialEnv(world, self.spec, self.reward,
                                     max_episode_steps=self.max_steps)
         return _FlowTrialEnv(world, self.spec, self.reward, max_episode_steps=self.max_steps)
+
+    def _act(self, action: Any) -> tuple:
+        """The action as the flow task applies it (`apply_action`)."""
+        return apply_action(self.world, action, self.spec.continuous)
+
+    def _ends(self, state: tuple) -> bool:
+        """Never before the cap: a flow episode with every window cancelled still runs on."""
+        return False
 
 
 class _FlowTrialEnv(_TrialEnv):

@@ -27,13 +27,21 @@ from gymnasium import spaces
 from hierarl.errors import WorldError
 from hierarl.domains.advection.world import Advection
 
-__all__ = ["AdvectionEnv", "ADVECTION_ID", "shaped_step"]
+__all__ = ["AdvectionEnv", "ADVECTION_ID", "shaped_step", "apply_action"]
 
 ADVECTION_ID = "hierarl/Advection-v0"
 
 
 def _linear_negative(before: float, after: float, steps: int) -> float:
     return -after
+
+
+def apply_action(world: Advection, action: Any, continuous: bool) -> tuple:
+    """Apply a learner's `action`: with `continuous` a value in [-1, 1] scaled to the
+    actuator's range, else a level number; the new state."""
+    if continuous:
+        return world.apply(float(np.asarray(action).reshape(-1)[0]) * world.max_control)
+    return world.step(int(np.asarray(action).reshape(-1)[0]))
 
 
 def shaped_step(world: Advection, reward: Callable[..., float], action: Any,
@@ -43,10 +51,7 @@ def shaped_step(world: Advection, reward: Callable[..., float], action: Any,
     (with the states where the reward `sees_states`); a non-finite reward is a WorldError.
     The step of `AdvectionEnv` and of the SB3 flow agents."""
     before = world.state
-    if continuous:
-        state = world.apply(float(np.asarray(action).reshape(-1)[0]) * world.max_control)
-    else:
-        state = world.step(int(action))
+    state = apply_action(world, action, continuous)
     r = (reward(before[-1], state[-1], 1, before, state)
          if getattr(reward, "sees_states", False) else reward(before[-1], state[-1], 1))
     if not np.isfinite(r):

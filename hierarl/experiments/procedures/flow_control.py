@@ -20,12 +20,25 @@ left out, and said so, where the `baselines` extra is missing. A learner that di
 `HierarlError` while learning) is a result: its cell completes with its episodes and error.
 
 Summary per agent, mean over seeds [95 % bootstrap CI]: the best block mean within each budget
-(the thesis's "best model", measured while learning) and the interactions (world steps) to it;
-the interactions to the first block at >= 50 % and >= 95 % (and how many seeds got there).
+(measured while learning, exploring) and the interactions (world steps) to it; the interactions
+to the first block at >= 50 % and >= 95 % (and how many seeds got there).
+
+The thesis's evaluation (`evaluation`, optional): every `every` episodes a copy of the agent
+is tested greedily with learning paused (`experiments.evaluation.probe`; the controller, which
+has no greedy mode and no exploration once identified, by a copy running its own trials) on
+`episodes` standardised episodes (`Resets` of the stream `(seed, k, "evaluation")`, the same
+at every evaluation and for every agent at k) of a `ScoredAdvection`, scored by the thesis's
+test reward exp(-|a - a_opt|) summed over each episode; each result is its trial's
+`evaluation`, beside the learning record, which it leaves as it was. The copy with the best
+evaluation so far is kept (the thesis's saved best model) and, at the end, tested on
+`test_episodes` other standardised episodes (`(seed, k, "test")`, the thesis's 100): its test
+reward per episode, its cost reduction and the interactions at which it was found are the
+run's `best_model`, and the summary's best-model columns.
 """
 
 from __future__ import annotations
 
+import copy
 from functools import partial
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional
@@ -41,21 +54,23 @@ from hierarl.baselines.sb3_flow import SB3Flow
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.advection.hierarchies import cancel, flow_qspec
 from hierarl.domains.advection.reward_spec import FlowRewardSpec
+from hierarl.domains.advection.scored import ScoredAdvection
 from hierarl.domains.advection.spec import AdvectionSpec
 from hierarl.domains.advection.world import Advection
 from hierarl.domains.spec import SpecModel as _Spec
 from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
+from hierarl.experiments.evaluation import Resets, probe
 from hierarl.experiments.procedures import CellModel, Procedure, Summary
-from hierarl.experiments.seeds import SeedCount, entropy, stream
+from hierarl.experiments.seeds import SeedCount, entropy, generator, stream
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import mean_interval
 from hierarl.experiments.store import RunStore
 from hierarl.experiments.trials import TrialRun, block_means
 from hierarl.state import MappedState
 
-__all__ = ["ShapeSpec", "QSettings", "FlowPPOSpec", "FlowControlSpec", "FlowCell", "FlowShapesProcedure",
-           "FLOW_SHAPES"]
+__all__ = ["ShapeSpec", "QSettings", "FlowPPOSpec", "FlowEvaluation", "FlowControlSpec", "FlowCell",
+           "FlowShapesProcedure", "FLOW_SHAPES"]
 
 CONTROLLER = "controller"  # the label of the model-based controller's cells
 
@@ -116,6 +131,17 @@ class FlowPPOSpec(BaselineSpec):
         return SB3(**self.model_dump(exclude={"kind", "n_envs"}))
 
 
+class FlowEvaluation(_Spec):
+    """The thesis's evaluation of a run (see the module docstring)."""
+
+    every: int = Field(ge=1)
+    """Episodes between evaluations (an evaluation after every `every`-th episode)."""
+    episodes: int = Field(5, ge=1)
+    """Standardised episodes per evaluation (SB3's `EvalCallback` default, 5)."""
+    test_episodes: int = Field(100, ge=1)
+    """Standardised episodes of the best model's final test (the thesis's 100)."""
+
+
 class FlowControlSpec(QSettings):
     """The experiment: a world, learners by reward shape, the controller, budgets, seeds."""
 
@@ -132,6 +158,8 @@ class FlowControlSpec(QSettings):
     seed: int = Field(0, ge=0)
     ppo: FlowPPOSpec = FlowPPOSpec(algorithm="PPO")
     """The PPO learners' settings (`SB3`'s fields); their reward is the learner's shape."""
+    evaluation: Optional[FlowEvaluation] = None
+    """The thesis's periodic greedy evaluation and best-model test (None: none)."""
 
     @model_validator(mode="after")
     def _valid(self) -> "FlowControlSpec":
@@ -163,6 +191,7 @@ class FlowCell(CellModel):
     trials: int
     seed: int
     index: int
+    evaluation: Optional[FlowEvaluation] = None
 
     @classmethod
     def of(cls, spec: FlowControlSpec, label: str, index: int) -> "FlowCell":
@@ -171,7 +200,7 @@ class FlowCell(CellModel):
         shape = spec.learners.get(label)
         q = QSettings(**spec.model_dump(include=set(QSettings.model_fields)))
         return cls(label=label, shape=shape, world=spec.world, trials=spec.trials,
-                   seed=spec.seed, index=index,
+                   seed=spec.seed, index=index, evaluation=spec.evaluation,
                    q=q if shape and shape.algorithm == "Q" else None,
                    ppo=spec.ppo if shape and shape.algorithm == "PPO" else None)
 
@@ -194,13 +223,56 @@ class FlowCell(CellModel):
         run = TrialRun(world, self.agent(world), self.trials, entropy(self.seed, self.index),
                        max_steps=world.episode_steps, config={"label": self.label})
         run.records = records
+        test = _Test(self, world) if self.evaluation is not None else None
         error = None
         try:
             while not run.done:
-                run.step()
+                record = run.step()
+                if test is not None and len(records) % self.evaluation.every == 0:
+                    record["evaluation"] = test.evaluate(run.agent, len(records))
         except HierarlError as exc:  # a diverging learner: a result, with its episodes
             error = f"{type(exc).__name__} in episode {len(records)}: {exc}"
-        return {"episodes": len(records), "error": error}, None
+        summary = {"episodes": len(records), "error": error}
+        if test is not None and test.best is not None:
+            summary["best_model"] = test.test_best()
+        return summary, None
+
+    @property
+    def channels(self) -> int:
+        """World channels an episode steps (PPO's `n_envs`): interactions per world step."""
+        return (self.ppo.n_envs or 1) if self.ppo is not None else 1
+
+
+class _Test:
+    """The thesis's evaluation of one cell's run: the standardised episodes, the copy of the
+    agent with the best evaluation so far, and its final test (see the module docstring)."""
+
+    def __init__(self, cell: FlowCell, world: Advection):
+        spec, k = cell.evaluation, cell.index
+        self.world, self.steps = ScoredAdvection.of(world), world.episode_steps
+        self.interactions = world.episode_steps * cell.channels
+        self.evaluations = Resets(spec.episodes, tuple(entropy(cell.seed, k, "evaluation")))
+        self.tests = Resets(spec.test_episodes, tuple(entropy(cell.seed, k, "test")))
+        self.ties = generator(cell.seed, k, "test-ties")
+        self.best: tuple[float, int, Any] | None = None  # (score, episodes, agent copy)
+
+    def _probe(self, agent: Any, starts: Resets) -> dict:
+        return probe(agent, self.world, starts, max_steps=self.steps, rng=self.ties,
+                     learn=not hasattr(agent, "evaluate"))
+
+    def evaluate(self, agent: Any, episodes: int) -> dict:
+        """Test a copy of `agent` after `episodes` episodes; keep it if it is the best yet."""
+        result = self._probe(agent, self.evaluations)
+        score = result["measure"]["test_reward"]
+        if self.best is None or score > self.best[0]:
+            self.best = (score, episodes, copy.deepcopy(agent))
+        return result
+
+    def test_best(self) -> dict:
+        """The best model: when it was found, its evaluation, and its final test."""
+        score, episodes, agent = self.best
+        return {"episodes": episodes, "interactions": episodes * self.interactions,
+                "evaluation": score, "test": self._probe(agent, self.tests)}
 
 
 class FlowShapesProcedure(Procedure):
@@ -219,14 +291,16 @@ class FlowShapesProcedure(Procedure):
         """The reward-shape table; a run that failed (in the learner or the engine) counts
         with the episodes it finished, and its agent's label says how many failed."""
         store, steps = RunStore(out), spec.world.build().episode_steps
-        runs: dict[str, list[tuple[list[float], Optional[str]]]] = {}
+        runs: dict[str, list[_Run]] = {}
         for cell in self.cells(spec):
             record = store.record(cell.run_id)
             if record is None or record.status not in ("complete", "failed"):
                 continue
-            error = record.problem if record.status == "failed" else record.summary["error"]
+            failed = record.status == "failed"
+            error = record.problem if failed else record.summary["error"]
             curve = [t["measure"]["cost_reduction"] for t in record.trials]
-            runs.setdefault(cell.label, []).append((curve, error))
+            best = None if failed else record.summary.get("best_model")
+            runs.setdefault(cell.label, []).append((curve, error, best))
         if not runs:
             raise SpecError(f"no finished run of {spec.name!r} in {out}")
         data = {"episode_steps": steps, "left_out": spec.left_out(),
@@ -234,15 +308,27 @@ class FlowShapesProcedure(Procedure):
         return Summary(_document(spec, data), data)
 
 
-def _entry(spec: FlowControlSpec, steps: int,
-           runs: list[tuple[list[float], Optional[str]]]) -> dict:
+_Run = tuple[list[float], Optional[str], Optional[dict]]
+"""One finished run: its cost reduction per episode, its error, its best model's test."""
+
+
+def _entry(spec: FlowControlSpec, steps: int, runs: list[_Run]) -> dict:
     """One agent's row as data: runs, failures, and the intervals over its measured seeds
     (`steps`: world steps per episode)."""
-    measured = [curve for curve, _ in runs if curve]  # a run that failed at once has none
-    entry: dict[str, Any] = {"runs": len(runs), "failed": sum(e is not None for _, e in runs),
+    measured = [curve for curve, _, _ in runs if curve]  # a run that failed at once has none
+    entry: dict[str, Any] = {"runs": len(runs),
+                             "failed": sum(e is not None for _, e, _ in runs),
                              "measured": len(measured)}
     if not measured:
         return entry
+    tested = [best for _, _, best in runs if best is not None]
+    if tested:  # the thesis's best models, tested on its metric
+        test = [b["test"]["measure"] for b in tested]
+        entry["best_model"] = {
+            "test_reward": mean_interval([m["test_reward"] for m in test], spec.seed),
+            "cost_reduction": mean_interval([m["cost_reduction"] for m in test], spec.seed),
+            "interactions": mean_interval([b["interactions"] for b in tested], spec.seed),
+            "runs": len(tested), "mode": tested[0]["test"]["test"]}
     entry["best"] = {str(b): mean_interval([max(block_means(c[:b], spec.block))
                                             for c in measured], spec.seed)
                      for b in spec.budgets}
@@ -267,9 +353,12 @@ def _text(interval: dict, fmt: str) -> str:
 
 
 def _document(spec: FlowControlSpec, data: dict) -> Document:
+    steps = data["episode_steps"]
+    tested = [f"best model: test reward per episode (0..{steps})", "its cost reduction",
+              "interactions to the best model"] if spec.evaluation is not None else []
     columns = (["agent"] + [f"best within {b} episodes" for b in spec.budgets]
                + [f"interactions to it ({spec.budgets[-1]})", "interactions to 50 %",
-                  "interactions to 95 %"])
+                  "interactions to 95 %"] + tested)
     table = Table(f"{spec.name}: fraction of the oracle's cost reduction, best block mean of "
                   f"{spec.block} episodes", columns)
     for label, e in data["agents"].items():
@@ -288,15 +377,35 @@ def _document(spec: FlowControlSpec, data: dict) -> Document:
                                  f"{e['measured']} seeds)" if got
                                  else f"never (0/{e['measured']})",
                                  f"{label}.interactions_to_{level}"))
+        if tested:
+            row += _best_model_cells(label, e.get("best_model"))
         table.rows.append(row)
-    intro = (f"{spec.trials} episodes of {data['episode_steps']} steps per run, "
+    intro = (f"{spec.trials} episodes of {steps} steps per run, "
              f"{spec.seeds} seed(s); mean over seeds [95 % bootstrap CI].")
     blocks = [Text("h1", spec.name), Text("p", intro), table]
+    if spec.evaluation is not None:
+        ev = spec.evaluation
+        blocks.append(Text("p", (
+            f"Best model (the thesis's evaluation): every {ev.every} episodes a copy is "
+            f"tested greedily, learning paused (the controller: a copy running its own "
+            f"trials), on {ev.episodes} standardised episodes; the copy with the highest "
+            f"test reward exp(-|a - a_opt|) summed per episode is kept and finally tested on "
+            f"{ev.test_episodes} other standardised episodes.")))
     if data["left_out"]:
         blocks.append(Text("p", f"Left out (Stable-Baselines3 is not installed): "
                            f"{', '.join(data['left_out'])}; install it with "
                            f"{next(iter(data['left_out'].values()))}"))
     return Document(spec.name, blocks)
+
+
+def _best_model_cells(label: str, best: Optional[dict]) -> list[Any]:
+    """The best-model columns of one agent's row ("-" where its runs were not evaluated)."""
+    if best is None:
+        return ["-"] * 3
+    return [TableCell(_text(best["test_reward"], ".1f"), f"{label}.best_model.test_reward"),
+            TableCell(_text(best["cost_reduction"], ".3f"),
+                      f"{label}.best_model.cost_reduction"),
+            TableCell(_text(best["interactions"], ",.0f"), f"{label}.best_model.interactions")]
 
 
 FLOW_SHAPES = FlowShapesProcedure()
