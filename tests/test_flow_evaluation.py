@@ -130,10 +130,12 @@ def test_an_unevaluated_cell_keeps_its_run_id_and_the_settings_are_validated():
 
 
 def test_ppo_is_evaluated_greedily_without_changing_its_records(tmp_path):
+    """On two channels (`n_envs`): an episode is 2 x 100 interactions, in every column."""
     pytest.importorskip("stable_baselines3")
     learners = {"ppo": ShapeSpec(algorithm="PPO")}
     common = dict(name="ppo", world={"n_cells": 100}, trials=3, block=1, budgets=[3], seeds=1,
-                  controller=False, learners=learners, ppo={"algorithm": "PPO", "n_steps": 64})
+                  controller=False, learners=learners,
+                  ppo={"algorithm": "PPO", "n_steps": 64, "n_envs": 2})
     plain = FlowControlSpec(**common)
     tested = FlowControlSpec(**common, evaluation={"every": 1, "episodes": 1, "test_episodes": 2})
     run_experiment(plain, tmp_path / "a", backend="sequential")
@@ -143,4 +145,9 @@ def test_ppo_is_evaluated_greedily_without_changing_its_records(tmp_path):
                                for r in b.trials]) == without_wall_times(a.trials)
     assert all(r["evaluation"]["test"] == "greedy" for r in b.trials)
     scores = [r["evaluation"]["measure"]["test_reward"] for r in b.trials]
-    assert b.summary["best_model"]["evaluation"] == max(scores)
+    best = b.summary["best_model"]
+    assert best["evaluation"] == max(scores) and best["interactions"] == best["episodes"] * 200
+    entry = write_summary(tested, tmp_path / "b").data["agents"]["ppo"]
+    curve = [r["measure"]["cost_reduction"] for r in b.trials]
+    assert entry["interactions_to_best"]["mean"] == (int(np.argmax(curve)) + 1) * 200
+    assert entry["best_model"]["interactions"]["mean"] == best["interactions"]

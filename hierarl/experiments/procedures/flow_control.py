@@ -292,6 +292,7 @@ class FlowShapesProcedure(Procedure):
         with the episodes it finished, and its agent's label says how many failed."""
         store, steps = RunStore(out), spec.world.build().episode_steps
         runs: dict[str, list[_Run]] = {}
+        channels = {cell.label: cell.channels for cell in self.cells(spec)}
         for cell in self.cells(spec):
             record = store.record(cell.run_id)
             if record is None or record.status not in ("complete", "failed"):
@@ -304,7 +305,8 @@ class FlowShapesProcedure(Procedure):
         if not runs:
             raise SpecError(f"no finished run of {spec.name!r} in {out}")
         data = {"episode_steps": steps, "left_out": spec.left_out(),
-                "agents": {label: _entry(spec, steps, mine) for label, mine in runs.items()}}
+                "agents": {label: _entry(spec, steps * channels[label], mine)
+                           for label, mine in runs.items()}}
         return Summary(_document(spec, data), data)
 
 
@@ -314,7 +316,7 @@ _Run = tuple[list[float], Optional[str], Optional[dict]]
 
 def _entry(spec: FlowControlSpec, steps: int, runs: list[_Run]) -> dict:
     """One agent's row as data: runs, failures, and the intervals over its measured seeds
-    (`steps`: world steps per episode)."""
+    (`steps`: interactions per episode, the world's steps times PPO's channels)."""
     measured = [curve for curve, _, _ in runs if curve]  # a run that failed at once has none
     entry: dict[str, Any] = {"runs": len(runs),
                              "failed": sum(e is not None for _, e, _ in runs),
@@ -380,7 +382,11 @@ def _document(spec: FlowControlSpec, data: dict) -> Document:
         if tested:
             row += _best_model_cells(label, e.get("best_model"))
         table.rows.append(row)
-    intro = (f"{spec.trials} episodes of {steps} steps per run, "
+    channels = spec.ppo.n_envs or 1
+    ppo = (f" (PPO steps {channels} channels at once: {steps * channels} interactions per "
+           f"episode)" if channels > 1 and any(s.algorithm == "PPO"
+                                               for s in spec.learners.values()) else "")
+    intro = (f"{spec.trials} episodes of {steps} steps per run{ppo}, "
              f"{spec.seeds} seed(s); mean over seeds [95 % bootstrap CI].")
     blocks = [Text("h1", spec.name), Text("p", intro), table]
     if spec.evaluation is not None:
