@@ -169,14 +169,16 @@ TABLES = [
     spec_table("utgoff-cohen-1998", "utgoff_cohen_1998.toml",
                ("README.md", "experiments/README.md")),
     spec_table("konidaris-barto-2006", "konidaris_barto_2006.toml"),
+    spec_table("konidaris-barto-2006-unbounded", "konidaris_barto_2006.toml",
+               sets=('fits=["least-squares-unbounded"]', "uniform_values=[]")),
     spec_table("curriculum-push", "curriculum_push.toml"),
 ]
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "konidaris-barto-2006": "the paper's figures beside ours, copied from the summary of hierarl run "
-                            "experiments/konidaris_barto_2006.toml (380 s on 2 cores, 2026-12-18): "
-                            "not the procedure's own table, so not rendered from it yet",
+    "konidaris-barto-2006-unbounded": "the clip's ablation: ~40 CPU-minutes (most of it triangle "
+                                      "runs capped at 1,000,000 steps); measured 2026-12-16 "
+                                      "with the earlier seed streams",
     "curriculum-push": "hierarl run experiments/curriculum_push.toml: ~40 CPU-minutes",
 }
 """Tables with markers but no stored data yet, and why."""
