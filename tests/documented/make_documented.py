@@ -168,6 +168,12 @@ TABLES = [
                   adaptation=False),  # the README says what its adaptation cases measure
     spec_table("utgoff-cohen-1998", "utgoff_cohen_1998.toml",
                ("README.md", "experiments/README.md")),
+    spec_table("peterson-2001", "peterson_2001.toml"),
+    spec_table("peterson-2001-sparse-walls", "peterson_2001_sparse_walls.toml"),
+    spec_table("peterson-2001-obstacle-field", "peterson_2001_obstacle_field.toml"),
+    spec_table("peterson-2001-obstacle-field-confirmation", "peterson_2001_obstacle_field.toml",
+               sets=("seed=2", "seeds=20")),
+    spec_table("peterson-2001-regime", "peterson_2001_regime.toml"),
     spec_table("konidaris-barto-2006", "konidaris_barto_2006.toml"),
     spec_table("konidaris-barto-2006-unbounded", "konidaris_barto_2006.toml",
                sets=('fits=["least-squares-unbounded"]', "uniform_values=[]")),
@@ -176,6 +182,10 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
+    "peterson-2001-obstacle-field": "being rerun at HEAD (~6 CPU-minutes)",
+    "peterson-2001-obstacle-field-confirmation": "being rerun at HEAD (~8 CPU-minutes)",
+    "peterson-2001-regime": "being rerun at 20 seeds (~28 CPU-minutes); the block holds the "
+                            "5-seed table",
     "konidaris-barto-2006-unbounded": "the clip's ablation: ~40 CPU-minutes (most of it triangle "
                                       "runs capped at 1,000,000 steps); measured 2026-12-16 "
                                       "with the earlier seed streams",
