@@ -178,10 +178,14 @@ TABLES = [
     spec_table("konidaris-barto-2006-unbounded", "konidaris_barto_2006.toml",
                sets=('fits=["least-squares-unbounded"]', "uniform_values=[]")),
     spec_table("curriculum-push", "curriculum_push.toml"),
+    compare_table("compare-navigation", "compare_navigation.toml"),
+    compare_table("compare-rod", "compare_rod.toml"),
+    compare_table("compare-arm", "compare_arm.toml"),
 ]
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
+    "compare-arm": "being rerun at HEAD (~5 CPU-minutes)",
     "peterson-2001-obstacle-field": "being rerun at HEAD (~6 CPU-minutes)",
     "peterson-2001-obstacle-field-confirmation": "being rerun at HEAD (~8 CPU-minutes)",
     "peterson-2001-regime": "being rerun at 20 seeds (~28 CPU-minutes); the block holds the "
