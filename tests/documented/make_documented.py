@@ -185,7 +185,6 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "compare-arm": "being rerun at HEAD (~5 CPU-minutes)",
     "peterson-2001-obstacle-field": "being rerun at HEAD (~6 CPU-minutes)",
     "peterson-2001-obstacle-field-confirmation": "being rerun at HEAD (~8 CPU-minutes)",
     "peterson-2001-regime": "being rerun at 20 seeds (~28 CPU-minutes); the block holds the "
