@@ -178,6 +178,15 @@ TABLES = [
     spec_table("konidaris-barto-2006-unbounded", "konidaris_barto_2006.toml",
                sets=('fits=["least-squares-unbounded"]', "uniform_values=[]")),
     spec_table("curriculum-push", "curriculum_push.toml"),
+    spec_table("flow-control", "flow_control.toml"),
+    spec_table("flow-control-ppo", "flow_control_ppo.toml", extra="baselines"),
+    spec_table("flow-control-ppo-100k", "flow_control_ppo.toml", extra="baselines", sets=(
+        "trials=1000", "budgets=[200, 1000]", "controller=false",
+        'learners={ppo-linear-negative={algorithm="PPO", shape="linear"}, '
+        'ppo-gaussian-negative={algorithm="PPO"}, '
+        'ppo-gaussian-positive={algorithm="PPO", sign="positive"}}')),
+    spec_table("flow-control-ppo-eval", "flow_control_ppo.toml", extra="baselines",
+               sets=("seeds=2", "trials=60", "budgets=[20,60]", "ppo.n_envs=8")),
     compare_table("compare-navigation", "compare_navigation.toml"),
     compare_table("compare-rod", "compare_rod.toml"),
     compare_table("compare-arm", "compare_arm.toml"),
@@ -185,6 +194,10 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
+    "flow-control": "being rerun at HEAD with the thesis's evaluation (~6 CPU-minutes)",
+    "flow-control-ppo": "hierarl run experiments/flow_control_ppo.toml: ~40 CPU-minutes with "
+                        "the evaluation; measured 2026-12-16, before it",
+    "flow-control-ppo-100k": "~1.5 CPU-hours; measured 2026-12-16, before the evaluation",
     "peterson-2001-obstacle-field": "being rerun at HEAD (~6 CPU-minutes)",
     "peterson-2001-obstacle-field-confirmation": "being rerun at HEAD (~8 CPU-minutes)",
     "peterson-2001-regime": "being rerun at 20 seeds (~28 CPU-minutes); the block holds the "
