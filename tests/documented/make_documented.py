@@ -198,7 +198,6 @@ PENDING = {
     "flow-control-ppo": "hierarl run experiments/flow_control_ppo.toml: ~40 CPU-minutes with "
                         "the evaluation; measured 2026-12-16, before it",
     "flow-control-ppo-100k": "~1.5 CPU-hours; measured 2026-12-16, before the evaluation",
-    "peterson-2001-obstacle-field": "being rerun at HEAD (~6 CPU-minutes)",
     "peterson-2001-obstacle-field-confirmation": "being rerun at HEAD (~8 CPU-minutes)",
     "peterson-2001-regime": "being rerun at 20 seeds (~28 CPU-minutes); the block holds the "
                             "5-seed table",
