@@ -177,6 +177,7 @@ TABLES = [
     spec_table("konidaris-barto-2006", "konidaris_barto_2006.toml"),
     spec_table("konidaris-barto-2006-unbounded", "konidaris_barto_2006.toml",
                sets=('fits=["least-squares-unbounded"]', "uniform_values=[]")),
+    spec_table("curriculum-arm", "curriculum_arm.toml"),
     spec_table("curriculum-push", "curriculum_push.toml"),
     spec_table("flow-control", "flow_control.toml"),
     spec_table("flow-control-ppo", "flow_control_ppo.toml", extra="baselines"),
@@ -204,7 +205,9 @@ PENDING = {
     "konidaris-barto-2006-unbounded": "the clip's ablation: ~40 CPU-minutes (most of it triangle "
                                       "runs capped at 1,000,000 steps); measured 2026-12-16 "
                                       "with the earlier seed streams",
-    "curriculum-push": "hierarl run experiments/curriculum_push.toml: ~40 CPU-minutes",
+    "curriculum-arm": "being rerun at HEAD (~7 CPU-minutes)",
+    "curriculum-push": "being rerun at HEAD (~5 CPU-minutes; measured 2026-12-16 with the "
+                       "former runner)",
 }
 """Tables with markers but no stored data yet, and why."""
 
