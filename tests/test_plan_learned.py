@@ -16,7 +16,7 @@ from hierarl.domains.gripper.obstructed import ObstructedGripper
 from hierarl.errors import SpecError
 from hierarl.experiments.spec import agent_spec
 from hierarl.experiments.trials import TrialRun
-from hierarl.planner import InducedPolicy, PlanLearned, PlanLearnedAgent
+from hierarl.planner import InducedPolicy, PlanLearned, PlanLearnedAgent, Planner
 
 GOAL = {"gripping": 1, "block_elevation": 20}
 
@@ -121,6 +121,27 @@ def test_examples_and_records_are_deterministic_under_a_seed():
     assert first.agent.policy(GOAL)[1].text() == again.agent.policy(GOAL)[1].text()
     assert strip(first.records) != strip(other.records)
 
+
+
+@pytest.mark.parametrize("seed", [3, 7])
+def test_until_its_policy_first_acts_it_is_the_planner_with_the_same_seed(seed):
+    """The induced policy draws nothing from the agent's generator, so the exploration (the
+    learned table's whole cost before its first plan) is the planner's: the two agents are
+    compared on the same luck, not on two samples of it."""
+    runs = [TrialRun(GripperBlock(), factory, 4, seed, max_steps=1000)
+            for factory in (Planner("learned"), PlanLearned("learned"))]
+    for run in runs:
+        while not run.done:
+            run.step()
+    planner, learned = (run.records for run in runs)
+    acted = next((i for i, r in enumerate(learned) if r["info"]["policy_steps"]), len(learned))
+    before = learned[:acted]
+    assert any(not r["success"] for r in before) and any(r["success"] for r in before)
+    keys = ("start", "steps", "success")
+    counts = ("exploration_steps", "surprises", "plans")
+    for p, q in zip(planner, before):
+        assert [p[k] for k in keys] + [p["info"][k] for k in counts] == \
+            [q[k] for k in keys] + [q["info"][k] for k in counts]
 
 @pytest.mark.parametrize("induction", ["tree", "lookup"])
 def test_the_readable_policy_matches_its_decisions_on_sampled_states(induction):

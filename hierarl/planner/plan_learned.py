@@ -265,7 +265,10 @@ class PlanLearnedAgent(PlannerAgent):
         _check_rule(purity, support, induction)
         super().__init__(table, rng, **planner)
         self.purity, self.support, self.induction = float(purity), float(support), induction
-        self._random_state = int(rng.integers(2**31 - 1))
+        # the tree's tie-breaking seed comes from a child generator, so that `rng`'s stream,
+        # the exploration, stays the planner's: until a plan first reaches its goal the agent
+        # *is* the planner with the same seed, and the two are compared on the same luck
+        self._random_state = int(rng.spawn(1)[0].integers(2**31 - 1))
         self.policies: dict[tuple[str, ...], tuple[MappedState, InducedPolicy]] = {}
         self.policy_steps = self.policy_failures = self.vetoes = self.unconfident = 0
         self.examples_added = 0
