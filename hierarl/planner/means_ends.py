@@ -21,8 +21,11 @@ the table's means-ends estimate (`_estimate`: the repeats of the cheapest operat
 unmet condition plus, once per variable, the conditions those operators need, regressed the
 same way). The estimate is exact on the gripper world and an upper bound on nothing in
 general, so search plans are optimal only where it is admissible; the search is complete within
-`max_expansions` expansions either way, which also bounds means-ends analysis (in predictions),
-so `plan` always returns or raises in bounded time.
+`max_expansions` expansions either way, which also bounds means-ends analysis (in predictions
+and routes tried: a route whose preconditions recurse into subgoals that fail predicts nothing,
+and on a learned table of many conditional effects those failures multiply, measured at seconds
+per plan on a plan-learned activity's table before routes were charged), so `plan` always
+returns or raises in bounded time.
 
 **A goal on a derived quantity** (a rod's tip, an arm's end effector) has no difference the
 table can reduce; `plan(state, goal, region)` plans by the backbone alone toward the states
@@ -92,8 +95,8 @@ class MeansEnds(Transient):
     table : DifferenceTable
         The planner's model; it may change between calls (learning), never during one.
     max_expansions : int
-        Bound on the work of one `plan` call: predictions for means-ends analysis, then state
-        expansions for the search.
+        Bound on the work of one `plan` call: predictions and routes tried for means-ends
+        analysis, then state expansions for the search.
     max_depth : int, optional
         Most levels of goal and nested subgoals (1: the goal alone; default: twice the
         number of state variables).
@@ -351,6 +354,9 @@ class MeansEnds(Transient):
         difference = self._difference(state, test)
         others = [t for t in targets if t is not test]
         for _, _, _, op, _, tests in self._routes_for(state, test, others):
+            if budget[0] <= 0:
+                raise _Exhausted
+            budget[0] -= 1  # a route tried is work, whether or not it predicts a step
             mark = len(trail)
             s: State | None = state
             if not _holds(s, tests):
