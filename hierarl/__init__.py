@@ -49,6 +49,7 @@ for _module, _names in {
     "hierarl.state": ("MappedState", "StateSpace", "StateVar"),
     "hierarl.worlds": ("Effector", "Element", "World"),
     "hierarl.planner.plan_learned": ("InducedPolicy", "PlanLearned", "PlanLearnedAgent"),
+    "hierarl.planner.planned_activity": ("Plans",),
 }.items():
     _EXPORTS.update(dict.fromkeys(_names, _module))
 
@@ -103,5 +104,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs: the names __getattr__ serves
     from hierarl.planner import (DifferenceTable, GoalRegion, HierarchicalPlanner, MeansEnds,
                                  Plan, Planner, PlanLibrary, PlannerAgent)
     from hierarl.planner.plan_learned import InducedPolicy, PlanLearned, PlanLearnedAgent
+    from hierarl.planner.planned_activity import Plans
     from hierarl.state import MappedState, StateSpace, StateVar
     from hierarl.worlds import Effector, Element, World

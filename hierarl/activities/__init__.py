@@ -2,7 +2,8 @@
 
 from hierarl.activities.activity import (Activity, Binding, Delta, Maximize, Minimize, Operator,
                                          Param, Target)
-from hierarl.activities.control import CONTROLS, Executor, PersistentExecutor, StepwiseExecutor
+from hierarl.activities.control import (CONTROLS, ActivityControl, ActivityLearning, Executor,
+                                        PersistentExecutor, StepwiseExecutor)
 from hierarl.activities.exploration import EpsilonGreedy, Exploration, Softmax
 from hierarl.activities.flat import FlatQ, FlatQAgent
 from hierarl.activities.hierarchical_q import HierarchicalQ
@@ -12,7 +13,7 @@ from hierarl.activities.sarsa import QInitializer, SarsaLambda, SarsaLambdaAgent
 
 __all__ = [
     "Activity", "Binding", "Delta", "Maximize", "Minimize", "Operator", "Param", "Target",
-    "CONTROLS", "Executor", "PersistentExecutor", "StepwiseExecutor", "HierarchicalQ",
+    "CONTROLS", "ActivityControl", "ActivityLearning", "Executor", "PersistentExecutor", "StepwiseExecutor", "HierarchicalQ",
     "EpsilonGreedy", "Exploration", "Softmax", "FlatQ", "FlatQAgent", "Hierarchy",
     "PRESETS", "REWARDS", "ActivityLearner", "QSpec", "RewardFn",
     "QInitializer", "SarsaLambda", "SarsaLambdaAgent",

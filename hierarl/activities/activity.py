@@ -25,6 +25,7 @@ from hierarl.state import Maximize, Minimize, StateVar, _Bound
 from hierarl.worlds.base import Effector
 
 if TYPE_CHECKING:
+    from hierarl.activities.control import ActivityLearning
     from hierarl.activities.learner import QSpec
     from hierarl.state import StateSpace
 
@@ -78,10 +79,17 @@ class Activity:
         The eight Q-learning specifications; `None` means the executor's default spec.
     doc : str
         What the activity is for, shown by `hierarl show`.
+    learner : ActivityLearning, optional
+        How the activity learns to use its operators other than by Q-learning under `spec`
+        (None, the default): `hierarl.planner.Plans()` plans over them with a difference
+        table learned online and acts from the policy induced from its plans that reached the
+        goal, while its parent and children stay what they are (`control.ActivityLearning`
+        is the protocol; the activities know no planner).
     """
 
     def __init__(self, name: str, goal: Mapping["StateVar | str", Target],
-                 operators: Sequence["Operator"], spec: "QSpec | None" = None, doc: str = ""):
+                 operators: Sequence["Operator"], spec: "QSpec | None" = None, doc: str = "",
+                 learner: "ActivityLearning | None" = None):
         if not isinstance(name, str) or not name:
             raise HierarchyError(f"activity name must be a non-empty string, got {name!r}")
         self.name = name
@@ -98,8 +106,13 @@ class Activity:
         if not self.operators:
             raise HierarchyError(
                 f"activity {name!r} has no operators; give effectors, activities or bindings")
+        if learner is not None and not callable(getattr(learner, "control", None)):
+            raise HierarchyError(f"activity {name!r}: learner {learner!r} is not an "
+                                 f"ActivityLearning (it has no control(node, space, rng)); "
+                                 f"give None (Q-learning) or e.g. hierarl.planner.Plans()")
         self.spec = spec
         self.doc = doc
+        self.learner = learner
 
     @property
     def params(self) -> frozenset[str]:
@@ -112,7 +125,8 @@ class Activity:
 
     def __repr__(self) -> str:
         ops = ", ".join(o.name for o in self.operators)
-        return f"Activity({self.name!r}, goal={self.goal!r}, operators=[{ops}])"
+        learner = "" if self.learner is None else f", learner={self.learner!r}"
+        return f"Activity({self.name!r}, goal={self.goal!r}, operators=[{ops}]{learner})"
 
 
 class Binding:

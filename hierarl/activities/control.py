@@ -11,6 +11,13 @@ kept to reproduce why it failed: the whole path of activities is re-selected fro
 every primitive step, so an activity's experience is a string of one-step fragments with
 "unexplained jumps" between them.
 
+An activity with a `learner` (`Activity(..., learner=Plans())`, or named in the executor's
+`learners`) is not a Q-learner: its `ActivityLearning` makes the control that runs it, such as
+`hierarl.planner.Plans`, which plans over its operators and acts from the policy induced from
+its plans. The persistent executor runs it as any other activity, one decision per operator
+application (`Executor.apply`), and the stepwise one refuses it (a plan needs control to
+persist between steps).
+
 Both bound a trial in primitive steps and in decisions (an application that takes no step still
 costs a decision), so no policy can loop forever. Reaching the root goal ends the trial at once;
 every active activity then backs up what it has seen so far.
@@ -19,7 +26,7 @@ every active activity then backs up what it has seen so far.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Protocol
 
 import numpy as np
 
@@ -32,10 +39,36 @@ from hierarl.state import MappedState
 from hierarl.agent import TrialOutcome
 from hierarl.worlds.base import Effector, State, World
 
-__all__ = ["PersistentExecutor", "StepwiseExecutor", "Executor", "CONTROLS"]
+__all__ = ["PersistentExecutor", "StepwiseExecutor", "Executor", "CONTROLS", "ActivityLearning",
+           "ActivityControl"]
 
 HierarchyBuilder = Callable[[World], Activity]
 """Builds a hierarchy's root activity over a world: `hierarl.examples.obtain`, or a user's."""
+
+
+class ActivityControl(Protocol):
+    """How one activity of an executor reaches its goals other than by Q-learning (made by an
+    `ActivityLearning`): `execute` runs one invocation through `Executor.apply`; `begin_trial`
+    and `trial_info` are its counts for the trial's record; `adopt` takes over what another
+    control of the same activity learned (a retargeted run), True if it did."""
+
+    name: str
+
+    def execute(self, executor: "Executor", node: "_Node", goal: tuple[float, ...],
+                params: dict, root: bool) -> None: ...
+
+    def begin_trial(self) -> None: ...
+
+    def trial_info(self) -> dict: ...
+
+    def adopt(self, other: "ActivityControl") -> bool: ...
+
+
+class ActivityLearning(Protocol):
+    """Settings that make an `ActivityControl` for one compiled activity: `Activity(...,
+    learner=...)`. The activities know the protocol only; `hierarl.planner.Plans` is one."""
+
+    def control(self, node: "_Node", space, rng: np.random.Generator) -> ActivityControl: ...
 
 
 class _Op:
@@ -56,7 +89,9 @@ _NO_PARAMS: dict = {}
 
 
 class _Node:
-    """A compiled activity: its mapped state, goal rules, learner, operators and patience."""
+    """A compiled activity: its mapped state, goal rules, learner (a Q-learner, or for an
+    activity with its own `ActivityLearning` the control it made, `control`), operators and
+    patience."""
 
     def __init__(self, activity: Activity, world_space, spec: QSpec):
         self.activity, self.name, self.spec = activity, activity.name, spec
@@ -66,6 +101,7 @@ class _Node:
         self._delta = self.rules[0][1:] if len(self.rules) == 1 and self.rules[0][0] == "delta" else None
         self.ops: list[_Op] = []
         self.learner: ActivityLearner | None = None
+        self.control: ActivityControl | None = None
         self.reward = spec.reward_fn
         # a reward that declares `sees_states` (hierarl.shaping) is also given (state, next_state)
         self.reward_states = bool(getattr(self.reward, "sees_states", False))
@@ -102,15 +138,25 @@ class Executor:
     builder : callable, optional
         Builds the root over another world when the run is retargeted (`retarget`); default:
         the same root activity.
+    learners : mapping of str to ActivityLearning
+        Activities (by name; "*" for every activity) to learn by these instead of Q,
+        overriding their own `learner`.
     """
 
     def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
                  max_steps: int = 1000, max_decisions: int | None = None,
-                 builder: HierarchyBuilder | None = None):
+                 builder: HierarchyBuilder | None = None,
+                 learners: "Mapping[str, ActivityLearning] | None" = None):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
         self.hierarchy, self.world, self.rng = hierarchy, hierarchy.world, rng
         self.spec, self.builder = spec, builder
+        self.learners = dict(learners or {})
+        unknown = sorted(set(self.learners) - set(hierarchy.activities) - {"*"})
+        if unknown:
+            raise SpecError(f"learners: no activity named {unknown} in hierarchy "
+                            f"{hierarchy.root.name!r}; its activities are "
+                            f"{list(hierarchy.activities)}")
         self.max_steps = max_steps
         self.max_decisions = max_decisions or 10 * max_steps
         self.nodes: dict[str, _Node] = {}
@@ -124,9 +170,19 @@ class Executor:
                 else:
                     node.ops.append(_Op(op.name, child=self.nodes[op.activity.name],
                                         bindings=tuple(op.values.items())))
-            node.learner = ActivityLearner(name, [o.name for o in node.ops],
-                                           node.mapped.n_features, node.spec)
+            learning = self.learning(name)
+            if learning is not None:
+                node.control = learning.control(node, self.world.space, rng)
+            else:
+                node.learner = ActivityLearner(name, [o.name for o in node.ops],
+                                               node.mapped.n_features, node.spec)
         self.root = self.nodes[hierarchy.root.name]
+
+    def learning(self, name: str) -> "ActivityLearning | None":
+        """How activity `name` learns, where not by Q: its entry in `learners` (or the "*"
+        entry), else its own `learner`."""
+        return self.learners.get(name, self.learners.get(
+            "*", self.hierarchy.activities[name].learner))
 
     def adopt_learners(self, other: "Executor") -> list[str]:
         """Take over `other`'s learned Q functions for every activity of the same name whose
@@ -142,10 +198,16 @@ class Executor:
         taken = []
         for name, node in self.nodes.items():
             theirs = nodes.get(name)
-            if (theirs is not None and theirs.mapped.feature_names == node.mapped.feature_names
-                    and [o.name for o in theirs.ops] == [o.name for o in node.ops]):
+            if (theirs is None or theirs.mapped.feature_names != node.mapped.feature_names
+                    or [o.name for o in theirs.ops] != [o.name for o in node.ops]
+                    or (theirs.control is None) != (node.control is None)):
+                continue
+            if node.control is not None:
+                if not node.control.adopt(theirs.control):
+                    continue
+            else:
                 node.learner = theirs.learner
-                taken.append(name)
+            taken.append(name)
         return taken
 
     def retarget(self, world: World, goal: "Mapping[str, Target] | None" = None) -> list[str]:
@@ -157,11 +219,11 @@ class Executor:
         root = self.builder(world) if self.builder is not None else self.hierarchy.root
         if goal is not None:
             root = Activity(root.name, goal=dict(goal), operators=root.operators,
-                            spec=root.spec, doc=root.doc)
+                            spec=root.spec, doc=root.doc, learner=root.learner)
         previous = self.nodes
         Executor.__init__(self, Hierarchy(root, world), self.spec, self.rng,
                           max_steps=self.max_steps, max_decisions=self.max_decisions,
-                          builder=self.builder)
+                          builder=self.builder, learners=self.learners)
         return self._adopt(previous)
 
     def root_goal(self, state: State) -> dict[str, float]:
@@ -176,9 +238,35 @@ class Executor:
         self._root_goal = self.root.goal(start, _NO_PARAMS)
         self._root_achieved = self.root.mapped.achieved
         self._done = self._root_achieved(start, self._root_goal)
+        controls = [node.control for node in self.nodes.values() if node.control is not None]
+        for c in controls:
+            c.begin_trial()
         if not self._done:
             self._run_root()
-        return TrialOutcome(self._steps, self._decisions, self._done, dict(self._invocations))
+        info = {"activities": {c.name: c.trial_info() for c in controls}} if controls else {}
+        return TrialOutcome(self._steps, self._decisions, self._done, dict(self._invocations),
+                            info)
+
+    def apply(self, node: _Node, k: int, params: dict) -> State:
+        """Apply `node`'s operator `k` now, as one decision: its effector, or its child
+        activity (goal resolved with `node`'s invocation `params`) under this executor's
+        control; the state after. How a plan-learned activity acts."""
+        op = node.ops[k]
+        self._decisions += 1
+        if op.effector is not None:
+            return self._primitive(op.effector)
+        child_params = op.child_params(params)
+        state = self.world.state
+        self._execute(op.child, op.child.goal(state, child_params), child_params)
+        return self.world.state
+
+    def interrupted(self) -> bool:
+        """Whether the trial is over: the root goal holds, or a cap was hit."""
+        return self._done or self._exhausted()
+
+    def _execute(self, node: _Node, goal: tuple, params: dict,
+                 root: bool = False) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError(f"{type(self).__name__} runs no sub-activity on request")
 
     def _run_root(self) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -224,6 +312,9 @@ class PersistentExecutor(Executor):
     def _execute(self, node: _Node, goal: tuple, params: dict, root: bool = False) -> None:
         # the innermost loop of every run: locals instead of attribute lookups, no helper calls
         self._invocations[node.name] += 1
+        if node.control is not None:
+            node.control.execute(self, node, goal, params, root)
+            return
         world, rng, trial = self.world, self.rng, self._trial
         step, root_goal, root_achieved = world.step, self._root_goal, self._root_achieved
         max_steps, max_decisions = self.max_steps, self.max_decisions
@@ -282,6 +373,16 @@ class PersistentExecutor(Executor):
 
 class StepwiseExecutor(Executor):
     """The paper's first design: re-select the whole path from the root at every step."""
+
+    def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
+                 **settings):
+        super().__init__(hierarchy, spec, rng, **settings)
+        own = [name for name, node in self.nodes.items() if node.control is not None]
+        if own:
+            raise SpecError(f"activities {own} have their own learner (such as Plans), which "
+                            f"needs the persistent executor (control='persistent'): stepwise "
+                            f"control re-selects every activity at every primitive step, so "
+                            f"no plan could be followed")
 
     def _run_root(self) -> None:
         root, world = self.root, self.world

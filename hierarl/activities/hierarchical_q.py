@@ -15,13 +15,13 @@ hierarchy is then rebuilt for the new world (a narrower block changes Grasp's go
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field
+from typing import Literal, Mapping
 
 import numpy as np
 
 from hierarl.activities.activity import Activity
-from hierarl.activities.control import CONTROLS, Executor, HierarchyBuilder
+from hierarl.activities.control import CONTROLS, ActivityLearning, Executor, HierarchyBuilder
 from hierarl.activities.hierarchy import Hierarchy
 from hierarl.activities.learner import QSpec
 from hierarl.agent import AgentFactory
@@ -47,12 +47,17 @@ class HierarchicalQ(AgentFactory):
     retarget_builder : callable, optional
         Builds the root after the run's task changes (default: `root`'s builder, or the same
         root).
+    learners : mapping of str to ActivityLearning
+        Activities (by name; "*" for all) of the built tree to learn otherwise than by Q,
+        e.g. `{"Reach": Plans()}` (`hierarl.planner.Plans`: plan-learned), overriding their
+        own `learner`; the others stay as declared.
     """
 
     root: "Activity | HierarchyBuilder"
     spec: QSpec | None = None
     control: Literal["persistent", "stepwise"] = "persistent"
     retarget_builder: HierarchyBuilder | None = None
+    learners: "Mapping[str, ActivityLearning]" = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.control not in CONTROLS:
@@ -90,18 +95,28 @@ class HierarchicalQ(AgentFactory):
 
     def supports(self, world: World) -> str | None:
         try:
-            Hierarchy(self.build_root(world), world)
+            hierarchy = Hierarchy(self.build_root(world), world)
         except HierarlError as exc:
             return str(exc)
+        unknown = sorted(set(self.learners) - set(hierarchy.activities) - {"*"})
+        if unknown:
+            return (f"learners names {unknown}, which {hierarchy.root.name!r} does not have; "
+                    f"its activities are {list(hierarchy.activities)}")
+        own = self.learners or any(a.learner is not None
+                                   for a in hierarchy.activities.values())
+        if own and self.control != "persistent":
+            return "activities with their own learner (such as Plans) need control 'persistent'"
         return None
 
     def describe(self, agent: Executor) -> dict:
+        own = {n: repr(agent.learning(n))
+               for n, node in agent.nodes.items() if node.control is not None}
         return {"agent": agent.hierarchy.root.name, "executor": self.control,
-                "spec": agent.spec.describe()}
+                "spec": agent.spec.describe(), **({"learners": own} if own else {})}
 
     def __call__(self, world: World, rng: np.random.Generator, max_steps: int) -> Executor:
         builder = self.retarget_builder or (None if isinstance(self.root, Activity)
                                             else self.root)
         return CONTROLS[self.control](Hierarchy(self.build_root(world), world),
                                       self.spec or QSpec(), rng, max_steps=max_steps,
-                                      builder=builder)
+                                      builder=builder, learners=self.learners)

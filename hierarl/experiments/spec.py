@@ -48,6 +48,7 @@ from hierarl.experiments.store import run_id
 from hierarl.experiments.trials import TrialRun
 from hierarl.planner import Planner
 from hierarl.planner.plan_learned import PlanLearned
+from hierarl.planner.planned_activity import Plans
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.gripper.spec import GripperSpec
 from hierarl.domains.navigation.planner import LatticePlanner
@@ -275,7 +276,9 @@ class _AgentSpec(_Spec):
 
 class HierarchySpec(_AgentSpec):
     """A learning hierarchy: a builder from `AGENTS` (or `module:function`, `file.py:function`),
-    run by an executor under a preset `QSpec` with some fields overridden."""
+    run by an executor under a preset `QSpec` with some fields overridden; `plans` names the
+    activities learned by planning instead (`hierarl.planner.Plans()`; `["*"]`: all of them),
+    the others stay Q-learners."""
 
     kind: Literal["hierarchy"] = "hierarchy"
     policy_view: ClassVar[bool] = True
@@ -284,6 +287,7 @@ class HierarchySpec(_AgentSpec):
     preset: Literal[tuple(PRESETS)] = "default"
     executor: Literal[tuple(CONTROLS)] = "persistent"
     spec: QSpecFields = QSpecFields()
+    plans: list[str] | None = None  # None, not []: a run's id stays what it was without it
 
     @field_validator("name")
     @classmethod
@@ -296,7 +300,13 @@ class HierarchySpec(_AgentSpec):
     def factory(self, change: "ChangeSpec | None" = None) -> HierarchicalQ:
         then = change.hierarchy if change is not None else None
         return HierarchicalQ(hierarchy_builder(self.name), self.qspec(), self.executor,
-                             retarget_builder=hierarchy_builder(then) if then else None)
+                             retarget_builder=hierarchy_builder(then) if then else None,
+                             learners=_plans(self.plans))
+
+
+def _plans(names: list[str] | None) -> dict[str, Plans]:
+    """The `learners` of a hierarchy whose activities `names` ("*": all) learn by planning."""
+    return {name: Plans() for name in names or ()}
 
 
 class _BuiltAgent(_Built, _AgentSpec):

@@ -2,7 +2,8 @@
 means-ends analysis inside a complete best-first search, explained plans, a library of plans
 that worked, planning over declared activities, and an agent that monitors execution and
 replans, and the
-agent that induces a policy from the plans that worked (`PlanLearned`)."""
+agent that induces a policy from the plans that worked (`PlanLearned`), also as one activity
+of a Q hierarchy (`Plans`)."""
 
 from hierarl.errors import PlanningError
 from hierarl.planner.agent import MODES, Planner, PlannerAgent
@@ -14,6 +15,7 @@ from hierarl.planner.library import Macro, PlanLibrary, Skeleton
 from hierarl.planner.means_ends import MeansEnds
 from hierarl.planner.plan import Difference, Plan, PlanStep, Subgoal
 from hierarl.planner.plan_learned import INDUCTIONS, InducedPolicy, PlanLearned, PlanLearnedAgent, Rule
+from hierarl.planner.planned_activity import PlannedActivity, Plans
 from hierarl.planner.region import GoalRegion
 from hierarl.planner.table import DifferenceTable, Effect, Tally
 
@@ -23,4 +25,5 @@ __all__ = [
     "HierarchicalPlan", "HierarchicalPlanner",
     "KINDS", "OBSTRUCTION", "ElementAwareAgent", "ElementKind", "Guard", "with_elements",
     "GoalRegion", "INDUCTIONS", "InducedPolicy", "PlanLearned", "PlanLearnedAgent", "Rule",
+    "Plans", "PlannedActivity",
 ]
