@@ -10,6 +10,7 @@ import pytest
 
 from hierarl.activities import (Activity, HierarchicalQ, Hierarchy, PersistentExecutor, QSpec,
                                 StepwiseExecutor)
+from hierarl.checks import check_agent_factory
 from hierarl.domains.gripper import GripperBlock
 from hierarl.domains.gripper.obtain import obtain
 from hierarl.errors import HierarchyError, SpecError
@@ -153,3 +154,8 @@ def test_the_spec_names_the_planned_activities_and_leaves_other_run_ids_alone():
     assert spec.factory().learners == {"Reach": Plans(), "Grasp": Plans()}
     assert HierarchySpec(name="obtain", plans=["*"]).factory().learners == {"*": Plans()}
     assert "plans" not in HierarchySpec(name="obtain").model_dump(exclude_none=True)
+
+
+def test_a_hierarchy_with_a_plan_learned_activity_meets_the_agent_contract():
+    factory = HierarchicalQ(obtain, learners={"Reach": Plans()})
+    assert check_agent_factory(factory, GripperBlock(), trials=3, max_steps=200) is None

@@ -38,6 +38,13 @@ the examples are noise-free plan steps, and the confidence rule, not pruning, de
 the tree is trusted. `induction="lookup"` is the no-generalization baseline: the same rule
 applied to each exact mapped state seen, to measure what induction adds.
 
+**Exploration is the planner's.** The agent draws from its generator only what the planner
+draws (the tree's tie-breaking seed comes from a spawned child generator), so with one seed it
+explores exactly as the planner does until its policy first acts. On the gripper with a learned
+table the learning cost is the exploration to the first grip; when the tree's seed was drawn
+from the agent's own stream, that stream was shifted and the two agents' costs were two
+samples of that luck (median 10,573 vs 4,162 steps over 5 seeds), not a cost of the policy.
+
 Goal changes: the mapped state is goal-relative, so a policy induced for one goal value
 serves another on the same variables without new plans where it covers it (the agent keeps
 one policy per set of goal variables). A goal on a derived quantity (an arm's target point)

@@ -113,17 +113,20 @@ class Plans:
     purity, support, induction, explore_run :
         As `PlanLearnedAgent`'s (the confidence rule, the induction, exploration runs).
     max_expansions : int
-        The planner's bound per plan. Lower than the flat planner's 20,000: an activity's
-        plans are short, and while its table is incomplete (its children still learning)
-        a search that cannot reach the goal spends the whole bound at every invocation
-        (20,000 expansions took ~3 s per failed plan on the gripper's Obtain).
+        The planner's bound per plan. Far lower than the flat planner's 20,000: an
+        activity's plans are short (Obtain's 4 steps, Arm's at most 20), and while its table
+        is incomplete or noisy (its children still learning) a plan that cannot reach the goal
+        spends the whole bound, at almost every invocation since the table keeps changing:
+        on the whole Obtain tree plan-learned, 20,000 took ~3 s per failed plan and 2,000 up to
+        1.5 s (one seed of 1,000 trials past 15 minutes); the runs with 500 are in
+        experiments/README.md ("Activities learned by planning").
     """
 
     purity: float = 0.9
     support: float = 3.0
     induction: str = "tree"
     explore_run: float = 10.0
-    max_expansions: int = 2_000
+    max_expansions: int = 500
 
     def __post_init__(self) -> None:
         _check_rule(self.purity, self.support, self.induction)
