@@ -5,7 +5,7 @@ from hierarl.experiments.compare import (ComparisonSpec, builtin_spec, load_comp
 from hierarl.experiments.plots import plot_efficiency
 from hierarl.experiments.report import write_report
 from hierarl.experiments.results import ConfigResult, group_results, results_table, store_status
-from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
+from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm, p_below,
                                        probability_of_improvement, stratified_bootstrap_ci)
 from hierarl.experiments.spec import ExperimentSpec, RunConfig, expand, json_schema, load_spec
 from hierarl.experiments.store import RunRecord, RunStore, RunWriter, read_run, run_id
@@ -19,7 +19,7 @@ from hierarl.experiments.seeds import generator, stream
 from hierarl.experiments.trials import TrialRun, TrialsResult, block_means, run_trials
 
 __all__ = [
-    "BlockStats", "Interval", "block_statistics", "iqm", "probability_of_improvement",
+    "BlockStats", "Interval", "block_statistics", "iqm", "p_below", "probability_of_improvement",
     "stratified_bootstrap_ci", "RunRecord", "RunStore", "RunWriter", "read_run", "run_id",
     "ExperimentSpec", "RunConfig", "expand", "json_schema", "load_spec",
     "TrialRun", "TrialsResult", "block_means", "run_trials", "plot_efficiency",

@@ -32,7 +32,7 @@ from scipy import stats as _sps
 from hierarl.errors import SpecError
 
 __all__ = ["iqm", "BlockStats", "Interval", "block_statistics", "stratified_bootstrap_ci",
-           "probability_of_improvement", "mean_interval", "median_text"]
+           "probability_of_improvement", "p_below", "mean_interval", "median_text"]
 
 
 def iqm(x: ArrayLike, axis: int | None = None) -> float | np.ndarray:
@@ -252,6 +252,16 @@ def probability_of_improvement(x: ArrayLike, y: ArrayLike,
     counts_y = generator.multinomial(m, np.full(m, 1.0 / m), size=n_resamples)
     resampled = np.einsum("ri,ij,rj->r", counts_x, wins, counts_y) / (n * m)
     return Interval(estimate, *_percentile_interval(resampled, confidence), confidence)
+
+
+def p_below(x: ArrayLike, y: ArrayLike) -> float:
+    """The p-value of the one-sided Mann-Whitney U test that runs of X tend to score lower than
+    runs of Y (alternative: P(X < Y) > P(X > Y)); small when X is reliably the lower, near 1
+    when it is the higher. A rank test, so one run capped far out weighs no more than any run
+    above the other sample (scipy's method: exact for small samples without ties, else the
+    normal approximation with the tie correction)."""
+    a, b = _sample(x, "x"), _sample(y, "y")
+    return float(_sps.mannwhitneyu(a, b, alternative="less").pvalue)
 
 
 def mean_interval(values: ArrayLike, rng: "np.random.Generator | int",

@@ -2,10 +2,10 @@
 
 from hierarl.domains.registry import Domain
 from hierarl.domains.rod.spec import RodSpec
-from hierarl.domains.rod.world import BEACON_LAYOUTS, RodPositioning, generate_rod_task
+from hierarl.domains.rod.world import BEACON_LAYOUTS, RodPositioning, generate_rod_task, rod_walls
 
-__all__ = ["RodPositioning", "generate_rod_task", "BEACON_LAYOUTS", "RodSpec", "ROD_ID",
-           "DOMAIN"]
+__all__ = ["RodPositioning", "generate_rod_task", "rod_walls", "BEACON_LAYOUTS", "RodSpec",
+           "ROD_ID", "DOMAIN"]
 
 ROD_ID = "hierarl/RodPositioning-v0"
 """Gymnasium id of `RodPositioning` (reach the target; keyword arguments configure the task)."""

@@ -56,7 +56,7 @@ from hierarl.errors import WorldError
 from hierarl.state import StateSpace, StateVar
 from hierarl.worlds.base import Effector, GoalValues, State, World
 
-__all__ = ["RodPositioning", "generate_rod_task", "BEACON_LAYOUTS", "beacon_signal"]
+__all__ = ["RodPositioning", "generate_rod_task", "rod_walls", "BEACON_LAYOUTS", "beacon_signal"]
 
 ANGLES = 36
 """Orientations: multiples of 10 degrees."""
@@ -393,7 +393,7 @@ def generate_rod_task(rng: np.random.Generator, size: int,
                       layout: Literal["homing", "triangle"] = "homing", *,
                       n_obstacles: int | None = None, rod_length: float = 3.0,
                       goal_radius: float = 1.0, min_start_steps: int | None = None,
-                      attempts: int = 200) -> RodPositioning:
+                      walls: int = 0, gap: int = 1, attempts: int = 200) -> RodPositioning:
     """A random solvable task drawn only from `rng`.
 
     Obstacles: `n_obstacles` (default `size // 5`) rectangles with sides 1..max(2, size // 6) at
@@ -401,6 +401,12 @@ def generate_rod_task(rng: np.random.Generator, size: int,
     uniform free pose from which BFS reaches the target in at least `min_start_steps` (default
     `size // 2`) steps. Beacons by `layout` (`BEACON_LAYOUTS`). A draw that fails any condition
     is redrawn; after `attempts` failures a `WorldError` says which sizes to try.
+
+    `walls` > 0 adds that many walls (`rod_walls`): the workspace becomes a serpentine of
+    `walls + 1` chambers joined by gaps `gap` units wide, the start is drawn in the bottom
+    chamber and the target in the top one, so the rod crosses every chamber and, where the gap
+    is narrower than the rod, turns to pass each gap end-on. `walls = 0` draws exactly the tasks
+    it drew before the option existed (the same numbers from `rng`, in the same order).
     """
     if layout not in BEACON_LAYOUTS:
         raise WorldError(f"generate_rod_task: layout must be one of {BEACON_LAYOUTS}, got {layout!r}")
@@ -410,6 +416,10 @@ def generate_rod_task(rng: np.random.Generator, size: int,
     if isinstance(n_obstacles, bool) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles < 0:
         raise WorldError(f"generate_rod_task: n_obstacles must be an integer >= 0, got {n_obstacles!r}")
     min_start_steps = size // 2 if min_start_steps is None else min_start_steps
+    fixed = rod_walls(size, walls, gap)
+    # the start's chamber ends below the first wall, the target's begins above the last
+    start_top = fixed[0][1] if fixed else size
+    target_bottom = fixed[-1][3] if fixed else 0
     side = max(2, size // 6)
     for _ in range(attempts):
         obstacles = []
@@ -417,7 +427,8 @@ def generate_rod_task(rng: np.random.Generator, size: int,
             w, h = (int(v) for v in rng.integers(1, side + 1, size=2))
             x0, y0 = int(rng.integers(0, size - w + 1)), int(rng.integers(0, size - h + 1))
             obstacles.append((x0, y0, x0 + w, y0 + h))
-        tx, ty = (int(v) for v in rng.integers(0, size + 1, size=2))
+        obstacles += fixed
+        tx, ty = (int(v) for v in rng.integers((0, target_bottom), size + 1, size=2))
         if any(x0 < tx < x1 and y0 < ty < y1 for x0, y0, x1, y1 in obstacles):
             continue
         others = [tuple(float(v) for v in p) for p in rng.uniform(0, size, size=(N_BEACONS, 2))]
@@ -425,7 +436,7 @@ def generate_rod_task(rng: np.random.Generator, size: int,
             beacons = [(float(tx), float(ty))] + others[1:]
         else:
             beacons = [(0.0, float(ty)), (float(tx), float(size)), (float(size), float(ty))] + others[3:]
-        start = (int(rng.integers(0, size + 1)), int(rng.integers(0, size + 1)),
+        start = (int(rng.integers(0, size + 1)), int(rng.integers(0, start_top + 1)),
                  int(rng.integers(0, ANGLES)))
         try:
             world = RodPositioning(size, obstacles, None, (tx, ty), beacons,
@@ -437,4 +448,24 @@ def generate_rod_task(rng: np.random.Generator, size: int,
         world._place_start(start)
         return world
     raise WorldError(f"generate_rod_task: no solvable {size}x{size} task with {n_obstacles} "
-                     f"obstacles in {attempts} draws; use fewer obstacles or a larger size")
+                     f"obstacles and {walls} walls (gap {gap}) in {attempts} draws; use fewer "
+                     f"obstacles or walls, a wider gap or a larger size")
+
+
+def rod_walls(size: int, walls: int, gap: int) -> list[tuple[int, int, int, int]]:
+    """`walls` horizontal walls, 1 unit thick, at evenly spaced heights across a `size`-wide
+    workspace, each open by a gap `gap` units wide at its right end (the first, lowest wall),
+    then its left, and so on: a serpentine in which a rod travels the whole width of every
+    chamber. Chambers must be at least 2 units high (`WorldError` otherwise)."""
+    for field, v, lo in (("walls", walls, 0), ("gap", gap, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise WorldError(f"generate_rod_task: {field} must be an integer >= {lo}, got {v!r}")
+    if walls and not gap < size:
+        raise WorldError(f"generate_rod_task: gap must be below the size {size}, got {gap}")
+    heights = [round((i + 1) * size / (walls + 1)) for i in range(walls)]
+    low = [b - a - 1 for a, b in zip([-1] + heights, heights + [size])]  # the chambers' heights
+    if walls and min(low) < 2:
+        raise WorldError(f"generate_rod_task: {walls} walls leave chambers {min(low)} units high "
+                         f"in a {size}x{size} workspace; at most {(size - 2) // 3} walls fit")
+    return [(0, y, size - gap, y + 1) if i % 2 == 0 else (gap, y, size, y + 1)
+            for i, y in enumerate(heights)]

@@ -26,8 +26,18 @@ max-Q value, `epochs` passes of per-sample gradient descent with `step_size` fro
 weights, unclipped.
 
 The test task is one fixed `test_size` task (seed `test_task_seed`) for every run, as the
-paper's Figure 2a is; the paper does not give its obstacles, start or rod length, and why the
-generator is unchanged for it is measured in experiments/README.md.
+paper's Figure 2a is; the paper does not give its obstacles, start or rod length. `test_task`
+(`TestTaskShape`) holds the generator's options for it: by default the random obstacles every
+earlier measurement used (a cell then stores no `test_task`, so its id and records are those
+it had before the option existed); `walls` and `gap` wall the target off behind gaps the rod
+must turn to pass (`generate_rod_task`), the task of `experiments/konidaris_barto_2006_regime.toml`,
+where uniform values take over 100,000 steps to first reach the goal as in the paper (why and
+what else was screened: experiments/README.md).
+
+The summary gives, per agent and k, the one-sided Mann-Whitney p-value of "steps to first reach
+the goal after k training tasks are fewer than uniform 0's" (`p_below`; the paper reports
+t-test p-values for the same comparison; the rank test because capped runs make the tails
+heavy).
 
 Seed streams are named (`seeds`) by the layout and seed index k, never by list positions:
 pool task t is `(seed, layout, k, "training-task", t)`, chosen by `(.., "training-tasks")`,
@@ -49,22 +59,33 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from hierarl.activities.sarsa import SarsaLambda
-from hierarl.domains.rod.world import N_BEACONS, RodPositioning, generate_rod_task
+from hierarl.domains.rod.world import N_BEACONS, RodPositioning, generate_rod_task, rod_walls
 from hierarl.domains.spec import SpecModel as _Spec
+from hierarl.errors import WorldError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.procedures import CellModel, Procedure, Summary
 from hierarl.experiments.seeds import SeedCount, entropy, generator
-from hierarl.experiments.stats import mean_interval
+from hierarl.experiments.stats import mean_interval, p_below
 from hierarl.experiments.trials import TrialRun
 from hierarl.shaping.learned import LearnedShaping, greedy_values
 
-__all__ = ["ShapingTransferSpec", "ShapingCell", "UniformCell", "ShapingTransferProcedure",
-           "SHAPING_TRANSFER"]
+__all__ = ["ShapingTransferSpec", "TestTaskShape", "ShapingCell", "UniformCell",
+           "ShapingTransferProcedure", "SHAPING_TRANSFER"]
 
 PositiveInt = Annotated[int, Field(ge=1)]
 Layout = Literal["homing", "triangle"]
 Form = Literal["linear", "quadratic"]
 Fit = Literal["least-squares", "least-squares-unbounded", "konidaris-barto-2006"]
+
+
+class TestTaskShape(_Spec):
+    """The test task's options of `generate_rod_task` (its size and seed are the spec's
+    `test_size` and `test_task_seed`). The defaults are the generator's own: random boxes,
+    no walls."""
+
+    n_obstacles: Optional[Annotated[int, Field(ge=0)]] = None  # None: test_size // 5
+    walls: Annotated[int, Field(ge=0)] = 0
+    gap: PositiveInt = 1
 
 
 class ShapingTransferSpec(_Spec):
@@ -80,6 +101,7 @@ class ShapingTransferSpec(_Spec):
     task_pool: PositiveInt = 100
     test_size: Annotated[int, Field(ge=4)] = 40
     test_task_seed: int = 2006
+    test_task: TestTaskShape = TestTaskShape()
     evaluate_after: list[PositiveInt] = Field(default=[1, 2, 3, 6], min_length=1)
     test_episodes: PositiveInt = 30
     uniform_values: list[float] = [0.0, 500.0]
@@ -99,6 +121,11 @@ class ShapingTransferSpec(_Spec):
             given = getattr(self, field)
             if len(set(given)) != len(given):
                 raise ValueError(f"{field} must not repeat an entry, got {given}")
+        try:
+            rod_walls(self.test_size, self.test_task.walls, self.test_task.gap)
+        except WorldError as e:
+            raise ValueError(f"test_task (walls {self.test_task.walls}, gap "
+                             f"{self.test_task.gap}, test_size {self.test_size}): {e}") from None
         return self
 
 
@@ -108,14 +135,15 @@ def _agent(**fields) -> SarsaLambda:
 
 
 # the spec's fields each kind of cell holds (its id is its own config only)
-_TEST = {"seed", "test_size", "test_task_seed", "test_episodes", "test_max_steps"}
+_TEST = {"seed", "test_size", "test_task_seed", "test_task", "test_episodes", "test_max_steps"}
 _TRAINING = {"train_size", "train_episodes", "task_pool", "evaluate_after", "train_max_steps"}
 _GRADIENT = {"step_size", "epochs"}
 
 
 @lru_cache(maxsize=4)
-def _test_task(size: int, layout: str, seed: int) -> RodPositioning:
-    return generate_rod_task(np.random.default_rng(seed), size, layout)
+def _test_task(size: int, layout: str, seed: int, shape: TestTaskShape) -> RodPositioning:
+    return generate_rod_task(np.random.default_rng(seed), size, layout,
+                             **shape.model_dump(exclude_none=True))
 
 
 class _TestRun(CellModel):
@@ -126,6 +154,7 @@ class _TestRun(CellModel):
     seed: int
     test_size: int
     test_task_seed: int
+    test_task: TestTaskShape = TestTaskShape()
     test_episodes: int
     test_max_steps: int
 
@@ -134,13 +163,17 @@ class _TestRun(CellModel):
         return f"{self.layout}: {self.agent}"
 
     def stored_config(self) -> dict:
-        return {"procedure": "shaping-transfer", **self.model_dump(mode="json", exclude={"seed"})}
+        """The cell's fields but its seed, and `test_task` only when it is not the default
+        (so the cells of specs written before it existed keep their ids)."""
+        drop = {"seed"} | ({"test_task"} if self.test_task == TestTaskShape() else set())
+        return {"procedure": "shaping-transfer", **self.model_dump(mode="json", exclude=drop)}
 
     def _test(self, records: list[dict], agent: SarsaLambda, after: int,
               episodes: int) -> list[int | None]:
         """Learn the test task from scratch for `episodes` episodes after `after` training
         tasks, recording each episode; its steps (None: capped at `test_max_steps`)."""
-        run = TrialRun(_test_task(self.test_size, self.layout, self.test_task_seed), agent,
+        run = TrialRun(_test_task(self.test_size, self.layout, self.test_task_seed,
+                                  self.test_task), agent,
                        episodes, entropy(self.seed, self.layout, self.index, "test", after),
                        max_steps=self.test_max_steps)
         steps: list[int | None] = []
@@ -252,7 +285,8 @@ class ShapingTransferProcedure(Procedure):
     def summarize(self, spec: ShapingTransferSpec, out: Path) -> Summary:
         """Mean steps (95 % bootstrap CI over seeds) to first reach the goal per training count,
         and the per-episode curve of the last count, per layout and agent; runs that never
-        reached the goal within `test_max_steps` are counted at the cap and reported."""
+        reached the goal within `test_max_steps` are counted at the cap and reported. With
+        uniform 0 runs, each learned agent's count also has `p_below` (module docstring)."""
         groups: dict[tuple[str, str], list[dict]] = {(c.layout, c.agent): []
                                                      for c in self.cells(spec)}
         for cell, summary in self.finished(spec, out):
@@ -261,10 +295,32 @@ class ShapingTransferProcedure(Procedure):
         for (layout, agent), runs in groups.items():
             if runs:
                 data.setdefault(layout, {})[agent] = _entry(runs, spec.test_max_steps, spec.seed)
+        for layout, agents in data.items():
+            uniform = groups.get((layout, _BASELINE), [])
+            for agent, entry in agents.items():
+                if uniform and agent.startswith("learned"):
+                    entry["p_below"] = _p_below(groups[layout, agent], uniform,
+                                                spec.test_max_steps)
         return Summary(self.document(spec, data), data)
 
     def document(self, spec: ShapingTransferSpec, data: dict) -> Document:
         return _document(spec, data)
+
+
+_BASELINE = "uniform 0"
+"""The agent each learned agent's p-values compare with (the paper's Figures 3 and 6)."""
+
+
+def _first(runs: list[dict], k: str, cap: int) -> list[float]:
+    """Each run's steps to first reach the goal after `k` training tasks, a capped one at `cap`."""
+    return [cap if r["first_steps"][k] is None else r["first_steps"][k] for r in runs]
+
+
+def _p_below(runs: list[dict], uniform: list[dict], cap: int) -> dict[str, float]:
+    """Per training count, `p_below` of these runs' first-reach steps against uniform 0's."""
+    base = _first(uniform, "0", cap)
+    counts = sorted({k for r in runs for k in r["first_steps"]}, key=int)
+    return {k: p_below(_first(runs, k, cap), base) for k in counts}
 
 
 def _entry(runs: list[dict], cap: int, seed: int) -> dict:
@@ -272,35 +328,40 @@ def _entry(runs: list[dict], cap: int, seed: int) -> dict:
     counts = sorted({k for r in runs for k in r["first_steps"]}, key=int)
     first = {}
     for k in counts:
-        raw = [r["first_steps"][k] for r in runs]
-        first[k] = {**mean_interval([cap if s is None else s for s in raw], seed),
-                    "failed": sum(s is None for s in raw)}
+        first[k] = {**mean_interval(_first(runs, k, cap), seed),
+                    "failed": sum(r["first_steps"][k] is None for r in runs)}
     curve = np.array([[cap if s is None else s for s in r["curve"]] for r in runs], dtype=float)
     return {"first_steps": first, "curve_mean": curve.mean(axis=0).tolist(),
             "last5_mean": mean_interval(curve[:, -5:].mean(axis=1).tolist(), seed)}
 
 
 def _document(spec: ShapingTransferSpec, data: dict) -> Document:
+    tested = any("p_below" in s for agents in data.values() for s in agents.values())
     intro = (f"Steps to first reach the goal in the {spec.test_size}x{spec.test_size} test task "
              f"after k {spec.train_size}x{spec.train_size} training tasks (k = 0: uniform initial "
              f"values), mean over seeds [95 % bootstrap CI] and median; an episode capped at "
              f"{spec.test_max_steps:,} steps counts the cap, and as failed. Late episodes: mean "
-             f"steps per episode over the last 5 of {spec.test_episodes} (after the last k).")
+             f"steps per episode over the last 5 of {spec.test_episodes} (after the last k)."
+             + (f" p: one-sided Mann-Whitney U test of fewer steps than {_BASELINE}'s (the "
+                f"paper: t-test, p < 0.01 after one task)." if tested else ""))
     table = Table(f"{spec.name}: the test task (Figures 3 and 6: steps to first reach the goal; "
                   f"4 and 7: late episodes)",
                   ["layout", "agent", "k", "seeds", "mean [95 % CI]", "median", "failed",
-                   "late episodes"])
+                   "late episodes"] + ([f"p (< {_BASELINE})"] if tested else []))
     for layout, agents in data.items():
         for agent, s in agents.items():
             last, late = list(s["first_steps"])[-1], s["last5_mean"]
             for k, f in s["first_steps"].items():
                 key = f"{layout}.{agent}.{k}"
+                p = s.get("p_below", {}).get(k)
                 table.rows.append([
                     layout, agent, k, str(f["n"]),
                     TableCell.interval(f, ",.0f", f"{key}.mean"),
                     TableCell(f"{f['median']:,.0f}", f"{key}.median"),
                     TableCell(str(f["failed"]), f"{key}.failed"),
-                    TableCell.interval(late, ",.0f", f"{layout}.{agent}.late") if k == last else ""])
+                    TableCell.interval(late, ",.0f", f"{layout}.{agent}.late") if k == last else ""]
+                    + ([TableCell(f"{p:.2g}", f"{key}.p") if p is not None else ""]
+                       if tested else []))
     return Document(spec.name, [Text("h1", spec.name), Text("p", intro), table])
 
 
