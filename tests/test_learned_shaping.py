@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic import ValidationError
 
 from hierarl.errors import SpecError
 from hierarl.experiments.procedures import run_experiment, summarize, write_summary
+from hierarl.experiments.stats import p_below
 from hierarl.experiments.procedures.shaping_transfer import (SHAPING_TRANSFER, ShapingCell,
                                                              ShapingTransferSpec, UniformCell)
 from hierarl.shaping import LearnedShaping, greedy_values, sense_ahead
@@ -269,3 +271,40 @@ def test_cli_runs_a_spec(tmp_path):
     assert "learned linear" in result.stdout
     bad = CliRunner().invoke(app, ["run", str(spec), "--set", "layouts=['square']"])
     assert bad.exit_code == 2 and "layouts" in bad.output
+
+
+def test_test_task_shape_is_validated_and_stored_only_when_set():
+    """The test task's generator options: bad values name the field; the default is left out
+    of a cell's stored config (so the cells of earlier specs keep their ids), a set one kept."""
+    with pytest.raises(ValidationError, match="test_task.walls"):
+        _tiny(test_task={"walls": -1})
+    with pytest.raises(ValidationError, match="test_task .*at most 2 walls fit"):
+        _tiny(test_task={"walls": 3})
+    with pytest.raises(ValidationError, match="test_task.gap"):
+        _tiny(test_task={"walls": 1, "gap": 0})
+    plain, walled = _tiny(), _tiny(test_task={"walls": 1, "gap": 2})
+    plain_cells, walled_cells = (SHAPING_TRANSFER.cells(s) for s in (plain, walled))
+    assert all("test_task" not in c.stored_config() for c in plain_cells)
+    assert all(c.stored_config()["test_task"]["walls"] == 1 for c in walled_cells)
+    assert not {c.run_id for c in plain_cells} & {c.run_id for c in walled_cells}
+
+
+def test_summary_tests_learned_agents_against_uniform_zero(tmp_path):
+    """Each learned agent's counts get the one-sided p-value against uniform 0's runs (and a
+    column in the table); without uniform 0 runs there is nothing to test against."""
+    spec = _tiny(uniform_values=[0.0, 500.0], test_task={"walls": 1, "gap": 2})
+    run_experiment(spec, tmp_path, backend="sequential")
+    summary = write_summary(spec, tmp_path)
+    homing = summary.data["homing"]
+    runs = {}
+    for cell, s in SHAPING_TRANSFER.finished(spec, tmp_path):
+        runs.setdefault(cell.agent, []).append(s["first_steps"])
+    learned = homing["learned linear (least-squares)"]["p_below"]
+    assert learned == {"1": p_below([r["1"] for r in runs["learned linear (least-squares)"]],
+                                    [r["0"] for r in runs["uniform 0"]])}
+    assert "p_below" not in homing["uniform 0"] and "p_below" not in homing["uniform 500"]
+    header = (tmp_path / "summary.md").read_text().split("\n| layout |")[1].split("\n")[0]
+    assert header.endswith("uniform 0) |") and "p (" in header
+    without = _tiny(uniform_values=[500.0], test_task={"walls": 1, "gap": 2})
+    data = summarize(without, tmp_path).data["homing"]
+    assert not any("p_below" in entry for entry in data.values())

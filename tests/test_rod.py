@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from hierarl.errors import WorldError
 from hierarl.domains import world_class
-from hierarl.domains.rod import RodPositioning, generate_rod_task
+from hierarl.domains.rod import RodPositioning, generate_rod_task, rod_walls
 from hierarl.domains.rod.world import BEACON_RANGE, beacon_signal
 
 FORWARD, BACKWARD, CCW, CW = range(4)
@@ -185,6 +185,59 @@ def test_generator_is_deterministic_and_solvable():
     c = generate_rod_task(np.random.default_rng(4), 15, "homing")
     assert repr(a) == repr(b) != repr(c)
     assert a.min_steps(a.start, a.default_goal) >= 15 // 2
+
+
+def test_walls_make_a_serpentine_of_chambers():
+    assert rod_walls(20, 1, 2) == [(0, 10, 18, 11)]
+    assert rod_walls(20, 2, 3) == [(0, 7, 17, 8), (3, 13, 20, 14)]   # gaps right, then left
+    assert rod_walls(20, 0, 2) == []
+    assert len(rod_walls(40, 12, 1)) == 12                              # chambers 2 units high
+
+
+def test_walled_task_crosses_the_gap_end_on():
+    """Start below the wall, target above it, and the only way is through the gap, which a rod
+    3 long can pass only turned toward it: no free pose lies flat along the wall's line."""
+    w = generate_rod_task(np.random.default_rng(0), 20, "homing", n_obstacles=0, walls=1, gap=2)
+    assert w.obstacles == ((0, 10, 18, 11),)
+    assert w.start[1] <= 10 and w.target[1] >= 11
+    assert w.min_steps(w.start, w.default_goal) is not None
+    closed = RodPositioning(20, w.obstacles + ((18, 10, 20, 11),), w.start, w.target, w.beacons)
+    assert closed.min_steps(closed.start, closed.default_goal) is None
+    flat = [(x, y, a) for x in range(21) for y in (10, 11) for a in (0, 18)]
+    assert not any(w.pose_free(p) for p in flat)
+    assert w.pose_free((19, 10, 9)) and w.pose_free((19, 11, 27))       # upright in the gap
+
+
+@pytest.mark.slow
+def test_walled_tasks_cost_uniform_exploration_more():
+    """The point of the walls: uniform-0 Sarsa(lambda) needs more steps to first reach the
+    goal in walled 12 x 12 tasks than in the unwalled tasks of the same seeds (3 tasks x 2
+    runs, pooled)."""
+    from hierarl.activities import SarsaLambda
+    from hierarl.experiments.trials import TrialRun
+
+    def first(walls: int) -> list[int]:
+        steps = []
+        for task in (1, 2, 3):
+            world = generate_rod_task(np.random.default_rng(task), 12, walls=walls, gap=1)
+            for seed in (0, 1):
+                run = TrialRun(world, SarsaLambda(goal_reward=1000.0), 1, seed,
+                               max_steps=200_000)
+                steps.append(run.step()["steps"])
+        return steps
+
+    assert np.mean(first(1)) > 2 * np.mean(first(0))
+
+
+def test_bad_walls_name_the_field():
+    with pytest.raises(WorldError, match="walls must be an integer >= 0"):
+        rod_walls(20, -1, 2)
+    with pytest.raises(WorldError, match="gap must be an integer >= 1"):
+        rod_walls(20, 1, 0)
+    with pytest.raises(WorldError, match="gap must be below the size 20"):
+        rod_walls(20, 1, 20)
+    with pytest.raises(WorldError, match="at most 12 walls fit"):
+        generate_rod_task(np.random.default_rng(0), 40, walls=13)
 
 
 def test_beacon_layouts():

@@ -10,7 +10,7 @@ import pytest
 from scipy import stats
 
 from hierarl.errors import SpecError
-from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
+from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm, p_below,
                                        probability_of_improvement, stratified_bootstrap_ci)
 from hierarl.experiments.trials import block_means
 
@@ -219,3 +219,18 @@ def test_probability_of_improvement_interval_narrows_as_seeds_grow():
 def test_bad_probability_inputs_are_spec_errors(x, y, kwargs):
     with pytest.raises(SpecError):
         probability_of_improvement(x, y, rng=0, **kwargs)
+
+
+def test_p_below_is_one_sided():
+    """Small when X is reliably lower, near 1 when it is higher, about 1/2 for the same
+    distribution; a capped outlier weighs as one rank, not by its size."""
+    rng = np.random.default_rng(0)
+    low, high = rng.normal(0, 1, 20), rng.normal(3, 1, 20)
+    assert p_below(low, high) < 0.001
+    assert p_below(high, low) > 0.999
+    same = [p_below(rng.normal(0, 1, 20), rng.normal(0, 1, 20)) for _ in range(200)]
+    assert 0.4 < np.mean(same) < 0.6
+    assert np.mean(np.array(same) < 0.05) < 0.1                     # about its size, 5 %
+    assert p_below([*low[:-1], 1e9], high) < 0.001
+    with pytest.raises(SpecError):
+        p_below([], high)
