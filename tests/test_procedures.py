@@ -51,6 +51,8 @@ CASES = [
     Case("learned_table.toml", ("trials=6", "seeds=2", "block=3", "evaluate.episodes=5"),
          "agents"),
     Case("plan_learned_gripper.toml", ("trials=20", "seeds=1", "block=10"), "agents"),
+    Case("plan_learned_hierarchy.toml", ("trials=10", "seeds=1", "block=5", "max_steps=300"),
+         "agents"),
     Case("curriculum_arm.toml", ("budget=1500", "test_every=500", "test_episodes=3",
                                  "seeds=2", "max_steps=60"), "curricula"),
     Case("curriculum_push.toml", ("budget=600", "test_every=300", "test_episodes=2",
