@@ -195,7 +195,6 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "flow-control": "being rerun at HEAD with the thesis's evaluation (~6 CPU-minutes)",
     "flow-control-ppo": "hierarl run experiments/flow_control_ppo.toml: ~40 CPU-minutes with "
                         "the evaluation; measured 2026-12-16, before it",
     "flow-control-ppo-100k": "~1.5 CPU-hours; measured 2026-12-16, before the evaluation",
@@ -203,7 +202,6 @@ PENDING = {
     "konidaris-barto-2006-unbounded": "the clip's ablation: ~40 CPU-minutes (most of it triangle "
                                       "runs capped at 1,000,000 steps); measured 2026-12-16 "
                                       "with the earlier seed streams",
-    "curriculum-arm": "being rerun at HEAD (~7 CPU-minutes)",
     "curriculum-push": "being rerun at HEAD (~5 CPU-minutes; measured 2026-12-16 with the "
                        "former runner)",
 }
