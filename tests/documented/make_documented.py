@@ -188,6 +188,7 @@ TABLES = [
         'ppo-gaussian-positive={algorithm="PPO", sign="positive"}}')),
     spec_table("flow-control-ppo-eval", "flow_control_ppo.toml", extra="baselines",
                sets=("seeds=2", "trials=60", "budgets=[20,60]", "ppo.n_envs=8")),
+    compare_table("compare-advection", "compare_advection.toml", extra="baselines"),
     compare_table("compare-navigation", "compare_navigation.toml"),
     compare_table("compare-rod", "compare_rod.toml"),
     compare_table("compare-arm", "compare_arm.toml"),
