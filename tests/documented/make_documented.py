@@ -203,8 +203,6 @@ PENDING = {
     "konidaris-barto-2006-unbounded": "the clip's ablation: ~40 CPU-minutes (most of it triangle "
                                       "runs capped at 1,000,000 steps); measured 2026-12-16 "
                                       "with the earlier seed streams",
-    "curriculum-push": "being rerun at HEAD (~5 CPU-minutes; measured 2026-12-16 with the "
-                       "former runner)",
 }
 """Tables with markers but no stored data yet, and why."""
 
