@@ -188,6 +188,9 @@ TABLES = [
         'ppo-gaussian-positive={algorithm="PPO", sign="positive"}}')),
     spec_table("flow-control-ppo-eval", "flow_control_ppo.toml", extra="baselines",
                sets=("seeds=2", "trials=60", "budgets=[20,60]", "ppo.n_envs=8")),
+    spec_table("konidaris-barto-2006-regime", "konidaris_barto_2006_regime.toml"),
+    spec_table("plan-learned-gripper", "plan_learned_gripper.toml"),
+    spec_table("plan-learned-hierarchy", "plan_learned_hierarchy.toml"),
     compare_table("compare-advection", "compare_advection.toml", extra="baselines"),
     compare_table("compare-navigation", "compare_navigation.toml"),
     compare_table("compare-rod", "compare_rod.toml"),
@@ -196,6 +199,9 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
+    "konidaris-barto-2006-regime": "25 of its 40 runs at 4 seeds measured (helper J, "
+                                   "2026-12-18); the spec at 10 seeds is ~33 CPU-minutes",
+    "plan-learned-hierarchy": "~25 CPU-minutes; the whole tree's seeds 2-4 not yet run",
     "flow-control-ppo": "hierarl run experiments/flow_control_ppo.toml: ~40 CPU-minutes with "
                         "the evaluation; measured 2026-12-16, before it",
     "flow-control-ppo-100k": "~1.5 CPU-hours; measured 2026-12-16, before the evaluation",
