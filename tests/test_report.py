@@ -239,3 +239,27 @@ def test_the_page_opens_with_findings_and_contents_whose_links_resolve(report):
     md = report[1].read_text()
     assert md.index("## Findings") < md.index("## How to read this report")
     assert all(f'<a id="{t}"></a>' in md for t in re.findall(r"\]\(#([^)]+)\)", md))
+
+
+def test_a_plan_learned_activity_shows_its_induced_policy_not_a_q_map(comparison, tmp_path):
+    """A hierarchy with a plan-learned activity has no Q function there to map: the policy
+    view prints the rules induced from its plans instead (and maps the Q-learned ones)."""
+    import shutil
+
+    from hierarl.planner import Plans
+
+    directory = tmp_path / "comparison"
+    shutil.copytree(comparison, directory)
+    world = _world()
+    agent = HierarchicalQ(obtain(world), QSpec(approximator=LinearLMS), learners={"Reach": Plans()})
+    run = TrialRun(world, agent, TRIALS, [0, 0])
+    while not run.done:
+        run.step()
+    run.save(directory / "policies" / "q.pkl")
+    html, _ = write_report(directory, directory / "report.html")
+    page = Path(html).read_text()
+    assert "Reach is plan-learned" in page
+    reach = run.agent.nodes["Reach"].control.agent
+    fitted = [p for _, p in reach.policies.values() if p.fitted]
+    assert fitted and all(p.text().splitlines()[0] in page for p in fitted)
+    assert "Obtain" in page  # the Q-learned activities keep their maps

@@ -799,8 +799,10 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
             f"operator in every map; white: the activity's goal already holds there.")]
         colors = figures.agent_colors([op.name for node in executor.nodes.values()
                                        for op in node.ops], palette="tab20")
-        maps = [figures.greedy_map(executor, name, start, binding)
-                for name, binding in _invocations(hierarchy)]
+        learned = [(n, b) for n, b in _invocations(hierarchy)
+                   if executor.nodes[n].learner is not None]
+        maps = [figures.greedy_map(executor, name, start, binding) for name, binding in learned]
+        blocks += _induced_policies(executor)
         what = "operator"
     else:
         maps = [figures.flat_greedy_map(executor, label, start)]
@@ -841,6 +843,25 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
                        + (" Maps of a single colour are said in one line each." if same else "")))
     return blocks + [Row(panels[:1] + [beside]), *panels[1:],
                      *([Bullets(same)] if same else [])]
+
+
+def _induced_policies(executor: Any) -> list[Block]:
+    """Each plan-learned activity's induced policy as readable rules (it has no Q function to
+    map): the decision tree over its mapped state, per goal variables it was asked for."""
+    blocks: list[Block] = []
+    for name, node in executor.nodes.items():
+        if node.learner is not None or node.control is None:
+            continue
+        policies = getattr(getattr(node.control, "agent", None), "policies", {})
+        fitted = [(goal, policy) for goal, (_, policy) in policies.items() if policy.fitted]
+        blocks.append(Text("p", f"{name} is plan-learned: it plans over its operators with the "
+                                f"table it learns, and acts from the policy induced from its "
+                                f"plans' steps where that is confident. "
+                           + ("Its induced policy, as rules:" if fitted
+                              else "No policy was induced yet.")))
+        blocks += [Text("pre", f"goal on {', '.join(goal)}:\n{policy.text()}")
+                   for goal, policy in fitted]
+    return blocks
 
 
 def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:

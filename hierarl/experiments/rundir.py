@@ -77,6 +77,7 @@ _LIBRARY_CLASSES = frozenset({
     "networkx.classes.reportviews",
     "pymunk.body", "pymunk.constraints", "pymunk.shapes", "pymunk.shape_filter", "pymunk.space",
     "pymunk.vec2d", "pymunk.bb", "pymunk.transform",
+    "sklearn.tree._classes", "sklearn.tree._tree",  # a plan-learned agent's induced tree
 })
 
 
