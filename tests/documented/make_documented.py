@@ -168,6 +168,7 @@ TABLES = [
                   adaptation=False),  # the README says what its adaptation cases measure
     spec_table("utgoff-cohen-1998", "utgoff_cohen_1998.toml",
                ("README.md", "experiments/README.md")),
+    spec_table("utgoff-cohen-1998-stepwise", "utgoff_cohen_1998_stepwise.toml"),
     spec_table("peterson-2001", "peterson_2001.toml"),
     spec_table("peterson-2001-sparse-walls", "peterson_2001_sparse_walls.toml"),
     spec_table("peterson-2001-obstacle-field", "peterson_2001_obstacle_field.toml"),
