@@ -848,12 +848,14 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
 def _induced_policies(executor: Any) -> list[Block]:
     """Each plan-learned activity's induced policy as readable rules (it has no Q function to
     map): the decision tree over its mapped state, per goal variables it was asked for."""
+    from hierarl.planner.planned_activity import PlannedActivity
+
     blocks: list[Block] = []
     for name, node in executor.nodes.items():
-        if node.learner is not None or node.control is None:
+        if not isinstance(node.control, PlannedActivity):
             continue
-        policies = getattr(getattr(node.control, "agent", None), "policies", {})
-        fitted = [(goal, policy) for goal, (_, policy) in policies.items() if policy.fitted]
+        fitted = [(goal, policy) for goal, (_, policy) in node.control.agent.policies.items()
+                  if policy.fitted]
         blocks.append(Text("p", f"{name} is plan-learned: it plans over its operators with the "
                                 f"table it learns, and acts from the policy induced from its "
                                 f"plans' steps where that is confident. "

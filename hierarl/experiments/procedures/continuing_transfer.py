@@ -239,9 +239,10 @@ def _document(spec: ContinuingTransferSpec, data: dict) -> Document:
              f"blocks of {spec.block:,} steps with at least {spec.criterion:.0%} of the steps "
              f"wall following (a run that never gets there counts its whole length). Mean over "
              f"seeds [95 % bootstrap CI].")
+    reference = _reference(spec)
     table = Table(f"{spec.name}: steps to the wall-following criterion",
                   ["method", "seeds", "steps to criterion", "per seed", "never reached",
-                   "final % following", f"paired difference from {_reference(spec)}",
+                   "final % following", f"paired difference from {reference}",
                    "paper"])
     for name, s in data.items():
         i, d = s["steps_to_criterion"], s["paired_difference"]
@@ -251,7 +252,7 @@ def _document(spec: ContinuingTransferSpec, data: dict) -> Document:
                            TableCell(str(s["censored"]), f"{name}.censored"),
                            TableCell(f"{100 * s['final_following']:.0f}",
                                      f"{name}.final_following"),
-                           "-" if d is None or name == _reference(spec)
+                           "-" if d is None or name == reference
                            else TableCell.interval(d, "+,.0f", f"{name}.paired_difference"),
                            s["paper"]])
     n = max(s["steps_to_criterion"]["n"] for s in data.values())
