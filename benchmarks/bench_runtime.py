@@ -2,7 +2,10 @@
 
 Run as `python benchmarks/bench_runtime.py [--trials N]` (about half a minute at the default
 2000 trials). Every ratio compares two measurements taken in this run, printed beside the
-absolute rates, so it means the same on a loaded or a faster machine. Targets are printed as
+absolute rates. The learning runs' ratios are of CPU seconds (`time.process_time`), not wall
+seconds: another process on the core stretches a run's wall time, not its CPU time, so the
+ratio means the same on a loaded or a faster machine (wall-clock ratios of one pair of runs
+were seen to vary 2.5x under load). Targets are printed as
 PASS / MISS and never fail the script: speed depends on the machine.
 
 (a) Primitive steps per second of the paper's configuration (`QSpec.utgoff_cohen_1998()`, the
@@ -43,10 +46,12 @@ REPEATS = 5  # best of, for (b), interleaving the two loops against other load o
 
 @dataclass(frozen=True)
 class _Timed:
-    """A learning run and the wall seconds of the whole `run_trials` call (set-up included)."""
+    """A learning run and the CPU and wall seconds of the whole `run_trials` call (set-up
+    included)."""
 
     result: hierarl.TrialsResult
-    seconds: float
+    seconds: float  # CPU seconds of this process
+    wall: float
 
     @property
     def steps(self) -> int:
@@ -54,22 +59,28 @@ class _Timed:
 
     @property
     def rate(self) -> float:
+        """Primitive steps per CPU second."""
         return self.steps / self.seconds
+
+
+def _timed(run) -> _Timed:
+    """`run()`'s result with its CPU and wall seconds."""
+    cpu, wall = time.process_time(), time.perf_counter()
+    result = run()
+    return _Timed(result, time.process_time() - cpu, time.perf_counter() - wall)
 
 
 def _learning_run(trials: int, spec: hierarl.QSpec | None) -> _Timed:
     """Obtain on a fresh `GripperBlock` with `spec` (None: the default), timed whole."""
     world = GripperBlock()
-    t0 = time.perf_counter()
-    result = hierarl.run_trials(world, obtain(world), trials=trials, seed=SEED, spec=spec,
-                                max_steps=MAX_STEPS)
-    return _Timed(result, time.perf_counter() - t0)
+    return _timed(lambda: hierarl.run_trials(world, obtain(world), trials=trials, seed=SEED,
+                                             spec=spec, max_steps=MAX_STEPS))
 
 
-def _row(label: str, steps: int, seconds: float, base_rate: float) -> None:
-    """Print one learning run's line, its rate as a ratio to `base_rate`."""
-    rate = steps / seconds
-    print(f"    {label:<34}{steps:>11,}{seconds:>9.2f}{rate:>12,.0f}{rate / base_rate:>8.2f}")
+def _row(label: str, run: _Timed, base_rate: float) -> None:
+    """Print one learning run's line, its CPU rate as a ratio to `base_rate`."""
+    print(f"    {label:<34}{run.steps:>11,}{run.seconds:>8.2f}{run.wall:>8.2f}"
+          f"{run.rate:>12,.0f}{run.rate / base_rate:>8.2f}")
 
 
 def _verdict(ok: bool) -> str:
@@ -78,7 +89,7 @@ def _verdict(ok: bool) -> str:
 
 def _header(title: str) -> None:
     print(title)
-    print(f"    {'run':<34}{'steps':>11}{'wall s':>9}{'steps/s':>12}{'ratio':>8}")
+    print(f"    {'run':<34}{'steps':>11}{'CPU s':>8}{'wall s':>8}{'steps/s':>12}{'ratio':>8}")
 
 
 def bench_flat(faithful: _Timed) -> None:
@@ -87,18 +98,15 @@ def bench_flat(faithful: _Timed) -> None:
     records = faithful.result.records
     world = GripperBlock()
     flat_q = hierarl.FlatQ(alpha=0.3, gamma=0.95, exploration=hierarl.EpsilonGreedy(0.02))
-    t0 = time.perf_counter()
-    flat = hierarl.run_trials(world, flat_q, trials=len(records), seed=SEED, max_steps=MAX_STEPS)
-    flat_seconds = time.perf_counter() - t0
-    assert [r["start"] for r in flat.records] == [r["start"] for r in records]
-    flat_steps = flat.primitive_steps
+    flat = _timed(lambda: hierarl.run_trials(world, flat_q, trials=len(records), seed=SEED,
+                                             max_steps=MAX_STEPS))
+    assert [r["start"] for r in flat.result.records] == [r["start"] for r in records]
 
     _header(f"(a) {len(records)} trials on GripperBlock, seed {SEED}, the same start states; "
-            f"ratio = steps/s over the flat learner's")
-    flat_rate = flat_steps / flat_seconds
-    _row("flat tabular Q (baseline)", flat_steps, flat_seconds, flat_rate)
-    _row("utgoff_cohen_1998 (faithful)", faithful.steps, faithful.seconds, flat_rate)
-    wall = (f"{_verdict(faithful.seconds <= TARGET_SECONDS)} ({faithful.seconds:.1f} s)"
+            f"ratio = steps per CPU second over the flat learner's")
+    _row("flat tabular Q (baseline)", flat, flat.rate)
+    _row("utgoff_cohen_1998 (faithful)", faithful, flat.rate)
+    wall = (f"{_verdict(faithful.wall <= TARGET_SECONDS)} ({faithful.wall:.1f} s)"
             if len(records) == 2000 else "n/a (the target is for 2000 trials)")
     print(f"    targets: faithful wall <= {TARGET_SECONDS:g} s for 2000 trials: {wall}; "
           f">= {TARGET_RUN_RATE:,} steps/s: {_verdict(faithful.rate >= TARGET_RUN_RATE)}")
@@ -108,9 +116,9 @@ def bench_default(faithful: _Timed) -> None:
     """(c): the default spec's run, same trials and seed as the faithful one."""
     default = _learning_run(len(faithful.result.records), None)
     _header("\n(c) default QSpec() against the faithful run, same trials and seed; "
-            "ratio = steps/s over the faithful run's")
-    _row("utgoff_cohen_1998 (baseline)", faithful.steps, faithful.seconds, faithful.rate)
-    _row("QSpec() (default)", default.steps, default.seconds, faithful.rate)
+            "ratio = steps per CPU second over the faithful run's")
+    _row("utgoff_cohen_1998 (baseline)", faithful, faithful.rate)
+    _row("QSpec() (default)", default, faithful.rate)
 
 
 def _noop(effector: int) -> None:
