@@ -80,6 +80,23 @@ def test_only_transitions_that_change_something_make_effects():
     assert table.predict((4, -1, 0, 7, 0), "loc+1") == (4, -1, 0, 6, 0)
 
 
+@pytest.mark.parametrize("preconditions", ["intersection", "tree"])
+def test_a_move_that_meets_its_bound_is_no_evidence_against_its_effect(preconditions):
+    """Every rise seen so far had the gripper open (aperture 10); the one application with it
+    half closed was at the top, where the arm cannot rise. That no-op agrees with "arm +1"
+    clipped to the bound, so it must not make `aperture == 10` a precondition: a planner that
+    believed it would open the gripper before every rise (dropping a held block) and never
+    see a rise that would refute it -- the trap a whole plan-learned Obtain tree fell into."""
+    world = GripperBlock(4)
+    table = DifferenceTable(world.space, NAMES, preconditions=preconditions)
+    for height in range(5):
+        table.observe((10, -1, height, 3, 0), "arm+1", (10, -1, height + 1, 3, 0))
+    table.observe((5, -1, 20, 0, 0), "arm+1", (5, -1, 20, 0, 0))
+    (rise,) = table.effects("arm+1")
+    assert "aperture" not in {c.variable for c in rise.conditions}
+    assert table.predict((5, -1, 7, 0, 0), "arm+1") == (5, -1, 8, 0, 0)
+
+
 def test_a_release_is_learned_as_set_to_not_delta():
     world = GripperBlock(4)
     table = DifferenceTable(world.space, NAMES)

@@ -18,7 +18,8 @@ without a second kind of rule:
   post-state; a world with such a dependency off its reachable set would need one.
 
 A move past a variable's bound clips to the bound, so "a move past a bound is a no-op" needs no
-precondition (a learned table may have one anyway).
+precondition, declared or learned: a transition that agrees with an effect once clipped is no
+evidence against it, and induction does not count it as a failure.
 
 **Three ways to get a table.** Declared in Python (`DifferenceTable(space, operators,
 effects)`, see `domains.gripper_table`); derived from a world's `model` by probing states
@@ -318,7 +319,8 @@ class DifferenceTable:
             for outcome in self._outcomes[operator]:
                 success = np.zeros(len(states), dtype=bool)
                 success[list(outcome.support)] = True
-                failed_rows = np.flatnonzero(~success)
+                failed_rows = np.array([r for r in np.flatnonzero(~success)
+                                        if not self._consistent(outcome, memory, r)], dtype=int)
                 conjunctions, residue = induce(states[success], states[failed_rows], self.space)
                 exceptions = {memory.pres[r] for r in failed_rows[residue]}
                 old = [(e.conditions, e.delta, e.set_to, e.exceptions) for e in outcome.effects]
@@ -334,6 +336,21 @@ class DifferenceTable:
                     self._tests[effect] = _compile(self.space, effect.conditions)
                 self._version += 1
         self._dirty.clear()
+
+    def _consistent(self, outcome: _Outcome, memory: _Transitions, row: int) -> bool:
+        """Whether the transition in `row` agrees with `outcome` although the variable did
+        not change: the outcome, clipped to the variable's bounds, is the value it kept (a
+        move past a bound, a set-to of the value it had). Such a row is no evidence against the
+        effect, so it must not be a failure that induction excludes: were it one, the one
+        state where `arm+1` met the top would make a face of the successes' box a
+        precondition (`aperture == 10` if every rise so far was with an open gripper), and a
+        planner that trusts it opens the gripper before every rise, which only ever confirms
+        it."""
+        var = self.space.variables[outcome.index]
+        before, after = memory.pres[row][outcome.index], memory.posts[row][outcome.index]
+        return any(_clip(y, var.low, var.high) == after
+                   for y in ((before + outcome.delta) if outcome.delta is not None else None,
+                             outcome.set_to) if y is not None)
 
     # -- use ----------------------------------------------------------------------------
     @property
