@@ -94,6 +94,22 @@ def test_in_the_regime_learning_from_scratch_takes_the_papers_tens_of_thousands_
     assert row["censored"] == 0 and 0.4 < row["final_following"] < 0.7
 
 
+@pytest.mark.slow
+def test_in_the_regime_neither_transfer_learns_faster_than_scratch(tmp_path):
+    """The measured ordering (experiments/README, the regime's table): the paper's
+    memory-guided < scratch < direct does not reproduce; both transfers take more steps to the
+    criterion than learning from scratch, paired seed by seed. Pinned as a statistic over the
+    spec's first 10 seed indices (the same cells as the table's, by named streams), not one
+    run: each transfer's mean paired difference from scratch is positive (~14 CPU-min)."""
+    spec = load_experiment(EXPERIMENTS / "peterson_2001_regime.toml", ["seeds=10"])
+    run_experiment(spec, tmp_path, n_jobs=2)
+    rows = write_summary(spec, tmp_path).data
+    for method in ("direct", "memory-guided"):
+        assert rows[method]["paired_difference"]["mean"] > 0, method
+    assert rows["scratch"]["steps_to_criterion"]["median"] < min(
+        rows[m]["steps_to_criterion"]["median"] for m in ("direct", "memory-guided"))
+
+
 def test_the_named_configurations_and_bad_values():
     sparse = _spec("peterson_2001_sparse_walls.toml")
     assert (sparse.size, sparse.criterion, sparse.gamma) == (20.0, 0.5, 0.95)
