@@ -351,6 +351,16 @@ def test_a_change_at_or_after_the_last_trial_is_refused(tmp_path):
                                        "change": {"name": "late", "at": 5}})
 
 
+def test_a_check_across_fields_names_them_without_echoing_the_spec(tmp_path):
+    """A model's own check (here milestone against block and trials) is one line naming its
+    fields, not the whole spec table pydantic hands it as its input."""
+    path = _spec(tmp_path)
+    with pytest.raises(SpecError) as info:
+        load_spec(path, ["trials=50", "block=50", "milestone=50"])
+    (line,) = str(info.value).splitlines()[1:]
+    assert "milestone = 50 must end a block" in line and "given" not in line and "{" not in line
+
+
 def test_a_learned_planner_survives_a_world_change_that_refutes_what_it_learned():
     from hierarl.experiments.engine import execute
 

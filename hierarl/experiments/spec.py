@@ -757,6 +757,8 @@ def _describe(error: dict[str, Any], data: Any, model: type[BaseModel]) -> tuple
     if kind == "missing":
         return path, f"{path}: required field is missing"
     message = error["msg"].removeprefix("Value error, ")
+    if isinstance(given, dict):  # a model's own check across its fields: the message names them
+        return path, f"{path}: {message}" if path else message
     return path, f"{path}: given {given!r}; {message}"
 
 
