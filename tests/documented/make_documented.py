@@ -190,6 +190,8 @@ TABLES = [
     spec_table("flow-control-ppo-eval", "flow_control_ppo.toml", extra="baselines",
                sets=("seeds=2", "trials=60", "budgets=[20,60]", "ppo.n_envs=8")),
     spec_table("konidaris-barto-2006-regime", "konidaris_barto_2006_regime.toml"),
+    spec_table("konidaris-barto-2006-regime-15", "konidaris_barto_2006_regime.toml",
+               sets=("train_size=15", "train_episodes=150")),
     spec_table("plan-learned-gripper", "plan_learned_gripper.toml"),
     spec_table("plan-learned-hierarchy", "plan_learned_hierarchy.toml"),
     compare_table("compare-advection", "compare_advection.toml", extra="baselines"),
@@ -200,8 +202,7 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "konidaris-barto-2006-regime": "25 of its 40 runs at 4 seeds measured (helper J, "
-                                   "2026-12-18); the spec at 10 seeds is ~33 CPU-minutes",
+    "konidaris-barto-2006-regime-15": "the paper's 15x15 training tasks: running",
     "plan-learned-hierarchy": "~25 CPU-minutes; the whole tree's seeds 2-4 not yet run",
     "flow-control-ppo": "hierarl run experiments/flow_control_ppo.toml: ~40 CPU-minutes with "
                         "the evaluation; measured 2026-12-16, before it",
