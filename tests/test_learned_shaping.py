@@ -308,3 +308,26 @@ def test_summary_tests_learned_agents_against_uniform_zero(tmp_path):
     without = _tiny(uniform_values=[500.0], test_task={"walls": 1, "gap": 2})
     data = summarize(without, tmp_path).data["homing"]
     assert not any("p_below" in entry for entry in data.values())
+
+
+@pytest.mark.slow
+def test_in_the_regime_the_papers_fit_beats_uniform_after_one_task_on_the_triangle_only(
+        tmp_path):
+    """The measured ordering (experiments/README, konidaris-barto-2006-regime), pinned as
+    p-values over the spec's 10 seed indices (the same first-reach draws as its table, by the
+    named test streams; one test episode each): on the triangle the linear L fitted the
+    paper's way reaches the goal sooner than uniform 0 after one training task (the paper's
+    p < 0.01; measured 0.0086), on homing it does not (measured 0.4) (~8 CPU-min)."""
+    from pathlib import Path
+
+    from hierarl.experiments.procedures import load_experiment
+
+    spec = load_experiment(
+        Path(__file__).resolve().parents[1] / "experiments" / "konidaris_barto_2006_regime.toml",
+        ['forms=["linear"]', 'fits=["konidaris-barto-2006"]', "evaluate_after=[1]",
+         "test_episodes=1"])
+    run_experiment(spec, tmp_path, n_jobs=2)
+    data = write_summary(spec, tmp_path).data
+    p = {layout: data[layout]["learned linear (konidaris-barto-2006)"]["p_below"]["1"]
+         for layout in ("triangle", "homing")}
+    assert p["triangle"] < 0.05 < p["homing"], p
