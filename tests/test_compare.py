@@ -36,7 +36,9 @@ def test_the_builtin_comparison_has_every_part_the_report_needs():
     assert set(parts) >= {"main", "sensitivity"}
     assert len(parts) == 2 + len(spec.adaptation.cases) + baselines
     kinds = {a.kind for a in spec.agents.values()}
-    assert kinds == {"hierarchy", "planner", "flat"}
+    assert kinds == {"hierarchy", "planner", "plan-learned", "flat"}
+    # the plan-learned agent is measured where planning and policy learning differ most
+    assert "plan-learned (learned)" in spec.adaptation.agents
     assert {c.change.kind for c in spec.adaptation.cases} == {"goal", "world", "obstruction"}
     assert any(v.gamma and v.gamma > 0 for v in spec.sensitivity.variants.values())
     for name, part in parts.items():
