@@ -1,5 +1,5 @@
-"""What the benchmark scripts share: the best-of-N wall time of a call, and the argparse type of
-a positive count. Imported as a sibling module (`python benchmarks/bench_x.py` puts this folder
+"""What the benchmark scripts share: the best-of-N time of a call (wall or CPU), and the argparse
+type of a positive count. Imported as a sibling module (`python benchmarks/bench_x.py` puts this folder
 first on the path)."""
 
 from __future__ import annotations
@@ -9,14 +9,17 @@ import time
 from typing import Callable
 
 
-def best_of(fn: Callable[[], object], repeats: int = 5) -> float:
-    """The shortest wall time of `repeats` calls of `fn`, in seconds: the least disturbed by
-    other work on the machine."""
+def best_of(fn: Callable[[], object], repeats: int = 5,
+            clock: Callable[[], float] = time.perf_counter) -> float:
+    """The shortest time of `repeats` calls of `fn` by `clock`, in seconds: the least disturbed
+    by other work on the machine. `clock=time.process_time` counts this process's CPU only,
+    which a loaded machine disturbs less than the wall clock (time spent waiting for a core
+    is not counted)."""
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 

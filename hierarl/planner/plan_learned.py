@@ -125,6 +125,7 @@ class InducedPolicy:
         self.tree = None  # the fitted DecisionTreeClassifier
         self._fitted_on = 0  # total example weight at the last fit
         self._nodes: tuple = ()  # the compiled tree: (left, right, feature, threshold, leaf)
+        self._root: tuple = ()  # the same as nested tuples (`_nested`), for `decide`
         self._lookup: dict[tuple[float, ...], tuple[str, bool]] = {}
 
     def __repr__(self) -> str:
@@ -168,7 +169,21 @@ class InducedPolicy:
         self._nodes = (t.children_left.tolist(), t.children_right.tolist(),
                        t.feature.tolist(), t.threshold.tolist(),
                        [(op, self._confident(p, w), p, w) for op, p, w in leaves])
+        self._root = self._nested()
         return True
+
+    def _nested(self) -> tuple:
+        """The tree as nested tuples, what `decide` walks: a split is (feature, threshold,
+        left, right), a leaf (operator, confident). A walk down them takes one tuple per level
+        instead of four list lookups (on the gripper, ~1.6x faster). Built bottom-up, without
+        recursion (a fully grown tree may be deep): sklearn numbers children after parents."""
+        left, right, feature, threshold, leaves = self._nodes
+        built: list[tuple] = [()] * len(left)
+        for node in reversed(range(len(left))):
+            built[node] = (leaves[node][:2] if left[node] == -1 else
+                           (feature[node], threshold[node], built[left[node]],
+                            built[right[node]]))
+        return built[0]
 
     def _confident(self, purity: float, support: float) -> bool:
         return purity >= self.purity - 1e-12 and support >= self.support
@@ -193,12 +208,10 @@ class InducedPolicy:
             return None
         if self.induction == "lookup":
             return self._lookup.get(tuple(float(v) for v in features))
-        left, right, feature, threshold, leaves = self._nodes
-        node = 0
-        while left[node] != -1:
-            node = left[node] if features[feature[node]] <= threshold[node] else right[node]
-        op, confident, _, _ = leaves[node]
-        return op, confident
+        node = self._root
+        while len(node) == 4:
+            node = node[2] if features[node[0]] <= node[1] else node[3]
+        return node
 
     def rules(self) -> list[Rule]:
         """The policy as readable rules, one per leaf (per mapped state seen, for lookup)."""
