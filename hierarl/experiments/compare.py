@@ -55,10 +55,26 @@ _SCHEMA = 1
 
 class AdaptationCase(_Spec):
     """One adaptation experiment: agents learn on `world` (default: the comparison's world),
-    then the task changes as `change` says at trial `change.at`."""
+    then the task changes as `change` says at trial `change.at`.
+
+    `goal` is the task before the change of the agents that pursue one goal (the planners and
+    the plan-learned agent: their entries' `goal`), where it is not `world`'s default goal: in
+    a world whose default goal is the changed one (the fetch world's, for a case that
+    changes to fetching), those agents would otherwise learn the new task from the start and
+    have no change to adapt to. A hierarchy's goal before the change is its root activity's.
+    """
 
     world: WorldSpec | None = None
+    goal: dict[str, float] | None = None
     change: ChangeSpec
+
+    def agents(self, agents: dict[str, AgentSpec]) -> dict[str, AgentSpec]:
+        """`agents` as this case runs them: those with a `goal` of their own toward `goal`."""
+        if self.goal is None:
+            return agents
+        return {label: agent.model_copy(update={"goal": dict(self.goal)})
+                if "goal" in type(agent).model_fields else agent
+                for label, agent in agents.items()}
 
 
 class AdaptationSpec(_Spec):
@@ -116,6 +132,15 @@ class ComparisonSpec(_Spec):
             raise ValueError(f"adaptation.agents {unknown} are not among the agents "
                              f"{sorted(self.agents)}")
         for case in self.adaptation.cases:
+            fixed = sorted(label for label, agent in self.agents.items()
+                           if (self.adaptation.agents is None or label in self.adaptation.agents)
+                           and agent.kind != "hierarchy"
+                           and "goal" not in type(agent).model_fields)
+            if case.goal is not None and fixed:
+                raise ValueError(f"adaptation case {case.change.name!r}: goal = {case.goal} "
+                                 f"is the goal before the change of the agents that take one, "
+                                 f"and {fixed} do not (they learn the world's default goal); "
+                                 f"leave them out of adaptation.agents")
             if case.change.at >= self.adaptation.trials:
                 raise ValueError(f"adaptation case {case.change.name!r}: change.at = "
                                  f"{case.change.at} must be below adaptation.trials = "
@@ -162,7 +187,8 @@ class ComparisonSpec(_Spec):
         for case in a.cases:
             parts[f"adapt-{_slug(case.change.name)}"] = ExperimentSpec(
                 name=f"{self.name}: {case.change.name}", world=case.world or self.world,
-                agents=agents, trials=a.trials, seeds=a.seeds, change=case.change, **common)
+                agents=case.agents(agents), trials=a.trials, seeds=a.seeds, change=case.change,
+                **common)
         s = self.sensitivity
         if s.variants:
             base = self.agents[s.base]

@@ -182,13 +182,17 @@ class MeansEnds(Transient):
             pass
         return self._search(state, goal, targets, root)
 
-    def estimate(self, state: Sequence[float], goal: Mapping[str, float]) -> float:
+    def estimate(self, state: Sequence[float], goal: Mapping[str, float],
+                 region: GoalRegion | None = None) -> float:
         """The table's means-ends estimate of the steps from `state` to `goal` (the search's
         heuristic: exact on the gripper; inf where the table reduces some difference by no
-        operator). An agent that acts without a plan asks it whether a step made the progress
-        the table predicts."""
+        operator), or for a goal on a derived quantity the `region`'s admissible bound under
+        the table (what `plan` searches with toward it). An agent that acts without a plan
+        asks it whether a step made the progress the table predicts."""
         self._sync()
         state = tuple(state)
+        if region is not None:
+            return region.lower_bound(state, self._steps)
         return self._estimate(state, self._targets(state, goal))[0]
 
     def _targets(self, state: State, goal: Mapping[str, float]) -> tuple[_Test, ...]:

@@ -47,8 +47,24 @@ samples of that luck (median 10,573 vs 4,162 steps over 5 seeds), not a cost of 
 
 Goal changes: the mapped state is goal-relative, so a policy induced for one goal value
 serves another on the same variables without new plans where it covers it (the agent keeps
-one policy per set of goal variables). A goal on a derived quantity (an arm's target point)
-has no mapped state; there the agent plans as the planner does and learns no policy.
+one policy per set of goal variables).
+
+**A goal on a derived quantity** (an arm's end effector near a point, a rod's tip touching a
+target) has no mapped state: no variable's overshoot or undershoot says how far the goal is.
+There the agent keeps one policy per goal *value* (per target), over the state variables as
+they are, induced from its plans toward the goal's region (`GoalRegion`), and the table's check
+is on the region's admissible bound, the heuristic those plans were searched with. That bound
+may be flat where a plan makes real progress (the rod's ignores rotations and obstacles, so
+most of a shortest plan's steps leave it where it was), and a check that it falls would veto
+nearly every step of the plans the policy was induced from. So toward a region a policy step
+is taken where the bound falls (the policy generalizes there, as on the table's variables),
+or where the bound stays and the step is one of its examples (a plan that reached this goal
+took this operator in this very state: the policy replays it); and it must reach a state not
+yet visited in this trial, so that the policy can never loop. A step that keeps the bound in
+a state no plan took it in is vetoed: where the bound is exact (the arm's Chebyshev distance
+under a model-derived table) it is a step no shortest plan takes. A policy for one target says
+nothing about another: a moved target is planned anew, and its plans are induced into a
+policy of its own.
 """
 
 from __future__ import annotations
@@ -289,29 +305,37 @@ class PlanLearnedAgent(PlannerAgent):
         # the exploration, stays the planner's: until a plan first reaches its goal the agent
         # *is* the planner with the same seed, and the two are compared on the same luck
         self._random_state = int(rng.spawn(1)[0].integers(2**31 - 1))
-        self.policies: dict[tuple[str, ...], tuple[MappedState, InducedPolicy]] = {}
+        # keyed by the goal's variables, or for a goal on a derived quantity by its items
+        self.policies: dict[tuple, tuple[MappedState, InducedPolicy]] = {}
         self.policy_steps = self.policy_failures = self.vetoes = self.unconfident = 0
         self.examples_added = 0
         self.policy_seconds = 0.0
         self._estimates: dict = {}
+        self._visited: set = set()  # the states the policy was asked in this trial
 
     def __repr__(self) -> str:
         return (super().__repr__()[:-1].replace("PlannerAgent", "PlanLearnedAgent", 1)
                 + f", purity={self.purity:g}, support={self.support:g}, "
                   f"induction={self.induction!r})")
 
-    def policy(self, goal: Mapping[str, float]) -> "tuple[MappedState, InducedPolicy] | None":
-        """The mapped state and induced policy for goals on `goal`'s variables (made on first
-        use), or None for a goal on a derived quantity (no mapped state)."""
+    def policy(self, goal: Mapping[str, float]) -> tuple[MappedState, InducedPolicy]:
+        """The mapped state and induced policy (made on first use) for goals on `goal`'s
+        variables, or, for a goal on a derived quantity, for this goal's values: then the
+        mapped state has no goal variables (the state variables as they are)."""
         names = tuple(goal)
-        if not all(name in self.table.space for name in names):
-            return None
-        if names not in self.policies:
-            mapped = MappedState(self.table.space, names)
-            self.policies[names] = (mapped, InducedPolicy(
+        derived = not all(name in self.table.space for name in names)
+        key = tuple(sorted(goal.items())) if derived else names
+        if key not in self.policies:
+            mapped = MappedState(self.table.space, () if derived else names)
+            self.policies[key] = (mapped, InducedPolicy(
                 mapped.feature_names, purity=self.purity, support=self.support,
                 induction=self.induction, random_state=self._random_state))
-        return self.policies[names]
+        return self.policies[key]
+
+    @staticmethod
+    def _goal_of(mapped: MappedState, goal: Mapping[str, float]) -> tuple[float, ...]:
+        """The goal values `mapped` is relative to (none for a goal on a derived quantity)."""
+        return tuple(goal.values()) if mapped.goal_index else ()
 
     def run_trial(self, start: Sequence[float], trial: int) -> TrialOutcome:
         """One trial; its info says how its steps were chosen: `policy_steps`,
@@ -326,19 +350,20 @@ class PlanLearnedAgent(PlannerAgent):
                        goal: Mapping[str, float]) -> tuple[State, bool] | None:
         """One step from the policy where it is confident and the table agrees it brings the
         goal closer; None (plan) otherwise."""
-        found = self.policy(goal)
-        if found is None or not found[1].fitted:
+        mapped, policy = self.policy(goal)
+        if not policy.fitted:
             return None
-        mapped, policy = found
+        self._visited.add(state)
         t0 = time.perf_counter()
-        decision = policy.decide(mapped.map(state, tuple(goal.values())))
+        features = mapped.map(state, self._goal_of(mapped, goal))
+        decision = policy.decide(features)
         self.policy_seconds += time.perf_counter() - t0
         if decision is None or not decision[1]:
             self.unconfident += 1
             return None
         op = decision[0]
         predicted = self.table.predict(state, op)
-        if not self._estimate(predicted, goal) < self._estimate(state, goal):
+        if not self._progress(world, state, predicted, goal, mapped, (features, op)):
             self.vetoes += 1
             return None
         post = world.step(world.effector(op).index)
@@ -350,28 +375,56 @@ class PlanLearnedAgent(PlannerAgent):
             return post, True
         return post, False
 
-    def _estimate(self, state: State, goal: Mapping[str, float]) -> float:
-        """`MeansEnds.estimate`, memoised per table version: a discrete world's states recur,
-        and the estimate costs more than the rest of a policy step together."""
+    def _progress(self, world: World, state: State, predicted: State,
+                  goal: Mapping[str, float], mapped: MappedState,
+                  step: tuple[np.ndarray, str]) -> bool:
+        """Whether the table predicts that the policy's `step` (its mapped state and
+        operator) from `state` to `predicted` brings the goal closer: its estimate falls; or
+        toward a region, to a state new to this trial, the bound falls, or stays and the step
+        is one of the policy's examples (the module docstring says why)."""
+        if mapped.goal_index:
+            return self._estimate(predicted, goal) < self._estimate(state, goal)
+        if predicted in self._visited:
+            return False
+        region = self._region(world, goal)
+        before, after = self._estimate(state, goal, region), self._estimate(predicted, goal, region)
+        if after != before:
+            return after < before
+        features, op = step
+        return (tuple(float(v) for v in features), op) in self.policy(goal)[1].examples
+
+    def reach(self, world: World, start: Sequence[float], goal: Mapping[str, float],
+              max_steps: int = 1000) -> tuple[int, bool, dict]:
+        """`PlannerAgent.reach`, remembering the states the policy was asked in this trial
+        (toward a region a policy step must reach a new one). Those are all the states it
+        could return to: the policy acts from the trial's start until it first declines or
+        fails, after which plans (and replans) take the trial to its end."""
+        self._visited = set()
+        return super().reach(world, start, goal, max_steps)
+
+    def _estimate(self, state: State, goal: Mapping[str, float],
+                  region: GoalRegion | None = None) -> float:
+        """`MeansEnds.estimate` (toward `region` for a goal on a derived quantity), memoised
+        per table version: a discrete world's states recur, and the estimate costs more than
+        the rest of a policy step together."""
         memo = self._estimates
         if memo.get("version") != self.table.version or len(memo) > 200_000:
             memo.clear()
             memo["version"] = self.table.version
-        key = (state, tuple(goal.items()))
+        key = (state, tuple(goal.items()), region)  # a changed world makes a new region
         value = memo.get(key)
         if value is None:
-            value = memo[key] = self.planner.estimate(state, goal)
+            value = memo[key] = self.planner.estimate(state, goal, region)
         return value
 
     def _reached(self, plan: Plan, region: GoalRegion | None) -> None:
         """Keep the plan in the library (as the planner does) and its steps as examples;
         refit the policy."""
         super()._reached(plan, region)
-        found = self.policy(plan.goal) if region is None else None
-        if found is None or not plan.steps:
+        if not plan.steps:
             return
-        mapped, policy = found
-        goal = tuple(plan.goal.values())
+        mapped, policy = self.policy(plan.goal)
+        goal = self._goal_of(mapped, plan.goal)
         state = plan.start
         for step in plan.steps:
             policy.add(mapped.map(state, goal), step.operator)
