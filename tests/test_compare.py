@@ -46,6 +46,22 @@ def test_the_builtin_comparison_has_every_part_the_report_needs():
             assert part.change is not None and part.change.at < part.trials
 
 
+def test_a_cases_goal_is_the_planners_task_before_the_change():
+    """The fetch case: the fetch world's default goal is the changed task itself, so its
+    planners learn Obtain's goal first, as the hierarchy does."""
+    spec = builtin_spec()
+    (case,) = [c for c in spec.adaptation.cases if c.world is not None]
+    assert case.goal == {"gripping": 1, "block_elevation": 20}
+    part = spec.experiments()["adapt-goal-fetch-the-block-back"]
+    for label, agent in part.agents.items():
+        if agent.kind == "hierarchy":
+            assert agent == spec.agents[label]  # its root activity's goal
+        else:
+            assert agent.goal == case.goal and agent.goal != case.change.goal
+    assert all(a.goal is None for a in spec.experiments()["main"].agents.values()
+               if a.kind != "hierarchy" and "goal" in type(a).model_fields)
+
+
 def test_sensitivity_variants_override_the_base_agents_fields():
     parts = ComparisonSpec.model_validate(TINY).experiments()
     agents = parts["sensitivity"].agents
@@ -63,6 +79,10 @@ def TINY_SPEC() -> ComparisonSpec:
     ({"adaptation": {**TINY["adaptation"], "agents": ["nobody"]}}, "adaptation.agents ['nobody']"),
     ({"sensitivity": {**TINY["sensitivity"], "base": "plan"}}, "must name a hierarchy agent"),
     ({"adaptation": {**TINY["adaptation"], "trials": 5}}, "change.at = 10 must be below"),
+    ({"agents": {**TINY["agents"], "flat": {"kind": "flat"}},
+      "adaptation": {**TINY["adaptation"], "cases": [
+          {**TINY["adaptation"]["cases"][0], "goal": {"gripping": 1, "block_elevation": 5}}]}},
+     "['flat'] do not"),
 ])
 def test_inconsistent_comparisons_are_refused_naming_the_field(change, words):
     with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("]", r"\]")):

@@ -89,8 +89,10 @@ def test_the_flat_spec_keeps_its_run_ids():
 
 
 @pytest.mark.parametrize("name, agents", [
-    ("compare_rod.toml", {"Sarsa(lambda)", "flat Q", "planner (model)", "planner (learned)"}),
-    ("compare_arm.toml", {"hierarchy (reach)", "flat Q", "planner (model)", "planner (learned)"}),
+    ("compare_rod.toml", {"Sarsa(lambda)", "flat Q", "planner (model)", "planner (learned)",
+                          "plan-learned (model)", "plan-learned (learned)"}),
+    ("compare_arm.toml", {"hierarchy (reach)", "flat Q", "planner (model)", "planner (learned)",
+                          "plan-learned (model)", "plan-learned (learned)"}),
 ])
 def test_the_builtin_rod_and_arm_comparisons_parse(name, agents):
     spec = ComparisonSpec.model_validate(tomllib.loads((EXPERIMENTS / name).read_text()))
@@ -147,7 +149,7 @@ def check_rod_comparison(directory: Path) -> None:
     assert np.median(main["flat Q"]) < 1.6 and np.median(main["Sarsa(lambda)"]) < 2.5
     assert np.median(main["planner (learned)"]) < 2.5
     for case in ("adapt-obstacle-added", "adapt-target-moved"):
-        assert _finals(directory, case, "after")["planner (model)"] == [1.0] * 3
+        assert _finals(directory, case, "after")["planner (model)"] == [1.0] * 5
         for run in RunStore(directory / case).results():
             if run.config["label"] == "Sarsa(lambda)":  # the learners lose far more at first
                 after = [t["efficiency"] for t in run.trials if t["phase"] == "after"][:20]

@@ -170,3 +170,17 @@ def test_a_moved_target_gets_a_policy_of_its_own():
         agent.run_trial(next(iter(run.world.start_states())), trial)
     assert len(agent.policies) == 2 and dict(old.examples) == examples
     assert agent.policy(run.world.default_goal)[1].fitted
+
+
+@pytest.mark.parametrize("world", ["navigation", "advection"])
+def test_a_continuous_world_is_refused_naming_the_planner_and_its_variables(world):
+    from hierarl.agent import require_support
+    from hierarl.domains import make_world
+    from hierarl.errors import SpecError
+
+    built = make_world(world)
+    with pytest.raises(SpecError) as err:
+        require_support(PlanLearned("learned"), built)
+    text = str(err.value)
+    assert "plan-learned:learned" in text and "means-ends planner" in text
+    assert "continuous variables" in text and built.space.names[0] in text

@@ -180,8 +180,10 @@ class InducedPolicy:
         value = t.value[:, 0, :]
         value = value / value.sum(axis=1, keepdims=True)
         classes = [str(c) for c in self.tree.classes_]
-        leaves = [(classes[int(np.argmax(v))], float(v.max()), float(w))
-                  for v, w in zip(value, t.weighted_n_node_samples)]
+        # per node at once (a refit after every plan that reached its goal: on the arm one per
+        # trial, over a growing tree, so a Python pass per node cost more than sklearn's fit)
+        leaves = zip([classes[i] for i in value.argmax(axis=1).tolist()],
+                     value.max(axis=1).tolist(), t.weighted_n_node_samples.tolist())
         self._nodes = (t.children_left.tolist(), t.children_right.tolist(),
                        t.feature.tolist(), t.threshold.tolist(),
                        [(op, self._confident(p, w), p, w) for op, p, w in leaves])
@@ -459,8 +461,12 @@ class PlanLearned(AgentFactory):
         return f"plan-learned:{self.table}"
 
     def supports(self, world: World) -> str | None:
-        """Where the planner with the same table runs (the policy adds no requirement)."""
-        return Planner(self.table, self.goal).supports(world)
+        """Where the planner with the same table runs (the policy adds no requirement, but
+        it is induced from that planner's plans, so where there are none it has nothing)."""
+        reason = Planner(self.table, self.goal).supports(world)
+        return (None if reason is None else
+                f"its policy is induced from the plans of the means-ends planner with the "
+                f"{self.table!r} table, which cannot run there: {reason}")
 
     def describe(self, agent: PlanLearnedAgent) -> dict:
         return {"agent": self.name, "purity": self.purity, "support": self.support,
