@@ -184,3 +184,28 @@ def test_a_continuous_world_is_refused_naming_the_planner_and_its_variables(worl
     text = str(err.value)
     assert "plan-learned:learned" in text and "means-ends planner" in text
     assert "continuous variables" in text and built.space.names[0] in text
+
+
+def test_a_region_policys_examples_are_deterministic_under_a_seed():
+    runs = [_rod(PlanLearned("learned"), trials=15)[0] for _ in range(2)]
+    goal = runs[0].world.default_goal
+    first, again = (run.agent.policy(goal)[1] for run in runs)
+    assert first.examples and first.examples == again.examples
+    assert first.text() == again.text()
+    other = TrialRun(runs[0].world, PlanLearned("learned"), 15, 1, max_steps=2000)
+    while not other.done:
+        other.step()
+    assert other.agent.policy(goal)[1].examples != first.examples
+
+
+def test_a_region_policys_rules_are_its_decisions_over_the_rods_poses():
+    run, _ = _rod(PlanLearned("model"), trials=20)
+    mapped, policy = run.agent.policy(run.world.default_goal)
+    rules = policy.rules()
+    rng = np.random.default_rng(4)
+    space = run.world.space
+    for _ in range(200):  # poses anywhere in the space, not only those plans passed
+        pose = tuple(float(rng.integers(v.low, v.high + 1)) for v in space)
+        x = mapped.map(pose, ())
+        (rule,) = [r for r in rules if r.matches(dict(zip(space.names, x)))]
+        assert (rule.operator, rule.confident) == policy.decide(x)
