@@ -97,6 +97,26 @@ def test_a_move_that_meets_its_bound_is_no_evidence_against_its_effect(precondit
     assert table.predict((5, -1, 7, 0, 0), "arm+1") == (5, -1, 8, 0, 0)
 
 
+def test_one_failure_is_an_exception_of_its_state_and_two_make_a_precondition():
+    """A child still learning may fail once where its operator works: that state is excepted,
+    the effect keeps holding elsewhere (a planner that believed a face would never test the
+    operator outside it again); a second failure beyond the same face makes it a condition."""
+    world = GripperBlock(4)
+    table = DifferenceTable(world.space, NAMES)
+    for distance in range(6, 12):
+        table.observe((10, -1, 3, distance, 0), "arm+1", (10, -1, 4, distance, 0))
+    table.observe((10, -1, 0, 0, 0), "arm+1", (10, -1, 0, 0, 0))
+    (rise,) = table.effects("arm+1")
+    assert rise.conditions == () and rise.exceptions == {(10, -1, 0, 0, 0)}
+    assert table.predict((10, -1, 0, 0, 0), "arm+1") == (10, -1, 0, 0, 0)
+    assert table.predict((10, -1, 0, 2, 0), "arm+1") == (10, -1, 1, 2, 0)
+    table.observe((10, -1, 0, 1, 0), "arm+1", (10, -1, 0, 1, 0))
+    (rise,) = table.effects("arm+1")
+    assert rise.conditions and not rise.exceptions  # a face of the successes' box excludes both
+    for failed in ((10, -1, 0, 0, 0), (10, -1, 0, 1, 0)):
+        assert table.predict(failed, "arm+1") == failed
+
+
 def test_a_release_is_learned_as_set_to_not_delta():
     world = GripperBlock(4)
     table = DifferenceTable(world.space, NAMES)

@@ -11,7 +11,9 @@ that no conjunction excludes (the table remembers those states as exceptions).
   are kept, chosen greedily, the face that excludes most remaining failures first. So a
   variable that never mattered in any failure is dropped, and values never seen generalise
   (`arm+1` raises the arm at every height below 20, not just those met so far), while a
-  surprise adds a failure, and the failure adds the face that excludes it.
+  surprise adds a failure, and failures add the face that excludes them: a face must exclude
+  at least two (`_EVIDENCE`), and a failure no such face excludes stays an exception of its
+  own state.
 * `tree`: a scikit-learn `DecisionTreeClassifier` grown to purity over successes against
   failures; every leaf that predicts the effect becomes one conjunction (the path's thresholds,
   made integral for discrete variables), so a disjunctive condition becomes several effects.
@@ -59,6 +61,14 @@ def _no_evidence() -> tuple[Conjunctions, np.ndarray]:
     return [], np.arange(0)
 
 
+_EVIDENCE = 2
+"""The failures a face of the box must exclude to become a precondition. One failure is kept as
+an exception of its own state instead: a child activity still learning may fail once where its
+operator works (the arm's child that ran out of patience at distance 0 made `distance >= 6` a
+precondition of every rise), and a planner that believes such a face never applies the operator
+outside it again, so nothing would ever refute it."""
+
+
 def intersection(successes: np.ndarray, failures: np.ndarray,
                  space: StateSpace) -> tuple[Conjunctions, np.ndarray]:
     """The successes' bounding box, cut down to the faces that exclude failures (greedy)."""
@@ -74,8 +84,8 @@ def intersection(successes: np.ndarray, failures: np.ndarray,
         below, above = rest < low, rest > high
         counts = np.concatenate([below.sum(axis=0), above.sum(axis=0)])
         face = int(np.argmax(counts))
-        if counts[face] == 0:
-            break  # the rest lie inside the box: no conjunction excludes them
+        if counts[face] < _EVIDENCE:
+            break  # no face excludes two of the rest: they stay exceptions (states)
         if face < width:
             keep_low[face] = True
             remaining = remaining[~below[:, face]]
