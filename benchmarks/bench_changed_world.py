@@ -5,16 +5,19 @@ Run as `python benchmarks/bench_changed_world.py [--seeds N] [--before B] [--aft
 minute at the defaults). The built-in comparison's adaptation case "world: block width 3":
 `Planner("declared")` on `GripperBlock()` for `B` trials (800), then retargeted to
 `GripperBlock(block_width=3)` for `A` trials (400), seeds `[0, s]` as the comparison's. The
-declared table is wrong after the change; it learns the new grip, but means-ends analysis keeps
-failing on most starts and every plan is an A* search (`MeansEnds`). Printed per seed: CPU
-milliseconds per trial before and after the change, and the ratio after / before.
+declared table is wrong after the change; it learns the new grip within a few trials, and from
+then on means-ends analysis plans from every start: routes through entries that failed more
+often than they worked are tried last (`MeansEnds`, "Doubtful entries last"; before, such an
+entry made means-ends analysis fail on most starts and every plan was an A* search). Printed
+per seed: CPU milliseconds per trial before and after the change, and the ratio after /
+before.
 
 (b) The same for one seed and the first `--cold` trials after the change (30) with the
 planner's memos emptied before every plan (estimates, successors and plans remembered per
 table version: `MeansEnds`, "Memos"), which is about what a plan cost before issue 15 (then an
 estimate was not even remembered within one search), against the same trials with the memos.
 
-Target (issue 15): after / before <= 10 (it was about 670).
+Target (issue 15): after / before <= 10 (it was about 670; 19-26 with the memos alone).
 """
 
 from __future__ import annotations

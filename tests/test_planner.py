@@ -151,15 +151,22 @@ def test_plans_are_optimal_from_every_start_state(tables, width, source, elevati
     assert longer == []
 
 
+def _executes(world, start, plan, goal):
+    """Whether the world, from `start`, passes through every state `plan` predicts and ends
+    where `goal` holds."""
+    state = world.set_state(start)
+    for step in plan:
+        state = world.step(world.effector(step.operator).index)
+        if state != step.predicted:
+            return False
+    return world.goal_holds(state, goal)
+
+
 def test_a_plan_reaches_its_goal_in_the_world():
     world = GripperBlock(4)
     start = (8, -1, 5, 7, 0)
     plan = MeansEnds(gripper_table(world)).plan(start, LIFT)
-    state = world.set_state(start)
-    for step in plan:
-        state = world.step(world.effector(step.operator).index)
-        assert state == step.predicted
-    assert world.goal_holds(state, LIFT)
+    assert _executes(world, start, plan, LIFT)
 
 
 def test_the_search_backbone_finds_the_optimal_plan_when_means_ends_analysis_cannot():
@@ -360,6 +367,97 @@ def test_remembered_plans_and_estimates_are_the_ones_a_fresh_planner_makes():
     agent.table.observe((5.0, -1.0, 0.0, 0.0, 0.0), "aperture-1", (5.0, -1.0, 0.0, 0.0, 0.0))
     assert agent.table.version != version
     assert planner.plan(start, LIFT) is not before
+
+
+# ------------------------------------------------------------------ routes through doubt
+
+
+def _overgeneral_grip_table(world):
+    """The declared gripper table plus a wrong entry as the changed world teaches one: opening
+    from `aperture == 3` at the block grips, with no condition on the arm (true only at arm
+    height 0). From (10, -1, 5, 10, 0) it is the cheapest route to `gripping` (18 steps
+    against the declared 21), and its plan grips at arm height 5 and lifts the block only 15,
+    so means-ends analysis fails on it."""
+    effects = gripper_effects(world)
+    effects["aperture+1"].append(Effect("gripping", set_to=1, conditions=(
+        "gripping == -1", "aperture == 3", "distance == 0")))
+    return DifferenceTable(world.space, NAMES, effects)
+
+
+def test_a_route_through_an_effect_that_keeps_failing_is_tried_after_reliable_ones():
+    """Routes are tried cheapest first, except that one through an effect that has failed
+    more often than it worked (reliability below 1/2) comes after every other: the cheap wrong
+    grip sends means-ends analysis astray (its plan misses the goal, so A* searches) while it
+    is trusted, but once it has failed twice (0/2) the declared routes are tried first and
+    means-ends analysis finds the shortest plan, one the world executes as predicted."""
+    world = GripperBlock(4)
+    start = (10, -1, 5, 10, 0)
+    table = _overgeneral_grip_table(world)
+    assert MeansEnds(table).plan(start, LIFT).method == "search"
+    # worked more often than it failed (2/3): still trusted, still tried first
+    trusted = _overgeneral_grip_table(world)
+    for pre, post in [((3, -1, 0, 0, 0), (4, 1, 0, 0, 0))] * 2 + [
+            ((3, -1, 8, 0, 0), (4, -1, 8, 0, 0))]:
+        trusted.observe(pre, "aperture+1", post)
+    assert MeansEnds(trusted).plan(start, LIFT).method == "search"
+    # failed twice, never worked: tried last
+    for h in (8, 9):  # off the path the plan takes, so no exception hides the entry there
+        table.observe((3, -1, h, 0, 0), "aperture+1", (4, -1, h, 0, 0))
+    wrong = next(e for e in table.effects("aperture+1") if e.variable == "gripping"
+                 and e.set_to == 1 and "arm_height" not in str(e))
+    assert (wrong.observed, wrong.predicted) == (0, 2)
+    plan = MeansEnds(table).plan(start, LIFT)
+    assert plan.method == "means-ends" and len(plan) == world.min_steps(start, LIFT)
+    assert _executes(world, start, plan, LIFT)
+
+
+def test_doubt_is_frozen_per_table_version_so_the_memos_stay_exact():
+    """Whether an effect is doubted is read from the table as it was compiled at its current
+    version, never from the live counts: successes that change no prediction (no version
+    change) leave every plan as a fresh planner makes it, and the remembered plan is
+    returned; the next version change re-reads the counts."""
+    world = GripperBlock(4)
+    start = (10, -1, 5, 10, 0)
+    table = _overgeneral_grip_table(world)
+    for h in (8, 9):  # off the path the plan takes, so no exception hides the entry there
+        table.observe((3, -1, h, 0, 0), "aperture+1", (4, -1, h, 0, 0))
+    planner = MeansEnds(table)
+    doubted = planner.plan(start, LIFT)
+    version = table.version
+    for _ in range(4):  # the wrong entry works where it is right: 4/6, reliability 5/8
+        table.observe((3, -1, 0, 0, 0), "aperture+1", (4, 1, 0, 0, 0))
+    assert table.version == version
+    assert planner.plan(start, LIFT) is doubted
+    assert _steps_of(MeansEnds(table).plan(start, LIFT)) == _steps_of(doubted)
+    table.observe((5, -1, 0, 0, 0), "aperture-1", (5, -1, 0, 0, 0))  # a surprise elsewhere
+    assert table.version != version
+    assert planner.plan(start, LIFT).method == "search"
+
+
+def test_after_a_world_change_means_ends_plans_once_the_table_has_seen_the_new_grip():
+    """The comparison's adaptation case (`benchmarks/bench_changed_world.py`): the declared
+    planner, trained on width 4, then a few trials on width 3. The declared grip is wrong there
+    and fails; induction learns the new grip, and also overgeneral grips from single
+    successes that fail where they are tried. Routes through those that failed more often than
+    they worked come last, so from every held-out start means-ends analysis finds the
+    shortest plan instead of handing every plan to A* (which it did for 24 of 30 before), on
+    every seed."""
+    world, narrow = GripperBlock(), GripperBlock(block_width=3)
+    held = held_out_starts(narrow, 30)
+    for seed in range(3):
+        starts_ss, agent_ss = np.random.SeedSequence(seed).spawn(2)
+        starts = np.random.default_rng(starts_ss)
+        agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(agent_ss))
+        for _ in range(100):
+            agent.reach(world, world.reset(starts), LIFT, max_steps=1000)
+        for _ in range(8):
+            agent.reach(narrow, narrow.reset(starts), LIFT, max_steps=1000)
+        assert any(e.source == "learned" and e.observed > 0 for op in NAMES
+                   for e in agent.table.effects(op) if e.variable == "gripping")
+        for start in held:
+            plan = agent.planner.plan(start, LIFT)
+            assert plan.method == "means-ends", (seed, start)
+            assert len(plan) == narrow.min_steps(start, LIFT), (seed, start)
 
 
 def test_a_pickled_planner_leaves_its_memos_out_and_plans_alike():

@@ -3,9 +3,9 @@
 **Means-ends analysis** (Newell & Simon's GPS). To achieve a set of conditions: take the
 largest difference (the unmet condition that needs most steps, by the table's largest step for
 its variable); choose an operator whose table entry reduces it, cheapest first (its repeats
-plus the steps its unmet preconditions need); if its preconditions do not hold, achieve them
-first, as a subgoal, recursively; then apply it while it keeps reducing the difference. Two
-checks keep the recursion honest:
+plus the steps its unmet preconditions need), doubtful entries last (below); if its
+preconditions do not hold, achieve them first, as a subgoal, recursively; then apply it while it
+keeps reducing the difference. Two checks keep the recursion honest:
 
 * loop check: a subgoal already being pursued further up is not pursued again, no plan visits a
   state twice, and goal and subgoals nest at most `max_depth` levels deep;
@@ -14,10 +14,31 @@ checks keep the recursion honest:
 Every application is simulated with `table.predict`, so the plan is a sequence of predicted
 states; when a route fails, its steps are taken back and the next route is tried.
 
+**Doubtful entries last.** A route through an effect that has failed more often than it worked
+(reliability below 1/2, `DifferenceTable`) is tried after every other route, whatever its cost,
+and the estimate regresses through it only where nothing else reduces the difference. Cost
+alone trusts an entry that is cheap because it is wrong: after the gripper's block narrows
+(width 4 to 3) induction learns, besides the new grip, grips from single successes whose
+conditions leave out a variable that no failure needed to exclude it ("opening from aperture 2
+at the block grips", without "arm_height == 0": its three failures were excluded by the
+aperture and distance faces). Such an entry is the cheapest way to `gripping` from most starts
+(it saves lowering the arm); its simulated plan grips in mid-air and lifts the block short of
+the goal, so means-ends analysis failed and every plan was an A* search (335 of 399 plans in
+400 trials), whose plans grip correctly and so never try the wrong entry: nothing refuted it.
+Its record said so: each of its 3 predictions, made under its earlier, broader conditions, had
+failed (a learned effect keeps its outcome's counts across re-induction), reliability 0.2.
+Tried last, it leaves the reliable routes first, and means-ends analysis plans from every start
+once the table has seen the new grip (2 to 5 searches in 400 trials). Where no entry has failed
+more often than it worked (the declared table in its own world) the order is cost, then table
+order, as before, so those plans are unchanged. A plain expected cost (cost / reliability for
+every entry that ever failed) was measured too: it also reorders near-ties among entries that
+fail rarely (a learned table's grip at 27/28), which made one of 900 unchanged-world trials of
+the learned-table planner two steps longer, and left 4 to 10 searches after the change.
+
 **Backbone.** Means-ends analysis is fast and its plans explain themselves, but it is not
 complete: a goal may need a difference to grow before it can shrink. So when it fails, a
 best-first (A*) search over `table.predict` from the same state takes over; its heuristic is
-the table's means-ends estimate (`_estimate`: the repeats of the cheapest operator for every
+the table's means-ends estimate (`_estimate`: the repeats of the first route for every
 unmet condition plus, once per variable, the conditions those operators need, regressed the
 same way). The estimate is exact on the gripper world and an upper bound on nothing in
 general, so search plans are optimal only where it is admissible; the search is complete within
@@ -33,7 +54,9 @@ where it holds, under an admissible bound from the table (`region.py` says why),
 are optimal under the table.
 
 **Memos.** A plan and an estimate are functions of the table as it stands (`table.version`),
-the start state and the goal, so both are remembered until the table changes: the estimate per
+the start state and the goal (whether an entry is doubtful is read as the table compiled it at
+that version, never from the live counts, which successes change without a new version), so
+both are remembered until the table changes: the estimate per
 (goal, state), which A* asks for every state it reaches and again for the same states in the
 next search, and the plan (or the `PlanningError`) per (start, goal, region). A trial agent
 plans from a few recurring start states; where its table no longer fits the world (a changed
@@ -69,8 +92,8 @@ _MEMO_SIZE = 200_000
 _GOALS = 64
 """Most goals whose estimates are remembered at once."""
 
-_Route = tuple[float, int, int, str, Effect, tuple[_Test, ...]]
-"""(cost, table order, repeats, operator, effect, its compiled preconditions)."""
+_Route = tuple[bool, float, int, int, str, Effect, tuple[_Test, ...]]
+"""(doubtful, cost, table order, repeats, operator, effect, its compiled preconditions)."""
 
 
 class _Searched(NamedTuple):
@@ -117,7 +140,7 @@ class MeansEnds(Transient):
         self.max_depth = max_depth if max_depth is not None else 2 * len(table.space)
         self.search_only = search_only
         self._version = -1
-        self._routes: list[list[tuple[str, Effect, tuple[_Test, ...]]]] = []
+        self._routes: list[list[tuple[str, Effect, tuple[_Test, ...], bool]]] = []
         self._steps: list[tuple[float, float]] = []
         self._estimates: dict[tuple, dict[State, tuple]] = {}  # goal -> state -> estimate
         self._successors: dict[State, tuple[tuple[str, State], ...]] = {}
@@ -244,25 +267,26 @@ class MeansEnds(Transient):
 
     def _routes_for(self, state: State, test: _Test,
                     others: Sequence[_Test] = ()) -> list[_Route]:
-        """The operators whose effects reduce the difference of `test`, cheapest first; among
-        equally cheap ones, first those whose predicted step also reduces most of the `others`
-        (GPS's preference for an operator that removes several differences at once: on an arm
-        whose actions move every joint together it is what makes a plan the shortest)."""
+        """The operators whose effects reduce the difference of `test`, cheapest first and
+        those through a doubtful effect after all others (module docstring); among equally
+        cheap ones, first those whose predicted step also reduces most of the `others` (GPS's
+        preference for an operator that removes several differences at once: on an arm whose
+        actions move every joint together it is what makes a plan the shortest)."""
         x = state[test.index]
         gap = _gap(x, test)
         var = self.table.space.variables[test.index]
         routes = []
-        for order, (op, effect, tests) in enumerate(self._routes[test.index]):
+        for order, (op, effect, tests, doubtful) in enumerate(self._routes[test.index]):
             if _gap(var.clip(effect.outcome(x)), test) >= gap:
                 continue
             repeats = 1 if effect.delta is None else math.ceil(gap / abs(effect.delta) - 1e-9)
             cost = repeats + sum(self._steps_for(state, p) for p in tests)
             if cost < math.inf:
-                routes.append((cost, order, repeats, op, effect, tests))
+                routes.append((doubtful, cost, order, repeats, op, effect, tests))
         if others and len(routes) > 1:
-            return sorted(routes, key=lambda r: (r[0], -self._also_reduced(state, r[3], others),
-                                                 r[1]))
-        routes.sort(key=lambda r: r[:2])
+            return sorted(routes, key=lambda r: (r[0], r[1],
+                                                 -self._also_reduced(state, r[4], others), r[2]))
+        routes.sort(key=lambda r: r[:3])
         return routes
 
     def _also_reduced(self, state: State, op: str, others: Sequence[_Test]) -> int:
@@ -312,7 +336,7 @@ class MeansEnds(Transient):
             routes = self._routes_for(state, test)
             if not routes:
                 return math.inf, (test, serves), trace
-            _, _, repeats, op, _, tests = routes[0]
+            _, _, _, repeats, op, _, tests = routes[0]
             total += repeats
             for p in tests:
                 if p.index not in claimed and _gap(state[p.index], p) > 0:
@@ -353,7 +377,7 @@ class MeansEnds(Transient):
         """Reduce the difference of `test` by the first route that works; None if none does."""
         difference = self._difference(state, test)
         others = [t for t in targets if t is not test]
-        for _, _, _, op, _, tests in self._routes_for(state, test, others):
+        for _, _, _, _, op, _, tests in self._routes_for(state, test, others):
             if budget[0] <= 0:
                 raise _Exhausted
             budget[0] -= 1  # a route tried is work, whether or not it predicts a step

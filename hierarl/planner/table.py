@@ -38,7 +38,11 @@ Laplace estimate `(observed + 1) / (predicted + 2)`. Where several effects of on
 the most reliable predicts (declared before learned at equal reliability, order fixed when the
 table's structure last changed). A declared effect that failed in a pre-state remembers that
 state as an exception (the worlds are deterministic), so the same surprise never repeats; a
-wrong declared entry is thereby outvoted by the learned effect that observed what happened.
+wrong declared entry is thereby outvoted by the learned effect that observed what happened. The
+effects a learned outcome is re-induced into share its counts, so a learned effect's record
+includes what its earlier conditions predicted. An effect that has failed more often than it
+worked (reliability below 1/2) is *doubtful*, as of the last compilation (a version change): the
+planner tries routes through it last (`MeansEnds`).
 """
 
 from __future__ import annotations
@@ -232,6 +236,7 @@ class DifferenceTable:
         self._compiled_version = -1
         self._rules: dict[str, list[tuple[int, float, float, tuple[_Rule, ...]]]] = {}
         self._steps: list[tuple[float, float]] = []
+        self._doubtful: set[Effect] = set()
 
     # -- construction -------------------------------------------------------------------
     @classmethod
@@ -396,11 +401,17 @@ class DifferenceTable:
     def _current(self, operator: str) -> list[Effect]:
         return self._declared[operator] + [e for o in self._outcomes[operator] for e in o.effects]
 
-    def _rules_on(self, index: int) -> list[tuple[str, Effect, tuple[_Test, ...]]]:
-        """(operator, effect, compiled conditions) of every effect on variable `index`, in
-        prediction order: the planner's index from differences to operators."""
+    def _rules_on(self, index: int) -> list[tuple[str, Effect, tuple[_Test, ...], bool]]:
+        """(operator, effect, compiled conditions, doubtful) of every effect on variable
+        `index`, in prediction order: the planner's index from differences to operators.
+        `doubtful`: the effect had failed more often than it worked (reliability below 1/2)
+        when the rules were last compiled. Frozen there like the prediction order, it changes
+        only with `version`, so what a planner derives from it is a function of the version, as
+        its memos need; every counted failure changes the version (an exception, or a learned
+        effect re-induced from the new row), so it is never stale after a failure."""
         self._refresh()
-        return [(op, rule[4], rule[0]) for op in self.operators
+        doubtful = self._doubtful
+        return [(op, rule[4], rule[0], rule[4] in doubtful) for op in self.operators
                 for i, _, _, rules in self._rules[op] if i == index for rule in rules]
 
     def step_sizes(self, variable: str) -> tuple[float, float]:
@@ -410,7 +421,7 @@ class DifferenceTable:
         return self._steps[self.space.index(variable)]
 
     def _compile(self) -> None:
-        self._rules = {}
+        self._rules, self._doubtful = {}, set()
         steps = [[0.0, 0.0] for _ in self.space]
         for op in self.operators:
             by_var: dict[int, list[Effect]] = {}
@@ -423,6 +434,8 @@ class DifferenceTable:
                 compiled.append((i, var.low, var.high, tuple(
                     (self._tests[e], e.delta, e.set_to, e.exceptions, e) for e in ranked)))
                 for e in ranked:
+                    if e.reliability < 0.5:
+                        self._doubtful.add(e)
                     up, down = ((e.delta, -e.delta) if e.delta is not None
                                 else (e.set_to - var.low, var.high - e.set_to))
                     steps[i][0] = max(steps[i][0], up)
