@@ -384,6 +384,13 @@ def _overgeneral_grip_table(world):
     return DifferenceTable(world.space, NAMES, effects)
 
 
+def _counts_of_wrong_grip(table):
+    """(observed, predicted) of `_overgeneral_grip_table`'s wrong entry."""
+    wrong = next(e for e in table.effects("aperture+1") if e.variable == "gripping"
+                 and e.set_to == 1 and "arm_height" not in str(e))
+    return wrong.observed, wrong.predicted
+
+
 def test_a_route_through_an_effect_that_keeps_failing_is_tried_after_reliable_ones():
     """Routes are tried cheapest first, except that one through an effect that has failed
     more often than it worked (reliability below 1/2) comes after every other: the cheap wrong
@@ -399,13 +406,12 @@ def test_a_route_through_an_effect_that_keeps_failing_is_tried_after_reliable_on
     for pre, post in [((3, -1, 0, 0, 0), (4, 1, 0, 0, 0))] * 2 + [
             ((3, -1, 8, 0, 0), (4, -1, 8, 0, 0))]:
         trusted.observe(pre, "aperture+1", post)
+    assert _counts_of_wrong_grip(trusted) == (2, 3)
     assert MeansEnds(trusted).plan(start, LIFT).method == "search"
     # failed twice, never worked: tried last
     for h in (8, 9):  # off the path the plan takes, so no exception hides the entry there
         table.observe((3, -1, h, 0, 0), "aperture+1", (4, -1, h, 0, 0))
-    wrong = next(e for e in table.effects("aperture+1") if e.variable == "gripping"
-                 and e.set_to == 1 and "arm_height" not in str(e))
-    assert (wrong.observed, wrong.predicted) == (0, 2)
+    assert _counts_of_wrong_grip(table) == (0, 2)
     plan = MeansEnds(table).plan(start, LIFT)
     assert plan.method == "means-ends" and len(plan) == world.min_steps(start, LIFT)
     assert _executes(world, start, plan, LIFT)
@@ -426,7 +432,7 @@ def test_doubt_is_frozen_per_table_version_so_the_memos_stay_exact():
     version = table.version
     for _ in range(4):  # the wrong entry works where it is right: 4/6, reliability 5/8
         table.observe((3, -1, 0, 0, 0), "aperture+1", (4, 1, 0, 0, 0))
-    assert table.version == version
+    assert _counts_of_wrong_grip(table) == (4, 6) and table.version == version
     assert planner.plan(start, LIFT) is doubted
     assert _steps_of(MeansEnds(table).plan(start, LIFT)) == _steps_of(doubted)
     table.observe((5, -1, 0, 0, 0), "aperture-1", (5, -1, 0, 0, 0))  # a surprise elsewhere
