@@ -207,9 +207,6 @@ PENDING = {
     "flow-control-ppo": "hierarl run experiments/flow_control_ppo.toml: ~40 CPU-minutes with "
                         "the evaluation; measured 2026-12-16, before it",
     "flow-control-ppo-100k": "~1.5 CPU-hours; measured 2026-12-16, before the evaluation",
-    "konidaris-barto-2006-unbounded": "the clip's ablation: ~40 CPU-minutes (most of it triangle "
-                                      "runs capped at 1,000,000 steps); measured 2026-12-16 "
-                                      "with the earlier seed streams",
 }
 """Tables with markers but no stored data yet, and why."""
 
