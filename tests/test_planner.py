@@ -462,7 +462,8 @@ def test_doubt_is_frozen_per_table_version_so_the_memos_stay_exact():
 
 def test_after_a_world_change_means_ends_plans_once_the_table_has_seen_the_new_grip():
     """The comparison's adaptation case (`benchmarks/bench_changed_world.py`): the declared
-    planner, trained on width 4, then a few trials on width 3. The declared grip is wrong there
+    planner, trained on width 4, then 20 trials on width 3 (12-20 on these seeds: a face of a
+    learned grip needs two failures, `induction._EVIDENCE`). The declared grip is wrong there
     and fails; induction learns the new grip, and also overgeneral grips from single
     successes that fail where they are tried. Routes through those that failed more often than
     they worked come last, so from every held-out start means-ends analysis finds the
@@ -476,7 +477,7 @@ def test_after_a_world_change_means_ends_plans_once_the_table_has_seen_the_new_g
         agent = PlannerAgent.for_world(world, "declared", np.random.default_rng(agent_ss))
         for _ in range(100):
             agent.reach(world, world.reset(starts), LIFT, max_steps=1000)
-        for _ in range(8):
+        for _ in range(20):
             agent.reach(narrow, narrow.reset(starts), LIFT, max_steps=1000)
         assert any(e.source == "learned" and e.observed > 0 for op in NAMES
                    for e in agent.table.effects(op) if e.variable == "gripping")
