@@ -203,7 +203,6 @@ TABLES = [
 
 PENDING = {
     "konidaris-barto-2006-regime-15": "the paper's 15x15 training tasks: running",
-    "flow-control-ppo-100k": "~1.5 CPU-hours; measured 2026-12-16, before the evaluation",
 }
 """Tables with markers but no stored data yet, and why."""
 
