@@ -365,7 +365,7 @@ class PlanLearnedAgent(PlannerAgent):
             return None
         op = decision[0]
         predicted = self.table.predict(state, op)
-        if not self._progress(world, state, predicted, goal, mapped, (features, op)):
+        if not self._progress(world, state, predicted, goal, mapped, policy, features, op):
             self.vetoes += 1
             return None
         post = world.step(world.effector(op).index)
@@ -378,10 +378,10 @@ class PlanLearnedAgent(PlannerAgent):
         return post, False
 
     def _progress(self, world: World, state: State, predicted: State,
-                  goal: Mapping[str, float], mapped: MappedState,
-                  step: tuple[np.ndarray, str]) -> bool:
-        """Whether the table predicts that the policy's `step` (its mapped state and
-        operator) from `state` to `predicted` brings the goal closer: its estimate falls; or
+                  goal: Mapping[str, float], mapped: MappedState, policy: "InducedPolicy",
+                  features: np.ndarray, op: str) -> bool:
+        """Whether the table predicts that `policy`'s step (`op` at the mapped state
+        `features`) from `state` to `predicted` brings the goal closer: its estimate falls; or
         toward a region, to a state new to this trial, the bound falls, or stays and the step
         is one of the policy's examples (the module docstring says why)."""
         if mapped.goal_index:
@@ -392,8 +392,7 @@ class PlanLearnedAgent(PlannerAgent):
         before, after = self._estimate(state, goal, region), self._estimate(predicted, goal, region)
         if after != before:
             return after < before
-        features, op = step
-        return (tuple(float(v) for v in features), op) in self.policy(goal)[1].examples
+        return (tuple(float(v) for v in features), op) in policy.examples
 
     def reach(self, world: World, start: Sequence[float], goal: Mapping[str, float],
               max_steps: int = 1000) -> tuple[int, bool, dict]:
