@@ -97,23 +97,35 @@ def test_a_move_that_meets_its_bound_is_no_evidence_against_its_effect(precondit
     assert table.predict((5, -1, 7, 0, 0), "arm+1") == (5, -1, 8, 0, 0)
 
 
-def test_one_failure_is_an_exception_of_its_state_and_two_make_a_precondition():
-    """A child still learning may fail once where its operator works: that state is excepted,
-    the effect keeps holding elsewhere (a planner that believed a face would never test the
-    operator outside it again); a second failure beyond the same face makes it a condition."""
+def test_one_failure_changes_no_prediction_two_in_a_row_except_the_state_and_two_states_make_a_precondition():
+    """A child still learning may fail once where its operator works: after one failure the
+    effect still predicts in that state (were the state excepted, a planner would never apply
+    the operator there again, and nothing would refute it); the same failure again there makes
+    it an exception of that state, a success in between starts the count again; failures in
+    two states beyond the same face make it a condition."""
     world = GripperBlock(4)
     table = DifferenceTable(world.space, NAMES)
     for distance in range(6, 12):
         table.observe((10, -1, 3, distance, 0), "arm+1", (10, -1, 4, distance, 0))
-    table.observe((10, -1, 0, 0, 0), "arm+1", (10, -1, 0, 0, 0))
+    stuck = (10, -1, 0, 0, 0)
+    table.observe(stuck, "arm+1", stuck)
     (rise,) = table.effects("arm+1")
-    assert rise.conditions == () and rise.exceptions == {(10, -1, 0, 0, 0)}
-    assert table.predict((10, -1, 0, 0, 0), "arm+1") == (10, -1, 0, 0, 0)
+    assert rise.conditions == () and not rise.exceptions
+    assert table.predict(stuck, "arm+1") == (10, -1, 1, 0, 0)
+    table.observe(stuck, "arm+1", (10, -1, 1, 0, 0))  # it works there after all
+    table.observe(stuck, "arm+1", stuck)
+    assert table.predict(stuck, "arm+1") == (10, -1, 1, 0, 0)
+    version = table.version
+    table.observe(stuck, "arm+1", stuck)  # twice in a row: confirmed
+    (rise,) = table.effects("arm+1")
+    assert rise.conditions == () and rise.exceptions == {stuck}
+    assert table.version > version  # plans made before the confirmation are stale
+    assert table.predict(stuck, "arm+1") == stuck
     assert table.predict((10, -1, 0, 2, 0), "arm+1") == (10, -1, 1, 2, 0)
     table.observe((10, -1, 0, 1, 0), "arm+1", (10, -1, 0, 1, 0))
     (rise,) = table.effects("arm+1")
     assert rise.conditions and not rise.exceptions  # a face of the successes' box excludes both
-    for failed in ((10, -1, 0, 0, 0), (10, -1, 0, 1, 0)):
+    for failed in (stuck, (10, -1, 0, 1, 0)):
         assert table.predict(failed, "arm+1") == failed
 
 

@@ -12,8 +12,8 @@ that no conjunction excludes (the table remembers those states as exceptions).
   variable that never mattered in any failure is dropped, and values never seen generalise
   (`arm+1` raises the arm at every height below 20, not just those met so far), while a
   surprise adds a failure, and failures add the face that excludes them: a face must exclude
-  at least two (`_EVIDENCE`), and a failure no such face excludes stays an exception of its
-  own state.
+  at least two (`_EVIDENCE`), and a failure no such face excludes is left over (the table
+  excepts its state once the failure repeats there).
 * `tree`: a scikit-learn `DecisionTreeClassifier` grown to purity over successes against
   failures; every leaf that predicts the effect becomes one conjunction (the path's thresholds,
   made integral for discrete variables), so a disjunctive condition becomes several effects.
@@ -62,8 +62,8 @@ def _no_evidence() -> tuple[Conjunctions, np.ndarray]:
 
 
 _EVIDENCE = 2
-"""The failures a face of the box must exclude to become a precondition. One failure is kept as
-an exception of its own state instead: a child activity still learning may fail once where its
+"""The failures a face of the box must exclude to become a precondition. One failure is left to
+the table instead (an exception of its own state once it repeats there, `table._CONFIRMED`): a child activity still learning may fail once where its
 operator works (the arm's child that ran out of patience at distance 0 made `distance >= 6` a
 precondition of every rise), and a planner that believes such a face never applies the operator
 outside it again, so nothing would ever refute it."""

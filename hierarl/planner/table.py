@@ -30,7 +30,9 @@ starts a new learned effect. A learned effect seen once could be a delta or a se
 gripper's release sets the block's elevation to 0, whatever it was); it keeps both readings
 until an observation contradicts one, and predicts by the delta meanwhile. Its conditions are
 induced (`induction.py`) from the distinct pre-states where it occurred against those where its
-operator was applied and it did not, lazily, when the table is next used.
+operator was applied and it did not, lazily, when the table is next used. A failure that no
+condition excludes becomes an exception of its state once it was seen there twice in a row
+(`_CONFIRMED`): one failure of a child activity still learning is not a fact about the world.
 
 **Reliability.** Every effect counts the applications where its conditions held
 (`predicted`) and those where its outcome then happened (`observed`); `reliability` is the
@@ -159,34 +161,54 @@ class _Outcome:
 
 
 class _Transitions:
-    """The distinct pre-states one operator was applied in, each with its latest post-state,
-    and the pre-states as a growing array for induction."""
+    """The distinct pre-states one operator was applied in, each with its latest post-state
+    and how many times in a row that post-state was seen there, and the pre-states as a
+    growing array for induction."""
 
-    def __init__(self, width: int):
+    def __init__(self, width: int, confirmations: int):
+        self.confirmations = confirmations
         self.rows: dict[State, int] = {}
         self.pres: list[State] = []
         self.posts: list[State] = []
+        self.repeats: list[int] = []
         self._array = np.empty((64, width))
 
-    def record(self, pre: State, post: State) -> tuple[int, bool, bool]:
-        """(row, new information?, did it replace a different post-state?)."""
+    def record(self, pre: State, post: State) -> tuple[int, str | None]:
+        """(row, what it taught): "new" (a pre-state not seen before), "replaced" (a
+        different post-state than last time), "confirmed" (the same post-state for the
+        `confirmations`-th time in a row), or None (nothing new)."""
         row = self.rows.get(pre)
         if row is None:
             row = self.rows[pre] = len(self.pres)
             self.pres.append(pre)
             self.posts.append(post)
+            self.repeats.append(1)
             if row == len(self._array):
                 self._array = np.concatenate([self._array, np.empty_like(self._array)])
             self._array[row] = pre
-            return row, True, False
+            return row, "new"
         if self.posts[row] == post:
-            return row, False, False
-        self.posts[row] = post
-        return row, True, True
+            self.repeats[row] += 1
+            return row, "confirmed" if self.repeats[row] == self.confirmations else None
+        self.posts[row], self.repeats[row] = post, 1
+        return row, "replaced"
 
     def array(self) -> np.ndarray:
         return self._array[:len(self.pres)]
 
+
+_CONFIRMED = 2
+"""The applications in a row with the same outcome that make a learned effect's failure an
+exception of its state, in a table learned from experience (`DifferenceTable.confirmations`;
+one for a table derived from the world's model, which is exact). After one, the effect still
+predicts there: a child activity still
+learning fails once where its operator works (Arm's `arm_height+1` child ran out of patience
+once at height 18 with the block held), and a planner that believed the exception would never
+apply the operator in that state again, so nothing would refute it. There it planned around
+it, opening the gripper (which dropped the block) before the last two rises, in every lift
+after that, and Obtain's Q-learner never saw Arm lift the block again: 872 of the last 872
+trials failed. In a deterministic world a real exception costs one more surprise; a second
+failure in a row confirms it (a success in between starts the count again)."""
 
 _Rule = tuple[tuple[_Test, ...], "float | None", "float | None", set, Effect]
 """An effect compiled for prediction: tests, delta, set_to, exceptions, the effect."""
@@ -208,20 +230,27 @@ class DifferenceTable:
         The declared entries; empty for a table that is to be learned.
     preconditions : "intersection" or "tree"
         How learned effects' preconditions are induced (`induction.py`).
+    confirmations : int
+        How many applications in a row with the same failure make it an exception of its
+        state (`_CONFIRMED` says why two for a table learned from experience).
     """
 
     def __init__(self, space: StateSpace, operators: Sequence[str],
                  effects: Mapping[str, Sequence[Effect]] | None = None, *,
-                 preconditions: Literal["intersection", "tree"] = "intersection"):
+                 preconditions: Literal["intersection", "tree"] = "intersection",
+                 confirmations: int = _CONFIRMED):
         if preconditions not in INDUCERS:
             raise SpecError(f"preconditions={preconditions!r} is unknown; valid methods are "
                             f"{sorted(INDUCERS)}")
         self.space = space
         self.operators = tuple(operators)
-        self.preconditions = preconditions
+        if (isinstance(confirmations, bool) or not isinstance(confirmations, int)
+                or confirmations < 1):
+            raise SpecError(f"confirmations must be an integer >= 1, got {confirmations!r}")
+        self.preconditions, self.confirmations = preconditions, confirmations
         self._declared: dict[str, list[Effect]] = {op: [] for op in self.operators}
         self._outcomes: dict[str, list[_Outcome]] = {op: [] for op in self.operators}
-        self._memory = {op: _Transitions(len(space)) for op in self.operators}
+        self._memory = {op: _Transitions(len(space), confirmations) for op in self.operators}
         self._tests: dict[Effect, tuple[_Test, ...]] = {}
         for op, entries in (effects or {}).items():
             self._check_operator(op)
@@ -247,7 +276,8 @@ class DifferenceTable:
 
         `states=None` probes every state reachable from the world's `start_states()`.
         """
-        table = cls(world.space, [e.name for e in world.effectors], preconditions=preconditions)
+        table = cls(world.space, [e.name for e in world.effectors], preconditions=preconditions,
+                    confirmations=1)  # the model is exact: one probe is a fact
         if states is None:
             starts = world.start_states()
             if starts is None:
@@ -268,16 +298,17 @@ class DifferenceTable:
         if self._compiled_version != self._version:
             self._compile()  # without inducing: counts are against the table as it stood
         self._count(pre, operator, post)
-        row, new, replaced = self._memory[operator].record(pre, post)
-        if not new:
+        row, taught = self._memory[operator].record(pre, post)
+        if taught is None:
             return
-        if replaced:  # the world is not deterministic here: forget what this row taught
+        if taught == "replaced":  # the world is not deterministic here: forget what it taught
             for outcome in self._outcomes[operator]:
                 outcome.support.discard(row)
-        for i, (before, after) in enumerate(zip(pre, post)):
-            if before != after:
-                self._explain(operator, i, pre, row, after)
-        self._except_declared(operator, pre, post)
+        if taught != "confirmed":  # a confirmation changes no effect, only what is excepted
+            for i, (before, after) in enumerate(zip(pre, post)):
+                if before != after:
+                    self._explain(operator, i, pre, row, after)
+            self._except_declared(operator, pre, post)
         if self._outcomes[operator]:
             self._dirty.add(operator)
 
@@ -327,7 +358,8 @@ class DifferenceTable:
                 failed_rows = np.array([r for r in np.flatnonzero(~success)
                                         if not self._consistent(outcome, memory, r)], dtype=int)
                 conjunctions, residue = induce(states[success], states[failed_rows], self.space)
-                exceptions = {memory.pres[r] for r in failed_rows[residue]}
+                exceptions = {memory.pres[r] for r in failed_rows[residue]
+                              if memory.repeats[r] >= self.confirmations}
                 old = [(e.conditions, e.delta, e.set_to, e.exceptions) for e in outcome.effects]
                 new = [(c, outcome.delta, outcome.set_to, exceptions) for c in conjunctions]
                 if old == new:
