@@ -202,7 +202,6 @@ TABLES = [
 """Every generated table, by the name its README markers carry."""
 
 PENDING = {
-    "konidaris-barto-2006-regime-15": "the paper's 15x15 training tasks: ~40 CPU-minutes, not run yet",
 }
 """Tables with markers but no stored data yet, and why."""
 
