@@ -162,8 +162,8 @@ class _Outcome:
 
 class _Transitions:
     """The distinct pre-states one operator was applied in, each with its latest post-state
-    and how many times in a row that post-state was seen there, and the pre-states as a
-    growing array for induction."""
+    and how many times in a row that post-state was seen there, and both as growing arrays
+    for induction (row r of `array()` and `post_array()`)."""
 
     def __init__(self, width: int, confirmations: int):
         self.confirmations = confirmations
@@ -172,6 +172,7 @@ class _Transitions:
         self.posts: list[State] = []
         self.repeats: list[int] = []
         self._array = np.empty((64, width))
+        self._posts = np.empty((64, width))
 
     def record(self, pre: State, post: State) -> tuple[int, str | None]:
         """(row, what it taught): "new" (a pre-state not seen before), "replaced" (a
@@ -185,16 +186,21 @@ class _Transitions:
             self.repeats.append(1)
             if row == len(self._array):
                 self._array = np.concatenate([self._array, np.empty_like(self._array)])
-            self._array[row] = pre
+                self._posts = np.concatenate([self._posts, np.empty_like(self._posts)])
+            self._array[row], self._posts[row] = pre, post
             return row, "new"
         if self.posts[row] == post:
             self.repeats[row] += 1
             return row, "confirmed" if self.repeats[row] == self.confirmations else None
         self.posts[row], self.repeats[row] = post, 1
+        self._posts[row] = post
         return row, "replaced"
 
     def array(self) -> np.ndarray:
         return self._array[:len(self.pres)]
+
+    def post_array(self) -> np.ndarray:
+        return self._posts[:len(self.pres)]
 
 
 _CONFIRMED = 2
@@ -351,12 +357,11 @@ class DifferenceTable:
         induce = INDUCERS[self.preconditions]
         for operator in sorted(self._dirty):
             memory = self._memory[operator]
-            states = memory.array()
+            states, posts = memory.array(), memory.post_array()
             for outcome in self._outcomes[operator]:
                 success = np.zeros(len(states), dtype=bool)
                 success[list(outcome.support)] = True
-                failed_rows = np.array([r for r in np.flatnonzero(~success)
-                                        if not self._consistent(outcome, memory, r)], dtype=int)
+                failed_rows = np.flatnonzero(~success & ~self._consistent(outcome, states, posts))
                 conjunctions, residue = induce(states[success], states[failed_rows], self.space)
                 exceptions = {memory.pres[r] for r in failed_rows[residue]
                               if memory.repeats[r] >= self.confirmations}
@@ -374,20 +379,25 @@ class DifferenceTable:
                 self._version += 1
         self._dirty.clear()
 
-    def _consistent(self, outcome: _Outcome, memory: _Transitions, row: int) -> bool:
-        """Whether the transition in `row` agrees with `outcome` although the variable did
-        not change: the outcome, clipped to the variable's bounds, is the value it kept (a
-        move past a bound, a set-to of the value it had). Such a row is no evidence against the
+    def _consistent(self, outcome: _Outcome, pres: np.ndarray, posts: np.ndarray) -> np.ndarray:
+        """For every row of the operator's memory (`pres`, `posts`), whether its transition
+        agrees with `outcome` although the variable did not change: the outcome, clipped to the
+        variable's bounds, is the value it kept (a move past a bound, a set-to of the value it
+        had); one array operation, since induction asks it of every row for every outcome
+        (row by row it was 90 % of a plan-learned agent's time on the fetch world). Such a row is no evidence against the
         effect, so it must not be a failure that induction excludes: were it one, the one
         state where `arm+1` met the top would make a face of the successes' box a
         precondition (`aperture == 10` if every rise so far was with an open gripper), and a
         planner that trusts it opens the gripper before every rise, which only ever confirms
         it."""
         var = self.space.variables[outcome.index]
-        before, after = memory.pres[row][outcome.index], memory.posts[row][outcome.index]
-        return any(_clip(y, var.low, var.high) == after
-                   for y in ((before + outcome.delta) if outcome.delta is not None else None,
-                             outcome.set_to) if y is not None)
+        before, after = pres[:, outcome.index], posts[:, outcome.index]
+        agrees = np.zeros(len(before), dtype=bool)
+        if outcome.delta is not None:
+            agrees |= np.clip(before + outcome.delta, var.low, var.high) == after
+        if outcome.set_to is not None:
+            agrees |= np.clip(outcome.set_to, var.low, var.high) == after
+        return agrees
 
     # -- use ----------------------------------------------------------------------------
     @property
