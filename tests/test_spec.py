@@ -102,6 +102,18 @@ def test_overrides_are_applied_before_validation(spec_file: Path) -> None:
         parse_overrides(["trials"])
 
 
+def test_null_sets_an_optional_field_back_to_unset_and_is_refused_where_a_value_is_needed(
+        spec_file: Path) -> None:
+    """TOML has no null: `--set field=null` is how a user unsets an optional field (the
+    preset's alpha instead of the file's 0.2); a field that needs a value refuses it by name."""
+    assert parse_overrides(["a.b=null", 'c="null"']) == {"a.b": None, "c": "null"}
+    spec = load_spec(spec_file, ["agents.q.spec.alpha=null"])
+    assert spec.agents["q"].spec.alpha is None
+    assert spec.agents["q"].qspec().alpha == QSpec.utgoff_cohen_1998().alpha
+    with pytest.raises(SpecError, match="trials"):
+        load_spec(spec_file, ["trials=null"])
+
+
 def test_sweep_expands_to_points_agents_seeds_with_stable_distinct_ids(spec_file: Path) -> None:
     spec = load_spec(spec_file)
     runs = expand(spec)

@@ -646,13 +646,18 @@ def json_schema(model: type[BaseModel] | None = None) -> dict[str, Any]:
 
 def parse_overrides(overrides: Sequence[str]) -> dict[str, Any]:
     """`["a.b=v", ...]` as {dotted field: value}; v is a TOML value (`0.1`, `true`, `[1, 2]`,
-    `"x"`), or a bare string when it does not parse as one (`world.kind=gripper`)."""
-    parsed = {}
+    `"x"`), `null` for None (what TOML cannot say: an optional field back to unset, e.g.
+    `agents.q.spec.gamma=null` for the preset's), or a bare string when it does not parse as
+    one (`world.kind=gripper`)."""
+    parsed: dict[str, Any] = {}
     for item in overrides:
         key, sep, text = item.partition("=")
         key = key.strip()
         if not sep or not key:
             raise SpecError(f"override {item!r} is not of the form field.path=value")
+        if text.strip() == "null":
+            parsed[key] = None
+            continue
         try:
             parsed[key] = tomllib.loads(f"v = {text.strip()}")["v"]
         except tomllib.TOMLDecodeError:
