@@ -14,9 +14,10 @@ report without rerunning anything:
 - `baselines/`: agents too slow for the main part's trial count (the Stable-Baselines3 DQN
   and PPO of the `baselines` extra), on the same world, start states and seeds for fewer
   trials; an agent whose extra is not installed is left out, and `comparison.json` says so;
-- `policies/`: the trained seed-0 run of each hierarchy and each tabular flat learner (FlatQ,
-  Sarsa(lambda)) of `main/` (a pickled `TrialRun`), for what only a trained agent can show:
-  a hierarchy's tree, and which operator or effector it prefers where;
+- `policies/`: the trained seed-0 run of each hierarchy, each tabular flat learner (FlatQ,
+  Sarsa(lambda)) and each plan-learned agent of `main/` (a pickled `TrialRun`), for what only
+  a trained agent can show: a hierarchy's tree, which operator or effector it prefers where,
+  and the policy a plan-learned agent induced from its plans;
 - `comparison.json`: what was compared and where each part lies, and the quality trials are
   judged by: step efficiency, or on a world without a step oracle its own `quality` (the
   `Advection` world's fraction of the oracle's cost reduction; `results.quality_of`).
@@ -242,7 +243,7 @@ def _run_comparison(spec: ComparisonSpec, directory: Path, backend: str, n_jobs:
     policies: dict[str, str] = {}
     (directory / "policies").mkdir(parents=True, exist_ok=True)
 
-    def keep(config: RunConfig) -> bool:  # seed 0 of each hierarchy and flat learner of main
+    def keep(config: RunConfig) -> bool:  # seed 0 of main's agents with a policy view
         return (config.experiment == parts["main"].name and config.seed == 0
                 and config.agent.policy_view)
 

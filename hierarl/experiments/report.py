@@ -746,8 +746,11 @@ def _short(label: str, point: dict) -> str:
 
 
 def _policy_section(c: Comparison) -> list[Block]:
-    """Each trained policy (a hierarchy's, a flat tabular learner's) with the explained plan;
-    a plan already printed for a policy above is pointed to, not printed again."""
+    """Each trained policy (a hierarchy's, a flat tabular learner's, a plan-learned agent's)
+    with an explained plan; a plan already printed for a policy above is pointed to, not
+    printed again."""
+    from hierarl.planner.plan_learned import PlanLearnedAgent
+
     if c.quality is not EFFICIENCY:  # no step oracle: no difference table to explain a plan
         return []
     blocks: list[Block] = []
@@ -755,7 +758,9 @@ def _policy_section(c: Comparison) -> list[Block]:
     for label, path in c.policies.items():
         run = TrialRun.load(path)
         hierarchy = getattr(run.agent, "hierarchy", None)
-        if hierarchy is not None or isinstance(getattr(run.agent, "spec", None), FlatQ):
+        if isinstance(run.agent, PlanLearnedAgent):
+            blocks += _plan_learned_policy(c, label, run, plans)
+        elif hierarchy is not None or isinstance(getattr(run.agent, "spec", None), FlatQ):
             blocks += _policy(c, label, run, hierarchy, plans)
     return blocks
 
@@ -796,11 +801,14 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
             Text("h3", "ϕ-machine view beside an explained plan"), Text(
             "p", f"Left: for each activity, the operator its learned Q function chooses "
             f"greedily (no exploration) over two state variables, {fixed}; one colour per "
-            f"operator in every map; white: the activity's goal already holds there.")]
+            f"operator in every map; white: the activity's goal already holds there."
+            + (f" A plan-learned activity's map is of its induced policy instead: the "
+               f"operator it decides where it is confident; {_PLANS_COLOUR}: not confident, "
+               f"there it plans." if any(_planned(n) for n in executor.nodes.values()) else ""))]
         colors = figures.agent_colors([op.name for node in executor.nodes.values()
                                        for op in node.ops], palette="tab20")
         learned = [(n, b) for n, b in _invocations(hierarchy)
-                   if executor.nodes[n].learner is not None]
+                   if executor.nodes[n].learner is not None or _planned(executor.nodes[n])]
         maps = [figures.greedy_map(executor, name, start, binding) for name, binding in learned]
         blocks += _induced_policies(executor)
         what = "operator"
@@ -813,9 +821,7 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
             f"value and shows nothing learned; grey: several effectors share the highest Q "
             f"(untried ones at their optimistic initial value, or equally short ways on; the "
             f"learner breaks the tie at random)."))
-        m = maps[0]
-        colors = figures.agent_colors([m.operators[k] for k in sorted(set(
-            m.ops[m.ops >= 0].tolist()))] + m.operators, palette="tab20")
+        colors = _map_colors(maps[0])
         what = "effector"
     panels, same = [], []
     for k, m in enumerate(maps):
@@ -827,22 +833,115 @@ def _policy(c: Comparison, label: str, run: TrialRun, hierarchy: Any,
                         f"{m.uniform}{holds}")
             continue
         tag = f"phi-{slug}-{k}" if hierarchy is not None else f"greedy-{slug}"
+        chose = f"greedy {what}" if m.chooser == "greedy" else f"induced policy's {what}"
         panels.append(Figure(tag, figures.greedy_figure(m, plan_start, tag, colors),
-                             f"{name}: greedy {what} over {m.x_var} × {m.y_var}"))
-    plan = _explained_plan(executor, run.world, start)
-    if plan in plans:  # the same start and goal as a policy above: the same plan
-        beside: Block = Bullets([(f"The explained plan from this start state to this goal is "
-                                  f"the one shown with the policy of {plans[plan][0]}.",
-                                  plans[plan][1])])
-    else:
-        if not plan.startswith("no explained plan"):
-            plans[plan] = (label, anchor_of(heading))
-        beside = Text("pre", plan)
+                             f"{name}: {chose} over {m.x_var} × {m.y_var}"))
+    beside = _beside(_explained_plan(executor, run.world, start), plans, label, heading)
     blocks.append(Text("p", "Beside the first map: the means-ends plan from the same start "
                             "state to the same goal, with the difference each step reduces."
                        + (" Maps of a single colour are said in one line each." if same else "")))
     return blocks + [Row(panels[:1] + [beside]), *panels[1:],
                      *([Bullets(same)] if same else [])]
+
+
+_PLANS_COLOUR = "dark grey"  # how the page names figures.PLANS's colour
+
+
+def _planned(node: Any) -> bool:
+    """Whether an executor's compiled activity is plan-learned (`Plans`): its control is a
+    `PlannedActivity`, whose induced policy is mapped in place of a Q function."""
+    from hierarl.planner.planned_activity import PlannedActivity
+
+    return isinstance(node.control, PlannedActivity)
+
+
+def _map_colors(m: figures.GreedyMap) -> dict[str, str]:
+    """One colour per effector of a map of a world's effectors, those the map shows first, so
+    that they get the palette's most distinct colours."""
+    return figures.agent_colors([m.operators[k] for k in sorted(set(
+        m.ops[m.ops >= 0].tolist()))] + m.operators, palette="tab20")
+
+
+def _beside(plan: str, plans: dict[str, tuple[str, str]], label: str, heading: Text) -> Block:
+    """An explained plan as the block beside a policy's first map, or, where the same plan
+    (the same start, goal and table) is shown with a policy above, a link to it; a plan shown
+    here is entered in `plans` under `label` and its section's `heading`."""
+    if plan in plans:
+        return Bullets([(f"The explained plan from this start state to this goal is the one "
+                         f"shown with the policy of {plans[plan][0]}.", plans[plan][1])])
+    if not plan.startswith("no explained plan"):
+        plans[plan] = (label, anchor_of(heading))
+    return Text("pre", plan)
+
+
+def _plan_learned_policy(c: Comparison, label: str, run: TrialRun,
+                         plans: dict[str, tuple[str, str]]) -> list[Block]:
+    """A plan-learned agent's induced policy beside the plans it came from: the map of what
+    it decides where it is confident (where not, it plans), next to the plan its own table
+    makes from the same start state; then the policy as rules, and how many of its trials'
+    plans, and steps of them, it was induced from. Its trials' plans themselves are not kept
+    (their steps are the examples, counted per mapped state), so the plan shown is the one its
+    table makes now."""
+    agent, slug = run.agent, _slug_of(label)
+    plan_start, start = _plan_start(c, run)
+    heading = Text("h2", f"The policy of {label}: what it induced from its plans, beside them "
+                         f"(its seed-0 run of the main part, {len(run.records):,} trials)",
+                   f"policy-{slug}")
+    mapped, policy = agent.policy(agent.goal)
+    beside = _beside(_explained(agent.planner, run.world, start, dict(agent.goal),
+                                f"its {agent.mode} table"), plans, label, heading)
+    if not policy.fitted:
+        return [heading, Text("p", f"Its policy for the goal "
+                                   f"{figures.assignments(agent.goal)} was never fitted: no "
+                                   f"plan of its {len(run.records):,} trials reached the goal, "
+                                   f"so it planned or explored at every step. The plan its own "
+                                   f"table makes from {figures.assignments(plan_start)}:"),
+                beside]
+    m = figures.induced_map(agent, label, start)
+    over = ("a decision tree over the goal-relative mapped state" if mapped.goal_index else
+            "a decision tree over the state variables as they are: its goal is on a derived "
+            "quantity, so it keeps one policy per target, this one for the run's")
+    fixed = f"the others fixed at the start state {figures.assignments(plan_start)} (★)"
+    blocks: list[Block] = [heading, Text(
+        "p", f"Left: over {m.x_var} × {m.y_var}, {fixed}, the effector its induced policy "
+        f"({over}) decides where it is confident "
+        f"(a leaf of examples of weight ≥ {agent.support:g}, a fraction ≥ {agent.purity:g} of "
+        f"them naming its effector); {_PLANS_COLOUR}: not confident, there it plans; white: "
+        f"its goal already holds. Even a confident step is taken only where its table predicts "
+        f"it brings the goal closer, else it plans (the map shows the policy alone). Beside "
+        f"it: the means-ends plan its own {agent.mode} table makes from the same start state, "
+        f"with the difference each step reduces."),
+        Text("p", _induced_from(run.records, policy))]
+    if m.uniform is not None:
+        figure: Block = Bullets([f"The same everywhere over {m.x_var} × {m.y_var}: "
+                                 f"{m.uniform}."])
+    else:
+        tag = f"induced-{slug}"
+        figure = Figure(tag, figures.greedy_figure(m, plan_start, tag, _map_colors(m)),
+                        f"{label}: induced policy's effector over {m.x_var} × {m.y_var}")
+    return blocks + [Row([figure, beside]),
+                     Text("p", "Its induced policy, as rules: each leaf with its examples' "
+                               "weight per effector (the effectors its plans used, in name "
+                               "order) and the effector it names:"),
+                     *_rules(agent.policies)]
+
+
+def _induced_from(records: Sequence[dict], policy: Any) -> str:
+    """How many plans, and steps of them, a plan-learned agent's policy was induced from, and
+    how its run's steps were chosen: read off its trials (a trial whose plan reached the goal
+    added that plan's steps as examples; at most one per trial, the plan that ended it)."""
+    induced = [r["trial"] for r in records if r.get("info", {}).get("examples_added")]
+    steps = {k: sum(r.get("info", {}).get(k, 0) for r in records)
+             for k in ("policy_steps", "planned_steps", "exploration_steps")}
+    total = sum(steps.values()) or 1
+    shown = ", ".join(map(str, induced[:8])) + (", …" if len(induced) > 8 else "")
+    states = len({x for x, _ in policy.examples})
+    return (f"Induced from the plans that reached the goal in {len(induced):,} of its "
+            f"{len(records):,} trials" + (f" (trials {shown})" if induced else "")
+            + f": {sum(policy.examples.values()):,} plan steps as examples, in {states:,} "
+            f"distinct mapped states. Of all its steps, {steps['policy_steps'] / total:.0%} "
+            f"came from the policy, {steps['planned_steps'] / total:.0%} from plans and "
+            f"{steps['exploration_steps'] / total:.0%} from exploring.")
 
 
 def _induced_policies(executor: Any) -> list[Block]:
@@ -854,15 +953,41 @@ def _induced_policies(executor: Any) -> list[Block]:
     for name, node in executor.nodes.items():
         if not isinstance(node.control, PlannedActivity):
             continue
-        fitted = [(goal, policy) for goal, (_, policy) in node.control.agent.policies.items()
-                  if policy.fitted]
+        fitted = [policy for _, policy in node.control.agent.policies.values() if policy.fitted]
         blocks.append(Text("p", f"{name} is plan-learned: it plans over its operators with the "
                                 f"table it learns, and acts from the policy induced from its "
                                 f"plans' steps where that is confident. "
                            + ("Its induced policy, as rules:" if fitted
                               else "No policy was induced yet.")))
-        blocks += [Text("pre", f"goal on {', '.join(goal)}:\n{policy.text()}")
-                   for goal, policy in fitted]
+        blocks += _rules(node.control.agent.policies)
+    return blocks
+
+
+_RULE_LINES = 80
+"""The most lines of an induced policy's rules a page prints: a tree grown fully over the
+arm's 27 effectors and thousands of plan steps prints ~1,800 lines of 27 weights each, which
+no reader reads; the first lines and the count of rules say what it is."""
+
+
+def _rules(policies: dict) -> list[Block]:
+    """Each fitted policy of a plan-learned agent (`PlanLearnedAgent.policies`) as readable
+    rules, headed by its goal (the goal's variables, or for a goal on a derived quantity, one
+    policy per target, its values) and how many rules it has, of which how many confident;
+    cut after `_RULE_LINES` lines."""
+    blocks: list[Block] = []
+    for goal, (_, policy) in policies.items():
+        if not policy.fitted:
+            continue
+        rules = policy.rules()
+        lines = policy.text().splitlines()
+        more = len(lines) - _RULE_LINES
+        blocks.append(Text("pre", "\n".join([
+            (f"goal on {', '.join(goal)}" if all(isinstance(g, str) for g in goal) else
+             f"goal {figures.assignments(dict(goal))}")
+            + f": {len(rules):,} rules, {sum(r.confident for r in rules):,} of them confident",
+            *lines[:_RULE_LINES],
+            *([f"… {more:,} more lines (InducedPolicy.text() of the pickled run has them all)"]
+              if more > 0 else [])])))
     return blocks
 
 
@@ -884,22 +1009,34 @@ def _invocations(hierarchy: Any) -> list[tuple[str, dict]]:
 def _explained_plan(executor: Any, world: Any, start: tuple) -> str:
     """The declared-table plan from `start` to the policy's root goal there (a hierarchy's or
     a flat learner's), explained (a sentence saying why not, where the world declares no
-    table). A goal on a derived quantity (the arm's target point) is planned to the states
-    where it holds (`World.goal_states`, a `GoalRegion`), as the planner agent does."""
+    table)."""
     from hierarl.domains import declared_table, declared_tables
-    from hierarl.planner import GoalRegion, MeansEnds
+    from hierarl.planner import MeansEnds
 
     if world.name not in declared_tables():
         return (f"no explained plan: the {world.name} world declares no difference table to "
                 f"explain one with (its planners search the world's model or learn a table)")
-    goal = executor.root_goal(start)
     try:
-        table = declared_table(world)
-        states = None if all(n in table.space for n in goal) else world.goal_states(goal)
-        region = None if states is None else GoalRegion(table.space, goal, states)
-        plan = MeansEnds(table).plan(start, goal, region=region)
+        planner = MeansEnds(declared_table(world))
     except HierarlError as e:
         return f"no explained plan: {e}"
+    return _explained(planner, world, start, executor.root_goal(start), "the declared table")
+
+
+def _explained(planner: Any, world: Any, start: tuple, goal: dict, table: str) -> str:
+    """The plan `planner` (a `MeansEnds` over some table, named `table` in a sentence saying
+    why not, where it finds none) makes from `start` to `goal`, explained after the oracle's
+    minimum steps. A goal on a derived quantity (the arm's target point) is planned to the
+    states where it holds (`World.goal_states`, a `GoalRegion`), as the planner agent does."""
+    from hierarl.planner import GoalRegion
+
+    try:
+        space = planner.table.space
+        states = None if all(n in space for n in goal) else world.goal_states(goal)
+        region = None if states is None else GoalRegion(space, goal, states)
+        plan = planner.plan(start, goal, region=region)
+    except HierarlError as e:
+        return f"no explained plan with {table}: {e}"
     return (f"minimum steps {world.min_steps(start, goal)}; the plan takes {len(plan)}\n\n"
             + plan.explain())
 

@@ -1,6 +1,8 @@
 """The report's figures as SVG text, and the two things they show that no run store holds: the
 layered layout of an activity tree and the greedy operator of a learned activity (or of a flat
-tabular learner) over a grid of states (the paper's phi-machine view).
+tabular learner) over a grid of states (the paper's phi-machine view), or where the policy was
+induced from plans (a plan-learned agent or activity) the operator it decides where it is
+confident.
 
 Every figure is a `matplotlib.figure.Figure` drawn without pyplot (so the caller's backend is
 never switched and no figure is left open) and returned as an SVG string (text as SVG
@@ -25,19 +27,21 @@ from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormat
 
 __all__ = ["Curve", "figure_svg", "agent_colors", "agent_styles", "needs_log", "assignments",
            "GreedyMap", "efficiency_figure", "interval_figure", "tree_figure", "greedy_map",
-           "flat_greedy_map", "greedy_figure", "tree_layers"]
+           "flat_greedy_map", "induced_map", "greedy_figure", "tree_layers"]
 
-GOAL_HOLDS, NO_CANDIDATE, UNLEARNED, TIED = -1, -2, -3, -4
+GOAL_HOLDS, NO_CANDIDATE, UNLEARNED, TIED, PLANS = -1, -2, -3, -4, -5
 """Codes of a greedy map's cells where the learner would not choose one operator: its goal
 already holds, every sub-activity's goal holds (no candidate under `QSpec.operators =
 "unsatisfied"`), or (a flat tabular learner, which breaks ties at random) its Q row is still
 the initial value everywhere -- no step was ever taken from that state -- or several effectors
 share its highest Q (effectors not tried there yet, still at an optimistic initial value, or
-equally short ways on), so that its greedy effector is a coin toss."""
+equally short ways on), so that its greedy effector is a coin toss; or (a policy induced from
+plans) it is not confident there, so the agent plans instead."""
 _SPECIAL = {GOAL_HOLDS: ("goal already holds", "#ffffff"),
             NO_CANDIDATE: ("no candidate left", "#bbbbbb"),
             UNLEARNED: ("not learned (initial Q)", "#f3e9d2"),
-            TIED: ("tie for the highest Q", "#dcdcdc")}
+            TIED: ("tie for the highest Q", "#dcdcdc"),
+            PLANS: ("not confident: it plans", "#404040")}
 
 _EFFICIENCY = "efficiency (primitive steps / minimum steps)"
 
@@ -284,8 +288,9 @@ def tree_figure(hierarchy: Any, name: str, title: str) -> str:
 @dataclass(frozen=True)
 class GreedyMap:
     """The greedy operator of one activity at every (x, y) of a grid, the other state variables
-    held fixed: `ops[j, i]` is an index into `operators` at (xs[i], ys[j]), or GOAL_HOLDS /
-    NO_CANDIDATE."""
+    held fixed: `ops[j, i]` is an index into `operators` at (xs[i], ys[j]), or one of the codes
+    above (GOAL_HOLDS, NO_CANDIDATE, ...); `chooser` says what chose it, for the figure's
+    title ("greedy": a Q function or table; "induced": a policy induced from plans)."""
 
     activity: str
     binding: dict
@@ -295,6 +300,7 @@ class GreedyMap:
     ys: np.ndarray
     ops: np.ndarray
     operators: list[str]
+    chooser: str = "greedy"
 
     @property
     def uniform(self) -> str | None:
@@ -319,6 +325,32 @@ def _greedy(node: Any, state: tuple, params: dict) -> int:
     candidates = [k for k, op in enumerate(node.ops) if node.spec.operators == "all"
                   or op.effector is not None or not op.child.holds(state, op.child_params(params))]
     return max(candidates, key=lambda k: q[k]) if candidates else NO_CANDIDATE
+
+
+def _induced(agent: Any, state: tuple, goal: dict, operators: list[str]) -> int:
+    """The index in `operators` of the operator a plan-learned agent's policy for `goal`
+    decides at `state` where it is confident (`PlanLearnedAgent.decision`), PLANS where it is
+    not or has no decision (there the agent plans)."""
+    decision = agent.decision(state, goal)
+    return operators.index(decision[0]) if decision is not None and decision[1] else PLANS
+
+
+def _chooser(node: Any, params: dict) -> tuple[Callable[[tuple], int], str]:
+    """What chooses an activity's operator at a state, and what to call it: its Q function
+    greedily (`_greedy`), or for a plan-learned activity its induced policy (the same
+    operators, so the same colours)."""
+    if node.learner is not None:
+        return (lambda state: _greedy(node, state, params)), "greedy"
+    agent, names = node.control.agent, list(node.activity.goal)
+    operators = [o.name for o in node.ops]
+
+    def induced(state: tuple) -> int:
+        goal = node.goal(state, params)
+        if node.mapped.achieved(state, goal):
+            return GOAL_HOLDS
+        return _induced(agent, state, dict(zip(names, goal)), operators)
+
+    return induced, "induced"
 
 
 def _grid(var: Any) -> np.ndarray:
@@ -349,18 +381,16 @@ def _map(space: Any, choose: Callable[[tuple], int], start: Sequence[float],
 def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: dict,
                axes: tuple[str, str] | None = None) -> GreedyMap:
     """The greedy operator of `activity` (invoked with `binding`) over two state variables,
-    the others fixed at `start`.
+    the others fixed at `start`; for a plan-learned activity (`Plans`) the operator its
+    induced policy decides where it is confident, PLANS where it would plan.
 
-    Without `axes` the two variables along which the greedy choice changes most often from
+    Without `axes` the two variables along which the choice changes most often from
     `start` are shown (ties to the wider variable; flags of at most 3 values last, as a map over
     one has two or three rows and some of them are not states): a fixed pair would show most
     activities as one flat colour, since each attends to its own goal variables.
     """
     space, node = executor.world.space, executor.nodes[activity]
-
-    def choose(state: tuple) -> int:
-        return _greedy(node, state, binding)
-
+    choose, chooser = _chooser(node, binding)
     if axes is None:
         ranked = sorted(range(len(space)), key=lambda i: (
             len(_grid(space.variables[i])) <= 3,
@@ -369,7 +399,14 @@ def greedy_map(executor: Any, activity: str, start: Sequence[float], binding: di
         axes = (space.variables[ranked[0]].name, space.variables[ranked[1]].name)
     xs, ys, ops = _map(space, choose, start, axes)
     return GreedyMap(activity, dict(binding), axes[0], axes[1], xs, ys, ops,
-                     [o.name for o in node.ops])
+                     [o.name for o in node.ops], chooser)
+
+
+def _first_two(space: Any) -> tuple[str, str]:
+    """The default axes of a map of an agent over the world's effectors (a flat learner, a
+    plan-learned agent): the first two variables of the world's space, the same for every
+    such agent so that their maps read side by side."""
+    return space.variables[0].name, space.variables[1].name
 
 
 def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
@@ -380,9 +417,9 @@ def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
     UNLEARNED where its Q row is still the initial value and TIED where several effectors
     share the highest Q.
 
-    Without `axes` the first two variables of the world's space are shown (the rod's base x
-    by y, the arm's first two joints): a flat learner attends to every variable alike, so the
-    most-changing pair would mostly pick out the edge of what it has visited.
+    Without `axes` the first two variables of the world's space are shown (`_first_two`: the
+    rod's base x by y, the arm's first two joints): a flat learner attends to every variable
+    alike, so the most-changing pair would mostly pick out the edge of what it has visited.
     """
     world, initial = agent.world, agent.spec.initial_value
     space = world.space
@@ -396,9 +433,35 @@ def flat_greedy_map(agent: Any, name: str, start: Sequence[float],
         best = np.flatnonzero(q == q.max())
         return int(best[0]) if len(best) == 1 else TIED
 
-    axes = axes or (space.variables[0].name, space.variables[1].name)
+    axes = axes or _first_two(space)
     xs, ys, ops = _map(space, choose, start, axes)
     return GreedyMap(name, {}, axes[0], axes[1], xs, ys, ops, [e.name for e in world.effectors])
+
+
+def induced_map(agent: Any, name: str, start: Sequence[float],
+                axes: tuple[str, str] | None = None) -> GreedyMap:
+    """The effector a `PlanLearnedAgent`'s induced policy for its own goal decides where it is
+    confident, over two state variables, the others fixed at `start`: GOAL_HOLDS where the
+    goal holds, PLANS where the policy is not confident (or, before any fit, anywhere): there
+    the agent plans. The map is of the policy alone: even a confident step is taken only where
+    the agent's table predicts it brings the goal closer (`PlanLearnedAgent._progress`).
+
+    For a goal on a derived quantity (the rod's tip at a target) the policy is the one of that
+    goal's values, the one the agent acts from. Without `axes` the flat learners' pair is shown
+    (`_first_two`): both act on the world's effectors toward the same goal, so one pair lets a
+    reader set the two maps side by side.
+    """
+    world, goal = agent.world, dict(agent.goal)
+    space, operators = world.space, [e.name for e in world.effectors]
+
+    def choose(state: tuple) -> int:
+        if world.goal_holds(state, goal):
+            return GOAL_HOLDS
+        return _induced(agent, state, goal, operators)
+
+    axes = axes or _first_two(space)
+    xs, ys, ops = _map(space, choose, start, axes)
+    return GreedyMap(name, {}, axes[0], axes[1], xs, ys, ops, operators, "induced")
 
 
 def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
@@ -422,7 +485,8 @@ def greedy_figure(m: GreedyMap, start: dict[str, float], name: str,
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     bound = f" ({assignments(m.binding)})" if m.binding else ""
-    ax.set_title(f"{m.activity}{bound}: greedy operator", fontsize=9)
+    ax.set_title(f"{m.activity}{bound}: " + (
+        "greedy operator" if m.chooser == "greedy" else "induced policy's operator"), fontsize=9)
     handles = [Patch(fc=c, ec="0.4", label=n) for c, n in zip(colors, names)] + [star]
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1),
               borderaxespad=0, title="operator", title_fontsize=7)

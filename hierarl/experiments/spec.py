@@ -252,7 +252,8 @@ class _AgentSpec(_Spec):
 
     policy_view: ClassVar[bool] = False
     """Whether a comparison keeps the trained agent to draw its policy (a hierarchy's or a
-    flat table's greedy choices beside the explained plan)."""
+    flat table's greedy choices, a plan-learned agent's induced policy, beside an explained
+    plan)."""
 
     def factory(self, change: "ChangeSpec | None" = None) -> AgentFactory:
         """The agent factory of this entry, for a run whose task changes by `change` (only
@@ -326,7 +327,7 @@ e.g. Obtain's goal in the fetch world, to train a planner on one task before a c
 PlanLearnedSpec = _spec_of(PlanLearned, "PlanLearnedSpec", """The plan-learned agent
 (`plan-learned:TABLE`, `PlanLearned`): plans with a declared, model-derived or learned table
 and acts from the decision tree induced from its plans where a leaf's `purity` and `support`
-say it is confident.""", kind="plan-learned")
+say it is confident.""", kind="plan-learned", policy_view=True)
 
 FlatSpec = _spec_of(FlatQ, "FlatSpec", """The flat tabular Q-learning baseline (`FlatQ`): no
 hierarchy, primitive effectors.""", kind="flat", nested={"exploration": _EXPLORATION},

@@ -339,6 +339,14 @@ class PlanLearnedAgent(PlannerAgent):
         """The goal values `mapped` is relative to (none for a goal on a derived quantity)."""
         return tuple(goal.values()) if mapped.goal_index else ()
 
+    def decision(self, state: Sequence[float],
+                 goal: Mapping[str, float]) -> tuple[str, bool] | None:
+        """What the policy for `goal` decides at `state` -- (operator, confident), or None
+        where it has none (`InducedPolicy.decide`) -- without acting and before the table's
+        check: what a report maps, from the same mapped state the agent acts from."""
+        mapped, policy = self.policy(goal)
+        return policy.decide(mapped.map(tuple(state), self._goal_of(mapped, goal)))
+
     def run_trial(self, start: Sequence[float], trial: int) -> TrialOutcome:
         """One trial; its info says how its steps were chosen: `policy_steps`,
         `planned_steps`, `exploration_steps`, and the policy's failures and vetoes."""
