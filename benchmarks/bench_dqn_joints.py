@@ -1,17 +1,17 @@
 """Transitions per second of `DQNJoints` (the curriculum thesis's DQN, one head per joint)
 against tabular `FlatQ` on the same arm, in one run.
 
-Run as `python benchmarks/bench_dqn_joints.py [--transitions N]` (needs the baselines extra,
-torch; about a minute at the default 10,000 transitions). Both learners run the thesis's
+Run as `python benchmarks/bench_dqn_joints.py [--transitions N]` (no extra: DQNJoints is
+numpy; a few seconds at the default 10,000 transitions). Both learners run the thesis's
 reaching task of `experiments/curriculum_reach_thesis.toml`: the 3-link `PlanarArm` (10-degree
 lattice, limit 8) from the fixed start (-8, 0, 0), 50-step trials. DQNJoints learns from its
 first transition (`learning_starts=0`: one Adam step on a minibatch of 32 per transition, the
 steady state of a run); FlatQ backs up its table per step (its pessimistic -50 of
 `curriculum_arm.toml`, so it follows its greedy path to the target instead of exploring).
-Printed: transitions per CPU second of this process (torch on one thread, so CPU time is
-compute time whatever else loads the machine; wall-clock rates beside), and DQNJoints' rate
-as a ratio to FlatQ's in this run. No target: it is the measurement that says how long the
-thesis's 250,000-transition runs take (`transitions / rate` per run).
+Printed: transitions per CPU second of this process (OpenBLAS does not thread products this
+small, so CPU time is compute time whatever else loads the machine; wall-clock rates beside),
+and DQNJoints' rate as a ratio to FlatQ's in this run. No target: it is the measurement that
+says how long the thesis's 250,000-transition runs take (`transitions / rate` per run).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def _rate(factory, transitions: int) -> tuple[float, float]:
     world = PlanarArm([0.4, 0.3, 0.2], resolution=10.0, limit=8, target=[3, -4, 5],
                       start=[-8, 0, 0])
     run = TrialRun(world, factory, trials=transitions, seed=0, max_steps=EPISODE)
-    run.step()  # warm-up: first allocations, torch's first kernels
+    run.step()  # warm-up: first allocations (the network's scratch arrays)
     done, w0, c0 = 0, time.perf_counter(), time.process_time()
     while done < transitions:
         done += run.step()["steps"]

@@ -16,7 +16,8 @@ from hierarl.experiments.spec import agent_spec
 WORLDS = world_names()
 AGENT_KINDS = ["flat", "sarsa", "planner:declared", "planner:model", "planner:learned",
                "lattice-planner", "cancelling-controller", "plan-learned:declared",
-               "plan-learned:model", "plan-learned:learned"] + sorted(hierarchy_builders())
+               "plan-learned:model", "plan-learned:learned", "dqn-joints:shaped"
+               ] + sorted(hierarchy_builders())
 """Every agent kind of the command line (and of spec files) but the SB3 networks, whose
 minutes-long runs have their own tests (tests/test_baselines.py)."""
 

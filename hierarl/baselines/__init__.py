@@ -1,4 +1,6 @@
-"""Off-the-shelf deep RL baselines as trial agents (the `baselines` extra: Stable-Baselines3)."""
+"""Deep RL baselines as trial agents: off-the-shelf ones (the `baselines` extra:
+Stable-Baselines3), and the curriculum thesis's DQN with one head per joint (`DQNJoints`, numpy:
+no extra)."""
 
 from hierarl.baselines.sb3 import ALGORITHMS, SB3, SB3Agent
 

@@ -38,16 +38,15 @@ test the thesis's finding; this agent can. What it does, and why:
 * **Tests.** `evaluate(start, rng)` runs one greedy episode with learning paused: no
   transition stored, no weight, counter or generator touched.
 
-Randomness: the run's generator draws one seed for torch's initialisation of the network
-(under a forked torch generator, so the caller's is untouched); every other draw (epsilon,
-random joint actions, minibatch indices) is from the run's numpy generator. torch runs on one
-CPU thread, where its kernels here (linear layers, ReLU, Adam) are deterministic, so the same
-seed gives the same numbers.
+Randomness: every draw is from the run's numpy generator: the network's initial weights (when
+the agent is built), epsilon, random joint actions and minibatch indices. The network and its
+update are numpy (`hierarl.baselines._dqn_net`, float64, no extra needed), so the same seed
+gives the same numbers on one install; its matrix products are BLAS's, whose last bits may
+differ on another CPU kernel (what that changes is measured in `benchmarks/README.md`).
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 import numbers
 from dataclasses import dataclass
@@ -56,8 +55,8 @@ from typing import Any, Literal, Sequence
 import numpy as np
 
 from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
+from hierarl.baselines._dqn_net import JointHeadsNet
 from hierarl.errors import SpecError
-from hierarl.extras import require
 from hierarl.worlds.base import State, World
 
 __all__ = ["DQNJoints", "DQNJointsAgent", "REWARDS"]
@@ -67,11 +66,6 @@ REWARDS = ("sparse", "shaped")
 
 _HEAD = ("+", "-", "0")
 """A head's three actions, in output order: +v, -v, hold."""
-
-
-def _net() -> Any:
-    require("baselines", "the DQNJoints agent")
-    return importlib.import_module("hierarl.baselines._dqn_net")
 
 
 def _real(value: object) -> bool:
@@ -185,8 +179,9 @@ class DQNJoints(AgentFactory):
 
 
 class DQNJointsAgent(GoalAgent):
-    """The agent of `DQNJoints`: the network, its target, Adam and the replay buffer, kept
-    across trials and curriculum stages (see the module docstring)."""
+    """The agent of `DQNJoints`: the network with its target and Adam's state (`net`, a
+    `JointHeadsNet`) and the replay buffer, kept across trials and curriculum stages (see the
+    module docstring)."""
 
     def __init__(self, world: World, spec: DQNJoints, rng: np.random.Generator, max_steps: int):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
@@ -200,26 +195,18 @@ class DQNJointsAgent(GoalAgent):
         self.free_steps = [0] * self.n_joints  # transitions each joint has been free for
         self.active = self._free(world)
         size = len(self._observe(world.state))
-        self._net = _net()
-        self.online, self.target, self.optimizer = self._net.build(
-            int(rng.integers(2 ** 31)), size, spec.hidden, self.n_joints, spec.learning_rate)
-        cap = spec.buffer_size
-        self.buffer = {"obs": np.zeros((cap, size), np.float32),
+        self.net = JointHeadsNet(rng, size, spec.hidden, self.n_joints, spec.learning_rate)
+        cap, n = spec.buffer_size, spec.batch_size
+        self.buffer = {"obs": np.zeros((cap, size)),
                        "actions": np.zeros((cap, self.n_joints), np.int64),
-                       "rewards": np.zeros(cap, np.float32),
-                       "next_obs": np.zeros((cap, size), np.float32),
-                       "bootstrap": np.zeros(cap, np.float32)}
+                       "rewards": np.zeros(cap),
+                       "next_obs": np.zeros((cap, size)),
+                       "bootstrap": np.zeros(cap)}
+        # the minibatch, gathered in place: no allocation per update
+        self._minibatch = {key: np.empty((n, *column.shape[1:]), column.dtype)
+                           for key, column in self.buffer.items()}
         self.stored = 0  # transitions ever stored; the buffer holds the last `cap`
         self.updates = 0
-
-    def __getstate__(self) -> dict:
-        state = dict(self.__dict__)
-        del state["_net"]  # a module: re-imported on load
-        return state
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._net = _net()
 
     # -- the task -------------------------------------------------------------------------
     def _set_task(self, world: World, goal) -> None:
@@ -246,8 +233,8 @@ class DQNJointsAgent(GoalAgent):
         n = self.n_joints
         q = [v / self._limit for v in state[:n]]
         if self._push:
-            return np.array([*q, *self.world.finger(state), state[n], state[n + 1]], np.float32)
-        return np.array([*q, *self._arm.end_effector(state)], np.float32)
+            return np.array([*q, *self.world.finger(state), state[n], state[n + 1]])
+        return np.array([*q, *self._arm.end_effector(state)])
 
     def _reward(self, state: State, done: bool) -> float:
         spec = self.spec
@@ -277,7 +264,7 @@ class DQNJointsAgent(GoalAgent):
     def joint_actions(self, obs: np.ndarray, rng: np.random.Generator | None) -> tuple[int, ...]:
         """Each joint's head action (0: +v, 1: -v, 2: hold): its own argmax, or, with `rng`,
         a uniform one with its own epsilon; a locked joint holds."""
-        q = self._net.q_values(self.online, obs)
+        q = self.net.q_values(obs).tolist()
         codes = [2] * self.n_joints
         for j in self.active:
             if rng is not None and rng.random() < self.epsilon(j):
@@ -325,11 +312,12 @@ class DQNJointsAgent(GoalAgent):
         if held < max(spec.learning_starts, 1):
             return
         pick = self.rng.integers(held, size=spec.batch_size)
-        b = self.buffer
-        self._net.td_step(self.online, self.target, self.optimizer, b["obs"][pick],
-                          b["actions"][pick], b["rewards"][pick], b["next_obs"][pick],
-                          b["bootstrap"][pick], spec.gamma, self.active)
-        self._net.soft_update(self.online, self.target, spec.tau)
+        batch = self._minibatch
+        for key, column in self.buffer.items():
+            np.take(column, pick, axis=0, out=batch[key], mode="clip")  # valid anyway
+        self.net.td_step(batch["obs"], batch["actions"], batch["rewards"], batch["next_obs"],
+                         batch["bootstrap"], spec.gamma, self.active)
+        self.net.soft_update(spec.tau)
         self.updates += 1
 
     def evaluate(self, start: State, rng: np.random.Generator) -> TrialOutcome:
@@ -353,4 +341,4 @@ class DQNJointsAgent(GoalAgent):
 
     def head_values(self, state: State) -> np.ndarray:
         """Q(state, .) of every joint's head, shape (joints, 3): +v, -v, hold."""
-        return np.array(self._net.q_values(self.online, self._observe(state)))
+        return self.net.q_values(self._observe(state))

@@ -3,7 +3,8 @@
 A name is a hierarchy (a builder a registered domain declares, or a user's own,
 `package.module:function` or `file.py:function`, called with the world), or one of the other
 kinds a spec names by its `kind`: `planner:MODE`, `flat`, `sarsa`, `sb3:ALGORITHM`,
-`sb3-flow:ALGORITHM`, `lattice-planner`, `cancelling-controller`, `plan-learned:TABLE`.
+`sb3-flow:ALGORITHM`, `lattice-planner`, `cancelling-controller`, `plan-learned:TABLE`,
+`dqn-joints:REWARD`. Only the `sb3` kinds need an extra (`baselines`).
 `agent_spec` turns a name into the spec's agent entry, so the command line and a TOML file
 build the same factory.
 """

@@ -363,8 +363,8 @@ there): identifies delay and gain by least squares, then cancels.""",
                                     kind="cancelling-controller")
 
 DQNJointsSpec = _spec_of(DQNJoints, "DQNJointsSpec", """The curriculum thesis's DQN with one
-3-way head per joint (`DQNJoints`, the `baselines` extra: torch), on a planar arm; left out
-where the extra is missing.""", kind="dqn-joints", extra="baselines", trial_cost=1000.0)
+3-way head per joint (`DQNJoints`, numpy: no extra), on a planar arm.""", kind="dqn-joints",
+                         trial_cost=10.0)  # ~11 ms per 50-step trial (bench_dqn_joints.py)
 
 
 AgentSpec = Annotated[Union[HierarchySpec, PlannerSpec, FlatSpec, SarsaSpec, BaselineSpec,
