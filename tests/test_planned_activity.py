@@ -5,6 +5,8 @@ steps per trial, and leaves the rest of the tree as declared."""
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
@@ -45,6 +47,21 @@ def test_only_the_named_activity_is_plan_learned_and_the_others_stay_q_learners(
     table = nodes["Reach"].control.table
     assert set(table.operators) == {op.name for op in nodes["Reach"].ops}
     assert len(table) > 0
+
+
+def test_one_failure_of_a_child_leaves_the_activitys_table_predicting_its_effect(reach_planned):
+    """A plan-learned activity's operators are children still learning: one application that
+    did nothing (a child out of patience) must not except that state from the effect its
+    other applications showed, or its planner would never apply the child there again (the
+    Reach-Grasp-Arm trap, `table._CONFIRMED`); the same failure twice in a row does."""
+    table = pickle.loads(pickle.dumps(reach_planned.agent.nodes["Reach"].control.table))
+    state = (10.0, -1.0, 5.0, 7.0, 0.0)  # aperture, gripping, arm, distance 7, elevation
+    moved = table.predict(state, "distance-1")
+    assert moved[3] == 6.0  # what its applications of the child showed
+    table.observe(state, "distance-1", state)  # the child gave up without moving
+    assert table.predict(state, "distance-1") == moved
+    table.observe(state, "distance-1", state)
+    assert table.predict(state, "distance-1") == state
 
 
 def test_each_trial_records_how_the_planned_activity_chose_its_steps(reach_planned):

@@ -11,6 +11,7 @@ import pytest
 
 from conftest import time_limit
 from hierarl import GripperBlock
+from hierarl.errors import SpecError
 from hierarl.planner import (DifferenceTable, Effect, MeansEnds, PlannerAgent, PlanningError,
                              Precondition)
 from hierarl.domains.gripper import gripper_effects, gripper_table
@@ -97,14 +98,35 @@ def test_a_move_that_meets_its_bound_is_no_evidence_against_its_effect(precondit
     assert table.predict((5, -1, 7, 0, 0), "arm+1") == (5, -1, 8, 0, 0)
 
 
-def test_one_failure_changes_no_prediction_two_in_a_row_except_the_state_and_two_states_make_a_precondition():
-    """A child still learning may fail once where its operator works: after one failure the
-    effect still predicts in that state (were the state excepted, a planner would never apply
-    the operator there again, and nothing would refute it); the same failure again there makes
-    it an exception of that state, a success in between starts the count again; failures in
-    two states beyond the same face make it a condition."""
+def test_one_failure_is_an_exception_of_its_state_and_two_make_a_precondition():
+    """A world's effectors are deterministic: one failure excepts its state, the effect keeps
+    holding elsewhere (a planner that believed a face would never test the operator outside
+    it again); a second failure beyond the same face makes it a condition."""
     world = GripperBlock(4)
     table = DifferenceTable(world.space, NAMES)
+    for distance in range(6, 12):
+        table.observe((10, -1, 3, distance, 0), "arm+1", (10, -1, 4, distance, 0))
+    table.observe((10, -1, 0, 0, 0), "arm+1", (10, -1, 0, 0, 0))
+    (rise,) = table.effects("arm+1")
+    assert rise.conditions == () and rise.exceptions == {(10, -1, 0, 0, 0)}
+    assert table.predict((10, -1, 0, 0, 0), "arm+1") == (10, -1, 0, 0, 0)
+    assert table.predict((10, -1, 0, 2, 0), "arm+1") == (10, -1, 1, 2, 0)
+    table.observe((10, -1, 0, 1, 0), "arm+1", (10, -1, 0, 1, 0))
+    (rise,) = table.effects("arm+1")
+    assert rise.conditions and not rise.exceptions  # a face of the successes' box excludes both
+    for failed in ((10, -1, 0, 0, 0), (10, -1, 0, 1, 0)):
+        assert table.predict(failed, "arm+1") == failed
+
+
+def test_over_children_still_learning_one_failure_changes_no_prediction_two_in_a_row_do():
+    """A table over child activities (`confirmations=2`, a plan-learned activity's): a child
+    still learning may fail once where its operator works, so after one failure the effect
+    still predicts in that state (were the state excepted, the planner would never apply the
+    operator there again, and nothing would refute it); the same failure again there makes it
+    an exception of that state, a success in between starts the count again; failures in two
+    states beyond the same face make it a condition."""
+    world = GripperBlock(4)
+    table = DifferenceTable(world.space, NAMES, confirmations=2)
     for distance in range(6, 12):
         table.observe((10, -1, 3, distance, 0), "arm+1", (10, -1, 4, distance, 0))
     stuck = (10, -1, 0, 0, 0)
@@ -127,6 +149,8 @@ def test_one_failure_changes_no_prediction_two_in_a_row_except_the_state_and_two
     assert rise.conditions and not rise.exceptions  # a face of the successes' box excludes both
     for failed in (stuck, (10, -1, 0, 1, 0)):
         assert table.predict(failed, "arm+1") == failed
+    with pytest.raises(SpecError, match="confirmations"):
+        DifferenceTable(world.space, NAMES, confirmations=0)
 
 
 def test_a_release_is_learned_as_set_to_not_delta():

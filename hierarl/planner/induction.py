@@ -63,10 +63,11 @@ def _no_evidence() -> tuple[Conjunctions, np.ndarray]:
 
 _EVIDENCE = 2
 """The failures a face of the box must exclude to become a precondition. One failure is left to
-the table instead (an exception of its own state once it repeats there, `table._CONFIRMED`): a child activity still learning may fail once where its
-operator works (the arm's child that ran out of patience at distance 0 made `distance >= 6` a
-precondition of every rise), and a planner that believes such a face never applies the operator
-outside it again, so nothing would ever refute it."""
+the table instead (an exception of its own state, `DifferenceTable.confirmations`): a child
+activity still learning may fail once where its operator works (the arm's child that ran out
+of patience at distance 0 made `distance >= 6` a precondition of every rise), and a planner
+that believes such a face never applies the operator outside it again, so nothing would ever
+refute it."""
 
 
 def intersection(successes: np.ndarray, failures: np.ndarray,

@@ -44,7 +44,7 @@ import numpy as np
 
 from hierarl.errors import SpecError
 from hierarl.planner.plan_learned import PlanLearnedAgent, _check_rule
-from hierarl.planner.table import DifferenceTable
+from hierarl.planner.table import _CONFIRMED, DifferenceTable
 from hierarl.worlds.base import Effector, State
 
 if TYPE_CHECKING:
@@ -159,7 +159,8 @@ class PlannedActivity:
     def __init__(self, node: "_Node", space, rng: np.random.Generator, settings: Plans):
         self.name = node.name
         self.operators = [op.name for op in node.ops]
-        self.table = DifferenceTable(space, self.operators)
+        # its operators are children still learning: a failure is an exception once repeated
+        self.table = DifferenceTable(space, self.operators, confirmations=_CONFIRMED)
         self.agent = PlanLearnedAgent(self.table, rng, mode="learned", purity=settings.purity,
                                       support=settings.support, induction=settings.induction,
                                       explore_run=settings.explore_run,

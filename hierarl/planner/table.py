@@ -31,8 +31,10 @@ gripper's release sets the block's elevation to 0, whatever it was); it keeps bo
 until an observation contradicts one, and predicts by the delta meanwhile. Its conditions are
 induced (`induction.py`) from the distinct pre-states where it occurred against those where its
 operator was applied and it did not, lazily, when the table is next used. A failure that no
-condition excludes becomes an exception of its state once it was seen there twice in a row
-(`_CONFIRMED`): one failure of a child activity still learning is not a fact about the world.
+condition excludes becomes an exception of its state: at once in a world's table (its effectors
+are deterministic), and in a table over child activities still learning (a plan-learned
+activity's) once it was seen there twice in a row (`confirmations`, `_CONFIRMED`): one failure
+of a child still learning is not a fact about the world.
 
 **Reliability.** Every effect counts the applications where its conditions held
 (`predicted`) and those where its outcome then happened (`observed`); `reliability` is the
@@ -204,17 +206,20 @@ class _Transitions:
 
 
 _CONFIRMED = 2
-"""The applications in a row with the same outcome that make a learned effect's failure an
-exception of its state, in a table learned from experience (`DifferenceTable.confirmations`;
-one for a table derived from the world's model, which is exact). After one, the effect still
-predicts there: a child activity still
-learning fails once where its operator works (Arm's `arm_height+1` child ran out of patience
+"""The applications in a row with the same failure that make it an exception of its state in a
+table over child activities still learning (`PlannedActivity`'s; `DifferenceTable.confirmations`,
+which is 1 for a world's table: deterministic effectors, where one failure is a fact). After
+one, the effect still predicts there: a child activity still learning fails once where its
+operator works (Arm's `arm_height+1` child ran out of patience
 once at height 18 with the block held), and a planner that believed the exception would never
 apply the operator in that state again, so nothing would refute it. There it planned around
 it, opening the gripper (which dropped the block) before the last two rises, in every lift
 after that, and Obtain's Q-learner never saw Arm lift the block again: 872 of the last 872
-trials failed. In a deterministic world a real exception costs one more surprise; a second
-failure in a row confirms it (a success in between starts the count again)."""
+trials failed. A second failure in a row confirms it (a success in between starts the count
+again). Not in a world's table: there waiting for the second failure of every changed state
+cost the learned-table planner 4,512 steps on one of three seeds after the block narrowed to
+width 3 (it planned each old grip twice, ran out of plans and explored four trials), against
+15 with one failure (`hierarl compare`, adaptation "world: block width 3")."""
 
 _Rule = tuple[tuple[_Test, ...], "float | None", "float | None", set, Effect]
 """An effect compiled for prediction: tests, delta, set_to, exceptions, the effect."""
@@ -238,13 +243,14 @@ class DifferenceTable:
         How learned effects' preconditions are induced (`induction.py`).
     confirmations : int
         How many applications in a row with the same failure make it an exception of its
-        state (`_CONFIRMED` says why two for a table learned from experience).
+        state: 1 for a world's effectors (deterministic), `_CONFIRMED` for operators that
+        are child activities still learning (it says why).
     """
 
     def __init__(self, space: StateSpace, operators: Sequence[str],
                  effects: Mapping[str, Sequence[Effect]] | None = None, *,
                  preconditions: Literal["intersection", "tree"] = "intersection",
-                 confirmations: int = _CONFIRMED):
+                 confirmations: int = 1):
         if preconditions not in INDUCERS:
             raise SpecError(f"preconditions={preconditions!r} is unknown; valid methods are "
                             f"{sorted(INDUCERS)}")
@@ -282,8 +288,7 @@ class DifferenceTable:
 
         `states=None` probes every state reachable from the world's `start_states()`.
         """
-        table = cls(world.space, [e.name for e in world.effectors], preconditions=preconditions,
-                    confirmations=1)  # the model is exact: one probe is a fact
+        table = cls(world.space, [e.name for e in world.effectors], preconditions=preconditions)
         if states is None:
             starts = world.start_states()
             if starts is None:
