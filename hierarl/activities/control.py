@@ -26,12 +26,13 @@ every active activity then backs up what it has seen so far.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Callable, Mapping, Protocol
+from typing import TYPE_CHECKING, Callable, Literal, Mapping, Protocol
 
 import numpy as np
 
 from hierarl.activities.activity import (Activity, Target, bound_params, compile_goal,
                                          resolve_goal)
+from hierarl.activities.compiled import LOOPS
 from hierarl.activities.exploration import greedy
 from hierarl.activities.hierarchy import Hierarchy, as_binding
 from hierarl.activities.learner import ActivityLearner, QSpec
@@ -39,6 +40,9 @@ from hierarl.errors import SpecError
 from hierarl.state import MappedState
 from hierarl.agent import TrialOutcome
 from hierarl.worlds.base import Effector, State, World
+
+if TYPE_CHECKING:
+    from hierarl.activities.compiled import CompiledLoop
 
 __all__ = ["PersistentExecutor", "StepwiseExecutor", "Executor", "CONTROLS", "ActivityLearning",
            "ActivityControl"]
@@ -142,14 +146,25 @@ class Executor:
     learners : mapping of str to ActivityLearning
         Activities (by name; "*" for every activity) to learn by these instead of Q,
         overriding their own `learner`.
+    loop : "auto", "python" or "compiled"
+        Which implementation runs the trials (`hierarl.activities.compiled`): "auto" the
+        compiled loop where the configuration allows it (numba installed, a world with a
+        compiled transition, plain Q-learners with `ObliqueLinearTree`s, `EpsilonGreedy` and
+        a named reward, persistent control) and the Python loop otherwise; "python" always
+        the Python loop, the reference; "compiled" the compiled loop or a `SpecError` saying
+        what stands in the way. Both give identical records.
     """
 
     def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
                  max_steps: int = 1000, max_decisions: int | None = None,
                  builder: HierarchyBuilder | None = None,
-                 learners: "Mapping[str, ActivityLearning] | None" = None):
+                 learners: "Mapping[str, ActivityLearning] | None" = None,
+                 loop: Literal["auto", "python", "compiled"] = "auto"):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
             raise SpecError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+        if loop not in LOOPS:
+            raise SpecError(f"loop: got {loop!r}; valid values are {list(LOOPS)}")
+        self.loop = loop
         self.hierarchy, self.world, self.rng = hierarchy, hierarchy.world, rng
         self.spec, self.builder = spec, builder
         self.learners = dict(learners or {})
@@ -224,7 +239,7 @@ class Executor:
         previous = self.nodes
         Executor.__init__(self, Hierarchy(root, world), self.spec, self.rng,
                           max_steps=self.max_steps, max_decisions=self.max_decisions,
-                          builder=self.builder, learners=self.learners)
+                          builder=self.builder, learners=self.learners, loop=self.loop)
         return self._adopt(previous)
 
     def root_goal(self, state: State) -> dict[str, float]:
@@ -342,7 +357,56 @@ class _Paused:
 
 
 class PersistentExecutor(Executor):
-    """Persistence-based control: stay in a sub-activity until its goal or `patience` failures."""
+    """Persistence-based control: stay in a sub-activity until its goal or `patience` failures.
+
+    Its trials run in the compiled loop (`hierarl.activities.compiled`) where `loop` allows
+    and the configuration supports it, else in `_execute` below, the reference: the records
+    are the same either way."""
+
+    def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
+                 **settings: object):
+        super().__init__(hierarchy, spec, rng, **settings)
+        self._compiled: "tuple | None" = None  # (identity, CompiledLoop or None, reason)
+        if self.loop == "compiled":
+            self._compiled_loop()  # refuse now, not at the first trial
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_compiled"] = None  # arrays over the learners, rebuilt after a load
+        return state
+
+    def run_trial(self, start: State, trial: int) -> TrialOutcome:
+        if self.loop != "python":
+            loop = self._compiled_loop()
+            if loop is not None:
+                return loop.run_trial(start, trial)
+        self._compiled = None  # the Python loop moves the learners on: rebuild after it
+        return super().run_trial(start, trial)
+
+    def loop_in_use(self) -> tuple[str, str | None]:
+        """Which loop the next trial runs, "compiled" or "python", and why not compiled
+        where it is the Python one (None under loop="python", which asks for it)."""
+        if self.loop == "python":
+            return "python", None
+        loop = self._compiled_loop()
+        return ("compiled", None) if loop is not None else ("python", self._compiled[2])
+
+    def _compiled_loop(self) -> "CompiledLoop | None":
+        """The compiled loop of this executor as it is now (rebuilt when a learner, the
+        hierarchy or the world was replaced), or None where it is unsupported ("auto"); a
+        `SpecError` with the reason under loop="compiled"."""
+        from hierarl.activities.compiled import (CompiledLoop, _identity, same_identity,
+                                                 unsupported)
+
+        identity = _identity(self)
+        if self._compiled is None or not same_identity(self._compiled[0], identity):
+            reason = unsupported(self)
+            self._compiled = (identity, None if reason else CompiledLoop(self), reason)
+        _, loop, reason = self._compiled
+        if loop is None and self.loop == "compiled":
+            raise SpecError(f"loop='compiled' cannot run this hierarchy: {reason}; use "
+                            f"loop='auto' (Python where unsupported) or loop='python'")
+        return loop
 
     def _run_root(self) -> None:
         self._execute(self.root, self._root_goal, {}, root=True)
@@ -415,6 +479,9 @@ class StepwiseExecutor(Executor):
     def __init__(self, hierarchy: Hierarchy, spec: QSpec, rng: np.random.Generator,
                  **settings):
         super().__init__(hierarchy, spec, rng, **settings)
+        if self.loop == "compiled":
+            raise SpecError("loop='compiled' runs persistent control only; the stepwise "
+                            "executor runs in Python (loop='auto' or 'python')")
         own = [name for name, node in self.nodes.items() if node.control is not None]
         if own:
             raise SpecError(f"activities {own} have their own learner (such as Plans), which "

@@ -21,6 +21,7 @@ from typing import Literal, Mapping
 import numpy as np
 
 from hierarl.activities.activity import Activity
+from hierarl.activities.compiled import LOOPS
 from hierarl.activities.control import CONTROLS, ActivityLearning, Executor, HierarchyBuilder
 from hierarl.activities.hierarchy import Hierarchy
 from hierarl.activities.learner import QSpec
@@ -51,6 +52,10 @@ class HierarchicalQ(AgentFactory):
         Activities (by name; "*" for all) of the built tree to learn otherwise than by Q,
         e.g. `{"Reach": Plans()}` (`hierarl.planner.Plans`: plan-learned), overriding their
         own `learner`; the others stay as declared.
+    loop : "auto", "python" or "compiled"
+        The executor's implementation (`Executor`'s `loop`): "auto" compiled where supported
+        (`hierarl.activities.compiled`), "python" the reference loop, "compiled" compiled or
+        a `SpecError`. The records are identical, so a run's config does not record it.
     """
 
     root: "Activity | HierarchyBuilder"
@@ -58,11 +63,17 @@ class HierarchicalQ(AgentFactory):
     control: Literal["persistent", "stepwise"] = "persistent"
     retarget_builder: HierarchyBuilder | None = None
     learners: "Mapping[str, ActivityLearning]" = field(default_factory=dict)
+    loop: Literal["auto", "python", "compiled"] = "auto"
 
     def __post_init__(self) -> None:
         if self.control not in CONTROLS:
             raise SpecError(f"control {self.control!r} is unknown; valid controls are "
                             f"{sorted(CONTROLS)}")
+        if self.loop not in LOOPS:
+            raise SpecError(f"HierarchicalQ.loop: got {self.loop!r}; valid values are "
+                            f"{list(LOOPS)}")
+        if self.loop == "compiled" and self.control != "persistent":
+            raise SpecError("HierarchicalQ: loop='compiled' runs control='persistent' only")
         if not (isinstance(self.root, Activity) or callable(self.root)):
             raise SpecError(f"HierarchicalQ.root: got {self.root!r}; valid values are a root "
                             f"Activity or a builder called with the world")
@@ -119,4 +130,4 @@ class HierarchicalQ(AgentFactory):
                                             else self.root)
         return CONTROLS[self.control](Hierarchy(self.build_root(world), world),
                                       self.spec or QSpec(), rng, max_steps=max_steps,
-                                      builder=builder, learners=self.learners)
+                                      builder=builder, learners=self.learners, loop=self.loop)

@@ -248,7 +248,8 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
                spec: QSpec | None = None,
                executor: Literal["persistent", "stepwise"] = "persistent",
                max_steps: int = 1000, config: dict | None = None,
-               callback: "Callback | None" = None) -> TrialsResult:
+               callback: "Callback | None" = None,
+               loop: Literal["auto", "python", "compiled"] = "auto") -> TrialsResult:
     """Run `trials` learning trials of the hierarchy under the root activity `agent` (or of
     an agent factory) on `world`.
 
@@ -259,6 +260,9 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
         the best measured default); see `HierarchicalQ`.
     executor : "persistent" or "stepwise"
         For a hierarchy: the paper's final and first control designs.
+    loop : "auto", "python" or "compiled"
+        For a hierarchy: the compiled decision loop where supported, the Python loop, or the
+        compiled one or a `SpecError` (`HierarchicalQ.loop`); identical records.
     max_steps : int
         Primitive-step cap per trial; a capped trial has `success = False`.
     callback : Callback, optional
@@ -273,10 +277,10 @@ def run_trials(world: World, agent: "Activity | AgentFactory", trials: int = 200
                         f"Activity) or an agent factory (FlatQ(), Planner('learned'), ...), "
                         f"got {agent!r}")
     if isinstance(agent, AgentFactory):
-        if spec is not None or executor != "persistent":
-            raise SpecError(f"spec= and executor= configure a hierarchy; the agent factory "
-                            f"{agent.name!r} holds its own settings")
+        if spec is not None or executor != "persistent" or loop != "auto":
+            raise SpecError(f"spec=, executor= and loop= configure a hierarchy; the agent "
+                            f"factory {agent.name!r} holds its own settings")
         factory = agent
     else:  # a root activity
-        factory = HierarchicalQ(agent, spec, executor)
+        factory = HierarchicalQ(agent, spec, executor, loop=loop)
     return TrialRun(world, factory, trials, seed, max_steps=max_steps, config=config).run(callback)

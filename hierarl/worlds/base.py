@@ -13,12 +13,15 @@ from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Iterable, Mapping, Sequence
 
 import numpy as np
 
 from hierarl.errors import WorldError
 from hierarl.state import StateSpace
+
+if TYPE_CHECKING:
+    from hierarl.worlds.kernel import WorldKernel
 
 __all__ = ["Effector", "Element", "World", "State", "GoalValues"]
 
@@ -98,7 +101,8 @@ class World(ABC):
     directly instead of probing it: `default_goal` (None), `fully_observed` (True),
     `quality` ("efficiency"),
     `trial_measure()` (None), `start_states()` (None), `goal_states(goal)` (None),
-    `agent_space_ahead(state)` (None) and `figure()` (a `WorldError`: nothing to draw).
+    `agent_space_ahead(state)` (None), `kernel()` (None: no compiled transition) and `figure()`
+    (a `WorldError`: nothing to draw).
     """
 
     name: str = "world"
@@ -192,6 +196,13 @@ class World(ABC):
         """Every state of the start distribution, for worlds that can enumerate it (the
         planner derives its table from the model over the states reachable from these); None
         where it cannot be enumerated."""
+        return None
+
+    def kernel(self) -> "WorldKernel | None":
+        """This world's transition compiled for the compiled decision loop
+        (`hierarl.worlds.kernel.WorldKernel`, which needs numba), or None: the loop then falls
+        back to Python. A world that offers one must return None for a subclass that changes
+        `step` or `_transition`, whose kernel it would not be."""
         return None
 
     def agent_space_ahead(self, state: Sequence[float]) -> np.ndarray | None:

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Iterator, Sequence
+from typing import TYPE_CHECKING, Iterator, Sequence
 
 import numpy as np
 
 from hierarl.errors import WorldError
 from hierarl.state import StateSpace, StateVar
 from hierarl.worlds.base import Effector, GoalValues, State, World
+
+if TYPE_CHECKING:
+    from hierarl.worlds.kernel import WorldKernel
 
 __all__ = ["GripperBlock"]
 
@@ -128,6 +131,22 @@ class GripperBlock(World):
         elif d == 0 and h == 0 and a == w:
             g = 1
         return (a, g, h, d, z)
+
+    def kernel(self) -> "WorldKernel | None":
+        """The transition compiled (`hierarl.domains.gripper.kernel`), with the block width
+        and solidity as its parameters; None without numba, and for a subclass that changes
+        `step` or `_transition` (the obstructed and fetch variants)."""
+        cls = type(self)
+        if cls.step is not World.step or cls._transition is not GripperBlock._transition:
+            return None
+        from hierarl._numba import numba_missing
+
+        if numba_missing():
+            return None
+        from hierarl.domains.gripper.kernel import gripper_step
+        from hierarl.worlds.kernel import WorldKernel
+
+        return WorldKernel(gripper_step, np.array([self.block_width, float(self.solid)]))
 
     def _sample_start(self, rng: np.random.Generator) -> State:
         d = int(rng.integers(self.start_distance[0], self.start_distance[1] + 1))
