@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import ctypes
 
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
+
+from hierarl._numba import kernel
 
 __all__ = ["addresses", "random", "integers", "STATE", "NEXT_DOUBLE", "NEXT_UINT32"]
 
@@ -61,13 +62,13 @@ _next_double = _c_call(ir.DoubleType(), types.float64)
 _next_uint32 = _c_call(ir.IntType(32), types.uint32)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def random(bitgen):
     """`Generator.random()`: the bit generator's `next_double`."""
     return _next_double(bitgen[NEXT_DOUBLE], bitgen[STATE])
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def integers(bitgen, n):
     """`Generator.integers(n)` for 1 <= n <= 2**32: no draw for n == 1, else Lemire's
     multiply-and-reject on the bit generator's `next_uint32` (its buffered half-words)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-__all__ = ["numba_missing", "type_once"]
+__all__ = ["numba_missing", "type_once", "kernel"]
 
 
 @lru_cache(maxsize=None)
@@ -22,6 +22,20 @@ def numba_missing() -> str | None:
         return (f"numba is not available ({type(exc).__name__}: {exc}); install it with "
                 f"pip install 'hierarl[fast]'")
     return None
+
+
+def kernel(function):
+    """`numba.njit` for the compiled loop's functions: cached on disk, without the GIL, and
+    without reference counting (numba's `_nrt=False`).
+
+    These functions allocate nothing and only read and write arrays their caller owns for the
+    whole call, so the counts are not needed -- and counting was most of their time: numba
+    increments and decrements the count of every array passed to every helper call, two
+    atomic operations each, which made routing six single-leaf trees 40 times slower (410
+    against 9 ns). A function that allocates cannot use this (numba refuses to compile it)."""
+    import numba
+
+    return numba.njit(cache=True, nogil=True, _nrt=False)(function)
 
 
 _TYPED: dict[type, list] = {}

@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -107,3 +108,78 @@ def test_results_do_not_depend_on_the_blas_kernel(coretype):
                               text=True, check=True).stdout.strip()
 
     assert probe({"OPENBLAS_CORETYPE": coretype}) == probe({})
+
+
+# ------------------------------------------------------- compiled paths against the references
+
+
+def _numba_missing() -> str | None:
+    from hierarl._numba import numba_missing
+
+    return numba_missing()
+
+
+needs_numba = pytest.mark.skipif(_numba_missing() is not None, reason="numba is not installed")
+
+
+def reference(call):
+    """`call()` with `exact`'s compiled paths off (the Python loops and numpy sums they
+    reproduce), for comparing bits."""
+    assert exact._compiled() is not None and exact._compiled_sums() is not None
+    with mock.patch.object(exact, "_compiled", lambda: None), \
+            mock.patch.object(exact, "_compiled_sums", lambda: None):
+        return call()
+
+
+def _bits(value) -> bytes:
+    if isinstance(value, tuple):
+        return b"".join(_bits(v) for v in value)
+    return np.ascontiguousarray(value).tobytes() + str(np.shape(value)).encode()
+
+
+def _spd(rng, p: int, batch: tuple = (), kind: int = 0) -> np.ndarray:
+    """A symmetric positive (semi)definite matrix: random, rank deficient, or of quarters."""
+    m = rng.standard_normal(batch + (p + 3, p))
+    if kind == 1:
+        m[..., 0] = m[..., -1]
+    if kind == 2:
+        m = np.round(m * 4) / 4
+    return np.swapaxes(m, -1, -2) @ m + (1e-3 * np.eye(p) if kind != 1 else 0.0)
+
+
+@needs_numba
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 9), st.integers(0, 2), st.integers(0, 2**32 - 1))
+def test_compiled_solves_and_decompositions_give_the_reference_bits(p, kind, seed):
+    rng = np.random.default_rng(seed)
+    g, b = _spd(rng, p, kind=kind), rng.standard_normal(p)
+    a, y = rng.standard_normal((p + 20, p)), rng.standard_normal(p + 20)
+    if kind == 1:
+        a[:, 0] = a[:, -1]
+    batch, rhs = _spd(rng, p, (5, 2), kind), rng.standard_normal((5, 2, p))
+    for call in (lambda: exact.solve_spd(g, b), lambda: exact.eigh(g),
+                 lambda: exact.lstsq(a, y), lambda: exact.lstsq(a, y, rcond=1e-6),
+                 lambda: exact.solve_spd(batch, rhs)):
+        assert _bits(call()) == _bits(reference(call))
+
+
+@needs_numba
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 420), st.integers(1, 9), st.integers(0, 2**32 - 1))
+def test_compiled_products_sums_and_routes_give_the_reference_bits(m, n, k, seed):
+    """Row lengths across numpy's pairwise blocks (8, 128, halves), transposed views, signed
+    zeros and wide magnitudes."""
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((m, n)) * 10.0 ** rng.integers(-6, 7, (m, n))
+    a[0, : n // 4] = -0.0
+    b = rng.standard_normal((n, k))
+    views = [(a, b), (a, b[:, 0]), (np.asfortranarray(a), b), (a, b.T.copy().T)]
+    stats = rng.standard_normal((n, k))
+    orders = np.array([rng.permutation(n) for _ in range(3)])
+    counts = np.sort(rng.integers(1, n + 1, (3, 24)), axis=1)
+    normal, offset = rng.standard_normal(n), float(rng.standard_normal())
+    calls = [lambda u=u, v=v: exact.matmul(u, v) for u, v in views] + [
+        lambda: exact.prefix_sums(stats, orders, counts),
+        lambda: exact.route(a, normal, offset)]
+    for call in calls:
+        assert _bits(call()) == _bits(reference(call))

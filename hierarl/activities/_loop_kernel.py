@@ -26,7 +26,7 @@ editing `approximators/_kernels.py` or `tree_arrays.py` in a source checkout, to
 
 import math
 
-import numba
+from hierarl._numba import kernel
 
 from hierarl._bitgen import integers, random
 from hierarl.approximators._kernels import tree_learn, trees_predict
@@ -35,7 +35,7 @@ from hierarl.worlds.kernel import call_step
 __all__ = ["run", "begin", "DONE", "CHECK", "DIVERGED",
            "STEPS", "DECISIONS", "FINISHED", "DEPTH", "INVOKED"]
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = kernel  # cached, no GIL, no reference counting
 
 # what `_run` returns
 DONE, CHECK, DIVERGED = 0, 1, 2
@@ -67,6 +67,13 @@ OFFSET, SCALE = range(2)
 # columns of a frame's ints (`fi`) and floats (`ff`)
 ACT, ROOT_FRAME, FAILS, PHASE, OP, STEPS_BEFORE, TRIED_START, TRIED_COUNT = range(8)
 DIST, BEST, OLD, NEW = range(4)
+
+
+@_jit
+def _copy(target, source):
+    """`target[:] = source` (a slice assignment between arrays needs reference counting)."""
+    for i in range(source.shape[0]):
+        target[i] = source[i]
 
 
 @_jit
@@ -336,7 +343,7 @@ def run(step, world_params, t, trees, r, bitgen, trial):
             ff[f, OLD] = q[i]
             counters[DECISIONS] += 1
             fi[f, STEPS_BEFORE] = counters[STEPS]
-            state_before[f, :] = state
+            _copy(state_before[f], state)
             fi[f, PHASE] = POST
             e = ops[a, i, EFFECTOR]
             if e >= 0:  # a primitive step; the trial ends as soon as the root goal holds
@@ -404,7 +411,7 @@ def run(step, world_params, t, trees, r, bitgen, trial):
             e = _find_tried(tried_state, start, count, state_before[f])
             if e < 0:
                 e = start + count
-                tried_state[e, :] = state_before[f]
+                _copy(tried_state[e], state_before[f])
                 tried_mask[e] = 0
                 fi[f, TRIED_COUNT] = count + 1
             tried_mask[e] |= 1 << fi[f, OP]
@@ -430,6 +437,6 @@ def begin(t, r):
     if _distance(act, rules, rulef, root_a, r.state, root_goal) <= t.actf[root_a, TOLERANCE]:
         counters[FINISHED] = 1
         return
-    r.goal[0, :] = root_goal
+    _copy(r.goal[0], root_goal)
     _enter(act, rules, rulef, r.invocations, r.order, counters, r.fi, r.ff, r.goal, r.state,
            root_a, 1)

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-import numba
+from hierarl._numba import kernel
 
 from hierarl.approximators.tree_arrays import (BUF_AT, BUFFER, CLOCK, COEF_AT, COUNTDOWN,
                                                DIRTY, EVERY, FEATURES, LEAF, LEFT, POS, RIGHT,
@@ -34,7 +34,7 @@ from hierarl.approximators.tree_arrays import (BUF_AT, BUFFER, CLOCK, COEF_AT, C
 
 __all__ = ["fsum_products", "tree_leaf", "trees_predict", "tree_learn"]
 
-_jit = numba.njit(cache=True, nogil=True)
+_jit = kernel  # cached, no GIL, no reference counting
 
 
 @_jit

@@ -21,17 +21,34 @@ goes through this module instead, where the order of every rounding is fixed:
 `numpy`'s transcendental ufuncs (`np.log`, `np.exp`) differ between releases too (their SIMD
 implementations changed), so scalar logs use `math.log`; the logistic `scipy.special.expit`
 was measured identical from scipy 1.10 to 1.17 and is kept.
+
+Where numba is installed, the loops over Python floats (Cholesky, substitution, Jacobi, the
+routing of a buffer) run compiled (`_exact_kernels`): the same operations in the same order,
+so the same bits, some 50 times faster. The Python loops here stay the reference.
 """
 
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["dot", "route", "matmul", "solve_spd", "eigh", "lstsq"]
+__all__ = ["dot", "route", "matmul", "prefix_sums", "solve_spd", "eigh", "lstsq"]
 
 _JACOBI_SWEEPS = 30  # cyclic Jacobi converges quadratically; 6-10 sweeps are typical
+
+
+@lru_cache(maxsize=None)
+def _compiled():
+    """`_exact_kernels` where numba is installed, else None (the Python loops below)."""
+    from hierarl._numba import numba_missing
+
+    if numba_missing():
+        return None
+    from hierarl.approximators import _exact_kernels
+
+    return _exact_kernels
 
 
 def _sum(x: np.ndarray) -> np.ndarray:
@@ -49,14 +66,69 @@ def route(x: np.ndarray, normal: np.ndarray, offset: float) -> np.ndarray:
     """Which rows of `x` lie right of the hyperplane, `dot(row, normal) > offset`, decided by
     the very arithmetic the hot path routes one sample with, so a buffer is split as its
     samples were (and will be) routed."""
+    kernels = _compiled()
+    if kernels is not None and x.ndim == 2 and x.shape[0]:
+        out = np.empty(x.shape[0], dtype=bool)
+        kernels.route(np.ascontiguousarray(x, dtype=np.float64),
+                      np.ascontiguousarray(normal, dtype=np.float64), float(offset), out)
+        return out
     return np.array([math.fsum(r) > offset for r in (x * normal).tolist()], dtype=bool)
 
 
 def matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """`a @ b` for a 2-D `a` and a 1-D or 2-D `b`, in a fixed summation order."""
+    kernels = _compiled_sums()
+    if kernels is not None and a.dtype == np.float64 and b.dtype == np.float64:
+        out = np.empty(a.shape[:1] + b.shape[1:])
+        (kernels.matvec if b.ndim == 1 else kernels.matmat)(a, b, out, np.empty(b.shape[0]))
+        return out
+    return _numpy_matmul(a, b)
+
+
+def _numpy_matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`matmul` by numpy's elementwise products and `_sum` (the reference)."""
     if b.ndim == 1:
         return _sum(a * b)
     return _sum(a[:, None, :] * b.T[None, :, :])
+
+
+@lru_cache(maxsize=None)
+def _compiled_sums():
+    """`_exact_kernels` where numba is installed and its `matvec` / `matmat` give numpy's
+    bits on probes of every row length up to 300 (numpy's pairwise order, which they port,
+    is numpy's to change), else None."""
+    kernels = _compiled()
+    if kernels is None:
+        return None
+    rng = np.random.default_rng(20261225)
+    for n in range(1, 301):
+        a = rng.standard_normal((3, n)) * 10.0 ** rng.integers(-6, 7, (3, n))
+        a[0, : n // 3] = -0.0
+        b = rng.standard_normal((n, 2))
+        for rhs in (b, b[:, 0].copy()):
+            out = np.empty(a.shape[:1] + rhs.shape[1:])
+            (kernels.matvec if rhs.ndim == 1 else kernels.matmat)(a, rhs, out,
+                                                                 np.empty(n))
+            if out.tobytes() != _numpy_matmul(a, rhs).tobytes():
+                return None
+    return kernels
+
+
+def prefix_sums(stats: np.ndarray, orders: np.ndarray, counts: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """For each ordering `orders[r]` of the rows of `stats`, the sums of its first
+    `counts[r, t]` rows (one row of the result per (r, t), in order) and of all its rows:
+    running sums in the order given (`np.cumsum`'s, one rounding per row added)."""
+    kernels = _compiled()
+    if kernels is not None and stats.dtype == np.float64:
+        r, s = orders.shape[0], stats.shape[1]
+        left, total = np.empty((counts.size, s)), np.empty((r, s))
+        kernels.prefix_sums(np.ascontiguousarray(stats), np.ascontiguousarray(orders),
+                            np.ascontiguousarray(counts), left, total)
+        return left, total
+    prefix = np.cumsum(stats[orders], axis=1)  # (r, n, s)
+    left = prefix[np.arange(orders.shape[0])[:, None], counts - 1].reshape(-1, stats.shape[1])
+    return left, prefix[:, -1]
 
 
 def solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -67,8 +139,21 @@ def solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
     `1e-300` times the largest diagonal entry, so the solve stays finite as LU's would.
     """
     if g.ndim == 2:  # one system: Python floats, a tenth of the numpy calls' overhead
-        low = _cholesky(g.tolist(), floored=True)
-        return np.array(_cho_solve(low, b.tolist()))
+        low = _factor(g, floored=True)
+        return _factored_solve(low, b)
+    kernels = _compiled_sums()
+    if kernels is not None and g.dtype == np.float64 and b.dtype == np.float64 and g.size:
+        p = g.shape[-1]
+        flat_g = np.ascontiguousarray(g).reshape(-1, p, p)
+        flat_b = np.ascontiguousarray(b).reshape(-1, p)
+        z = np.empty(flat_b.shape)
+        kernels.solve_spd_batch(flat_g, flat_b, np.zeros(flat_g.shape), z, np.empty(p))
+        return z.reshape(b.shape)
+    return _numpy_solve_spd(g, b)
+
+
+def _numpy_solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """`solve_spd` of a batch by numpy's elementwise operations and `_sum` (the reference)."""
     p = g.shape[-1]
     low = np.zeros_like(g)
     floor = 1e-300 * np.max(np.abs(np.diagonal(g, axis1=-2, axis2=-1)), axis=-1) + 1e-300
@@ -86,6 +171,30 @@ def solve_spd(g: np.ndarray, b: np.ndarray) -> np.ndarray:
         z[..., i] = (z[..., i] - _sum(low[..., i + 1:, i] * z[..., i + 1:])) \
             / low[..., i, i]
     return z
+
+
+def _factor(g: np.ndarray, floored: bool) -> "np.ndarray | list | None":
+    """`_cholesky(g, floored)`, compiled where numba is (an array, else lists)."""
+    kernels = _compiled()
+    if kernels is None:
+        return _cholesky(g.tolist(), floored)
+    low = np.zeros(g.shape)
+    return low if kernels.cholesky(np.ascontiguousarray(g, dtype=np.float64), floored, low) \
+        else None
+
+
+def _factored_solve(low: "np.ndarray | list", b: np.ndarray) -> np.ndarray:
+    """`_cho_solve(low, b)` for a factor from `_factor`."""
+    if isinstance(low, list):
+        return np.array(_cho_solve(low, b.tolist()))
+    z = np.empty(b.shape[0])
+    _compiled().cho_solve(low, np.ascontiguousarray(b, dtype=np.float64), z)
+    return z
+
+
+def _factored_inverse_trace(low: "np.ndarray | list") -> float:
+    """`_inverse_trace(low)` for a factor from `_factor`."""
+    return _inverse_trace(low) if isinstance(low, list) else _compiled().inverse_trace(low)
 
 
 def _cholesky(g: list[list[float]], floored: bool) -> list[list[float]] | None:
@@ -155,6 +264,14 @@ def eigh(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     accurate as LAPACK but some 50 times slower: used once per hyperplane search and by
     `lstsq` only for inputs that are not certifiably of full rank."""
     n = a.shape[0]
+    kernels = _compiled()
+    if kernels is not None:
+        m = np.ascontiguousarray((a + a.T) * 0.5, dtype=np.float64)
+        vectors = np.eye(n)
+        kernels.jacobi(m, vectors, _JACOBI_SWEEPS)
+        vals = np.diagonal(m).copy()
+        order = np.argsort(vals, kind="stable")
+        return vals[order], vectors[:, order]
     m = [[float(v) for v in row] for row in (a + a.T) * 0.5]
     v = [[1.0 if i == j else 0.0 for j in range(n)] for i in range(n)]
     for _ in range(_JACOBI_SWEEPS):
@@ -205,11 +322,11 @@ def lstsq(a: np.ndarray, y: np.ndarray, rcond: float | None = None) -> np.ndarra
     # Fast path, by far the common one: when 1 / trace(G^-1) <= lambda_min and
     # lambda_max <= trace(G) certify that no direction falls below the threshold, the
     # minimum-norm solution is the unique one, and Cholesky finds it.
-    low = _cholesky(gram.tolist(), floored=False) if p else None
+    low = _factor(gram, floored=False) if p else None
     if low is not None:
         threshold = max(rcond * rcond, eps * p)
-        if 1.0 / _inverse_trace(low) > threshold * math.fsum(np.diagonal(gram).tolist()):
-            return np.array(_cho_solve(low, aty.tolist()))
+        if 1.0 / _factored_inverse_trace(low) > threshold * math.fsum(np.diagonal(gram).tolist()):
+            return _factored_solve(low, aty)
     vals, vecs = eigh(gram)
     top = float(vals[-1]) if p else 0.0
     keep = vals > max(rcond * rcond, eps * p) * top

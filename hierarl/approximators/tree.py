@@ -443,9 +443,8 @@ class ObliqueLinearTree(IncrementalRegressor):
         stats[:, :n_tri] = a[:, iu] * a[:, ju]
         stats[:, n_tri:-1] = a * yc[:, None]
         stats[:, -1] = yc * yc
-        prefix = np.cumsum(stats[order[rows_a]], axis=1)  # (r, n, s)
-        left = prefix[np.arange(rows_a.size)[:, None], ks_a - 1].reshape(-1, stats.shape[1])
-        right = prefix[:, -1].repeat(_MAX_THRESHOLDS, axis=0) - left
+        left, total = exact.prefix_sums(stats, order[rows_a], ks_a)  # (r T, s), (r, s)
+        right = total.repeat(_MAX_THRESHOLDS, axis=0) - left
         gram = np.empty((left.shape[0], p, p))
         rss = np.zeros(left.shape[0])
         for side in (left, right):

@@ -74,6 +74,8 @@ class TreeArrays:
         self._split = np.zeros((2 * n, 1 + width))
         self.leaves: list = []  # leaf number -> the Python leaf (`tree._Node`) holding it
         self._tree_of: list[int] = []  # leaf number -> its tree
+        self._views: list[tuple] = []  # leaf number -> the views its Python leaf was given
+        self._leaves_of: list[set[int]] = [set() for _ in range(n)]  # tree -> leaf numbers
         self._number: dict[int, int] = {}  # id(Python leaf) -> its leaf number
         self._free: dict[tuple[int, int], list[int]] = {}  # (width, buffer) -> freed numbers
         self._leaf = np.zeros((n, 7), np.int64)
@@ -127,6 +129,7 @@ class TreeArrays:
             number = len(self.leaves)
             self.leaves.append(None)
             self._tree_of.append(j)
+            self._views.append(())
             if number >= self._leaf.shape[0]:
                 self._leaf = _grown(self._leaf, 2 * number)
                 self._intercept = _grown(self._intercept, 2 * number)
@@ -136,6 +139,7 @@ class TreeArrays:
                 self._leaf[number, column] = self._claim(name, size)
         self.leaves[number] = node
         self._tree_of[number] = j
+        self._leaves_of[j].add(number)
         self._number[id(node)] = number
         return number
 
@@ -150,9 +154,14 @@ class TreeArrays:
             for number, node in enumerate(self.leaves):  # views of an old store move over;
                 if node is None or node.normal is not None:  # new arrays wait for `_adopt`
                     continue
-                for attribute, piece, shape in self._pieces(number):
-                    if getattr(node, attribute).base is old.get(attribute):
-                        setattr(node, attribute, piece.reshape(shape))
+                views = []
+                for (attribute, piece, shape), view in zip(self._pieces(number),
+                                                           self._views[number]):
+                    if getattr(node, attribute) is view and view.base is old.get(attribute):
+                        view = piece.reshape(shape)
+                        setattr(node, attribute, view)
+                    views.append(view)
+                self._views[number] = tuple(views)
         self._used[name] = start + size
         return start
 
@@ -166,13 +175,20 @@ class TreeArrays:
                 ("buf_y", s["buf_y"][y:y + b], (b,)), ("buf_t", s["buf_t"][y:y + b], (b,))]
 
     def _adopt(self, number: int, node) -> None:
-        """Copy whichever of `node`'s arrays are not its pieces' views yet into its pieces,
-        then make them the views."""
-        for name, piece, shape in self._pieces(number):
+        """Copy whichever of `node`'s arrays are not the views it was given (new arrays from
+        Python code) into leaf `number`'s pieces, then give it the views."""
+        views = self._views[number]
+        if len(views) == 4 and all(getattr(node, name) is view
+                                   for name, view in zip(_STORES, views)):
+            return
+        given = []
+        for (name, piece, shape), view in zip(self._pieces(number), views or (None,) * 4):
             array = getattr(node, name)
-            if not (array.base is piece.base and array.ctypes.data == piece.ctypes.data):
+            if array is not view:
                 piece[:] = array.reshape(-1)
-            setattr(node, name, piece.reshape(shape))
+            given.append(piece.reshape(shape))
+            setattr(node, name, given[-1])
+        self._views[number] = tuple(given)
 
     # -- Python trees <-> arrays -------------------------------------------------------------
 
@@ -198,9 +214,12 @@ class TreeArrays:
             else:
                 leaves.append((number, node))
         current = {id(node) for _, node in leaves}
-        for number, node in enumerate(self.leaves):  # leaves of `j` that split free theirs
-            if node is not None and self._tree_of[number] == j and id(node) not in current:
+        for number in list(self._leaves_of[j]):  # leaves that split free their numbers
+            node = self.leaves[number]
+            if id(node) not in current:
                 self.leaves[number] = None
+                self._views[number] = ()
+                self._leaves_of[j].discard(number)
                 self._number.pop(id(node), None)
                 self._free.setdefault((tree.n_features_in_, tree.buffer_size), []).append(number)
         for node_number, node in leaves:
@@ -229,14 +248,21 @@ class TreeArrays:
     def save(self, j: int) -> None:
         """Write tree `j`'s scalars back into its Python objects."""
         self.trees[j]._clock = int(self._tree[j, CLOCK])
-        for number, node in enumerate(self.leaves):
-            if node is not None and self._tree_of[number] == j:
-                self._save_leaf(number)
+        for number in self._leaves_of[j]:
+            self._save_leaf(number)
 
     def save_dirty(self) -> None:
         """Write back every leaf that learned since the last save, and every tree's clock."""
-        for number in np.flatnonzero(self._leaf[:len(self.leaves), DIRTY]).tolist():
-            self._save_leaf(number)
+        dirty = np.flatnonzero(self._leaf[:len(self.leaves), DIRTY])
+        if dirty.size:
+            leaves = self.leaves
+            scalars = self._leaf[dirty][:, [SIZE, POS, COUNTDOWN]].tolist()
+            for number, (size, pos, countdown), intercept in zip(
+                    dirty.tolist(), scalars, self._intercept[dirty].tolist()):
+                node = leaves[number]
+                node.size, node.pos, node.countdown, node.intercept = (size, pos, countdown,
+                                                                       intercept)
+            self._leaf[dirty, DIRTY] = 0
         for tree, clock in zip(self.trees, self._tree[:, CLOCK].tolist()):
             tree._clock = clock
 
