@@ -185,18 +185,52 @@ def _epsilon_greedy(act, actf, a, q, n, bitgen, trial):
 
 
 @_jit
-def _unsatisfied(act, actf, ops, binds, bind_value, rules, rulef, a, state, kind, value,
-                 child_kind, child_value, child_goal, cand):
+def _holds(act, actf, ops, binds, bind_value, rules, rulef, a, k, state, kind, value):
+    """`_Node.holds(state, op.child_params(params))` for operator `k` of `a` invoked with
+    (`kind`, `value`): `_bind`, `_goal` and `_distance` of the child in one pass, with no
+    scratch (the distance's sum in order from 0.0, which is `_distance`'s in every case)."""
+    c = ops[a, k, CHILD]
+    total = 0.0
+    for g in range(act[c, N_GOAL]):
+        lo, hi = rulef[c, g, LO], rulef[c, g, HI]
+        rule = rules[c, g, RULE]
+        if rule == CONST:
+            target = rulef[c, g, VALUE]
+        elif rule == DELTA:
+            v = state[rules[c, g, INDEX]] + rulef[c, g, VALUE]
+            v = lo if lo > v else v
+            target = hi if hi < v else v
+        else:
+            p = rules[c, g, INDEX]
+            source = binds[a, k, p, KIND]
+            if source == PARENT:
+                source, v = kind[binds[a, k, p, SLOT]], value[binds[a, k, p, SLOT]]
+            else:
+                v = bind_value[a, k, p]
+            if source == MAXIMIZE:
+                target = hi
+            elif source == MINIMIZE:
+                target = lo
+            else:
+                v = lo if lo > v else v
+                target = hi if hi < v else v
+        term = abs(state[rules[c, g, GOAL_VAR]] - target)
+        if act[c, SLACK]:
+            term -= rulef[c, g, SLACK_TOL]
+            term = term if not (0.0 > term) else 0.0
+        total += term
+    return total <= actf[c, TOLERANCE]
+
+
+@_jit
+def _unsatisfied(act, actf, ops, binds, bind_value, rules, rulef, a, state, kind, value, cand):
     """`QSpec.operators="unsatisfied"`: the effectors of `a` and the sub-activities whose goal
-    does not already hold (`_Node.holds`), into `cand`; their number."""
+    does not already hold, into `cand`; their number."""
     n = 0
     for k in range(act[a, N_OPS]):
-        c = ops[a, k, CHILD]
-        if c >= 0:
-            _bind(act, ops, binds, bind_value, a, k, kind, value, child_kind, child_value)
-            _goal(act, rules, rulef, c, state, child_kind, child_value, child_goal)
-            if _distance(act, rules, rulef, c, state, child_goal) <= actf[c, TOLERANCE]:
-                continue
+        if ops[a, k, CHILD] >= 0 and _holds(act, actf, ops, binds, bind_value, rules, rulef,
+                                            a, k, state, kind, value):
+            continue
         cand[n] = k
         n += 1
     return n
@@ -324,7 +358,7 @@ def run(step, world_params, t, trees, r, bitgen, trial):
                     n = n_ops
                 else:
                     n = _unsatisfied(act, actf, ops, binds, bind_value, rules, rulef, a, state,
-                                     kinds[f], values[f], r.kind, r.value, r.goal_scratch, cand)
+                                     kinds[f], values[f], cand)
                 if n == 0:
                     i = -1
                 else:

@@ -33,13 +33,14 @@ in Python.
 The Python trees are current after every trial (`TreeArrays.save_dirty`), so a checkpoint
 pickles them and not these arrays (dropped from the executor's pickle, rebuilt after a load),
 and code that reads a learner between trials sees what the Python loop would have left. Code
-that changes a learner between trials must replace it (`adopt_learners`, `retarget`) rather
-than edit its trees in place: a replaced learner is noticed and the tables rebuilt, an edited
-one is not.
+that changes a learner between trials must replace it (`adopt_learners`, `retarget`) or its
+list of approximators rather than edit its trees in place: a replaced learner or list is
+noticed and the tables rebuilt, an edited tree is not.
 """
 
 from __future__ import annotations
 
+import operator
 import sys
 from collections import namedtuple
 from typing import TYPE_CHECKING
@@ -77,8 +78,7 @@ features' `scaling`. `_loop_kernel` names the columns."""
 Run = namedtuple("Run", [
     "state", "root_goal", "counters", "invocations", "order", "fi", "ff", "goal",
     "param_kind", "param_value", "x", "state_before", "tried_state", "tried_mask", "past",
-    "q", "q_sub", "cand", "kind", "value", "goal_scratch", "x_next", "partials", "out",
-    "out_value"])
+    "q", "q_sub", "cand", "x_next", "partials", "out", "out_value"])
 """One trial's state: the world's state, the root goal, counters, invocations (and the order
 of first invocation), the frames (`fi` / `ff` rows and their goals, parameters, features and
 start states), the exclusions, the learners' `q_bound` counts (`past`), scratch, results."""
@@ -134,16 +134,17 @@ def unsupported(executor: "PersistentExecutor") -> str | None:
 
 
 def _identity(executor: "PersistentExecutor") -> tuple:
-    """The objects a compiled loop was built from; any of them replaced means rebuild."""
-    nodes = executor.nodes.values()
-    learners = tuple(node.learner for node in nodes)
-    trees = tuple(a for learner in learners for a in getattr(learner, "approximators", ()))
-    return (executor.world, executor.nodes, executor.rng) + learners + trees
+    """The objects a compiled loop was built from -- the world, the hierarchy, the generator,
+    each learner and its list of approximators -- any of them replaced means rebuild (checked
+    before every trial, so the trees inside a list are not: replace the list)."""
+    learners = [node.learner for node in executor.nodes.values()]
+    return (executor.world, executor.nodes, executor.rng, *learners,
+            *[getattr(learner, "approximators", None) for learner in learners])
 
 
 def same_identity(a: tuple, b: tuple) -> bool:
     """Whether two `_identity` tuples hold the very same objects."""
-    return len(a) == len(b) and all(x is y for x, y in zip(a, b))
+    return len(a) == len(b) and all(map(operator.is_, a, b))
 
 
 class CompiledLoop:
@@ -300,7 +301,6 @@ def _run_state(executor: "PersistentExecutor", nodes: list, t: Tables) -> Run:
         tried_mask=np.zeros(entries, np.int64),
         past=np.array([node.learner._past for node in nodes], np.int64).reshape(n, 2),
         q=np.zeros(width_k), q_sub=np.zeros(width_k), cand=np.zeros(width_k, np.int64),
-        kind=np.zeros(width_p, np.int64), value=np.zeros(width_p),
-        goal_scratch=np.zeros(width_g), x_next=np.zeros(width_f),
+        x_next=np.zeros(width_f),
         partials=np.zeros(max(64, width_f + 1)), out=np.zeros(2, np.int64),
         out_value=np.zeros(1))

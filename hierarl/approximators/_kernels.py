@@ -26,6 +26,10 @@ from __future__ import annotations
 
 import math
 
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
 from hierarl._numba import kernel
 
 from hierarl.approximators.tree_arrays import (BUF_AT, BUFFER, CLOCK, COEF_AT, COUNTDOWN,
@@ -35,6 +39,30 @@ from hierarl.approximators.tree_arrays import (BUF_AT, BUFFER, CLOCK, COEF_AT, C
 __all__ = ["fsum_products", "tree_leaf", "trees_predict", "tree_learn"]
 
 _jit = kernel  # cached, no GIL, no reference counting
+
+
+@intrinsic
+def _float_bits(typingctx, x):
+    """The IEEE bits of a float64, as an int64 (its exponent is `bits >> 52` for x >= 0)."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(x), codegen
+
+
+@intrinsic
+def _bits_float(typingctx, bits):
+    """The float64 of IEEE bits (`_float_bits`' inverse)."""
+    if not isinstance(bits, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(bits), codegen
 
 
 @_jit
@@ -103,17 +131,18 @@ def fsum_products(a, start, b, n, partials):
             bb = r - hi  # TwoSum(hi, lo): r + e == hi + lo exactly
             e = (hi - (r - bb)) + (lo - bb)
             bound = 2.0 * n * n * total * _U2 + n * _TINY  # (and underflow's absolute errors)
-            mantissa, exponent = math.frexp(r)
-            half = math.ldexp(0.5, exponent - 53)  # half the spacing of doubles at |r|
+            bits = _float_bits(abs(r))
+            half = _bits_float((bits >> 52) - 53 << 52)  # half the spacing of doubles at |r|
             if r < 0.0:
-                mantissa, e = -mantissa, -e
-            below = half * 0.5 if mantissa == 0.5 else half  # spacing halves below 2^k
+                e = -e
+            below = half * 0.5 if bits & _MANTISSA == 0 else half  # spacing halves below 2^k
             if e + bound < half and e - bound > -below:
                 return r
     return _fsum_exact(a, start, b, n, partials)
 
 
 _U2 = 2.0 ** -106  # the unit roundoff, squared
+_MANTISSA = (1 << 52) - 1  # a double's fraction bits
 _TINY = 2.0 ** -1074  # the smallest subnormal: the largest error of an addition that underflows
 
 

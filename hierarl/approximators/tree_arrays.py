@@ -92,6 +92,7 @@ class TreeArrays:
         self.arrays: Trees
         for j in range(n):
             self._fill(j)
+        self._saved_clocks = self._tree[:, CLOCK].copy()  # what the Python trees hold
         self._publish()
 
     def _publish(self) -> None:
@@ -248,6 +249,7 @@ class TreeArrays:
     def save(self, j: int) -> None:
         """Write tree `j`'s scalars back into its Python objects."""
         self.trees[j]._clock = int(self._tree[j, CLOCK])
+        self._saved_clocks[j] = self._tree[j, CLOCK]
         for number in self._leaves_of[j]:
             self._save_leaf(number)
 
@@ -263,8 +265,10 @@ class TreeArrays:
                 node.size, node.pos, node.countdown, node.intercept = (size, pos, countdown,
                                                                        intercept)
             self._leaf[dirty, DIRTY] = 0
-        for tree, clock in zip(self.trees, self._tree[:, CLOCK].tolist()):
-            tree._clock = clock
+        clocks = self._tree[:, CLOCK]
+        for j in np.flatnonzero(clocks != self._saved_clocks).tolist():
+            self.trees[j]._clock = int(clocks[j])
+        self._saved_clocks[:] = clocks
 
     def _save_leaf(self, number: int) -> None:
         node = self.leaves[number]
