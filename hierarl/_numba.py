@@ -8,7 +8,9 @@ costs speed. Modules that compile code import numba directly and are imported on
 
 from __future__ import annotations
 
+import hashlib
 from functools import lru_cache
+from pathlib import Path
 
 __all__ = ["numba_missing", "type_once", "kernel"]
 
@@ -24,18 +26,61 @@ def numba_missing() -> str | None:
     return None
 
 
-def kernel(function):
-    """`numba.njit` for the compiled loop's functions: cached on disk, without the GIL, and
-    without reference counting (numba's `_nrt=False`).
+# The modules whose compiled functions call (and so inline) one another: a cached function of
+# one is stale when any of them changes, which numba's cache cannot see (`kernel`).
+_KERNEL_SOURCES = ("_numba.py", "_bitgen.py", "worlds/kernel.py", "approximators/tree_arrays.py",
+                   "approximators/_kernels.py", "approximators/_exact_kernels.py",
+                   "activities/_loop_kernel.py")
 
-    These functions allocate nothing and only read and write arrays their caller owns for the
-    whole call, so the counts are not needed -- and counting was most of their time: numba
-    increments and decrements the count of every array passed to every helper call, two
-    atomic operations each, which made routing six single-leaf trees 40 times slower (410
-    against 9 ns). A function that allocates cannot use this (numba refuses to compile it)."""
+
+@lru_cache(maxsize=None)
+def _sources_hash() -> str:
+    """A hash of every module in `_KERNEL_SOURCES`."""
+    root = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for name in _KERNEL_SOURCES:
+        digest.update((root / name).read_bytes())
+    return digest.hexdigest()
+
+
+def kernel(function=None, *, counted: bool = False):
+    """`numba.njit` for the compiled loop's functions: cached on disk, keyed to the source of
+    every module in `_KERNEL_SOURCES`, without the GIL, and (unless `counted`) without
+    reference counting (numba's `_nrt=False`).
+
+    The cache key: numba keys a cached function to its own bytecode only, so a function that
+    inlines a helper of another module would run stale code after that module changed (until
+    its `__pycache__` was cleared); adding the sources' hash to the key recompiles it instead.
+
+    No reference counting: these functions allocate nothing and only read and write arrays
+    their caller owns for the whole call, so the counts are not needed -- and counting was most
+    of their time: numba increments and decrements the count of every array passed to every
+    helper call, two atomic operations each, which made routing six single-leaf trees 40
+    times slower (410 against 9 ns). A function that allocates needs `counted=True` (numba
+    refuses to compile it otherwise)."""
+    if function is None:
+        return lambda f: kernel(f, counted=counted)
     import numba
 
-    return numba.njit(cache=True, nogil=True, _nrt=False)(function)
+    options = {} if counted else {"_nrt": False}
+    dispatcher = numba.njit(cache=True, nogil=True, **options)(function)
+    try:
+        dispatcher._cache = _stamped_cache()(dispatcher.py_func)
+    except Exception:  # noqa: BLE001 -- numba's internals moved: its own cache key, then
+        pass
+    return dispatcher
+
+
+@lru_cache(maxsize=None)
+def _stamped_cache() -> type:
+    """numba's `FunctionCache` with `_sources_hash()` in every index key."""
+    from numba.core.caching import FunctionCache
+
+    class StampedCache(FunctionCache):
+        def _index_key(self, sig, codegen):
+            return super()._index_key(sig, codegen) + (_sources_hash(),)
+
+    return StampedCache
 
 
 _TYPED: dict[type, list] = {}

@@ -19,9 +19,8 @@ Every expression follows its Python original in order and rounding (no `fastmath
 docstrings name the Python each function reproduces. Helpers take the few arrays they use,
 never a whole tuple (a compiled call counts a reference to every array it is passed).
 
-numba's cache does not notice a change in another module a cached function calls: after
-editing `approximators/_kernels.py` or `tree_arrays.py` in a source checkout, touch this file
-(an installed release replaces every file, which does invalidate the cache).
+Compiled by `hierarl._numba.kernel`: cached on disk and recompiled when any module of the
+compiled loop changes (numba alone would notice only this function's own changes).
 """
 
 import math

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from hierarl._numba import kernel
@@ -31,7 +30,7 @@ from hierarl.approximators._kernels import fsum_products
 __all__ = ["cholesky", "cho_solve", "inverse_trace", "jacobi", "route", "matvec", "matmat",
            "solve_spd_batch", "prefix_sums"]
 
-_jit = numba.njit(cache=True, nogil=True)  # these allocate their scratch
+_jit = kernel(counted=True)  # these allocate their scratch
 _kernel = kernel  # these do not: no reference counting (`hierarl._numba.kernel`)
 
 
