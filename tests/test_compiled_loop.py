@@ -208,6 +208,19 @@ def test_the_stepwise_executor_and_a_bad_loop_name_are_refused():
                             np.random.default_rng(0)).loop == "auto"
 
 
+def test_the_loop_is_no_part_of_a_runs_config():
+    """Identical records, so the same run (its id is its config and seed) whichever loop;
+    and `run_trials` takes `loop` for a hierarchy only."""
+    configs = []
+    for loop in ("auto", "python", "compiled"):
+        world = GripperBlock()
+        run = TrialRun(world, HierarchicalQ(obtain, QSpec(), loop=loop), trials=3, seed=1)
+        configs.append(run.config)
+    assert configs[0] == configs[1] == configs[2]
+    with pytest.raises(SpecError, match="loop="):
+        hr.run_trials(GripperBlock(), hr.FlatQ(), trials=1, loop="python")
+
+
 def test_a_replaced_learner_is_noticed():
     """adopt_learners swaps the learners: the next compiled trial uses the new ones."""
     world = GripperBlock()

@@ -106,7 +106,7 @@ def fsum_products(a, start, b, n, partials):
     (u = 2^-53), and `r` is still the answer where that interval lies strictly between the
     midpoints around `r`. Elsewhere (a zero or non-finite sum, a tie the bound cannot settle)
     Shewchuk's algorithm decides, as in CPython (`_fsum_exact`). Both agree with `math.fsum`
-    bit for bit; the fast path is about twice as quick on the Q-learners' 6-9 terms."""
+    bit for bit; the fast path is about 2.5 times as quick on the Q-learners' 6-9 terms."""
     hi = 0.0
     lo = 0.0
     total = 0.0
