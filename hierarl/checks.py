@@ -7,7 +7,8 @@ runs them over every registered domain and agent kind (`tests/test_conformance.p
 check raises `AssertionError` naming the world or agent and what broke.
 
 World contract: a seeded `reset` draws the same start; the same effectors from the same state
-lead to the same states; `model` predicts `step`; the oracle agrees with breadth-first search
+lead to the same states; `model` predicts `step`, and so does a compiled transition
+(`World.kernel`) where the world offers one; the oracle agrees with breadth-first search
 where the world is discrete and small; a pickled world steps as the original does; bad input
 is a `WorldError`. Agent contract: `supports` answers None or a reason, and a refused world is a
 `SpecError` before any trial; the same seed gives the same records; a run pickled after a
@@ -91,6 +92,18 @@ def check_world(world: "World", *, seed: int = 0, n_states: int = 12) -> None:
         else:
             raise AssertionError(f"{who}: declares hidden state (fully_observed = False) but "
                                  f"its model predicts from an observation")
+
+    # a compiled transition (`World.kernel`, for the compiled decision loop) steps as `step`
+    kernel = world.kernel()
+    if kernel is not None:
+        for state in _states(copy.deepcopy(world), seed + 3, n_states):
+            for e in range(len(names)):
+                probe = copy.deepcopy(world)
+                probe.set_state(state)
+                compiled, stepped = kernel.apply(state, e), probe.step(e)
+                assert compiled == stepped, \
+                    f"{who}: its kernel steps {state} under {names[e]} to {compiled}, " \
+                    f"step to {stepped}"
 
     # the oracle against breadth-first search, where the world is discrete and small
     goal = world.default_goal

@@ -312,6 +312,19 @@ def test_the_gripper_kernel_is_its_transition_on_every_state(width, solid):
     assert [kernel.state(s) for s in states] == expected
 
 
+def test_check_world_catches_a_kernel_that_is_not_the_transition(monkeypatch):
+    from hierarl.checks import check_world
+    from hierarl.worlds.kernel import WorldKernel
+
+    world = GripperBlock()
+    check_world(world)
+    good = world.kernel()
+    wrong = WorldKernel(good.step, np.array([3.0, 0.0]))  # another block width
+    monkeypatch.setattr(GripperBlock, "kernel", lambda self: wrong)
+    with pytest.raises(AssertionError, match="its kernel steps"):
+        check_world(world)
+
+
 def test_variants_that_change_the_transition_have_no_kernel():
     from hierarl.domains.gripper.fetch import FetchGripper
     from hierarl.domains.gripper.obstructed import ObstructedGripper

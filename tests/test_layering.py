@@ -21,7 +21,7 @@ import hierarl
 
 ROOT = Path(hierarl.__file__).parent
 
-LAYERS = {"errors": 0, "_transient": 0, "extras": 1, "state": 1, "approximators": 1, "worlds": 2, "agent": 3,
+LAYERS = {"errors": 0, "_transient": 0, "_numba": 0, "_bitgen": 0, "extras": 1, "state": 1, "approximators": 1, "worlds": 2, "agent": 3,
           "activities": 4, "planner": 5, "shaping": 5, "domains": 6, "examples": 7,
           "baselines": 7, "experiments": 8, "checks": 9, "cli": 9}
 """Rank of each top-level part: a module imports parts of its own rank or below."""

@@ -17,6 +17,7 @@ returns None without numba.
 
 from __future__ import annotations
 
+import ctypes
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,6 +59,16 @@ class WorldKernel:
     def state(self, values: np.ndarray) -> tuple:
         """The world's state tuple from the compiled loop's array."""
         return tuple(int(v) for v in values.tolist()) if self.integer else tuple(values.tolist())
+
+    def apply(self, state: tuple, effector: int) -> tuple:
+        """The state `step` leads to from `state` under `effector`, called from Python (through
+        the cfunc's ctypes face): what `check_world` compares with the world's own `step`."""
+        values = np.array(state, dtype=np.float64)
+        params = np.ascontiguousarray(self.params, dtype=np.float64)
+        pointer = ctypes.POINTER(ctypes.c_double)
+        self.step.ctypes(values.ctypes.data_as(pointer), int(effector),
+                         params.ctypes.data_as(pointer))
+        return self.state(values)
 
 
 @intrinsic
