@@ -26,7 +26,7 @@ from hierarl.approximators import ObliqueLinearTree  # noqa: E402
 from hierarl.approximators._kernels import (fsum_products, tree_learn,  # noqa: E402
                                             trees_predict)
 from hierarl.approximators.tree_arrays import TreeArrays  # noqa: E402
-from hierarl.worlds.kernel import call_step  # noqa: E402
+from hierarl.worlds.kernel import STEP_SIGNATURE, call_step  # noqa: E402
 from hierarl.errors import DivergenceError, SpecError  # noqa: E402
 from hierarl.examples import obtain  # noqa: E402
 from hierarl.experiments import TrialRun  # noqa: E402
@@ -312,14 +312,18 @@ def test_the_gripper_kernel_is_its_transition_on_every_state(width, solid):
     assert [kernel.state(s) for s in states] == expected
 
 
+@numba.cfunc(STEP_SIGNATURE)
+def _stuck(state, effector, params):
+    """A broken transition: nothing ever moves."""
+
+
 def test_check_world_catches_a_kernel_that_is_not_the_transition(monkeypatch):
     from hierarl.checks import check_world
     from hierarl.worlds.kernel import WorldKernel
 
     world = GripperBlock()
     check_world(world)
-    good = world.kernel()
-    wrong = WorldKernel(good.step, np.array([3.0, 0.0]))  # another block width
+    wrong = WorldKernel(_stuck, world.kernel().params)
     monkeypatch.setattr(GripperBlock, "kernel", lambda self: wrong)
     with pytest.raises(AssertionError, match="its kernel steps"):
         check_world(world)
