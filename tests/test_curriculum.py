@@ -77,3 +77,24 @@ def test_bad_specs_are_reported():
         run_curriculum(_spec(curricula={"x": [CurriculumStage(locked=[0, 1])]}), "/nonexistent")
     with pytest.raises(SpecError, match="valid curricula"):
         curriculum_run(_spec(), "nope", 0)
+
+
+@pytest.mark.slow
+def test_on_the_thesis_task_no_curriculum_is_ahead_of_increasing_joints(tmp_path):
+    """The measured ordering (experiments/README, the thesis as it was run): on the fixed-start
+    3-link task the learner without a curriculum meets the target task within its first
+    ~20,000 transitions, while increasing joints trains two thirds of its budget on easier
+    stages; so over the run (greedy tests in the target task) no curriculum is ahead, on every
+    seed, at a fifth of the thesis's budget (~1.5 CPU-min)."""
+    from pathlib import Path
+
+    from hierarl.experiments.procedures import load_experiment
+
+    spec = load_experiment(
+        Path(__file__).resolve().parents[1] / "experiments" / "curriculum_reach_thesis.toml",
+        ["budget=50000", "seeds=3", "rewards={}",
+         "curricula={none_sparse = [{}], increasing_joints_sparse = "
+         "[{locked = [1, 2]}, {locked = [2]}, {}]}"])
+    data = run_curriculum(spec, tmp_path, n_jobs=2)
+    none, joints = data["none_sparse"], data["increasing_joints_sparse"]
+    assert none["average_success_rate"]["low"] > joints["average_success_rate"]["high"]
