@@ -129,9 +129,11 @@ def test_the_thesis_belief_is_invariant_to_the_scalar_it_fits(waves, noise, alph
     scalar": adding any multiple of the arriving waves to the controls, or scaling the waves
     by any k != 0, leaves every disagreement unchanged."""
     w = np.asarray(waves)
-    # the scalar is fitted to the arriving waves: with (nearly) none there is no scalar to be
-    # invariant to (a wave of 1e-160 makes the fit a division by a denormal)
-    assume(np.abs(w).max() > 1e-3)
+    # the scalar is fitted to the waves of each value's window (step j: waves j-7..j, lag 0):
+    # where a window has (nearly) none there is no scalar to be invariant to (a wave of 1e-162
+    # and zeros, with a real wave only later, made the first windows' fit a division by a
+    # subnormal energy, 0 at k = 1 and not at k = 2)
+    assume(all(np.abs(w[max(0, j - 7):j + 1]).max() > 1e-3 for j in range(len(noise))))
     base = _belief_values(w, noise)
     shifted = _belief_values(w, np.asarray(noise) + alpha * w[:-1])
     scaled = _belief_values((-k if flip else k) * w, noise)
