@@ -210,10 +210,9 @@ _CONFIRMED = 2
 table over child activities still learning (`PlannedActivity`'s; `DifferenceTable.confirmations`,
 which is 1 for a world's table: deterministic effectors, where one failure is a fact). After
 one, the effect still predicts there: a child activity still learning fails once where its
-operator works (Arm's `arm_height+1` child ran out of patience
-once at height 18 with the block held), and a planner that believed the exception would never
-apply the operator in that state again, so nothing would refute it. There it planned around
-it, opening the gripper (which dropped the block) before the last two rises, in every lift
+operator works (Arm's `arm_height+1` child ran out of patience once at height 18 with the
+block held), and a planner that believed the exception would never apply the operator in that
+state again, so nothing would refute it. There it planned around it, opening the gripper (which dropped the block) before the last two rises, in every lift
 after that, and Obtain's Q-learner never saw Arm lift the block again: 872 of the last 872
 trials failed. A second failure in a row confirms it (a success in between starts the count
 again). Not in a world's table: there waiting for the second failure of every changed state
@@ -389,8 +388,9 @@ class DifferenceTable:
         agrees with `outcome` although the variable did not change: the outcome, clipped to the
         variable's bounds, is the value it kept (a move past a bound, a set-to of the value it
         had); one array operation, since induction asks it of every row for every outcome
-        (row by row it was 90 % of a plan-learned agent's time on the fetch world). Such a row is no evidence against the
-        effect, so it must not be a failure that induction excludes: were it one, the one
+        (row by row it was 90 % of a plan-learned agent's time on the fetch world). Such a row
+        is no evidence against the effect, so it must not be a failure that induction
+        excludes: were it one, the one
         state where `arm+1` met the top would make a face of the successes' box a
         precondition (`aperture == 10` if every rise so far was with an open gripper), and a
         planner that trusts it opens the gripper before every rise, which only ever confirms
