@@ -447,6 +447,10 @@ def run(
     set_: _Set = [],
     block: Optional[int] = typer.Option(None, min=1, help="Trials per block in the table "
                                         "(default: the spec's `block`)."),
+    checkpoint_seconds: float = typer.Option(
+        60.0, min=0.0, help="How often a long run (a flow-control learner) saves its progress "
+        "to OUT/progress, so that --resume continues it from there instead of from zero "
+        "(local backends)."),
     as_json: bool = typer.Option(False, "--json", help="Print the results table as JSON on "
                                  "stdout."),
     quiet: _Quiet = False,
@@ -464,7 +468,8 @@ def run(
         out = out or Path("runs") / _slug(experiment.name)
         with _run_progress(quiet) as callback:
             result = run_experiment(experiment, out, backend=backend.value, n_jobs=jobs,
-                                    address=address, resume=resume, callback=callback)
+                                    address=address, resume=resume, callback=callback,
+                                    checkpoint_seconds=checkpoint_seconds)
         summary = write_summary(experiment, out,
                                 **({"block": block} if block is not None else {}))
     except HierarlError as exc:

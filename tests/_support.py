@@ -10,6 +10,7 @@ from collections import deque
 
 import numpy as np
 
+from hierarl.baselines.sb3 import CHECKPOINT_MODULES as SB3_MODULES  # noqa: F401 (for tests)
 from hierarl.state import StateSpace, StateVar
 from hierarl.worlds.base import Effector, World
 
@@ -94,7 +95,3 @@ def resumed_records(make_run, steps_before: int, path, allow=()) -> list[dict]:
     return resumed.records
 
 
-SB3_MODULES = ("torch", "stable_baselines3", "gymnasium", "hierarl.baselines", "builtins",
-               "collections", "copyreg", "functools")
-"""What a deep-RL baseline's checkpoint holds beyond hierarl's agents and worlds (torch tensors,
-SB3 models, gymnasium spaces): the tests that resume one trust these modules (`TrialRun.load`)."""

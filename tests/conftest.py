@@ -51,6 +51,16 @@ def state_of(world, **values) -> tuple:
     return tuple(values.get(v.name, v.low) for v in world.space)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _state_directory(tmp_path_factory):
+    """The key that signs cells' progress files (`hierarl.experiments.progress`) in a directory
+    of this test session, never in the user's home."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("HIERARL_STATE_DIR", str(tmp_path_factory.mktemp("state")))
+    yield
+    patch.undo()
+
+
 @pytest.fixture
 def world() -> hr.GripperBlock:
     return hr.GripperBlock()

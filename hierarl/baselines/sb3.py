@@ -69,10 +69,17 @@ from hierarl.extras import EXTRAS, missing, require
 from hierarl.worlds.base import State, World
 from hierarl.worlds.gym import WorldEnv
 
-__all__ = ["SB3", "SB3Agent", "ALGORITHMS"]
+__all__ = ["SB3", "SB3Agent", "ALGORITHMS", "CHECKPOINT_MODULES"]
 
 ALGORITHMS = ("DQN", "PPO")
 """The Stable-Baselines3 algorithms an `SB3` may name: the ones for discrete actions."""
+
+CHECKPOINT_MODULES = ("torch", "stable_baselines3", "gymnasium", "hierarl.baselines",
+                      "builtins", "collections", "copyreg", "functools")
+"""What a saved run of an SB3 agent holds beyond hierarl's agents and worlds (torch tensors,
+SB3 models, gymnasium spaces): the `allow` of `TrialRun.load` for one. Trusting them means a
+planted file could run code, so pass it only for files you wrote (the engine does so only for
+progress files this user signed, `hierarl.experiments.progress`)."""
 
 def _sb3() -> Any:
     """`hierarl.baselines._sb3_parts` (which imports Stable-Baselines3), or a SpecError

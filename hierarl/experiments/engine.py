@@ -16,7 +16,10 @@ order it finished.
 Why a killed run loses no finished cell: a cell is committed by the store's rename once its
 footer is on disk; `resume=True` skips every committed cell and reruns the rest (partial,
 failed, pending). A cell that raises is recorded as failed, with its error and the records it
-made before, and the others go on.
+made before, and the others go on. A long cell can do better than rerun: one that declares
+`resumable = True` is given a `Progress` on the local backends, saves its state to the store's
+`progress/` as it runs, and a resumed experiment continues it from there
+(`hierarl.experiments.progress`).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from typing import Any, Iterator, Literal, Protocol, Sequence, runtime_checkable
 from hierarl.errors import SpecError
 from hierarl.extras import require
 from hierarl.experiments.callbacks import Callback
+from hierarl.experiments.progress import Progress, check_seconds, progress_path
 from hierarl.experiments.rundir import writer_lock
 from hierarl.experiments.store import RunStore, RunWriter
 
@@ -48,6 +52,9 @@ BACKENDS: tuple[str, ...] = ("loky", "sequential", "dask", "ray")
 # when it ends: the same results, a finished cell waits at most for its wave before it is saved.
 _WAVES = {"ray"}
 
+# the backends whose workers share the driver's filesystem: only they save cells' progress
+_LOCAL = {"sequential", "loky"}
+
 
 @runtime_checkable
 class Cell(Protocol):
@@ -57,6 +64,8 @@ class Cell(Protocol):
     reader can check that a run file is the cell it claims to be. `execute` appends each record
     to `records` as it is made -- what a failed cell keeps -- and returns the run's summary and,
     when `keep` is true, the trained run pickled (for what only a trained agent can show).
+    A cell with `resumable = True` also accepts `progress=` (a `Progress`): it saves its state
+    there as it goes and, started again, continues from what it loads.
 
     A cell may also have a `cost`: a rough relative estimate of its compute (e.g. trials times
     a per-trial cost of its agent). The engine submits the costliest cells first, so that on a
@@ -124,13 +133,17 @@ class SweepResult:
         return not self.failed
 
 
-def execute(cell: Cell, keep: bool = False) -> RunOutcome:
+def execute(cell: Cell, keep: bool = False, progress: Path | None = None,
+            seconds: float = 60.0) -> RunOutcome:
     """Run one cell to the end (in a worker); any exception becomes a failed outcome that keeps
-    the records made before it, so one bad cell never stops an experiment."""
+    the records made before it, so one bad cell never stops an experiment. A resumable cell
+    saves its progress to `progress` (a file) at most every `seconds` and continues from it."""
     t0, c0 = time.perf_counter(), time.process_time()
     records: list[dict] = []
+    options = ({"progress": Progress(progress, cell.run_id, seconds=seconds)}
+               if progress is not None and getattr(cell, "resumable", False) else {})
     try:
-        summary, trained = cell.execute(records, keep)
+        summary, trained = cell.execute(records, keep, **options)
         return RunOutcome(cell.run_id, cell.label, records, summary,
                           wall_seconds=time.perf_counter() - t0, seed=cell.seed,
                           trained=trained, cpu_seconds=time.process_time() - c0)
@@ -218,8 +231,8 @@ def check_backend(backend: str, n_jobs: int, address: str | None) -> None:
 
 def run_batches(batches: Sequence[Batch], *, backend: str = "loky", n_jobs: int = 2,
                 address: str | None = None, resume: bool = False, keep: Any = None,
-                callback: Callback | None = None, command: str = "hierarl run"
-                ) -> dict[Path, SweepResult]:
+                callback: Callback | None = None, command: str = "hierarl run",
+                checkpoint_seconds: float | None = 60.0) -> dict[Path, SweepResult]:
     """Compute every cell of `batches`, each batch into its own store, on one pool of workers
     (so no worker idles at the end of one batch while the next waits).
 
@@ -240,19 +253,25 @@ def run_batches(batches: Sequence[Batch], *, backend: str = "loky", n_jobs: int 
         (`RunOutcome.trained`).
     callback : Callback, optional
         Told when the cells are counted, before and after each cell is committed.
+    checkpoint_seconds : float >= 0, optional
+        How often a resumable cell saves its progress (sequential and loky only); None: never.
+        With `resume` a cell continues from its saved progress; without it, from zero.
 
     Each store is held with `writer_lock` for the whole run: a second writer is refused.
     """
     check_backend(backend, n_jobs, address)
+    if checkpoint_seconds is not None:
+        check_seconds(checkpoint_seconds)  # refused now, not in every worker
     callback = callback or Callback()
     with contextlib.ExitStack() as locks:
         for batch in batches:
             locks.enter_context(writer_lock(batch.out, command))
-        return _run_batches(batches, backend, n_jobs, address, resume, keep, callback)
+        return _run_batches(batches, backend, n_jobs, address, resume, keep, callback,
+                            checkpoint_seconds)
 
 
-def _run_batches(batches, backend, n_jobs, address, resume, keep,
-                 callback: Callback) -> dict[Path, SweepResult]:
+def _run_batches(batches, backend, n_jobs, address, resume, keep, callback: Callback,
+                 checkpoint_seconds: float | None) -> dict[Path, SweepResult]:
     """`run_batches` once its arguments are checked and its stores locked."""
     from joblib import parallel_config
 
@@ -272,6 +291,9 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep,
                                                skipped=[c.run_id for c in cells
                                                         if c.run_id in done])
         todo += [(store, c) for c in cells if c.run_id not in done]
+        if not resume:  # a fresh start: no cell continues an earlier attempt's progress
+            for c in cells:
+                progress_path(store.directory, c.run_id).unlink(missing_ok=True)
     todo.sort(key=lambda job: -_cost(job[1]))  # stable: equal costs keep their order
     for batch in batches:  # every manifest before the first cell starts
         RunStore(batch.out).write_manifest(
@@ -280,13 +302,16 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep,
     callback.on_start(sum(len(r.runs) for r in results.values()),
                       sum(len(r.skipped) for r in results.values()))
     if todo:
-        jobs = [(c, keep is not None and bool(keep(c))) for _, c in todo]
+        saves = checkpoint_seconds is not None and backend in _LOCAL
+        jobs = [(c, keep is not None and bool(keep(c)),
+                 progress_path(s.directory, c.run_id) if saves else None) for s, c in todo]
         with _backend(backend, n_jobs, address) as config:
             with parallel_config(**config):
-                for i, outcome in _outcomes(jobs, backend, n_jobs):
+                for i, outcome in _outcomes(jobs, backend, n_jobs, checkpoint_seconds):
                     store, cell = todo[i]
                     callback.before_commit(outcome)
                     _write(store, cell, outcome)
+                    progress_path(store.directory, cell.run_id).unlink(missing_ok=True)
                     result = results[store.directory]
                     result.computed.append(outcome.run_id)
                     result.cpu_seconds += outcome.cpu_seconds
@@ -307,10 +332,11 @@ def _cost(cell: Cell) -> float:
     return float(cost)
 
 
-def _task(i: int, cell: Cell, keep: bool, driver: int | None) -> tuple[int, RunOutcome]:
+def _task(i: int, cell: Cell, keep: bool, progress: Path | None, seconds: float | None,
+          driver: int | None) -> tuple[int, RunOutcome]:
     if driver is not None:
         _watch(driver)
-    return i, execute(cell, keep)
+    return i, execute(cell, keep, progress, 60.0 if seconds is None else seconds)
 
 
 _WATCHED: int | None = None
@@ -339,15 +365,15 @@ def _watch(driver: int) -> None:
     threading.Thread(target=poll, daemon=True, name="hierarl-driver-watch").start()
 
 
-def _outcomes(jobs: list[tuple[Cell, bool]], backend: str,
-              n_jobs: int) -> Iterator[tuple[int, RunOutcome]]:
+def _outcomes(jobs: list[tuple[Cell, bool, Path | None]], backend: str, n_jobs: int,
+              seconds: float | None) -> Iterator[tuple[int, RunOutcome]]:
     """(index into `jobs`, outcome) in completion order under the current `parallel_config`."""
     from joblib import Parallel, delayed
 
     # only local workers watch the driver: a Dask or Ray worker may be on another machine,
     # where the driver's pid means nothing
     driver = os.getpid() if backend == "loky" else None
-    tasks = [delayed(_task)(i, c, k, driver) for i, (c, k) in enumerate(jobs)]
+    tasks = [delayed(_task)(i, c, k, p, seconds, driver) for i, (c, k, p) in enumerate(jobs)]
     if backend not in _WAVES:
         yield from Parallel(return_as="generator_unordered")(tasks)
         return

@@ -42,7 +42,7 @@ from typing import IO, Any, Collection, Iterator
 
 from hierarl.errors import HierarlError, SpecError
 
-__all__ = ["load_pickle", "dump_pickle", "atomic_file", "write_atomic", "create_new", "commit",
+__all__ = ["load_pickle", "unpickle", "dump_pickle", "pickled", "atomic_file", "write_atomic", "create_new", "commit",
            "inside", "writer_lock", "LOCK_FILE"]
 
 LOCK_FILE = ".hierarl.lock"
@@ -185,15 +185,26 @@ def load_pickle(path: "str | Path", what: str, expected: type,
     path = Path(path)
     try:
         with open(path, "rb") as raw:
-            packed = raw.read(2) == _GZIP_MAGIC  # `dump_pickle`'s; a plain pickle loads too
-            raw.seek(0)
-            with (gzip.GzipFile(fileobj=raw, mode="rb") if packed
-                  else contextlib.nullcontext(raw)) as f:
-                obj = _RunDirUnpickler(f, path, allow).load()
-    except HierarlError:
-        raise
+            return unpickle(raw, path, what, expected, allow)
     except OSError as e:
         raise SpecError(f"cannot read {path}: {e.strerror or e}") from None
+
+
+def unpickle(raw: IO[bytes], path: "str | Path", what: str, expected: type,
+             allow: Collection[str] = ()) -> Any:
+    """`load_pickle` of an open binary stream (gzip-packed by `dump_pickle`, or a plain
+    pickle) that came from `path`, for a file whose pickle follows a header of its own (a
+    cell's progress file, `hierarl.experiments.progress`)."""
+    path = Path(path)
+    try:
+        start = raw.tell()
+        packed = raw.read(2) == _GZIP_MAGIC  # `dump_pickle`'s; a plain pickle loads too
+        raw.seek(start)
+        with (gzip.GzipFile(fileobj=raw, mode="rb") if packed
+              else contextlib.nullcontext(raw)) as f:
+            obj = _RunDirUnpickler(f, path, allow).load()
+    except HierarlError:
+        raise
     except Exception as e:  # noqa: BLE001 -- a damaged file fails in any reconstructor
         raise SpecError(f"{path} is not a readable {what} ({type(e).__name__}: {e}); "
                         f"it is damaged or was not written by hierarl") from None
@@ -213,9 +224,14 @@ def dump_pickle(path: "str | Path", obj: Any) -> None:
     fastest zlib level shrinks a checkpoint about ninefold (1.08 to 0.13 MB after 1,000
     trials of the paper's hierarchy) for about 15 ms (`benchmarks/bench_checkpoint.py`);
     `load_pickle` reads either form."""
-    with atomic_file(path) as f, gzip.GzipFile(fileobj=f, mode="wb", compresslevel=1,
-                                                mtime=0) as packed:
-        pickle.dump(obj, packed, protocol=pickle.HIGHEST_PROTOCOL)
+    with atomic_file(path) as f:
+        f.write(pickled(obj))
+
+
+def pickled(obj: Any) -> bytes:
+    """`obj` pickled and gzip-packed as `dump_pickle` writes it (and `unpickle` reads it)."""
+    return gzip.compress(pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL),
+                         compresslevel=1, mtime=0)
 
 
 # ---------------------------------------------------------------------------------- writing

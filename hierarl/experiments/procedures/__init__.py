@@ -160,19 +160,22 @@ def _batch(spec: BaseModel, out: "str | Path") -> Batch:
 
 def run_experiments(specs: "dict[Path, BaseModel]", *, backend: str = "loky", n_jobs: int = 2,
                     address: str | None = None, resume: bool = False, keep: Any = None,
-                    callback: Callback | None = None) -> dict[Path, SweepResult]:
+                    callback: Callback | None = None,
+                    checkpoint_seconds: float | None = 60.0) -> dict[Path, SweepResult]:
     """Every cell of each spec into its own store, on one pool of workers (`run_batches`)."""
     return run_batches([_batch(spec, out) for out, spec in specs.items()], backend=backend,
                        n_jobs=n_jobs, address=address, resume=resume, keep=keep,
-                       callback=callback)
+                       callback=callback, checkpoint_seconds=checkpoint_seconds)
 
 
 def run_experiment(spec: BaseModel, out: "str | Path", *, backend: str = "loky",
                    n_jobs: int = 2, address: str | None = None, resume: bool = False,
-                   callback: Callback | None = None) -> SweepResult:
+                   callback: Callback | None = None,
+                   checkpoint_seconds: float | None = 60.0) -> SweepResult:
     """Every cell of `spec` not yet complete in the store `out` (see `run_batches`)."""
     return run_experiments({Path(out): spec}, backend=backend, n_jobs=n_jobs,
-                           address=address, resume=resume, callback=callback)[Path(out)]
+                           address=address, resume=resume, callback=callback,
+                           checkpoint_seconds=checkpoint_seconds)[Path(out)]
 
 
 def summarize(spec: BaseModel, out: "str | Path", **options: Any) -> Summary:

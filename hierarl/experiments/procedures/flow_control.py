@@ -41,7 +41,7 @@ from __future__ import annotations
 import copy
 from functools import partial
 from pathlib import Path
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Any, ClassVar, Literal, Optional
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -49,7 +49,7 @@ from pydantic import Field, model_validator
 from hierarl.activities import HierarchicalQ
 from hierarl.agent import AgentFactory
 from hierarl.approximators import ObliqueLinearTree, TileCoder
-from hierarl.baselines.sb3 import SB3
+from hierarl.baselines.sb3 import CHECKPOINT_MODULES, SB3
 from hierarl.baselines.sb3_flow import SB3Flow
 from hierarl.domains.advection.controller import CancellingController
 from hierarl.domains.advection.hierarchies import cancel, flow_qspec
@@ -62,6 +62,7 @@ from hierarl.errors import HierarlError, SpecError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.evaluation import Resets, probe
 from hierarl.experiments.procedures import CellModel, Procedure, Summary
+from hierarl.experiments.progress import Progress
 from hierarl.experiments.seeds import SeedCount, entropy, generator, stream
 from hierarl.experiments.spec import BaselineSpec
 from hierarl.experiments.stats import mean_interval
@@ -218,24 +219,44 @@ class FlowCell(CellModel):
                            reward=self.shape.build(world, self.ppo.gamma, rng))
         return self.q.learner(self.shape, world, self.trials, rng)
 
-    def execute(self, records: list[dict], keep: bool = False) -> tuple[dict, None]:
-        world = self.world.build()
-        run = TrialRun(world, self.agent(world), self.trials, entropy(self.seed, self.index),
-                       max_steps=world.episode_steps, config={"label": self.label})
+    resumable: ClassVar[bool] = True  # a PPO run of a million interactions: ~13 CPU-min
+
+    def execute(self, records: list[dict], keep: bool = False,
+                progress: Progress | None = None) -> tuple[dict, None]:
+        """Run the episodes (and the evaluation); with `progress`, continue from its saved
+        state and save the run and its best model so far as it goes (`engine`)."""
+        saved = progress.load(tuple, self._trusted) if progress is not None else None
+        if saved is not None:
+            run, test = saved
+            records.extend(run.records)
+        else:
+            world = self.world.build()
+            run = TrialRun(world, self.agent(world), self.trials,
+                           entropy(self.seed, self.index), max_steps=world.episode_steps,
+                           config={"label": self.label})
+            test = _Test(self, world) if self.evaluation is not None else None
         run.records = records
-        test = _Test(self, world) if self.evaluation is not None else None
         error = None
         try:
             while not run.done:
                 record = run.step()
                 if test is not None and len(records) % self.evaluation.every == 0:
                     record["evaluation"] = test.evaluate(run.agent, len(records))
+                if progress is not None and not run.done:
+                    progress.save((run, test), len(records))
         except HierarlError as exc:  # a diverging learner: a result, with its episodes
             error = f"{type(exc).__name__} in episode {len(records)}: {exc}"
         summary = {"episodes": len(records), "error": error}
         if test is not None and test.best is not None:
             summary["best_model"] = test.test_best()
         return summary, None
+
+    @property
+    def _trusted(self) -> tuple[str, ...]:
+        """The modules a saved state of this cell holds classes of beyond hierarl's agents and
+        worlds: this procedure's and the evaluation's, and for PPO torch and SB3."""
+        ours = (__name__, "hierarl.experiments.evaluation")
+        return ours + (CHECKPOINT_MODULES if self.ppo is not None else ())
 
     @property
     def channels(self) -> int:
