@@ -20,6 +20,7 @@ from hierarl.experiments.procedures import run_experiment
 from hierarl.experiments.procedures.flow_control import (FLOW_SHAPES, FlowControlSpec,
                                                          ShapeSpec)
 from hierarl.experiments.progress import Progress, progress_path
+from hierarl.experiments.results import store_problems
 from hierarl.experiments.store import RunStore
 from hierarl.experiments.trials import TrialRun
 
@@ -167,6 +168,9 @@ def test_hierarl_run_killed_mid_cell_resumes_it_with_the_same_records(tmp_path):
     (saved,) = (tmp_path / "a" / "progress").glob("*.pkl")
     done = json.loads(saved.read_bytes().partition(b"\n")[0])["trials"]
     assert 0 < done < 200
+    (line,) = [x for x in store_problems(RunStore(tmp_path / "a")) if "saved progress" in x]
+    assert f"1 run(s) with saved progress, which --resume continues: {saved.stem} " \
+           f"({done} trials)" in line
     subprocess.run(command + ["--out", str(tmp_path / "a"), "--resume"], check=True)
     subprocess.run(command + ["--out", str(tmp_path / "b")], check=True)
     (a,), (b,) = RunStore(tmp_path / "a").results(), RunStore(tmp_path / "b").results()

@@ -40,7 +40,7 @@ from typing import Any, Callable, Collection
 from hierarl.errors import SpecError
 from hierarl.experiments.rundir import pickled, unpickle, write_atomic
 
-__all__ = ["Progress", "progress_path", "check_seconds"]
+__all__ = ["Progress", "progress_path", "check_seconds", "saved_progress"]
 
 _SCHEMA = 1
 _KEY_FILE = "progress.key"
@@ -49,6 +49,20 @@ _KEY_FILE = "progress.key"
 def progress_path(store: "str | Path", run_id: str) -> Path:
     """Where the engine keeps the progress of run `run_id` of the store `store`."""
     return Path(store) / "progress" / f"{run_id}.pkl"
+
+
+def saved_progress(store: "str | Path") -> dict[str, int]:
+    """`{run id: trials saved}` of the progress files in `store`, read from their headers only
+    (nothing is unpickled or verified: what `hierarl status` shows of the runs in progress)."""
+    found = {}
+    for path in sorted((Path(store) / "progress").glob("*.pkl")):
+        try:
+            with open(path, "rb") as f:
+                header = json.loads(f.readline())
+            found[path.stem] = int(header["trials"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # damaged or not ours: the engine ignores it too
+    return found
 
 
 def check_seconds(seconds: Any) -> float:

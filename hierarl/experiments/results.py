@@ -22,6 +22,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from hierarl.errors import SpecError
+from hierarl.experiments.progress import saved_progress
 from hierarl.experiments.stats import (BlockStats, Interval, block_statistics, iqm,
                                        stratified_bootstrap_ci)
 from hierarl.experiments.store import RunRecord, RunStatus, RunStore
@@ -282,6 +283,11 @@ def store_problems(store: RunStore) -> list[str]:
         if entries:
             lines.append(f"{where}: {len(entries)} {what} run file(s), {note}: "
                          f"{_files(entries)}")
+    saved = {rid: n for rid, n in saved_progress(where).items() if not store.complete(rid)}
+    if saved:
+        lines.append(f"{where}: {len(saved)} run(s) with saved progress, which --resume "
+                     f"continues: " + ", ".join(f"{rid} ({n} trials)"
+                                               for rid, n in saved.items()))
     if audit.unverified:
         lines.append(f"{where}: {len(audit.unverified)} complete run file(s) unverified "
                      f"(written before run footers carried a SHA-256 of their trials; "
