@@ -261,6 +261,16 @@ def test_bad_api_arguments_raise_a_hierarl_error_naming_them(call, needle):
     assert needle.lower() in str(error.value).lower()
 
 
+def _lax_integer(text: str) -> int | None:
+    """The integer pydantic's lax mode reads `text` as, or None."""
+    from pydantic import TypeAdapter, ValidationError
+
+    try:
+        return TypeAdapter(int).validate_python(text)
+    except ValidationError:
+        return None
+
+
 @settings(max_examples=40, deadline=None)
 @given(field=st.sampled_from(["trials", "block", "max_steps", "seeds", "seed"]),
        value=st.one_of(st.integers(max_value=0), st.floats(allow_nan=True),
@@ -276,6 +286,9 @@ def test_a_spec_value_that_is_not_allowed_is_refused_naming_its_field(field, val
     if isinstance(value, float) and math.isfinite(value) and value.is_integer() \
             and (value >= 1 or (field == "seed" and value >= 0)):
         return  # 3.0 is the integer 3
+    if isinstance(value, str) and _lax_integer(value) is not None \
+            and _lax_integer(value) >= (0 if field == "seed" else 1):
+        return  # "1" too: pydantic's lax mode reads a numeric string as its number
     with pytest.raises(ValueError) as error:
         ExperimentSpec.model_validate(data)
     assert field in str(error.value)
