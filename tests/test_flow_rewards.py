@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from hierarl.domains.advection import (Arrival, DisplacementConservation, HistoryBelief,
                                        ProbeHistory, arrival, history_belief)
-from hierarl.domains.advection.reward_spec import FlowRewardSpec
+from hierarl.domains.advection.reward_spec import FLOW_SHAPES_ONE_SIGN, FlowRewardSpec
 from hierarl.domains.advection.world import Advection
 from hierarl.errors import SpecError
 from hierarl.experiments.procedures.flow_control import ShapeSpec
@@ -251,6 +251,9 @@ def test_the_flow_specs_name_every_shape_and_term():
     assert isinstance(curious._fn, ContinuityPenalty)
     with pytest.raises(ValueError, match="sign"):
         ShapeSpec(shape="hyperbolic", sign="positive")
+    for shape in FLOW_SHAPES_ONE_SIGN:  # a stored spec's dump, every field given, reads again
+        spec = ShapeSpec(shape=shape, algorithm="PPO")
+        assert ShapeSpec.model_validate(spec.model_dump(mode="json")) == spec
     with pytest.raises(ValueError, match="belief_window"):
         ShapeSpec(belief=1.0, belief_window=10)
     with pytest.raises(ValueError, match="rng"):
@@ -263,6 +266,8 @@ def test_the_spec_models_select_the_new_shapes_by_name():
     assert isinstance(RewardShapeSpec(shape="hyperbolic").build(), HyperbolicReward)
     with pytest.raises(ValueError, match="hyperbolic"):
         RewardShapeSpec(shape="hyperbolic", sign="positive")
+    stored = RewardShapeSpec(shape="hyperbolic").model_dump(mode="json")
+    assert isinstance(RewardShapeSpec.model_validate(stored).build(), HyperbolicReward)
     cost = FlowBaselineSpec(reward={"shape": "exponential"})
     assert cost.reward.kind == "cost" and cost.build().n_envs == 1
     flow = FlowBaselineSpec(reward={"shape": "displacement"}, n_envs=4)

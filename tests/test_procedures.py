@@ -78,6 +78,11 @@ CASES = [
                                       "ppo.n_steps=32", "ppo.n_envs=2", "evaluation.every=1",
                                       "evaluation.episodes=1", "evaluation.test_episodes=2"),
          "learners", extra="baselines"),
+    Case("flow_control_ppo_shaping.toml", ("trials=2", "seeds=1", "block=1", "budgets=[1, 2]",
+                                           "ppo.n_steps=32", "ppo.n_envs=2",
+                                           "evaluation.every=1", "evaluation.episodes=1",
+                                           "evaluation.test_episodes=2"),
+         "learners", extra="baselines"),
     *(Case(f"peterson_2001{variant}.toml", ("avoidance_steps=1000", "following_steps=1500",
                                             "block=500", "window=1", f"seeds={n}"), "methods")
       for variant, n in (("", 2), ("_sparse_walls", 1), ("_obstacle_field", 1),

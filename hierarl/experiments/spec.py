@@ -182,8 +182,10 @@ class RewardShapeSpec(_Spec):
         return self
 
     def build(self) -> Any:
-        if self.shape == "hyperbolic" and self.model_fields_set & {"sign", "offset"}:
-            raise ValueError("sign, offset: the hyperbolic shape has one sign and no offset")
+        defaults = {n: type(self).model_fields[n].default for n in ("sign", "offset")}
+        if self.shape == "hyperbolic" and {n: getattr(self, n) for n in defaults} != defaults:
+            raise ValueError("sign, offset: the hyperbolic shape has one sign and no offset; "
+                             "leave them at their defaults")
         reward = (HyperbolicReward(self.scale) if self.shape == "hyperbolic" else
                   CostReward(self.shape, self.sign, scale=self.scale, offset=self.offset))
         if self.potential > 0:

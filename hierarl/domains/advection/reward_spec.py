@@ -60,9 +60,11 @@ class FlowRewardSpec(SpecModel):
 
     @model_validator(mode="after")
     def _consistent(self) -> "FlowRewardSpec":
-        if self.shape in FLOW_SHAPES_ONE_SIGN and "sign" in self.model_fields_set:
-            raise ValueError(f"sign: the {self.shape} shape has one sign (Table 3.1); give "
-                             f"sign only with linear, exponential or gaussian")
+        # the default sign, not "sign given": a stored spec's dump gives every field, and a
+        # manifest must validate again (`spec_of_store`)
+        if self.shape in FLOW_SHAPES_ONE_SIGN and self.sign != "negative":
+            raise ValueError(f"sign: the {self.shape} shape has one sign (Table 3.1); sign = "
+                             f"{self.sign!r} applies only to linear, exponential or gaussian")
         if self.belief_window is not None and self.belief_form != "thesis":
             raise ValueError(f"belief_window: only the thesis belief keeps a history; set "
                              f"belief_form = \"thesis\" (got {self.belief_form!r})")
