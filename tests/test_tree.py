@@ -400,3 +400,49 @@ def test_no_constant_target_shortcut_for_varied_or_non_finite_targets():
     assert not tree._constant_target(x, np.full(50, np.nan))
     x[3, 1] = np.nan
     assert not tree._constant_target(x, np.ones(50))
+
+
+def _tied_samples(seed: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A discrete world's buffer: few distinct states and targets, so errors tie."""
+    rng = np.random.default_rng(seed)
+    x = rng.integers(0, 3, size=(n, 3)).astype(float)
+    return x, x @ np.array([1.0, -2.0, 0.5]) + rng.integers(0, 2, size=n)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(20, 400))
+def test_the_split_tests_inliers_are_the_best_fitted_with_ties_kept_by_index(seed, n):
+    from hierarl.approximators import exact
+    from hierarl.approximators.tree import _inliers, _lstsq, _n_inliers
+
+    x, y = _tied_samples(seed, n)
+    kept_x, kept_y = _inliers(x, y)
+    coef, intercept, _ = _lstsq(x, y)
+    e2 = (y - exact.matmul(x, coef) - intercept) ** 2
+    # the n_keep best fitted, ties broken by index, in their buffer order
+    best = np.sort(np.lexsort((np.arange(n), e2))[:_n_inliers(n)])
+    assert np.array_equal(kept_x, x[best]) and np.array_equal(kept_y, y[best])
+
+
+def test_the_split_tests_inliers_do_not_depend_on_the_cpus_simd_level():
+    """numpy's argpartition orders ties by the algorithm it dispatches to for the CPU; the
+    inliers must not (`NPY_DISABLE_CPU_FEATURES` runs the code path of a CPU without AVX-512,
+    or, with X86_V3, without AVX2). On a CPU without these features every run is the same."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (f"import sys, hashlib; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+            "from test_tree import _tied_samples\n"
+            "from hierarl.approximators.tree import _inliers\n"
+            "h = hashlib.sha256()\n"
+            "for s in range(40):\n"
+            "    kx, ky = _inliers(*_tied_samples(s, 37 + 9 * s))\n"
+            "    h.update(kx.tobytes() + ky.tobytes())\n"
+            "print(h.hexdigest())")
+    digests = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True, env={**os.environ, "NPY_DISABLE_CPU_FEATURES": off}
+                              ).stdout for off in ("", "X86_V4 AVX512_ICL",
+                                                   "X86_V3 X86_V4 AVX512_ICL")}
+    assert len(digests) == 1

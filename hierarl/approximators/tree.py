@@ -28,7 +28,6 @@ buffer's worth of data.
 
 from __future__ import annotations
 
-import numpy as np
 import math
 
 import numpy as np
@@ -535,11 +534,19 @@ def _inliers(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     slightly misplaced parent hyperplane routes to the wrong side, which carry the other piece's
     targets -- would otherwise be reason enough to split off a piece around them, and the
     F-test, which assumes Gaussian errors, would call that significant.
+
+    Ties at the cut are common (a discrete world's samples repeat: 3 of 4 calls on the
+    gripper) and are broken by index, not by `np.argpartition`, whose order among equal
+    values depends on the algorithm numpy dispatches to for the CPU (AVX-512 or not: measured,
+    `tests/test_tree.py`), so that the same seed keeps the same samples on every machine.
     """
     coef, intercept, _ = _lstsq(x, y)
     err = y - exact.matmul(x, coef) - intercept
+    e2 = err * err
     n_keep = _n_inliers(y.shape[0])
-    keep = np.sort(np.argpartition(err * err, n_keep - 1)[:n_keep])
+    cut = np.partition(e2, n_keep - 1)[n_keep - 1]  # a value: the same on every machine
+    below = np.flatnonzero(e2 < cut)
+    keep = np.union1d(below, np.flatnonzero(e2 == cut)[:n_keep - below.size])
     return x[keep], y[keep]
 
 
