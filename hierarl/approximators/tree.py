@@ -402,7 +402,8 @@ class ObliqueLinearTree(IncrementalRegressor):
         cov = exact.matmul(xc.T, xc) / n + ridge * np.eye(d)
         hess = exact.matmul((xc * resid[:, None]).T, xc) / n
         vals, vecs = _generalized_eigh(hess, cov)
-        phd = vecs[:, np.argsort(-np.abs(vals))[:_N_PHD_DIRECTIONS]].T
+        # stable: equal magnitudes (a rank-deficient Hessian's zeros) in one order on every CPU
+        phd = vecs[:, np.argsort(-np.abs(vals), kind="stable")[:_N_PHD_DIRECTIONS]].T
         pos = resid > 0
         dirs = [phd, np.eye(d), self._rng.standard_normal((_N_RANDOM_DIRECTIONS, d))]
         if 0 < pos.sum() < n:
