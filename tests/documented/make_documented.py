@@ -175,6 +175,7 @@ TABLES = [
     spec_table("peterson-2001-obstacle-field-confirmation", "peterson_2001_obstacle_field.toml",
                sets=("seed=2", "seeds=20")),
     spec_table("peterson-2001-regime", "peterson_2001_regime.toml"),
+    spec_table("peterson-2001-regime-50", "peterson_2001_regime.toml", sets=("seeds=50",)),
     spec_table("konidaris-barto-2006", "konidaris_barto_2006.toml"),
     spec_table("konidaris-barto-2006-unbounded", "konidaris_barto_2006.toml",
                sets=('fits=["least-squares-unbounded"]', "uniform_values=[]")),
