@@ -206,3 +206,17 @@ def test_findings_rank_agents_and_state_their_learning_cost(compared):
         "slow ends at 4.963 [4.943, 4.983] and never stays at ≤ 1.5 (2 of 3 seeds never "
         "settled)"]
     assert len(findings(c, rows, limit=3)) == 3
+
+
+def test_a_procedures_progress_lines_name_each_runs_seed_index(tmp_path):
+    """A procedure's cells share the spec's seed and differ by seed index: the lines name the
+    index (they said "seed 0" for every run)."""
+    spec = tmp_path / "flow.toml"
+    spec.write_text('procedure = "flow-shapes"\nname = "lines"\ntrials = 2\nblock = 1\n'
+                    'budgets = [2]\nseeds = 2\ncontroller = false\n[world]\nn_cells = 100\n'
+                    'episode_steps = 20\n[learners.q]\nshape = "gaussian"\n')
+    result = runner.invoke(app, ["run", str(spec), "--out", str(tmp_path / "out"),
+                                 "--backend", "sequential"])
+    assert result.exit_code == 0, result.output
+    lines = [m for m in map(PROGRESS.match, result.stderr.splitlines()) if m]
+    assert sorted(m["what"] for m in lines) == ["q, seed 0", "q, seed 1"]

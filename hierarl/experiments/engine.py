@@ -108,7 +108,7 @@ class RunOutcome:
     wall_seconds: float = 0.0
     cpu_seconds: float = 0.0  # the worker's CPU time for this cell, whatever the machine's load
     trained: bytes | None = field(default=None, repr=False)
-    seed: Any = None  # the cell's seed, for a progress line that names the run
+    seed: Any = None  # the cell's seed index, for a progress line that names the run
 
     @property
     def failed(self) -> bool:
@@ -145,14 +145,20 @@ def execute(cell: Cell, keep: bool = False, progress: Path | None = None,
     try:
         summary, trained = cell.execute(records, keep, **options)
         return RunOutcome(cell.run_id, cell.label, records, summary,
-                          wall_seconds=time.perf_counter() - t0, seed=cell.seed,
+                          wall_seconds=time.perf_counter() - t0, seed=_seed_index(cell),
                           trained=trained, cpu_seconds=time.process_time() - c0)
     except Exception as exc:  # noqa: BLE001 -- recorded with its traceback, never swallowed
         tb = traceback.format_exception(type(exc), exc, exc.__traceback__)
         error = f"{type(exc).__name__}: {exc}\n" + "".join(tb[-3:])
         return RunOutcome(cell.run_id, cell.label, records, None, error=error,
-                          wall_seconds=time.perf_counter() - t0, seed=cell.seed,
+                          wall_seconds=time.perf_counter() - t0, seed=_seed_index(cell),
                           cpu_seconds=time.process_time() - c0)
+
+
+def _seed_index(cell: Cell) -> Any:
+    """The seed a progress line names: a procedure cell's seed index (its `seed` is the
+    spec's, the same for every cell), a trials cell's seed (its index already)."""
+    return getattr(cell, "index", cell.seed)
 
 
 def _write(store: RunStore, cell: Cell, outcome: RunOutcome) -> None:
