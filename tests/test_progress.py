@@ -47,7 +47,7 @@ def _interrupted(cell, path, after: int, monkeypatch) -> None:
 
     monkeypatch.setattr(TrialRun, "step", stopping)
     with pytest.raises(KeyboardInterrupt):
-        execute(cell, progress=path, seconds=0)
+        execute(cell, progress=Progress(path, cell.run_id, seconds=0))
     monkeypatch.setattr(TrialRun, "step", step)
 
 
@@ -75,7 +75,7 @@ def test_a_killed_cell_resumes_from_its_progress_to_the_uninterrupted_records(
     _interrupted(cell, path, 4, monkeypatch)
     assert json.loads(path.read_bytes().partition(b"\n")[0])["trials"] == 4
     steps = _counting_steps(monkeypatch)
-    resumed = execute(cell, progress=path, seconds=0)
+    resumed = execute(cell, progress=Progress(path, cell.run_id, seconds=0))
     assert len(steps) == 2  # the two trials left, not six from zero
     assert without_wall_times(resumed.records) == without_wall_times(whole.records)
     assert resumed.summary["best_model"] == whole.summary["best_model"]
@@ -127,7 +127,7 @@ def test_saves_come_at_most_every_seconds_and_bad_values_are_refused(tmp_path):
     now[0] = 31.0
     assert progress.save(("due",), 2) and not progress.save(("again",), 3)
     assert progress.load(tuple) == ("due",)
-    progress.discard()
+    progress.path.unlink()
     assert not progress.path.exists() and progress.load(tuple) is None
     for bad in (-1, float("nan"), "10", True):
         with pytest.raises(SpecError, match="checkpoint seconds must be a number >= 0"):

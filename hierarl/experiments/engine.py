@@ -133,15 +133,13 @@ class SweepResult:
         return not self.failed
 
 
-def execute(cell: Cell, keep: bool = False, progress: Path | None = None,
-            seconds: float = 60.0) -> RunOutcome:
+def execute(cell: Cell, keep: bool = False, progress: Progress | None = None) -> RunOutcome:
     """Run one cell to the end (in a worker); any exception becomes a failed outcome that keeps
     the records made before it, so one bad cell never stops an experiment. A resumable cell
-    saves its progress to `progress` (a file) at most every `seconds` and continues from it."""
+    given a `progress` saves its state there and continues from what it holds."""
     t0, c0 = time.perf_counter(), time.process_time()
     records: list[dict] = []
-    options = ({"progress": Progress(progress, cell.run_id, seconds=seconds)}
-               if progress is not None and getattr(cell, "resumable", False) else {})
+    options = {"progress": progress} if progress is not None else {}
     try:
         summary, trained = cell.execute(records, keep, **options)
         return RunOutcome(cell.run_id, cell.label, records, summary,
@@ -310,10 +308,12 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep, callback: Call
     if todo:
         saves = checkpoint_seconds is not None and backend in _LOCAL
         jobs = [(c, keep is not None and bool(keep(c)),
-                 progress_path(s.directory, c.run_id) if saves else None) for s, c in todo]
+                 Progress(progress_path(s.directory, c.run_id), c.run_id,
+                          seconds=checkpoint_seconds)
+                 if saves and getattr(c, "resumable", False) else None) for s, c in todo]
         with _backend(backend, n_jobs, address) as config:
             with parallel_config(**config):
-                for i, outcome in _outcomes(jobs, backend, n_jobs, checkpoint_seconds):
+                for i, outcome in _outcomes(jobs, backend, n_jobs):
                     store, cell = todo[i]
                     callback.before_commit(outcome)
                     _write(store, cell, outcome)
@@ -338,11 +338,11 @@ def _cost(cell: Cell) -> float:
     return float(cost)
 
 
-def _task(i: int, cell: Cell, keep: bool, progress: Path | None, seconds: float | None,
+def _task(i: int, cell: Cell, keep: bool, progress: Progress | None,
           driver: int | None) -> tuple[int, RunOutcome]:
     if driver is not None:
         _watch(driver)
-    return i, execute(cell, keep, progress, 60.0 if seconds is None else seconds)
+    return i, execute(cell, keep, progress)
 
 
 _WATCHED: int | None = None
@@ -371,15 +371,15 @@ def _watch(driver: int) -> None:
     threading.Thread(target=poll, daemon=True, name="hierarl-driver-watch").start()
 
 
-def _outcomes(jobs: list[tuple[Cell, bool, Path | None]], backend: str, n_jobs: int,
-              seconds: float | None) -> Iterator[tuple[int, RunOutcome]]:
+def _outcomes(jobs: list[tuple[Cell, bool, Progress | None]], backend: str,
+              n_jobs: int) -> Iterator[tuple[int, RunOutcome]]:
     """(index into `jobs`, outcome) in completion order under the current `parallel_config`."""
     from joblib import Parallel, delayed
 
     # only local workers watch the driver: a Dask or Ray worker may be on another machine,
     # where the driver's pid means nothing
     driver = os.getpid() if backend == "loky" else None
-    tasks = [delayed(_task)(i, c, k, p, seconds, driver) for i, (c, k, p) in enumerate(jobs)]
+    tasks = [delayed(_task)(i, c, k, p, driver) for i, (c, k, p) in enumerate(jobs)]
     if backend not in _WAVES:
         yield from Parallel(return_as="generator_unordered")(tasks)
         return

@@ -112,8 +112,12 @@ class Progress:
     path : the file (`progress_path`).
     run_id : the cell's run id, written in the header and checked on load.
     seconds : float >= 0
-        At most one save per this many seconds of the cell's wall time (0: at every call).
+        At most one save per this many seconds of the cell's wall time, counted from its first
+        `save` call (0: at every call).
     clock : where the time comes from (`time.monotonic`; a test passes its own).
+
+    The engine makes one per cell before the cells are handed out; the file is touched only
+    by the worker that runs the cell, and removed by the engine once the cell is committed.
     """
 
     def __init__(self, path: "str | Path", run_id: str, *, seconds: float = 60.0,
@@ -121,20 +125,24 @@ class Progress:
         self.path, self.run_id, self.seconds = Path(path), run_id, check_seconds(seconds)
         self.clock = clock
         self._key = _key()
-        self._last = clock()
+        self._last: float | None = None  # the clock at the last save (or the first call)
 
-    def _header(self, trials: int) -> bytes:
+    def _identity(self) -> dict:
+        """What a file must name to be this cell's, written by this version of hierarl."""
         from hierarl import __version__
 
-        return json.dumps({"schema": _SCHEMA, "run_id": self.run_id, "hierarl": __version__,
-                           "trials": trials}, sort_keys=True).encode()
+        return {"schema": _SCHEMA, "run_id": self.run_id, "hierarl": __version__}
 
-    def save(self, state: Any, trials: int, *, force: bool = False) -> bool:
-        """Write `state` (after `trials` trials) if `seconds` have passed since the last save
-        (or `force`); whether it wrote. A failed write loses only this save."""
-        if self._key is None or not (force or self.clock() - self._last >= self.seconds):
+    def save(self, state: Any, trials: int) -> bool:
+        """Write `state` (after `trials` trials) if `seconds` have passed since the last save;
+        whether it wrote."""
+        now = self.clock()
+        if self._last is None:
+            self._last = now
+        if self._key is None or now - self._last < self.seconds:
             return False
-        header, payload = self._header(trials), pickled(state)
+        header = json.dumps({**self._identity(), "trials": trials}, sort_keys=True).encode()
+        payload = pickled(state)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(self.path, header + b"\n" + _tag(self._key, header, payload) + b"\n"
                      + payload)
@@ -157,10 +165,6 @@ class Progress:
         if not hmac.compare_digest(tag, _tag(self._key, header, payload)):
             return None
         saved = json.loads(header)
-        if saved != json.loads(self._header(saved.get("trials", 0))):
+        if {k: saved.get(k) for k in self._identity()} != self._identity():
             return None  # another run's state, or another version's classes
         return unpickle(io.BytesIO(payload), self.path, "cell progress", expected, allow)
-
-    def discard(self) -> None:
-        """Remove the file (the cell is committed)."""
-        self.path.unlink(missing_ok=True)

@@ -42,8 +42,8 @@ from typing import IO, Any, Collection, Iterator
 
 from hierarl.errors import HierarlError, SpecError
 
-__all__ = ["load_pickle", "unpickle", "dump_pickle", "pickled", "atomic_file", "write_atomic", "create_new", "commit",
-           "inside", "writer_lock", "LOCK_FILE"]
+__all__ = ["load_pickle", "unpickle", "dump_pickle", "pickled", "atomic_file", "write_atomic",
+           "create_new", "commit", "inside", "writer_lock", "LOCK_FILE"]
 
 LOCK_FILE = ".hierarl.lock"
 
