@@ -62,13 +62,15 @@ def _counting_steps(monkeypatch) -> list:
     return calls
 
 
-@pytest.mark.parametrize("learner", [ShapeSpec(), ShapeSpec(algorithm="PPO")],
-                         ids=["q", "ppo"])
+@pytest.mark.parametrize("learner, channels", [(ShapeSpec(), None),
+                                               (ShapeSpec(algorithm="PPO"), None),
+                                               (ShapeSpec(algorithm="PPO"), 2)],
+                         ids=["q", "ppo", "ppo-vector"])
 def test_a_killed_cell_resumes_from_its_progress_to_the_uninterrupted_records(
-        learner, tmp_path, monkeypatch):
+        learner, channels, tmp_path, monkeypatch):
     if learner.algorithm == "PPO":
         pytest.importorskip("stable_baselines3")
-    spec = _spec(learner, ppo={"algorithm": "PPO", "n_steps": 64})
+    spec = _spec(learner, ppo={"algorithm": "PPO", "n_steps": 64, "n_envs": channels})
     (cell,) = FLOW_SHAPES.cells(spec)
     whole = execute(cell)
     path = progress_path(tmp_path, cell.run_id)
@@ -177,3 +179,32 @@ def test_hierarl_run_killed_mid_cell_resumes_it_with_the_same_records(tmp_path):
     assert len(a.trials) == 200
     assert without_wall_times(a.trials) == without_wall_times(b.trials)
     assert not list((tmp_path / "a" / "progress").glob("*"))
+
+
+def test_a_failed_cell_keeps_its_progress_and_resume_continues_it(tmp_path, monkeypatch):
+    """A cell that fails after saving (here: an error at its fifth trial) keeps its progress
+    file, and `--resume`, which runs failed cells again, continues from it to the records of a
+    cell that never failed."""
+    spec = _spec(ShapeSpec())
+    whole = execute(FLOW_SHAPES.cells(spec)[0])
+    step, calls = TrialRun.step, []
+
+    def failing(run):
+        if len(calls) == 4:
+            raise RuntimeError("a bug, fixed before the resume")
+        calls.append(1)
+        return step(run)
+
+    monkeypatch.setattr(TrialRun, "step", failing)
+    out = tmp_path / "out"
+    first = run_experiment(spec, out, backend="sequential", checkpoint_seconds=0)
+    assert not first.ok and "a bug" in next(iter(first.failed.values()))
+    (run_id,) = first.failed
+    assert progress_path(out, run_id).exists()
+    monkeypatch.setattr(TrialRun, "step", step)
+    steps = _counting_steps(monkeypatch)
+    assert run_experiment(spec, out, backend="sequential", resume=True,
+                          checkpoint_seconds=0).ok
+    assert len(steps) == 2 and not progress_path(out, run_id).exists()
+    (record,) = RunStore(out).results()
+    assert without_wall_times(record.trials) == without_wall_times(whole.records)

@@ -64,8 +64,11 @@ class AdvectionVecEnv(VecEnv):
                                   else int(max_episode_steps))
         low, span = _bounds(world)
         self._gain, self._shift = 2.0 / span, -2.0 * low / span - 1.0  # state -> [-1, 1]
-        self._batch = getattr(reward, "batch", None)
-        self._rewards = (None if self._batch is not None
+        # a reward with `batch` is computed for all channels at once; kept as a flag, not as
+        # the bound method, which would pickle as `getattr(reward, "batch")`: a call that a
+        # progress file's restricted unpickler rightly refuses
+        self._batched = hasattr(reward, "batch")
+        self._rewards = (None if self._batched
                          else [copy.deepcopy(reward) for _ in range(n_envs)])
         self._rngs = [np.random.default_rng(seed + i) for i in range(n_envs)]
         self._actions: np.ndarray | None = None
@@ -103,7 +106,7 @@ class AdvectionVecEnv(VecEnv):
     def _advance(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """One step of every channel: the scaled observations and the rewards."""
         channels = self.channels
-        before = None if self._batch is not None else channels.state.copy()
+        before = None if self._batched else channels.state.copy()
         if self.continuous:
             state = channels.apply(np.multiply(actions.reshape(-1), self.world.max_control,
                                                dtype=np.float64))
@@ -111,7 +114,7 @@ class AdvectionVecEnv(VecEnv):
             state = channels.step(actions.reshape(-1).astype(np.int64))
         self._steps += 1
         if before is None:
-            rewards = self._batch(state[:, -1])
+            rewards = self.reward.batch(state[:, -1])
         else:
             rewards = np.array([_shaped(fn, tuple(b), tuple(s))
                                 for fn, b, s in zip(self._rewards, before, state)])

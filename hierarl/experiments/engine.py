@@ -317,7 +317,10 @@ def _run_batches(batches, backend, n_jobs, address, resume, keep, callback: Call
                     store, cell = todo[i]
                     callback.before_commit(outcome)
                     _write(store, cell, outcome)
-                    progress_path(store.directory, cell.run_id).unlink(missing_ok=True)
+                    if not outcome.failed:  # a failed cell is run again by --resume: from
+                        # its saved progress, which a failure (a bug since fixed, a full
+                        # disk) must not take with it
+                        progress_path(store.directory, cell.run_id).unlink(missing_ok=True)
                     result = results[store.directory]
                     result.computed.append(outcome.run_id)
                     result.cpu_seconds += outcome.cpu_seconds

@@ -21,7 +21,8 @@ decides which notebooks' outputs it trusts.) Without a usable key directory noth
 and cells restart, as before.
 
 Where they live: `<store>/progress/<run_id>.pkl`, removed by the engine once the cell is
-committed. Only local backends (sequential, loky) are given one; a Dask or Ray worker may not
+committed complete; a failed cell's file stays, so that `--resume` (which runs failed cells
+again) continues it rather than losing its trials to the failure. Only local backends (sequential, loky) are given one; a Dask or Ray worker may not
 see the store's directory, so there a killed cell restarts.
 """
 
@@ -117,7 +118,8 @@ class Progress:
     clock : where the time comes from (`time.monotonic`; a test passes its own).
 
     The engine makes one per cell before the cells are handed out; the file is touched only
-    by the worker that runs the cell, and removed by the engine once the cell is committed.
+    by the worker that runs the cell, and removed by the engine once the cell is committed
+    complete (a failed cell's stays, for `--resume` to continue from).
     """
 
     def __init__(self, path: "str | Path", run_id: str, *, seconds: float = 60.0,
