@@ -73,29 +73,156 @@ refute it."""
 def intersection(successes: np.ndarray, failures: np.ndarray,
                  space: StateSpace) -> tuple[Conjunctions, np.ndarray]:
     """The successes' bounding box, cut down to the faces that exclude failures (greedy)."""
-    if not len(successes):
-        return _no_evidence()
-    width = len(space)
-    low, high = successes.min(axis=0), successes.max(axis=0)
-    remaining = np.arange(len(failures))
-    keep_low = np.zeros(width, dtype=bool)
-    keep_high = np.zeros(width, dtype=bool)
-    while remaining.size:
-        rest = failures[remaining]
-        below, above = rest < low, rest > high
-        counts = np.concatenate([below.sum(axis=0), above.sum(axis=0)])
-        face = int(np.argmax(counts))
-        if counts[face] < _EVIDENCE:
-            break  # no face excludes two of the rest: they stay exceptions (states)
-        if face < width:
-            keep_low[face] = True
-            remaining = remaining[~below[:, face]]
+    box = _Intersection(space)
+    box.add(successes, failures, np.arange(len(failures)))
+    return box.result()
+
+
+class _Rows:
+    """A growing 2-D array of rows with their labels (capacity doubled as it fills, so that
+    appending a row costs the row, not the array)."""
+
+    def __init__(self, width: int):
+        self._rows = np.empty((16, width))
+        self._labels = np.empty(16, dtype=np.intp)
+        self.n = 0
+
+    def append(self, rows: np.ndarray, labels: np.ndarray) -> None:
+        end = self.n + len(rows)
+        if end > len(self._rows):
+            size = max(end, 2 * len(self._rows))
+            self._rows = np.concatenate([self._rows[:self.n], np.empty(
+                (size - self.n, self._rows.shape[1]))])
+            self._labels = np.concatenate([self._labels[:self.n], np.empty(
+                size - self.n, dtype=np.intp)])
+        self._rows[self.n:end], self._labels[self.n:end] = rows, labels
+        self.n = end
+
+    @property
+    def rows(self) -> np.ndarray:
+        return self._rows[:self.n]
+
+    @property
+    def labels(self) -> np.ndarray:
+        return self._labels[:self.n]
+
+
+class _Intersection:
+    """`intersection` over rows that arrive in batches, each `add` costing its batch rather
+    than every row so far: a learned table re-induces an effect's conditions whenever its
+    operator meets a new pre-state, and recomputing over the whole memory each time was most of
+    a plan-learned agent's time on the fetch world (16,596 inductions over 4,800 rows on
+    average in one run; the agent's memory grows by a row in most steps).
+
+    Why the result equals `intersection` over all rows added: the box is the successes' min
+    and max, which batches update exactly; and the greedy choice of faces depends on a failure
+    only through which faces it lies beyond (its *pattern*), so it runs on the distinct
+    patterns with their counts -- the same integer counts per face, the same first-maximum
+    choice, the same failures left over. The patterns are regrouped only when a success
+    widens the box. `add` takes row labels for the failures, and `result` names the residue by
+    them (for `intersection`, their indices).
+    """
+
+    def __init__(self, space: StateSpace):
+        self.space = space
+        self.low: np.ndarray | None = None  # the successes' box; None before the first
+        self.high: np.ndarray | None = None
+        self._failures = _Rows(len(space))
+        self._group = np.empty(16, dtype=np.intp)  # each failure's pattern
+        self._patterns = np.empty((0, 2 * len(space)), dtype=bool)
+        self._counts = np.empty(0, dtype=np.intp)
+        self._ids: dict[bytes, int] = {}
+        self._result: tuple[Conjunctions, np.ndarray] | None = None
+
+    def add(self, successes: np.ndarray, failures: np.ndarray, labels: np.ndarray) -> None:
+        """More rows: successes (pre-states where the effect occurred) and failures, with
+        the failures' labels."""
+        widened = False
+        if len(successes):
+            low, high = successes.min(axis=0), successes.max(axis=0)
+            if self.low is not None:
+                low, high = np.minimum(self.low, low), np.maximum(self.high, high)
+            widened = not (self.low is not None and np.array_equal(low, self.low)
+                           and np.array_equal(high, self.high))
+            self.low, self.high = low, high
+        start = self._failures.n
+        if len(failures):
+            self._failures.append(failures, labels)
+        if self.low is None:
+            return
+        if widened:  # every failure's pattern may have changed
+            self._ids.clear()
+            self._patterns = self._patterns[:0]
+            self._counts = self._counts[:0]
+            self._classify(0)
+        elif len(failures):
+            self._classify(start)
         else:
-            keep_high[face - width] = True
-            remaining = remaining[~above[:, face - width]]
-    lows = np.where(keep_low, low, space.low)
-    highs = np.where(keep_high, high, space.high)
-    return [_box(space, lows, highs)], remaining
+            return
+        self._result = None
+
+    def _classify(self, start: int) -> None:
+        """The pattern of every failure from `start` on: the faces of the box it lies beyond."""
+        failures = self._failures.rows[start:]
+        beyond = np.concatenate([failures < self.low, failures > self.high], axis=1)
+        groups = np.empty(len(failures), dtype=np.intp)
+        new: list[np.ndarray] = []
+        for i, key in enumerate(map(bytes, np.packbits(beyond, axis=1))):
+            group = self._ids.get(key)
+            if group is None:
+                group = self._ids[key] = len(self._ids)
+                new.append(beyond[i])
+            groups[i] = group
+        if new:
+            self._patterns = np.concatenate([self._patterns, np.array(new)])
+            self._counts = np.concatenate([self._counts, np.zeros(len(new), dtype=np.intp)])
+        np.add.at(self._counts, groups, 1)
+        if len(self._group) < self._failures.n:
+            self._group = np.concatenate([self._group[:start], np.empty(
+                2 * self._failures.n - start, dtype=np.intp)])
+        self._group[start:self._failures.n] = groups
+
+    def result(self) -> tuple[Conjunctions, np.ndarray]:
+        """(the conjunctions, the labels of the failures no kept face excludes)."""
+        if self.low is None:
+            return _no_evidence()
+        if self._result is None:
+            width = len(self.space)
+            patterns, counts = self._patterns, self._counts
+            alive = np.ones(len(counts), dtype=bool)
+            keep = np.zeros(2 * width, dtype=bool)
+            while alive.any():
+                per_face = counts[alive] @ patterns[alive]
+                face = int(np.argmax(per_face))
+                if per_face[face] < _EVIDENCE:
+                    break  # no face excludes two of the rest: they stay exceptions (states)
+                keep[face] = True
+                alive &= ~patterns[:, face]
+            lows = np.where(keep[:width], self.low, self.space.low)
+            highs = np.where(keep[width:], self.high, self.space.high)
+            self._result = ([_box(self.space, lows, highs)],
+                            self._failures.labels[alive[self._group[:self._failures.n]]])
+        return self._result
+
+
+class _Refit:
+    """Any inducer over rows that arrive in batches, recomputed over all of them when the
+    result is asked for (the tree's induction has no cheaper update); rows keep the order they
+    were added in, which is what the inducer saw when it was given all rows at once."""
+
+    def __init__(self, space: StateSpace, inducer: "Inducer"):
+        self.space, self.inducer = space, inducer
+        self._successes = _Rows(len(space))
+        self._failures = _Rows(len(space))
+
+    def add(self, successes: np.ndarray, failures: np.ndarray, labels: np.ndarray) -> None:
+        self._successes.append(successes, np.zeros(len(successes), dtype=np.intp))
+        self._failures.append(failures, labels)
+
+    def result(self) -> tuple[Conjunctions, np.ndarray]:
+        conjunctions, residue = self.inducer(self._successes.rows, self._failures.rows,
+                                             self.space)
+        return conjunctions, self._failures.labels[residue]
 
 
 def decision_tree(successes: np.ndarray, failures: np.ndarray,
@@ -135,3 +262,12 @@ def decision_tree(successes: np.ndarray, failures: np.ndarray,
 
 INDUCERS: dict[str, Inducer] = {"intersection": intersection, "tree": decision_tree}
 """Precondition induction methods by the name `DifferenceTable(preconditions=...)` takes."""
+
+
+def _incremental(method: str, space: StateSpace) -> "_Intersection | _Refit":
+    """The inducer `method` as an object that takes rows in batches (`add`) and gives what
+    the inducer gives for all of them at once (`result`): `_Intersection` for the
+    intersection, which updates cheaply, `_Refit` for any other."""
+    if method == "intersection":
+        return _Intersection(space)
+    return _Refit(space, INDUCERS[method])

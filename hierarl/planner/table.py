@@ -53,13 +53,13 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Iterable, Literal, Mapping, Sequence
+from typing import Any, Iterable, Literal, Mapping, Sequence
 
 import numpy as np
 
 from hierarl.errors import SpecError
 from hierarl.planner.conditions import Precondition, _compile, _holds, _Test
-from hierarl.planner.induction import INDUCERS
+from hierarl.planner.induction import INDUCERS, _incremental
 from hierarl.state import StateSpace
 from hierarl.worlds.base import State, World
 
@@ -137,7 +137,8 @@ class _Outcome:
     the operator's transition memory where it happened. Induction turns it into `Effect`s that
     share its tally."""
 
-    __slots__ = ("index", "variable", "delta", "set_to", "support", "tally", "effects")
+    __slots__ = ("index", "variable", "delta", "set_to", "support", "tally", "effects",
+                 "induction")
 
     def __init__(self, index: int, variable: str, before: float, after: float, row: int):
         self.index, self.variable = index, variable
@@ -146,6 +147,8 @@ class _Outcome:
         self.support = {row}
         self.tally = Tally()
         self.effects: list[Effect] = []
+        # the rows induced so far, as of (rows, readings, the memory's replacements)
+        self.induction: tuple[Any, int, tuple, int] | None = None
 
     def accepts(self, before: float, after: float) -> bool:
         return ((self.delta is not None and before + self.delta == after)
@@ -165,7 +168,10 @@ class _Outcome:
 class _Transitions:
     """The distinct pre-states one operator was applied in, each with its latest post-state
     and how many times in a row that post-state was seen there, and both as growing arrays
-    for induction (row r of `array()` and `post_array()`)."""
+    for induction (row r of `array()` and `post_array()`). `replaced` counts the rows whose
+    post-state changed: what induction learned from a row before may then be wrong."""
+
+    replaced = 0  # (a class default: a table pickled before the count has none)
 
     def __init__(self, width: int, confirmations: int):
         self.confirmations = confirmations
@@ -196,6 +202,7 @@ class _Transitions:
             return row, "confirmed" if self.repeats[row] == self.confirmations else None
         self.posts[row], self.repeats[row] = post, 1
         self._posts[row] = post
+        self.replaced += 1
         return row, "replaced"
 
     def array(self) -> np.ndarray:
@@ -358,16 +365,11 @@ class DifferenceTable:
 
     def _induce(self) -> None:
         """Re-induce the conditions of the learned effects of every operator seen since."""
-        induce = INDUCERS[self.preconditions]
         for operator in sorted(self._dirty):
             memory = self._memory[operator]
-            states, posts = memory.array(), memory.post_array()
             for outcome in self._outcomes[operator]:
-                success = np.zeros(len(states), dtype=bool)
-                success[list(outcome.support)] = True
-                failed_rows = np.flatnonzero(~success & ~self._consistent(outcome, states, posts))
-                conjunctions, residue = induce(states[success], states[failed_rows], self.space)
-                exceptions = {memory.pres[r] for r in failed_rows[residue]
+                conjunctions, residue = self._induced(outcome, memory)
+                exceptions = {memory.pres[r] for r in residue.tolist()
                               if memory.repeats[r] >= self.confirmations}
                 old = [(e.conditions, e.delta, e.set_to, e.exceptions) for e in outcome.effects]
                 new = [(c, outcome.delta, outcome.set_to, exceptions) for c in conjunctions]
@@ -382,6 +384,29 @@ class DifferenceTable:
                     self._tests[effect] = _compile(self.space, effect.conditions)
                 self._version += 1
         self._dirty.clear()
+
+    def _induced(self, outcome: _Outcome, memory: _Transitions) -> tuple[list, np.ndarray]:
+        """The induced conditions of `outcome` over the operator's memory, and the rows of the
+        failures they leave over (`induction.py`). The rows induced before are not looked at
+        again (`_incremental`: the induction over the new rows only) while what they taught
+        stands: a row's success, its post-state and so whether it agrees with the outcome's
+        readings change only when its post-state is replaced or a reading is dropped, and then
+        every row is induced afresh."""
+        states, posts = memory.array(), memory.post_array()
+        readings = (outcome.delta, outcome.set_to)
+        done = getattr(outcome, "induction", None)  # none in a table pickled before it
+        if done is None or done[2] != readings or done[3] != memory.replaced:
+            done = (_incremental(self.preconditions, self.space), 0)
+        inducer, start = done[0], done[1]
+        if start < len(states):
+            support = outcome.support
+            success = np.fromiter((r in support for r in range(start, len(states))), bool,
+                                  len(states) - start)
+            failed = ~success & ~self._consistent(outcome, states[start:], posts[start:])
+            inducer.add(states[start:][success], states[start:][failed],
+                        np.flatnonzero(failed) + start)
+        outcome.induction = (inducer, len(states), readings, memory.replaced)
+        return inducer.result()
 
     def _consistent(self, outcome: _Outcome, pres: np.ndarray, posts: np.ndarray) -> np.ndarray:
         """For every row of the operator's memory (`pres`, `posts`), whether its transition
