@@ -6,12 +6,17 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, configure
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.dqn.policies import DQNPolicy
 
-__all__ = ["DQN", "ResumablePPO", "ResumedRollouts", "StopWhenPaused", "silent_logger"]
+__all__ = ["DQN", "ResumablePPO", "ResumedRollouts", "StopWhenPaused", "silent_logger",
+           "TrialVecEnv", "QPolicy", "ActorCritic", "VecEnv"]
 
 
 class ResumedRollouts(RolloutBuffer):
@@ -47,3 +52,50 @@ class StopWhenPaused(BaseCallback):
 def silent_logger() -> Logger:
     """A logger that writes nothing, set once so `learn()` does not build one per trial."""
     return configure(folder=None, format_strings=[])
+
+
+class TrialVecEnv(DummyVecEnv):
+    """SB3's `DummyVecEnv` over the one trial env, stepping it without what a general one
+    adds per step: the deep copies of the infos and the observation buffer (the trial env
+    returns a new observation and info each step, which nothing else holds), and SB3's
+    `Monitor` (its episode statistics are only logged, and the logger is silent). The same
+    observations, rewards, dones and infos SB3 reads (`TimeLimit.truncated`,
+    `terminal_observation`), so the same learning; on a DQN run these copies were a tenth of
+    the time."""
+
+    def __init__(self, env: Any):
+        super().__init__([lambda: env])
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+        env = self.envs[0]
+        obs, reward, terminated, truncated, info = env.step(self.actions[0])
+        done = terminated or truncated
+        info["TimeLimit.truncated"] = truncated and not terminated
+        if done:  # as DummyVecEnv: the episode's last observation, then reset
+            info["terminal_observation"] = obs
+            obs, self.reset_infos[0] = env.reset()
+        self.buf_obs[None][0] = obs
+        self.buf_rews[0], self.buf_dones[0], self.buf_infos[0] = reward, done, info
+        return self._obs_from_buf(), self.buf_rews.copy(), self.buf_dones.copy(), [info]
+
+    def _obs_from_buf(self) -> np.ndarray:
+        return self.buf_obs[None].copy()
+
+
+class _ModeOnce:
+    """A policy whose `set_training_mode` does its work only when the mode changes. SB3 sets
+    it before every collection, gradient step and prediction (three times per DQN step), and
+    each walks every module; the policy and its modules always change mode together, so a
+    policy already in the mode has every module in it."""
+
+    def set_training_mode(self, mode: bool) -> None:
+        if mode != self.training:
+            super().set_training_mode(mode)
+
+
+class QPolicy(_ModeOnce, DQNPolicy):
+    """DQN's MLP policy (SB3's `MlpPolicy`), switching modes only when they change."""
+
+
+class ActorCritic(_ModeOnce, ActorCriticPolicy):
+    """PPO's MLP policy (SB3's `MlpPolicy`), switching modes only when they change."""

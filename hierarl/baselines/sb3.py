@@ -52,13 +52,14 @@ another order; on these small networks one thread is also the fastest.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
 import math
 import numbers
 import random
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Iterator, Literal
 
 import numpy as np
 from gymnasium import spaces
@@ -233,9 +234,11 @@ class SB3Agent(GoalAgent):
             model._last_obs = model.get_env().reset()  # as SB3's learn() set-up does
             model._last_episode_starts = np.ones((model.n_envs,), dtype=bool)
             try:  # SB3 counts a step of n_envs channels as n_envs timesteps
-                model.learn(total_timesteps=(self.max_steps + 1) * model.n_envs,
-                            reset_num_timesteps=False, callback=_sb3().StopWhenPaused(env))
-            except ValueError:  # torch's distributions refuse NaN logits
+                with _unvalidated():
+                    model.learn(total_timesteps=(self.max_steps + 1) * model.n_envs,
+                                reset_num_timesteps=False,
+                                callback=_sb3().StopWhenPaused(env))
+            except (ValueError, RuntimeError):  # NaN logits: torch refuses to sample them
                 _check_finite(model, self.spec.name, trial)
                 raise
             model.num_timesteps -= model.n_envs  # the refused pause step: counted, not taken
@@ -313,8 +316,11 @@ class _TrialEnv(WorldEnv):
         return obs, reward, terminated, truncated, info
 
     def _advance(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
-        """One step of the task: `WorldEnv`'s (-1 per step, terminated at the goal)."""
-        return super().step(action)
+        """One step of the task: `WorldEnv`'s (-1 per step, terminated at the goal), without
+        its check of the action (SB3 draws it from the action space) and its `state` info
+        (SB3 reads no info of ours): per step, those cost more than the world's step."""
+        state, terminated, truncated = self._take(int(action))
+        return self._observe(state), -1.0, terminated, truncated, {}
 
     def _observe(self, state: tuple) -> np.ndarray:
         scaled = 2.0 * (np.asarray(state, dtype=np.float64) - self._low) / self._span - 1.0
@@ -334,18 +340,23 @@ def _bounds(world: World) -> tuple[np.ndarray, np.ndarray]:
 
 # --- the model --------------------------------------------------------------------------
 
-def _build_model(parts: Any, spec: SB3, env: _TrialEnv, seed: int) -> Any:
-    """The SB3 model of `spec` on `env`, seeded, with a silent logger set once."""
+def _build_model(parts: Any, spec: SB3, env: Any, seed: int) -> Any:
+    """The SB3 model of `spec` on `env` (a trial env, in `parts.TrialVecEnv`, or a VecEnv of
+    our own), seeded, with a silent logger set once. The policies are SB3's MLP policies
+    (`parts.QPolicy`, `parts.ActorCritic`: the same networks, a mode switch only when it
+    changes)."""
     common = {"gamma": spec.gamma, "seed": seed, "verbose": 0, "device": "cpu",
               "policy_kwargs": {"net_arch": list(spec.hidden)}}
     if spec.learning_rate is not None:
         common["learning_rate"] = spec.learning_rate
+    if not isinstance(env, parts.VecEnv):
+        env = parts.TrialVecEnv(env)
     if spec.algorithm == "DQN":
-        model = parts.DQN("MlpPolicy", env, **common)
+        model = parts.DQN(parts.QPolicy, env, **common)
         model.exploration_schedule = _StepEpsilon(model, spec.exploration_steps,
                                                   spec.final_epsilon)
     else:
-        model = parts.ResumablePPO("MlpPolicy", env, n_steps=spec.n_steps,
+        model = parts.ResumablePPO(parts.ActorCritic, env, n_steps=spec.n_steps,
                                    batch_size=min(64, spec.n_steps),
                                    rollout_buffer_class=parts.ResumedRollouts, **common)
     model.set_logger(parts.silent_logger())
@@ -372,6 +383,25 @@ class _StepEpsilon:
     def __call__(self, _progress_remaining: float) -> float:
         done = min(1.0, self.model.num_timesteps / self.steps)
         return 1.0 + done * (self.final - 1.0)
+
+
+@contextlib.contextmanager
+def _unvalidated() -> Iterator[None]:
+    """torch's distributions without their argument checks while SB3 learns, the
+    process-wide default restored after. Each check tests a whole tensor (a policy's logits or
+    means at every step, an action's support at every log-probability): about a third of the
+    distribution's cost, which PPO pays once per step and per minibatch. The checks draw
+    nothing and change no value, so samples and log-probabilities are the same; what they
+    caught, NaN logits from diverged weights, still stops the trial (sampling from them
+    raises, and `run_trial` reports the non-finite weight)."""
+    from torch.distributions import Distribution
+
+    before = Distribution._validate_args
+    Distribution.set_default_validate_args(False)
+    try:
+        yield
+    finally:
+        Distribution.set_default_validate_args(before)
 
 
 # --- the process-wide generators SB3 samples from ---------------------------------------

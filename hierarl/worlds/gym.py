@@ -32,7 +32,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hierarl.errors import WorldError
-from hierarl.worlds.base import GoalValues, World
+from hierarl.worlds.base import GoalValues, State, World
 
 __all__ = ["WorldEnv", "register_envs", "register_ids"]
 
@@ -101,12 +101,16 @@ class WorldEnv(gymnasium.Env):
                 f"WorldEnv({self.world.name}): action {action!r} is not in {self.action_space}; "
                 f"valid actions are 0..{self.action_space.n - 1}, the effectors "
                 f"{[e.name for e in self.world.effectors]}")
-        state = self.world.step(int(action))
-        self._steps += 1
-        terminated = self.world.goal_holds(state, self.goal)
-        truncated = not terminated and self._steps >= self.max_episode_steps
+        state, terminated, truncated = self._take(int(action))
         return (self._observe(state), -1.0, terminated, truncated,
                 {"state": self.world.space.as_dict(state)})
+
+    def _take(self, effector: int) -> tuple[State, bool, bool]:
+        """Apply a valid effector number: (the new state, terminated, truncated)."""
+        state = self.world.step(effector)
+        self._steps += 1
+        terminated = self.world.goal_holds(state, self.goal)
+        return state, terminated, not terminated and self._steps >= self.max_episode_steps
 
     @staticmethod
     def _observe(state: tuple) -> np.ndarray:
