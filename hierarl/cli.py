@@ -585,8 +585,9 @@ def compare(
         with _run_progress(quiet, expected=diverged) as callback:
             description = run_comparison(comparison, out, backend=backend.value, n_jobs=jobs,
                                          address=address, resume=resume, callback=callback)
-        html, md = write_report(out, out / "report.html")
-        _print_verdict(read_comparison(out))
+        read = read_comparison(out)  # one reading of the runs for the page and the verdict
+        html, md = write_report(read, out / "report.html")
+        _print_verdict(read)
     except HierarlError as exc:
         _fail(str(exc))
     timing = description["timing"]
@@ -642,7 +643,7 @@ def report(
     and Markdown summary, or any experiment store's summary (its procedure's tables). Missing,
     partial, foreign or damaged runs are named, here and at the top of a comparison's
     report."""
-    from hierarl.experiments.report import comparison_problems, write_report
+    from hierarl.experiments.report import comparison_problems, read_comparison, write_report
 
     if not runs.is_dir():
         _fail(f"{runs} is not a directory; give the --out directory of `hierarl compare` or "
@@ -651,8 +652,9 @@ def report(
         _store_report(runs, out or runs)
         return
     try:
-        html, md = write_report(runs, (out or runs) / "report.html")
-        problems = comparison_problems(runs)
+        read = read_comparison(runs)  # one reading of the runs for the page and the check
+        html, md = write_report(read, (out or runs) / "report.html")
+        problems = comparison_problems(read)
     except HierarlError as exc:
         _fail(str(exc))
     for line in problems:  # file names are the store's, not markup

@@ -119,7 +119,7 @@ def _store(directory: Path, sub: Any, what: str) -> RunStore:
     if not path.is_dir():
         raise SpecError(f"{directory} is not a complete comparison: {what} store {sub!r} (from "
                         f"comparison.json) is not a directory there; {_WRITER}")
-    return RunStore(path)
+    return RunStore(path, read_once=True)  # a report reads each run many times
 
 
 def read_comparison(directory: "str | Path") -> Comparison:
@@ -1069,12 +1069,14 @@ def _runs_from(directory: Path, page: Path) -> str:
     return "this directory" if where == "." else where
 
 
-def write_report(directory: "str | Path", out_html: "str | Path | None" = None) -> tuple[Path, Path]:
-    """Write the comparison report of `directory` as `out_html` (default
-    `directory/report.html`; its suffix is .html) and its Markdown summary beside it (same
-    name, `.md`, with the figures as SVG files in `<name>_figures/`); returns (HTML path,
-    Markdown path)."""
-    c = read_comparison(directory)
+def write_report(directory: "Comparison | str | Path",
+                 out_html: "str | Path | None" = None) -> tuple[Path, Path]:
+    """Write the comparison report of `directory` (or of the comparison read from it, whose
+    stores then read each run once for this and whatever else asks them) as `out_html`
+    (default `directory/report.html`; its suffix is .html) and its Markdown summary beside it
+    (same name, `.md`, with the figures as SVG files in `<name>_figures/`); returns (HTML
+    path, Markdown path)."""
+    c = directory if isinstance(directory, Comparison) else read_comparison(directory)
     main = main_results(c)
     if not main:
         raise SpecError(f"{c.main.directory} holds no complete run; {_WRITER}")

@@ -45,6 +45,12 @@ def iqm(x: ArrayLike, axis: int | None = None) -> float | np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.size == 0:
         raise SpecError("iqm of an empty array is undefined; pass at least one value")
+    if a.ndim == 1 and axis in (None, 0, -1) and not np.isnan(a).any():
+        # trim_mean's own computation, without the wrapper scipy puts around it (its NaN
+        # policy and axis handling inspect the call each time: ~20x the arithmetic on a few
+        # seeds, and a bootstrap asks 2,000 times per interval)
+        cut = int(0.25 * a.size)
+        return float(np.mean(np.partition(a, (cut, a.size - cut - 1))[cut:a.size - cut]))
     result = _sps.trim_mean(a, 0.25, axis=axis)
     return float(result) if np.ndim(result) == 0 else result
 

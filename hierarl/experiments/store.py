@@ -370,10 +370,20 @@ class RunWriter:
 # ------------------------------------------------------------------------------------ store
 
 class RunStore:
-    """A directory of run files and the manifest of the sweep that writes them."""
+    """A directory of run files and the manifest of the sweep that writes them.
 
-    def __init__(self, directory: "str | Path") -> None:
+    `read_once`: parse each run file once for the life of this object, for a reader that asks
+    for the same runs many times while nothing writes them (a comparison's report read every
+    file about ten times, and parsing them was half of its time). A file that changes on
+    disk (another size, modification time or inode: a commit renames a new file in) is read
+    again; an edit in place within one tick of the file system's clock would not be seen, so
+    a store that is being written is read without it (the default).
+    """
+
+    def __init__(self, directory: "str | Path", *, read_once: bool = False) -> None:
         self.directory = Path(directory)
+        self._read: dict[Path, tuple[tuple[int, int, int], RunRecord]] | None = (
+            {} if read_once else None)
 
     def __repr__(self) -> str:
         return f"RunStore({str(self.directory)!r})"
@@ -431,7 +441,19 @@ class RunStore:
     def record(self, rid: str) -> RunRecord | None:
         """The run's latest attempt, or None if it has not started."""
         path = self._latest(_check_run_id(rid))
-        return read_run(path) if path is not None else None
+        if path is None:
+            return None
+        if self._read is None:
+            return read_run(path)
+        try:
+            stat = path.stat()
+        except OSError:
+            return read_run(path)  # it says what is wrong
+        key = (stat.st_size, stat.st_mtime_ns, stat.st_ino)
+        seen = self._read.get(path)
+        if seen is None or seen[0] != key:
+            seen = self._read[path] = (key, read_run(path))
+        return seen[1]
 
     def _run_files(self) -> list[Path]:
         """Every entry of the directory named like a run file, sorted (a missing directory has

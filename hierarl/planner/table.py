@@ -150,6 +150,18 @@ class _Outcome:
         # the rows induced so far, as of (rows, readings, the memory's replacements)
         self.induction: tuple[Any, int, tuple, int] | None = None
 
+    def __getstate__(self) -> tuple[None, dict]:
+        """The outcome without its induction memo (`_induced`: rebuilt from the memory when
+        next asked), so that a pickled table holds what it learned, not what it can
+        recompute."""
+        return None, {name: getattr(self, name) for name in self.__slots__
+                      if name != "induction" and hasattr(self, name)}
+
+    def __setstate__(self, state: tuple[None, dict]) -> None:
+        for name, value in state[1].items():
+            setattr(self, name, value)
+        self.induction = None
+
     def accepts(self, before: float, after: float) -> bool:
         return ((self.delta is not None and before + self.delta == after)
                 or (self.set_to is not None and self.set_to == after))
