@@ -17,6 +17,13 @@ What to expect: from optimistic zeros the learner tries every (state, effector) 
 reach, and drives each value down to the truth, before its greedy path is a shortest one. That
 cost is the same whatever the start distribution, because the reachable space is; it is what
 the hierarchy's sub-goals avoid paying.
+
+The trial loop runs compiled (`_flat_kernel`, numba) where it can give the Python loop's
+records exactly, which is where the agent's `loop` is "auto" (the default) and: numba is
+installed, the world has a compiled transition over integer states (`World.kernel`) and the
+base class's goal test, the reward is "step-cost" and the exploration `EpsilonGreedy`. The
+Python loop is the reference (`loop = "python"`); both draw the same stream from the run's
+generator.
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from typing import Callable, Literal, Union
 
 import numpy as np
 
+from hierarl._transient import Transient
 from hierarl.activities.exploration import EpsilonGreedy, Exploration
 from hierarl.agent import AgentFactory, GoalAgent, TrialOutcome
 from hierarl.errors import DivergenceError, SpecError
@@ -140,14 +148,20 @@ class FlatQ(AgentFactory):
         return FlatQAgent(world, self, rng, max_steps)
 
 
-class FlatQAgent(GoalAgent):
+class FlatQAgent(Transient, GoalAgent):
     """The agent of `FlatQ`: one Q table over the world's states, kept across trials.
 
     A trial starts at `start`, takes one effector per step chosen from the current state's Q
     row, backs up Q(s, a) after every step, and ends when the world's own goal test holds for
     its `default_goal` (success) or after `max_steps` steps (failure). A capped trial is cut,
     not ended: its last update bootstrapped from the state it reached, as if it went on.
+
+    `loop`: "auto" runs each trial compiled where it can (the module docstring says where),
+    "python" always in Python; the records are the same.
     """
+
+    loop: Literal["auto", "python"] = "auto"
+    _transient = ("_compiled",)  # the compiled loop's arrays: rebuilt on the next trial
 
     def __init__(self, world: World, spec: FlatQ, rng: np.random.Generator, max_steps: int):
         if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
@@ -164,6 +178,7 @@ class FlatQAgent(GoalAgent):
         self._offset = -sum(int(v.low) * st for v, st in zip(world.space, self._strides))
         self.q = np.full((n_states, n_actions), spec.initial_value, dtype=np.float32)
         self.seen = bytearray(n_states)  # 1 for every state some trial has been in
+        self._compiled: dict = {}
 
     def _row(self, state: State) -> int:
         return int(sum(map(mul, state, self._strides))) + self._offset
@@ -174,6 +189,9 @@ class FlatQAgent(GoalAgent):
 
     def run_trial(self, start: State, trial: int) -> TrialOutcome:
         """One trial from `start`, learning after every step; `info` counts the states seen."""
+        loop = self._compiled_loop() if self.loop == "auto" else None
+        if loop is not None:
+            return loop.run_trial(self, start, trial)
         # the innermost loop of a run: locals instead of attribute lookups
         world, goal, table, seen = self.world, self.goal, self.q, self.seen
         step, holds, rng = world.step, world.goal_holds, self.rng
@@ -214,6 +232,16 @@ class FlatQAgent(GoalAgent):
             state, s, q = after, s_next, q_next
         return TrialOutcome(steps, steps, done, info={"states_seen": seen.count(1)})
 
+    def _compiled_loop(self) -> "_FlatLoop | None":
+        """The compiled loop for the current task, built on first use (None where the
+        Python loop must run); rebuilt when the world, goal, generator or table changes."""
+        memo = self.__dict__.setdefault("_compiled", {})  # none in a pickle from before
+        identity = (self.world, tuple(self.goal.items()), self.rng, self.q, self.seen)
+        loop = memo.get("loop")
+        if loop is None or not all(map(_same, loop.identity, identity)):
+            loop = memo["loop"] = _FlatLoop.build(self, identity)
+        return loop or None
+
     def evaluate(self, start: State, rng: np.random.Generator) -> TrialOutcome:
         """One greedy episode from `start` with learning paused: the table, the record of
         states seen and the agent's own generator are left as they were (`rng` breaks ties
@@ -228,3 +256,77 @@ class FlatQAgent(GoalAgent):
             steps += 1
             done = world.goal_holds(state, goal)
         return TrialOutcome(steps, steps, done)
+
+
+def _same(a: object, b: object) -> bool:
+    return a is b or (isinstance(a, tuple) and a == b)
+
+
+class _FlatLoop:
+    """`FlatQAgent.run_trial` compiled for one task (`_flat_kernel.run`): the world's compiled
+    transition, the goal as arrays, the exploration as one activity row of the hierarchy's
+    compiled epsilon-greedy, the generator's bit generator; falsy where the task cannot run
+    compiled (`build`)."""
+
+    def __init__(self, identity: tuple, arrays: "dict | None" = None):
+        self.identity, self.arrays = identity, arrays
+
+    def __bool__(self) -> bool:
+        return self.arrays is not None
+
+    @classmethod
+    def build(cls, agent: "FlatQAgent", identity: tuple) -> "_FlatLoop":
+        from hierarl._numba import numba_missing
+        from hierarl.worlds.base import World as _World
+
+        world, spec = agent.world, agent.spec
+        if (numba_missing() or spec.reward != "step-cost"
+                or type(spec.exploration) is not EpsilonGreedy
+                or type(world).goal_holds is not _World.goal_holds):
+            return cls(identity)
+        kernel = world.kernel()
+        if kernel is None or not kernel.integer:
+            return cls(identity)
+        from hierarl._bitgen import addresses
+        from hierarl.activities import _loop_kernel as k
+
+        explore, space = spec.exploration, world.space
+        act, actf = np.zeros((1, 13), np.int64), np.zeros((1, 7))
+        act[0, k.DECAY_TRIALS] = explore.decay_trials or 0
+        actf[0, k.EPSILON], actf[0, k.FINAL_EPSILON] = explore.epsilon, explore.final_epsilon or 0.0
+        goal_var = np.array([space.index(n) for n in agent.goal], np.int64)
+        n, width = agent.q.shape[1], len(space)
+        return cls(identity, {
+            "address": kernel.address, "params": np.ascontiguousarray(kernel.params, np.float64),
+            "kernel": kernel, "strides": np.array(agent._strides, np.int64),
+            "goal_var": goal_var,
+            "goal_value": np.array(list(agent.goal.values()), np.float64),
+            "goal_tol": np.array([space.variables[i].tolerance for i in goal_var], np.float64),
+            "act": act, "actf": actf, "bitgen": addresses(agent.rng),
+            "seen": np.frombuffer(agent.seen, dtype=np.uint8),
+            "state": np.zeros(width), "before": np.zeros(width), "q": np.zeros(n),
+            "q_next": np.zeros(n), "q_pick": np.zeros(n), "out": np.zeros(4, np.int64),
+            "out_value": np.zeros(1)})
+
+    def run_trial(self, agent: "FlatQAgent", start: State, trial: int) -> TrialOutcome:
+        from hierarl.activities import _flat_kernel as fk
+
+        a, world = self.arrays, agent.world
+        world.set_state(start)
+        a["state"][:] = start
+        try:
+            fk.run(a["address"], a["params"], agent.q, a["seen"], a["state"], a["before"],
+                   a["strides"], agent._offset, a["goal_var"], a["goal_value"], a["goal_tol"],
+                   a["act"], a["actf"], a["bitgen"], trial, agent.max_steps,
+                   agent.spec.alpha, agent.spec.gamma, STEP_REWARDS[agent.spec.reward],
+                   a["q"], a["q_next"], a["q_pick"], a["out"], a["out_value"])
+        finally:
+            world.state = a["kernel"].state(a["state"])
+        out = a["out"]
+        if out[fk.DIVERGED]:
+            before = a["kernel"].state(a["before"])
+            raise DivergenceError(f"{agent.spec.name} at state {world.space.as_dict(before)}",
+                                  world.effectors[int(out[fk.ACTION])].name, trial,
+                                  float(a["out_value"][0]))
+        steps, done = int(out[fk.STEPS]), bool(out[fk.DONE])
+        return TrialOutcome(steps, steps, done, info={"states_seen": agent.seen.count(1)})

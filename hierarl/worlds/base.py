@@ -183,9 +183,15 @@ class World(ABC):
     def goal_holds(self, state: Sequence[float], goal: GoalValues) -> bool:
         """True when `state` meets every variable of `goal`: equal, or within the variable's
         `tolerance` (the same test as the executors' `MappedState`)."""
-        variables = self.space.variables
-        return all(abs(state[i] - v) <= variables[i].tolerance
-                   for i, v in ((self.space.index(n), v) for n, v in goal.items()))
+        space = self.space
+        index, variables = space._index, space.variables
+        for name, value in goal.items():  # a loop, not all() over generators: every learner
+            i = index.get(name)           # and planner asks this once per step
+            if i is None:
+                i = space.index(name)  # the error naming the valid variables
+            if not abs(state[i] - value) <= variables[i].tolerance:
+                return False
+        return True
 
     def trial_measure(self) -> dict[str, float] | None:
         """What the trial that just ended achieved, for a world whose quality is not a step
