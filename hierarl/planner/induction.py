@@ -121,6 +121,13 @@ class _Intersection:
     choice, the same failures left over. The patterns are regrouped only when a success
     widens the box. `add` takes row labels for the failures, and `result` names the residue by
     them (for `intersection`, their indices).
+
+    And the greedy is not run again for new failures that all lie beyond the first face it
+    chose: that face gains each of them and no other face gains more, so it is still the first
+    maximum; it excludes them, and the rest of the greedy sees the same failures as before, so
+    the faces and the residue stay what they were. (Most new failures of a learned effect are
+    of that kind: states where the face that mattered first -- holding the block, say -- does
+    not hold.)
     """
 
     def __init__(self, space: StateSpace):
@@ -133,6 +140,7 @@ class _Intersection:
         self._counts = np.empty(0, dtype=np.intp)
         self._ids: dict[bytes, int] = {}
         self._result: tuple[Conjunctions, np.ndarray] | None = None
+        self._first: int | None = None  # the first face the greedy chose (None: none)
 
     def add(self, successes: np.ndarray, failures: np.ndarray, labels: np.ndarray) -> None:
         """More rows: successes (pre-states where the effect occurred) and failures, with
@@ -156,13 +164,16 @@ class _Intersection:
             self._counts = self._counts[:0]
             self._classify(0)
         elif len(failures):
-            self._classify(start)
+            beyond = self._classify(start)
+            if self._first is not None and bool(beyond[:, self._first].all()):
+                return  # beyond the first face: the same faces, the same residue
         else:
             return
         self._result = None
 
-    def _classify(self, start: int) -> None:
-        """The pattern of every failure from `start` on: the faces of the box it lies beyond."""
+    def _classify(self, start: int) -> np.ndarray:
+        """The pattern of every failure from `start` on: the faces of the box it lies beyond
+        (returned, a row per failure)."""
         failures = self._failures.rows[start:]
         beyond = np.concatenate([failures < self.low, failures > self.high], axis=1)
         groups = np.empty(len(failures), dtype=np.intp)
@@ -181,6 +192,7 @@ class _Intersection:
             self._group = np.concatenate([self._group[:start], np.empty(
                 2 * self._failures.n - start, dtype=np.intp)])
         self._group[start:self._failures.n] = groups
+        return beyond
 
     def result(self) -> tuple[Conjunctions, np.ndarray]:
         """(the conjunctions, the labels of the failures no kept face excludes)."""
@@ -191,6 +203,7 @@ class _Intersection:
             patterns, counts = self._patterns, self._counts
             alive = np.ones(len(counts), dtype=bool)
             keep = np.zeros(2 * width, dtype=bool)
+            self._first = None
             while alive.any():
                 per_face = counts[alive] @ patterns[alive]
                 face = int(np.argmax(per_face))
@@ -198,6 +211,8 @@ class _Intersection:
                     break  # no face excludes two of the rest: they stay exceptions (states)
                 keep[face] = True
                 alive &= ~patterns[:, face]
+                if self._first is None:
+                    self._first = face
             lows = np.where(keep[:width], self.low, self.space.low)
             highs = np.where(keep[width:], self.high, self.space.high)
             self._result = ([_box(self.space, lows, highs)],

@@ -138,6 +138,8 @@ class InducedPolicy:
         self.purity, self.support, self.induction = float(purity), float(support), induction
         self.random_state = int(random_state)
         self.examples: Counter[tuple[tuple[float, ...], str]] = Counter()
+        # the examples as the tree is fitted to them, kept as they come (`_samples`)
+        self._samples = _Samples(len(self.feature_names))
         self.tree = None  # the fitted DecisionTreeClassifier
         self._fitted_on = 0  # total example weight at the last fit
         self._nodes: tuple = ()  # the compiled tree: (left, right, feature, threshold, leaf)
@@ -149,9 +151,20 @@ class InducedPolicy:
                 f"support={self.support:g}, induction={self.induction!r}, "
                 f"{sum(self.examples.values())} examples)")
 
+    def __getstate__(self) -> dict:
+        """The policy without its samples (rebuilt from the examples at the next fit): a
+        pickle holds the examples once."""
+        state = self.__dict__.copy()
+        state["_samples"] = None
+        return state
+
     def add(self, features: Sequence[float], operator: str) -> None:
         """One more example: `operator` was the plan's step in this mapped state."""
-        self.examples[(tuple(float(v) for v in features), operator)] += 1
+        key = (tuple(float(v) for v in features), operator)
+        self.examples[key] += 1
+        samples = self.__dict__.get("_samples")
+        if samples is not None:  # (none in a policy pickled before them: `fit` builds them)
+            samples.add(key)
 
     @property
     def fitted(self) -> bool:
@@ -170,10 +183,10 @@ class InducedPolicy:
             return True
         from sklearn.tree import DecisionTreeClassifier  # sklearn on first use only
 
-        pairs = list(self.examples.items())
-        x = np.array([key[0] for key, _ in pairs])
-        y = np.array([key[1] for key, _ in pairs])
-        weight = np.array([count for _, count in pairs], dtype=float)
+        samples = self.__dict__.get("_samples")
+        if samples is None or len(samples) != len(self.examples):
+            samples = self._samples = _Samples.of(self.examples, len(self.feature_names))
+        x, y, weight = samples.arrays()
         self.tree = DecisionTreeClassifier(random_state=self.random_state).fit(
             x, y, sample_weight=weight)
         t = self.tree.tree_
@@ -264,6 +277,47 @@ class InducedPolicy:
         from sklearn.tree import export_text
 
         return export_text(self.tree, feature_names=self.feature_names, show_weights=True)
+
+
+class _Samples:
+    """The distinct examples of an `InducedPolicy` as the tree is fitted to them -- features,
+    operator and weight (the count) per distinct (mapped state, operator), in the order the
+    examples' counter first met them -- grown as examples come instead of rebuilt from the
+    counter at every fit (a refit follows every plan that reached its goal: on the fetch world
+    a thousand, over up to tens of thousands of distinct examples)."""
+
+    def __init__(self, width: int):
+        self._rows: dict[tuple, int] = {}
+        self._x = np.empty((16, width))
+        self._y: list[str] = []
+        self._w = np.zeros(16)
+
+    @classmethod
+    def of(cls, examples: Counter, width: int) -> "_Samples":
+        """The samples of `examples` (a policy pickled before they were kept)."""
+        samples = cls(width)
+        for key, count in examples.items():
+            samples.add(key, count)
+        return samples
+
+    def __len__(self) -> int:
+        return len(self._y)
+
+    def add(self, key: tuple[tuple[float, ...], str], count: int = 1) -> None:
+        row = self._rows.get(key)
+        if row is None:
+            row = self._rows[key] = len(self._y)
+            if row == len(self._w):
+                self._x = np.concatenate([self._x, np.empty_like(self._x)])
+                self._w = np.concatenate([self._w, np.zeros_like(self._w)])
+            self._x[row] = key[0]
+            self._y.append(key[1])
+        self._w[row] += count
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(features, operators, weights): the arrays `np.array` makes of the counter's items."""
+        n = len(self._y)
+        return self._x[:n], np.array(self._y), self._w[:n].copy()
 
 
 def _check_rule(purity: float, support: float, induction: str) -> None:

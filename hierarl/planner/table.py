@@ -239,6 +239,10 @@ cost the learned-table planner 4,512 steps on one of three seeds after the block
 width 3 (it planned each old grip twice, ran out of plans and explored four trials), against
 15 with one failure (`hierarl compare`, adaptation "world: block width 3")."""
 
+_FEW = 8
+"""New rows up to which `_induced` tests them one by one in Python rather than as arrays (an
+array operation costs microseconds whatever its length; most inductions see one new row)."""
+
 _Rule = tuple[tuple[_Test, ...], "float | None", "float | None", set, Effect]
 """An effect compiled for prediction: tests, delta, set_to, exceptions, the effect."""
 
@@ -410,15 +414,30 @@ class DifferenceTable:
         if done is None or done[2] != readings or done[3] != memory.replaced:
             done = (_incremental(self.preconditions, self.space), 0)
         inducer, start = done[0], done[1]
-        if start < len(states):
-            support = outcome.support
+        support = outcome.support
+        if len(states) - start > _FEW:
             success = np.fromiter((r in support for r in range(start, len(states))), bool,
                                   len(states) - start)
             failed = ~success & ~self._consistent(outcome, states[start:], posts[start:])
             inducer.add(states[start:][success], states[start:][failed],
                         np.flatnonzero(failed) + start)
+        elif start < len(states):  # most inductions: a row or two, tested one by one
+            i = outcome.index
+            success = [r for r in range(start, len(states)) if r in support]
+            fails = [r for r in range(start, len(states)) if r not in support
+                     and not self._agrees(outcome, memory.pres[r][i], memory.posts[r][i])]
+            if success or fails:
+                inducer.add(states[success], states[fails], np.array(fails, dtype=np.intp))
         outcome.induction = (inducer, len(states), readings, memory.replaced)
         return inducer.result()
+
+    def _agrees(self, outcome: _Outcome, before: float, after: float) -> bool:
+        """`_consistent` of one row: its variable went from `before` to `after`."""
+        var = self.space.variables[outcome.index]
+        return ((outcome.delta is not None
+                 and _clip(before + outcome.delta, var.low, var.high) == after)
+                or (outcome.set_to is not None
+                    and _clip(outcome.set_to, var.low, var.high) == after))
 
     def _consistent(self, outcome: _Outcome, pres: np.ndarray, posts: np.ndarray) -> np.ndarray:
         """For every row of the operator's memory (`pres`, `posts`), whether its transition
