@@ -8,7 +8,10 @@ absolute rates, so it means the same on a loaded or a faster machine.
     goal and start distribution, `TrialRun` with its step cap of 1000, seed 0), against the
     world's raw step rate: `GripperBlock.step` over a pre-drawn random effector sequence, best of
     5. Ratio = the learner's rate over the world's, i.e. the share of a learning step that is the
-    world's own step.
+    world's own step. Both trial loops, the compiled one (`FlatQAgent.loop = "auto"`, issue 15;
+    numba's first compilation is done before the timing, in a few warm-up trials) and the
+    Python one (`"python"`), with their ratio; the two runs' records must be identical (the
+    script fails otherwise).
 (b) The efficiency curve of the same run, mean per block of 100 trials, with the trial of the
     first success and the failures from trial 500 on, and the same for `FlatQ(alpha=1.0)`, the
     exact backup in a deterministic world, to show how much of the curve is the step size. The
@@ -52,9 +55,11 @@ def world_rate() -> float:
     return N_WORLD_STEPS / best_of(loop, REPEATS)
 
 
-def learning_run(agent: FlatQ, trials: int) -> tuple[TrialsResult, float]:
-    """`agent` on a fresh full `GripperBlock`, and the wall seconds of the whole run."""
+def learning_run(agent: FlatQ, trials: int, loop: str = "auto") -> tuple[TrialsResult, float]:
+    """`agent` on a fresh full `GripperBlock` in the trial loop `loop`, and the wall seconds
+    of the whole run."""
     run = TrialRun(GripperBlock(), agent, trials, SEED, max_steps=MAX_STEPS)
+    run.agent.loop = loop
     start = time.perf_counter()
     while not run.done:
         run.step()
@@ -81,16 +86,25 @@ if __name__ == "__main__":
     args = parser.parse_args()
     t0 = time.perf_counter()
     base = world_rate()
+    learning_run(FlatQ(), 3)  # the compiled loop's first compilation (cached on disk after)
     default, seconds = learning_run(FlatQ(), args.trials)
     rate = default.primitive_steps / seconds
+    python, python_seconds = learning_run(FlatQ(), args.trials, "python")
+    python_rate = python.primitive_steps / python_seconds
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_seconds"} for r in rs]  # noqa
+    if strip(python.records) != strip(default.records):
+        raise SystemExit("the compiled and the Python loop's records differ")
 
     print(f"(a) FlatQ() on GripperBlock, {args.trials} trials, seed {SEED}; "
           f"ratio = steps/s over the world's raw step rate")
     print(f"    {'run':<34}{'steps':>11}{'wall s':>9}{'steps/s':>12}{'ratio':>8}")
     print(f"    {'GripperBlock().step (baseline)':<34}{N_WORLD_STEPS:>11,}"
           f"{N_WORLD_STEPS / base:>9.2f}{base:>12,.0f}{1.0:>8.2f}")
-    print(f"    {'FlatQ() learning':<34}{default.primitive_steps:>11,}{seconds:>9.2f}"
-          f"{rate:>12,.0f}{rate / base:>8.2f}")
+    print(f"    {'FlatQ() learning, compiled loop':<34}{default.primitive_steps:>11,}"
+          f"{seconds:>9.2f}{rate:>12,.0f}{rate / base:>8.2f}")
+    print(f"    {'FlatQ() learning, Python loop':<34}{python.primitive_steps:>11,}"
+          f"{python_seconds:>9.2f}{python_rate:>12,.0f}{python_rate / base:>8.2f}")
+    print(f"    compiled / Python: x{rate / python_rate:.1f}, identical records")
 
     exact, _ = learning_run(FlatQ(alpha=1.0), args.trials)
     print(f"\n(b) efficiency (steps / min_steps, a failure charged the cap of {MAX_STEPS}), "

@@ -138,7 +138,9 @@ class _Intersection:
         self._group = np.empty(16, dtype=np.intp)  # each failure's pattern
         self._patterns = np.empty((0, 2 * len(space)), dtype=bool)
         self._counts = np.empty(0, dtype=np.intp)
-        self._ids: dict[bytes, int] = {}
+        self._ids: dict[int | bytes, int] = {}
+        self._bits = (1 << np.arange(2 * len(space), dtype=np.int64)
+                      if 2 * len(space) <= 62 else None)
         self._result: tuple[Conjunctions, np.ndarray] | None = None
         self._first: int | None = None  # the first face the greedy chose (None: none)
 
@@ -176,14 +178,27 @@ class _Intersection:
         (returned, a row per failure)."""
         failures = self._failures.rows[start:]
         beyond = np.concatenate([failures < self.low, failures > self.high], axis=1)
-        groups = np.empty(len(failures), dtype=np.intp)
+        # a pattern's key: its bits as one integer (as bytes where they do not fit in one)
+        keys = (beyond @ self._bits if self._bits is not None
+                else [bytes(k) for k in np.packbits(beyond, axis=1)])
+        if len(keys) <= 32:  # a few new failures: np.unique costs more than it saves
+            distinct, first = list(keys), np.arange(len(keys))
+            inverse = first
+        else:  # each distinct pattern once
+            distinct, first, inverse = np.unique(keys, return_index=True, return_inverse=True,
+                                                 axis=None if self._bits is not None else 0)
+            distinct = list(distinct)
+        order = np.argsort(first, kind="stable")  # ids in the order failures first show them
+        ids = np.empty(len(distinct), dtype=np.intp)
         new: list[np.ndarray] = []
-        for i, key in enumerate(map(bytes, np.packbits(beyond, axis=1))):
+        for u in order.tolist():
+            key = distinct[u] if self._bits is None else int(distinct[u])
             group = self._ids.get(key)
             if group is None:
                 group = self._ids[key] = len(self._ids)
-                new.append(beyond[i])
-            groups[i] = group
+                new.append(beyond[first[u]])
+            ids[u] = group
+        groups = ids[inverse.reshape(-1)]
         if new:
             self._patterns = np.concatenate([self._patterns, np.array(new)])
             self._counts = np.concatenate([self._counts, np.zeros(len(new), dtype=np.intp)])
