@@ -178,21 +178,20 @@ class _Intersection:
         (returned, a row per failure)."""
         failures = self._failures.rows[start:]
         beyond = np.concatenate([failures < self.low, failures > self.high], axis=1)
-        # a pattern's key: its bits as one integer (as bytes where they do not fit in one)
+        # a pattern's key: its bits as one integer (its bytes where they do not fit in one)
         keys = (beyond @ self._bits if self._bits is not None
-                else [bytes(k) for k in np.packbits(beyond, axis=1)])
+                else np.packbits(beyond, axis=1))
         if len(keys) <= 32:  # a few new failures: np.unique costs more than it saves
-            distinct, first = list(keys), np.arange(len(keys))
+            distinct, first = keys, np.arange(len(keys))
             inverse = first
         else:  # each distinct pattern once
             distinct, first, inverse = np.unique(keys, return_index=True, return_inverse=True,
                                                  axis=None if self._bits is not None else 0)
-            distinct = list(distinct)
         order = np.argsort(first, kind="stable")  # ids in the order failures first show them
         ids = np.empty(len(distinct), dtype=np.intp)
         new: list[np.ndarray] = []
         for u in order.tolist():
-            key = distinct[u] if self._bits is None else int(distinct[u])
+            key = int(distinct[u]) if self._bits is not None else bytes(distinct[u])
             group = self._ids.get(key)
             if group is None:
                 group = self._ids[key] = len(self._ids)
