@@ -48,13 +48,23 @@ oracle is exact. The decisions, and why:
   effector is within the radius (one vectorised pass over the precomputed kinematics). Both
   are exact on the lattice; the tests check them against a breadth-first search over
   `_transition`.
+* **Shared tables.** The precomputed kinematics (every configuration's end effector) and the
+  target's goal set are a pure function of the geometry (`links`, `resolution`, `limit`;
+  `target`, `radius`), read-only, and shared: by every arm of one geometry in a process (a
+  curriculum's stage worlds differ only in speeds, locks and starts) and by every copy of an
+  arm (an evaluation probe deep-copies the learner and its world at every test point), and
+  pickled as their geometry, not their contents. On a lattice of millions of configurations,
+  copying the tables per test point, or turning the goal mask into an array per oracle call,
+  cost more than the learning itself.
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -64,12 +74,92 @@ from hierarl.worlds.base import Effector, GoalValues, State, World
 
 __all__ = ["PlanarArm"]
 
-MAX_CONFIGURATIONS = 5_000_000
-"""Largest joint lattice whose kinematics `PlanarArm` precomputes (80 MB of float64)."""
+MAX_CONFIGURATIONS = 20_000_000
+"""Largest joint lattice whose kinematics `PlanarArm` precomputes: per configuration 16 bytes
+of end effector, 2 per joint of angles and 1 of goal flag, so 20 M configurations of 4 joints
+are ~500 MB, once per process (shared: see the module docstring), built in ~5 CPU seconds."""
+
+_MEMO = 100_000
+"""Most start states whose shortest path to the target `PlanarArm` remembers per geometry."""
 
 _REACH_KEYS = frozenset({"target_x", "target_y"})
 _SYMBOL = {1: "+", -1: "-", 0: "0"}
 _EPS = 1e-9
+
+
+_CHUNK = 1 << 20
+"""Configurations per block when the kinematics are computed (bounds the temporaries)."""
+
+
+@dataclass(frozen=True, eq=False)
+class _Lattice:
+    """Every configuration of one arm geometry (`grid`, rows in lexicographic order) and its
+    end effector (`tips`): read-only, shared by every arm of the geometry and its copies."""
+
+    key: tuple
+    grid: np.ndarray
+    tips: np.ndarray
+    strides: tuple[int, ...]
+
+    def __deepcopy__(self, memo: dict) -> "_Lattice":
+        return self  # never written: a copy of the arm shares it
+
+    def __reduce__(self):
+        return _lattice, self.key  # pickled as its geometry, rebuilt (or found) on load
+
+    def within(self, point: tuple[float, float], radius: float) -> np.ndarray:
+        """Which rows' end effectors are within `radius` of `point`."""
+        return np.hypot(self.tips[:, 0] - point[0], self.tips[:, 1] - point[1]) <= radius + _EPS
+
+
+@functools.lru_cache(maxsize=4)
+def _lattice(links: tuple[float, ...], resolution: float, limit: int) -> _Lattice:
+    n, side = len(links), 2 * limit + 1
+    kind = np.int16 if limit < 2 ** 15 else np.int64
+    grids = np.meshgrid(*[np.arange(-limit, limit + 1, dtype=kind)] * n, indexing="ij")
+    grid = np.stack([g.ravel() for g in grids], axis=1)  # row -> configuration
+    del grids
+    lengths = np.array(links)
+    tips = np.empty((len(grid), 2))
+    for lo in range(0, len(grid), _CHUNK):
+        phi = np.deg2rad(resolution * np.cumsum(grid[lo:lo + _CHUNK], axis=1, dtype=np.int64))
+        tips[lo:lo + _CHUNK, 0] = (lengths * np.cos(phi)).sum(axis=1)
+        tips[lo:lo + _CHUNK, 1] = (lengths * np.sin(phi)).sum(axis=1)
+    grid.flags.writeable = tips.flags.writeable = False
+    return _Lattice((links, resolution, limit), grid, tips,
+                    tuple(side ** (n - 1 - i) for i in range(n)))
+
+
+@dataclass(frozen=True, eq=False)
+class _Reach:
+    """The target of one geometry: its point, which rows reach it (`at_target`) and those
+    rows' configurations (`goal`): read-only and shared like `_Lattice`."""
+
+    key: tuple
+    point: tuple[float, float]
+    at_target: np.ndarray
+    goal: np.ndarray
+    steps: dict = field(default_factory=dict)
+    """(state, joint moves) -> the oracle's answer: a pure function's memo (one fixed start
+    is asked once per trial and per test episode, each a pass over every goal row)."""
+
+    def __deepcopy__(self, memo: dict) -> "_Reach":
+        return self
+
+    def __reduce__(self):
+        return _reach, self.key
+
+
+@functools.lru_cache(maxsize=8)
+def _reach(links: tuple[float, ...], resolution: float, limit: int, target: tuple[int, ...],
+           radius: float) -> _Reach:
+    lattice = _lattice(links, resolution, limit)
+    tx, ty = lattice.tips[sum((v + limit) * s for v, s in zip(target, lattice.strides))]
+    point = (float(tx), float(ty))
+    at_target = lattice.within(point, radius)
+    goal = lattice.grid[at_target].astype(np.int64)
+    at_target.flags.writeable = goal.flags.writeable = False
+    return _Reach((links, resolution, limit, target, radius), point, at_target, goal)
 
 
 def _positive_int(field: str, value: object) -> int:
@@ -173,25 +263,33 @@ class PlanarArm(World):
         return tuple(int(v) for v in q)
 
     def _build_kinematics(self) -> None:
-        """The end effector of every lattice configuration, and where the default goal holds."""
-        side = 2 * self.limit + 1
-        grids = np.meshgrid(*[np.arange(-self.limit, self.limit + 1)] * self.n_joints,
-                            indexing="ij")
-        self._grid = np.stack([g.ravel() for g in grids], axis=1)  # row -> configuration
-        phi = np.deg2rad(self.resolution * np.cumsum(self._grid, axis=1))
-        lengths = np.array(self.links)
-        self._tips = np.stack([(lengths * np.cos(phi)).sum(axis=1),
-                               (lengths * np.sin(phi)).sum(axis=1)], axis=1)
-        self._strides = tuple(side ** (self.n_joints - 1 - i) for i in range(self.n_joints))
-        tx, ty = self._tips[self._row(self.target)]
-        self.target_point = (float(tx), float(ty))
-        self._at_target = self._within(self.target_point).tolist()
+        """The end effector of every lattice configuration, and where the default goal holds
+        (the shared tables of this geometry: see the module docstring)."""
+        self._lattice = _lattice(self.links, self.resolution, self.limit)
+        self._reach = _reach(self.links, self.resolution, self.limit, self.target, self.radius)
+        self._strides = self._lattice.strides
+        self.target_point = self._reach.point
+
+    @property
+    def _grid(self) -> np.ndarray:
+        """Row -> configuration, every lattice configuration (read-only)."""
+        return self._lattice.grid
+
+    @property
+    def _tips(self) -> np.ndarray:
+        """Row -> end effector (read-only)."""
+        return self._lattice.tips
+
+    @property
+    def _at_target(self) -> np.ndarray:
+        """Row -> whether the default goal holds there (read-only)."""
+        return self._reach.at_target
 
     def _row(self, q: Sequence[int]) -> int:
         return sum((int(v) + self.limit) * s for v, s in zip(q, self._strides))
 
     def _within(self, point: tuple[float, float]) -> np.ndarray:
-        return np.hypot(self._tips[:, 0] - point[0], self._tips[:, 1] - point[1]) <= self.radius + _EPS
+        return self._lattice.within(point, self.radius)
 
     # -- the World protocol ---------------------------------------------------------------
     @property
@@ -257,7 +355,7 @@ class PlanarArm(World):
         if goal.keys() == _REACH_KEYS:
             point = (goal["target_x"], goal["target_y"])
             if point == self.target_point:
-                return self._at_target[self._row(state)]
+                return bool(self._at_target[self._row(state)])
             tip = self._tips[self._row(state)]
             return bool(math.hypot(tip[0] - point[0], tip[1] - point[1]) <= self.radius + _EPS)
         self._check_joint_goal(goal)
@@ -271,8 +369,9 @@ class PlanarArm(World):
             self._check_joint_goal(goal)
             return None
         point = (goal["target_x"], goal["target_y"])
-        mask = np.array(self._at_target) if point == self.target_point else self._within(point)
-        return self._grid[mask]
+        if point == self.target_point:
+            return self._reach.goal.copy()
+        return self._grid[self._within(point)].astype(np.int64)
 
     def _check_joint_goal(self, goal: GoalValues) -> None:
         names = self.space.names
@@ -283,19 +382,29 @@ class PlanarArm(World):
     def min_steps(self, state: Sequence[float], goal: GoalValues) -> int | None:
         """Chebyshev distance in joint steps to the nearest goal configuration (exact)."""
         q = np.asarray(state, dtype=np.int64)
-        moves = np.array(self._moves, dtype=np.int64)
+        if goal.keys() == _REACH_KEYS and (goal["target_x"], goal["target_y"]) == self.target_point:
+            memo, key = self._reach.steps, (tuple(q.tolist()), self._moves)
+            if key not in memo:
+                answer = self._fewest(np.abs(self._reach.goal - q))
+                if len(memo) >= _MEMO:
+                    return answer
+                memo[key] = answer
+            return memo[key]
         if goal.keys() == _REACH_KEYS:
             point = (goal["target_x"], goal["target_y"])
-            mask = (np.array(self._at_target) if point == self.target_point
-                    else self._within(point))
-            diff = np.abs(self._grid[mask] - q)
-        else:
-            self._check_joint_goal(goal)
-            joints = [int(k[1:]) for k in goal]
-            if any(not -self.limit <= goal[f"q{j}"] <= self.limit for j in joints):
-                return None
-            diff = np.zeros((1, self.n_joints), dtype=np.int64)
-            diff[0, joints] = np.abs(np.array([goal[f"q{j}"] for j in joints]) - q[joints])
+            return self._fewest(np.abs(self._grid[self._within(point)].astype(np.int64) - q))
+        self._check_joint_goal(goal)
+        joints = [int(k[1:]) for k in goal]
+        if any(not -self.limit <= goal[f"q{j}"] <= self.limit for j in joints):
+            return None
+        diff = np.zeros((1, self.n_joints), dtype=np.int64)
+        diff[0, joints] = np.abs(np.array([goal[f"q{j}"] for j in joints]) - q[joints])
+        return self._fewest(diff)
+
+    def _fewest(self, diff: np.ndarray) -> int | None:
+        """The fewest steps covering any row of `diff` (per-joint distances), every joint
+        moving by its speed at once; None if no row is a multiple of the speeds."""
+        moves = np.array(self._moves, dtype=np.int64)
         safe = np.where(moves == 0, 1, moves)
         ok = np.all(np.where(moves == 0, diff == 0, diff % safe == 0), axis=1)
         if not ok.any():
