@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 import re
 
 import numpy as np
@@ -80,6 +82,38 @@ def test_oracle_is_exact_against_bfs_over_the_transition(kw):
         q = (q[0] - 4, q[1] - 4)
         for goal in goals:
             assert w.min_steps(q, goal) == w.bfs_min_steps(q, goal), (q, goal)
+
+
+def test_the_oracle_memo_answers_each_speed_and_lock_for_itself():
+    """One geometry's arms share the target's memo; it is keyed by the joint moves, so an
+    arm asked after another with other speeds or locks still gets its own exact answer."""
+    states = [(a - 4, b - 4) for a, b in np.ndindex(9, 9)]
+    for kw in ({}, {"speeds": (2, 1)}, {"locked": (1,)}, {"speeds": (3, 3)}, {}):
+        w = _small(**kw)
+        for q in states:
+            assert w.min_steps(q, w.default_goal) == w.bfs_min_steps(q, w.default_goal), (kw, q)
+
+
+def test_arms_of_one_geometry_and_their_copies_share_read_only_tables():
+    """The kinematics and the goal set are a function of the geometry: shared by arms that
+    differ in speeds, locks or starts and by deep copies (an evaluation probe copies its
+    learner's world at every test point), never written, pickled as the geometry."""
+    a, b = _small(), _small(speeds=(2, 1), locked=(0,), start=(-4, 4))
+    assert a._lattice is b._lattice and a._reach is b._reach
+    assert _small(target=(1, 1))._lattice is a._lattice
+    assert _small(target=(1, 1))._reach is not a._reach
+    twin = copy.deepcopy(b)
+    assert twin is not b and twin._lattice is b._lattice and twin._reach is b._reach
+    twin.step(len(twin.effectors) - 1)
+    assert b.state == b.target and twin.state != b.state
+    for table in (a._tips, a._grid, a._at_target, a._reach.goal):
+        with pytest.raises(ValueError, match="read-only"):
+            table[0] = table[1]
+    again = pickle.loads(pickle.dumps(b))
+    assert again._lattice is b._lattice and (again.locked, again.speeds) == (b.locked, b.speeds)
+    assert again.min_steps(b.start, b.default_goal) == b.min_steps(b.start, b.default_goal)
+    big = PlanarArm()  # 29,791 configurations: 0.5 MB of end effectors, not in the pickle
+    assert len(pickle.dumps(big)) < 20_000
 
 
 def test_every_start_can_reach_the_target_and_is_not_on_it():

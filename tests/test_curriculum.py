@@ -3,6 +3,8 @@ one seed giving the same numbers, and the store and summary the engine writes.""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from hierarl.errors import SpecError, WorldError
@@ -77,6 +79,45 @@ def test_bad_specs_are_reported():
         run_curriculum(_spec(curricula={"x": [CurriculumStage(locked=[0, 1])]}), "/nonexistent")
     with pytest.raises(SpecError, match="valid curricula"):
         curriculum_run(_spec(), "nope", 0)
+
+
+def _four_joints(**kw) -> CurriculumSpec:
+    """The thesis's protocol on a 4-joint arm (625 configurations), the hard spec's curricula."""
+    fields = dict(links=[0.3, 0.25, 0.2, 0.15], resolution=30.0, limit=2, target=[1, -1, 1, -1],
+                  radius=0.05, start=[-2, -2, 2, 0], learner="dqn-joints", reward="sparse",
+                  rewards={"joints_shaped": "shaped"}, budget=900, test_every_episodes=2,
+                  test_episodes=2, max_steps=20, seeds=1,
+                  curricula={"joints": [{"locked": [2, 3]}, {"locked": [3]}, {}],
+                             "joints_shaped": [{"locked": [2, 3]}, {"locked": [3]}, {}],
+                             "speed": [{"speeds": [2, 2, 2, 2]}, {}],
+                             "closer": [{"start": [0, -2, 2, -1], "max_steps": 5}, {}]})
+    fields.update(kw)
+    return CurriculumSpec(**fields)
+
+
+@pytest.mark.parametrize("curriculum", ["joints", "joints_shaped", "speed", "closer"])
+def test_a_four_joint_arm_takes_every_thesis_curriculum(curriculum):
+    """More than three joints: per-joint locks, speeds and starts of four joints, the shares
+    of the budget kept, every test in the target task from its fixed start."""
+    spec = _four_joints()
+    result = curriculum_run(spec, curriculum, 0)
+    stages = len(spec.curricula[curriculum])
+    share = spec.budget // stages
+    assert result["stage_ends"][:-1] == [share * (k + 1) for k in range(stages - 1)]
+    assert result["stage_ends"][-1] == spec.budget
+    target = spec.target_world()
+    assert result["test_min_steps_mean"] == target.min_steps(target.start, target.default_goal)
+    assert [p["stage"] for p in result["curve"]] == sorted(p["stage"] for p in result["curve"])
+
+
+def test_a_bad_stage_names_its_curriculum_and_stage(tmp_path):
+    spec = _four_joints(curricula={"speed": [{"speeds": [2, 2, 2]}, {}]}, rewards={})
+    with pytest.raises(WorldError, match=re.escape("curricula.speed[0]: PlanarArm.speeds")):
+        run_curriculum(spec, tmp_path)
+    spec = _four_joints(curricula={"joints": [{"locked": [1, 2, 3]}, {"locked": [4]}, {}]},
+                        rewards={})
+    with pytest.raises(WorldError, match=re.escape("curricula.joints[1]: PlanarArm.locked")):
+        run_curriculum(spec, tmp_path)
 
 
 @pytest.mark.slow

@@ -139,6 +139,9 @@ class _Reach:
     point: tuple[float, float]
     at_target: np.ndarray
     goal: np.ndarray
+    flags: bytes
+    """`at_target` as bytes: the per-step goal test indexes it (a numpy scalar lookup costs
+    three times as much)."""
     steps: dict = field(default_factory=dict)
     """(state, joint moves) -> the oracle's answer: a pure function's memo (one fixed start
     is asked once per trial and per test episode, each a pass over every goal row)."""
@@ -159,7 +162,8 @@ def _reach(links: tuple[float, ...], resolution: float, limit: int, target: tupl
     at_target = lattice.within(point, radius)
     goal = lattice.grid[at_target].astype(np.int64)
     at_target.flags.writeable = goal.flags.writeable = False
-    return _Reach((links, resolution, limit, target, radius), point, at_target, goal)
+    return _Reach((links, resolution, limit, target, radius), point, at_target, goal,
+                  at_target.view(np.uint8).tobytes())
 
 
 def _positive_int(field: str, value: object) -> int:
@@ -355,7 +359,7 @@ class PlanarArm(World):
         if goal.keys() == _REACH_KEYS:
             point = (goal["target_x"], goal["target_y"])
             if point == self.target_point:
-                return bool(self._at_target[self._row(state)])
+                return self._reach.flags[self._row(state)] == 1
             tip = self._tips[self._row(state)]
             return bool(math.hypot(tip[0] - point[0], tip[1] - point[1]) <= self.radius + _EPS)
         self._check_joint_goal(goal)

@@ -58,7 +58,7 @@ from hierarl.activities import FlatQ
 from hierarl.domains.arm.push import ArmPush
 from hierarl.domains.arm.world import PlanarArm
 from hierarl.domains.spec import SpecModel as _Spec
-from hierarl.errors import SpecError
+from hierarl.errors import SpecError, WorldError
 from hierarl.experiments.document import Document, Table, TableCell, Text
 from hierarl.experiments.evaluation import probe
 from hierarl.experiments.procedures import CellModel, Procedure, Summary
@@ -303,9 +303,12 @@ class CurriculumProcedure(Procedure):
     spec_model = CurriculumSpec
 
     def cells(self, spec: CurriculumSpec) -> list[CurriculumCell]:
-        for stages in spec.curricula.values():  # a bad stage fails here, not in a worker
-            for stage in stages:
-                spec.stage_world(stage)
+        for name, stages in spec.curricula.items():  # a bad stage fails here, not in a worker
+            for k, stage in enumerate(stages):
+                try:
+                    spec.stage_world(stage)
+                except WorldError as error:
+                    raise WorldError(f"curricula.{name}[{k}]: {error}") from error
         return [CurriculumCell.of(spec, c, k) for c in spec.curricula for k in range(spec.seeds)]
 
     def summarize(self, spec: CurriculumSpec, out: Path) -> Summary:
