@@ -139,3 +139,27 @@ def test_on_the_thesis_task_no_curriculum_is_ahead_of_increasing_joints(tmp_path
     data = run_curriculum(spec, tmp_path, n_jobs=2)
     none, joints = data["none_sparse"], data["increasing_joints_sparse"]
     assert none["average_success_rate"]["low"] > joints["average_success_rate"]["high"]
+
+
+@pytest.mark.slow
+def test_on_the_hard_thesis_task_decreasing_speed_is_ahead_of_no_curriculum(tmp_path):
+    """The measured ordering on the harder task (experiments/README, "on a task as hard as
+    the thesis's"): with sparse rewards, the learner without a curriculum rarely finds the
+    target 32 steps from the fixed start (first success at 55,000 transitions or later, on 2
+    of 5 seeds never), while at 4 lattice units per step the target is 8 steps away and the
+    policy learned there reaches it at speed 1 too; so over the run the speed curriculum is
+    ahead, its interval clear of no curriculum's, at a quarter of the budget (3 seeds, one
+    test episode per test point: the 20 of the spec are that deterministic episode repeated;
+    ~2 CPU-min)."""
+    from pathlib import Path
+
+    from hierarl.experiments.procedures import load_experiment
+
+    spec = load_experiment(
+        Path(__file__).resolve().parents[1] / "experiments" / "curriculum_reach_thesis_hard.toml",
+        ["budget=60000", "seeds=3", "test_episodes=1", "rewards={}",
+         "curricula={none_sparse = [{}], decreasing_speed_sparse = "
+         "[{speeds = [4, 4, 4, 4]}, {speeds = [2, 2, 2, 2]}, {}]}"])
+    data = run_curriculum(spec, tmp_path, n_jobs=2)
+    none, speed = data["none_sparse"], data["decreasing_speed_sparse"]
+    assert speed["average_success_rate"]["low"] > none["average_success_rate"]["high"]

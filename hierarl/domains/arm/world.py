@@ -45,9 +45,10 @@ oracle is exact. The decisions, and why:
   `max_i |c_i - q_i| / speeds[i]`, where every `c_i - q_i` is a multiple of the speed
   (unreachable otherwise; a locked joint must already be there). For a joint goal that is the
   answer; for a reaching goal it is minimised over every lattice configuration whose end
-  effector is within the radius (one vectorised pass over the precomputed kinematics). Both
-  are exact on the lattice; the tests check them against a breadth-first search over
-  `_transition`.
+  effector is within the radius (one vectorised pass over those configurations: for the
+  target, precomputed with the kinematics, and its answers remembered per state and joint
+  moves; for another point, found by a pass over the kinematics). Both are exact on the
+  lattice; the tests check them against a breadth-first search over `_transition`.
 * **Shared tables.** The precomputed kinematics (every configuration's end effector) and the
   target's goal set are a pure function of the geometry (`links`, `resolution`, `limit`;
   `target`, `radius`), read-only, and shared: by every arm of one geometry in a process (a
@@ -112,7 +113,7 @@ class _Lattice:
         return np.hypot(self.tips[:, 0] - point[0], self.tips[:, 1] - point[1]) <= radius + _EPS
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=2)  # an arm holds its own tables; this only shares them
 def _lattice(links: tuple[float, ...], resolution: float, limit: int) -> _Lattice:
     n, side = len(links), 2 * limit + 1
     kind = np.int16 if limit < 2 ** 15 else np.int64
