@@ -62,6 +62,11 @@ CASES = [
                                           "test_episodes=2", "seeds=1", "max_steps=20",
                                           "dqn.learning_starts=50", "dqn.buffer_size=200"),
          "curricula"),
+    # its 17.9 M-configuration lattice kept: ~5 CPU s and ~1 GB per process that builds it
+    Case("curriculum_reach_thesis_hard.toml", ("budget=300", "test_every_episodes=3",
+                                               "test_episodes=2", "seeds=1", "max_steps=20",
+                                               "dqn.learning_starts=50",
+                                               "dqn.buffer_size=200"), "curricula"),
     Case("konidaris_barto_2006.toml", ("seeds=1", "evaluate_after=[1]", "test_episodes=2",
                                        "test_size=8", "train_size=5", "train_episodes=10",
                                        "test_max_steps=20000"), "uniform_values", added=250.0),

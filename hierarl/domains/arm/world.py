@@ -65,7 +65,6 @@ import functools
 import itertools
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -92,21 +91,22 @@ _CHUNK = 1 << 20
 """Configurations per block when the kinematics are computed (bounds the temporaries)."""
 
 
-@dataclass(frozen=True, eq=False)
 class _Lattice:
     """Every configuration of one arm geometry (`grid`, rows in lexicographic order) and its
-    end effector (`tips`): read-only, shared by every arm of the geometry and its copies."""
+    end effector (`tips`): read-only, shared by every arm of the geometry and its copies.
+    `_Lattice(links, resolution, limit)` is this process's table of that geometry (built on
+    first use), which is also how a pickle holds one: by its geometry, not its contents."""
 
-    key: tuple
-    grid: np.ndarray
-    tips: np.ndarray
-    strides: tuple[int, ...]
+    __slots__ = ("key", "grid", "tips", "strides")
+
+    def __new__(cls, links: tuple[float, ...], resolution: float, limit: int) -> "_Lattice":
+        return _lattice(tuple(links), float(resolution), int(limit))
+
+    def __reduce__(self):
+        return _Lattice, self.key
 
     def __deepcopy__(self, memo: dict) -> "_Lattice":
         return self  # never written: a copy of the arm shares it
-
-    def __reduce__(self):
-        return _lattice, self.key  # pickled as its geometry, rebuilt (or found) on load
 
     def within(self, point: tuple[float, float], radius: float) -> np.ndarray:
         """Which rows' end effectors are within `radius` of `point`."""
@@ -127,31 +127,30 @@ def _lattice(links: tuple[float, ...], resolution: float, limit: int) -> _Lattic
         tips[lo:lo + _CHUNK, 0] = (lengths * np.cos(phi)).sum(axis=1)
         tips[lo:lo + _CHUNK, 1] = (lengths * np.sin(phi)).sum(axis=1)
     grid.flags.writeable = tips.flags.writeable = False
-    return _Lattice((links, resolution, limit), grid, tips,
-                    tuple(side ** (n - 1 - i) for i in range(n)))
+    table = object.__new__(_Lattice)
+    table.key, table.grid, table.tips = (links, resolution, limit), grid, tips
+    table.strides = tuple(side ** (n - 1 - i) for i in range(n))
+    return table
 
 
-@dataclass(frozen=True, eq=False)
 class _Reach:
-    """The target of one geometry: its point, which rows reach it (`at_target`) and those
-    rows' configurations (`goal`): read-only and shared like `_Lattice`."""
+    """The target of one geometry: its point, which rows reach it (`at_target`, and as bytes
+    `flags`: the per-step goal test indexes those, a numpy scalar lookup costing three times
+    as much), those rows' configurations (`goal`), and `steps`, the memo of the oracle's
+    answers by (state, joint moves) (a fixed start is asked once per trial and per test
+    episode, each a pass over every goal row). Shared, and pickled, like `_Lattice`."""
 
-    key: tuple
-    point: tuple[float, float]
-    at_target: np.ndarray
-    goal: np.ndarray
-    flags: bytes
-    """`at_target` as bytes: the per-step goal test indexes it (a numpy scalar lookup costs
-    three times as much)."""
-    steps: dict = field(default_factory=dict)
-    """(state, joint moves) -> the oracle's answer: a pure function's memo (one fixed start
-    is asked once per trial and per test episode, each a pass over every goal row)."""
+    __slots__ = ("key", "point", "at_target", "flags", "goal", "steps")
+
+    def __new__(cls, links: tuple[float, ...], resolution: float, limit: int,
+                target: tuple[int, ...], radius: float) -> "_Reach":
+        return _reach(tuple(links), float(resolution), int(limit), tuple(target), float(radius))
+
+    def __reduce__(self):
+        return _Reach, self.key
 
     def __deepcopy__(self, memo: dict) -> "_Reach":
         return self
-
-    def __reduce__(self):
-        return _reach, self.key
 
 
 @functools.lru_cache(maxsize=8)
@@ -159,12 +158,14 @@ def _reach(links: tuple[float, ...], resolution: float, limit: int, target: tupl
            radius: float) -> _Reach:
     lattice = _lattice(links, resolution, limit)
     tx, ty = lattice.tips[sum((v + limit) * s for v, s in zip(target, lattice.strides))]
-    point = (float(tx), float(ty))
-    at_target = lattice.within(point, radius)
+    at_target = lattice.within((float(tx), float(ty)), radius)
     goal = lattice.grid[at_target].astype(np.int64)
     at_target.flags.writeable = goal.flags.writeable = False
-    return _Reach((links, resolution, limit, target, radius), point, at_target, goal,
-                  at_target.view(np.uint8).tobytes())
+    table = object.__new__(_Reach)
+    table.key, table.point = (links, resolution, limit, target, radius), (float(tx), float(ty))
+    table.at_target, table.flags, table.goal = at_target, at_target.view(np.uint8).tobytes(), goal
+    table.steps = {}
+    return table
 
 
 def _positive_int(field: str, value: object) -> int:
