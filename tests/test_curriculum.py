@@ -3,6 +3,8 @@ one seed giving the same numbers, and the store and summary the engine writes.""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from hierarl.errors import SpecError, WorldError
@@ -79,6 +81,45 @@ def test_bad_specs_are_reported():
         curriculum_run(_spec(), "nope", 0)
 
 
+def _four_joints(**kw) -> CurriculumSpec:
+    """The thesis's protocol on a 4-joint arm (625 configurations), the hard spec's curricula."""
+    fields = dict(links=[0.3, 0.25, 0.2, 0.15], resolution=30.0, limit=2, target=[1, -1, 1, -1],
+                  radius=0.05, start=[-2, -2, 2, 0], learner="dqn-joints", reward="sparse",
+                  rewards={"joints_shaped": "shaped"}, budget=900, test_every_episodes=2,
+                  test_episodes=2, max_steps=20, seeds=1,
+                  curricula={"joints": [{"locked": [2, 3]}, {"locked": [3]}, {}],
+                             "joints_shaped": [{"locked": [2, 3]}, {"locked": [3]}, {}],
+                             "speed": [{"speeds": [2, 2, 2, 2]}, {}],
+                             "closer": [{"start": [0, -2, 2, -1], "max_steps": 5}, {}]})
+    fields.update(kw)
+    return CurriculumSpec(**fields)
+
+
+@pytest.mark.parametrize("curriculum", ["joints", "joints_shaped", "speed", "closer"])
+def test_a_four_joint_arm_takes_every_thesis_curriculum(curriculum):
+    """More than three joints: per-joint locks, speeds and starts of four joints, the shares
+    of the budget kept, every test in the target task from its fixed start."""
+    spec = _four_joints()
+    result = curriculum_run(spec, curriculum, 0)
+    stages = len(spec.curricula[curriculum])
+    share = spec.budget // stages
+    assert result["stage_ends"][:-1] == [share * (k + 1) for k in range(stages - 1)]
+    assert result["stage_ends"][-1] == spec.budget
+    target = spec.target_world()
+    assert result["test_min_steps_mean"] == target.min_steps(target.start, target.default_goal)
+    assert [p["stage"] for p in result["curve"]] == sorted(p["stage"] for p in result["curve"])
+
+
+def test_a_bad_stage_names_its_curriculum_and_stage(tmp_path):
+    spec = _four_joints(curricula={"speed": [{"speeds": [2, 2, 2]}, {}]}, rewards={})
+    with pytest.raises(WorldError, match=re.escape("curricula.speed[0]: PlanarArm.speeds")):
+        run_curriculum(spec, tmp_path)
+    spec = _four_joints(curricula={"joints": [{"locked": [1, 2, 3]}, {"locked": [4]}, {}]},
+                        rewards={})
+    with pytest.raises(WorldError, match=re.escape("curricula.joints[1]: PlanarArm.locked")):
+        run_curriculum(spec, tmp_path)
+
+
 @pytest.mark.slow
 def test_on_the_thesis_task_no_curriculum_is_ahead_of_increasing_joints(tmp_path):
     """The measured ordering (experiments/README, the thesis as it was run): on the fixed-start
@@ -98,3 +139,27 @@ def test_on_the_thesis_task_no_curriculum_is_ahead_of_increasing_joints(tmp_path
     data = run_curriculum(spec, tmp_path, n_jobs=2)
     none, joints = data["none_sparse"], data["increasing_joints_sparse"]
     assert none["average_success_rate"]["low"] > joints["average_success_rate"]["high"]
+
+
+@pytest.mark.slow
+def test_on_the_hard_thesis_task_decreasing_speed_is_ahead_of_no_curriculum(tmp_path):
+    """The measured ordering on the harder task (experiments/README, "on a task as hard as
+    the thesis's"): with sparse rewards, the learner without a curriculum rarely finds the
+    target 32 steps from the fixed start (first success at 55,000 transitions or later, on 2
+    of 5 seeds never), while at 4 lattice units per step the target is 8 steps away and the
+    policy learned there reaches it at speed 1 too; so over the run the speed curriculum is
+    ahead, its interval clear of no curriculum's, at a quarter of the budget (3 seeds, one
+    test episode per test point: the 20 of the spec are that deterministic episode repeated;
+    ~2 CPU-min)."""
+    from pathlib import Path
+
+    from hierarl.experiments.procedures import load_experiment
+
+    spec = load_experiment(
+        Path(__file__).resolve().parents[1] / "experiments" / "curriculum_reach_thesis_hard.toml",
+        ["budget=60000", "seeds=3", "test_episodes=1", "rewards={}",
+         "curricula={none_sparse = [{}], decreasing_speed_sparse = "
+         "[{speeds = [4, 4, 4, 4]}, {speeds = [2, 2, 2, 2]}, {}]}"])
+    data = run_curriculum(spec, tmp_path, n_jobs=2)
+    none, speed = data["none_sparse"], data["decreasing_speed_sparse"]
+    assert speed["average_success_rate"]["low"] > none["average_success_rate"]["high"]
