@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hierarl import SB3Flow, SpecError
-from hierarl.experiments.procedures import run_experiment, write_summary
+from hierarl.experiments.procedures import load_experiment, run_experiment, write_summary
 from hierarl.experiments.procedures.flow_control import FlowControlSpec, ShapeSpec
 from hierarl.experiments.store import RunStore
 from hierarl.experiments.trials import TrialRun, run_trials
@@ -115,3 +115,32 @@ def test_the_flow_procedure_measures_ppo_learners_beside_q_learners(tmp_path):
     assert ppo_curves(tmp_path / "b") == ppo
     write_summary(spec, tmp_path / "a")
     assert "| ppo |" in (tmp_path / "a" / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_ppo_positive_shapes_end_ahead_of_their_negative_twins_at_a_reduced_budget(tmp_path):
+    """Issue 17's sign result as measured, the opposite of the thesis's Table 3.2, at the
+    smallest budget that already shows it: 60 episodes x 8 channels = 48,000 interactions
+    (`flow-control-ppo-eval` in experiments/README.md; the 100k and 1M tables agree). Over 3
+    seeds the positive exponential and Gaussian shapes' best models score higher on the
+    thesis's test reward than their negative twins'. Our episodes have a fixed length, so a
+    positive shape is its negative twin plus a constant per step: the sign carries no
+    information the other lacks, and the thesis's gap has no cause here (experiments/README.md
+    gives the measured reasons). About 6 CPU-minutes."""
+    pytest.importorskip("stable_baselines3")
+    pairs = ("exponential", "gaussian")
+    learners = ", ".join(f'ppo-{shape}-{sign}={{algorithm="PPO", shape="{shape}", '
+                         f'sign="{sign}"}}' for shape in pairs
+                         for sign in ("negative", "positive"))
+    spec = load_experiment("experiments/flow_control_ppo.toml", [
+        "seeds=3", "trials=60", "budgets=[20,60]", "ppo.n_envs=8", "controller=false",
+        f"learners={{{learners}}}"])
+    assert run_experiment(spec, tmp_path, n_jobs=2).ok
+    rewards: dict[str, list[float]] = {}
+    for record in RunStore(tmp_path).results():
+        rewards.setdefault(record.config["label"], []).append(
+            record.summary["best_model"]["test"]["measure"]["test_reward"])
+    assert all(len(r) == 3 for r in rewards.values()) and len(rewards) == 4
+    for shape in pairs:
+        negative, positive = rewards[f"ppo-{shape}-negative"], rewards[f"ppo-{shape}-positive"]
+        assert np.mean(positive) > np.mean(negative), (shape, positive, negative)
