@@ -193,6 +193,7 @@ TABLES = [
     spec_table("flow-control-ppo-eval", "flow_control_ppo.toml", extra="baselines",
                sets=("seeds=2", "trials=60", "budgets=[20,60]", "ppo.n_envs=8")),
     spec_table("flow-control-ppo-shaping", "flow_control_ppo_shaping.toml", extra="baselines"),
+    spec_table("flow-control-ppo-1m", "flow_control_ppo_1m.toml", extra="baselines"),
     spec_table("konidaris-barto-2006-regime", "konidaris_barto_2006_regime.toml"),
     spec_table("konidaris-barto-2006-regime-15", "konidaris_barto_2006_regime.toml",
                sets=("train_size=15", "train_episodes=150")),

@@ -350,8 +350,10 @@ def _entry(spec: FlowControlSpec, steps: int, runs: list[_Run]) -> dict:
     tested = [best for _, _, best in runs if best is not None]
     if tested:  # the thesis's best models, tested on its metric
         test = [b["test"]["measure"] for b in tested]
-        entry["best_model"] = {
-            "test_reward": mean_interval([m["test_reward"] for m in test], spec.seed),
+        rewards = [m["test_reward"] for m in test]
+        entry["best_model"] = {  # the thesis's tables give mean +- sd over seeds: so do we
+            "test_reward": {**mean_interval(rewards, spec.seed),
+                            "sd": float(np.std(rewards, ddof=1)) if len(rewards) > 1 else 0.0},
             "cost_reduction": mean_interval([m["cost_reduction"] for m in test], spec.seed),
             "interactions": mean_interval([b["interactions"] for b in tested], spec.seed),
             "runs": len(tested), "mode": tested[0]["test"]["test"]}
@@ -380,7 +382,8 @@ def _text(interval: dict, fmt: str) -> str:
 
 def _document(spec: FlowControlSpec, data: dict) -> Document:
     steps = data["episode_steps"]
-    tested = [f"best model: test reward per episode (0..{steps})", "its cost reduction",
+    tested = [f"best model: test reward per episode (0..{steps}), mean ± sd",
+              "its cost reduction",
               "interactions to the best model"] if spec.evaluation is not None else []
     columns = (["agent"] + [f"best within {b} episodes" for b in spec.budgets]
                + [f"interactions to it ({spec.budgets[-1]})", "interactions to 50 %",
@@ -432,7 +435,10 @@ def _best_model_cells(label: str, best: Optional[dict]) -> list[Any]:
     """The best-model columns of one agent's row ("-" where its runs were not evaluated)."""
     if best is None:
         return ["-"] * 3
-    return [TableCell(_text(best["test_reward"], ".1f"), f"{label}.best_model.test_reward"),
+    r = best["test_reward"]  # mean +- sd [95 % CI]: the thesis's tables give mean +- sd
+    text = (f"{r['mean']:.1f} ± {r['sd']:.1f} [{r['low']:.1f}, {r['high']:.1f}]" if r["n"] > 1
+            else f"{r['mean']:.1f}")
+    return [TableCell(text, f"{label}.best_model.test_reward"),
             TableCell(_text(best["cost_reduction"], ".3f"),
                       f"{label}.best_model.cost_reduction"),
             TableCell(_text(best["interactions"], ",.0f"), f"{label}.best_model.interactions")]
