@@ -183,6 +183,9 @@ TABLES = [
     spec_table("curriculum-push", "curriculum_push.toml"),
     spec_table("curriculum-reach-thesis", "curriculum_reach_thesis.toml"),
     spec_table("curriculum-reach-thesis-hard", "curriculum_reach_thesis_hard.toml"),
+    spec_table("curriculum-reach-thesis-hard-15", "curriculum_reach_thesis_hard.toml", sets=(
+        "seeds=15", "curricula={none_sparse=[{}], increasing_joints_sparse=[{locked=[2,3]},"
+        "{locked=[3]},{}]}", "rewards={}")),
     spec_table("flow-control", "flow_control.toml"),
     spec_table("flow-control-ppo", "flow_control_ppo.toml", extra="baselines"),
     spec_table("flow-control-ppo-100k", "flow_control_ppo.toml", extra="baselines", sets=(
