@@ -199,3 +199,34 @@ def test_the_agent_kind_is_named_on_the_command_line_and_in_specs():
 def test_it_meets_the_agent_contract(table):
     assert check_agent_factory(PlanLearned(table), make_world("gripper"), trials=3,
                                max_steps=200) is None
+
+
+@pytest.mark.parametrize("missing", [False, True])
+def test_the_grown_tree_is_scikit_learns_checked_fit_of_the_same_samples(missing):
+    """`_grown_tree` (integer codes, float32, no checks) grows the tree the checked `fit` of
+    the string operators does: the same nodes, thresholds, values and classes, the same
+    text; a sample with a missing value goes through the checked fit itself."""
+    from sklearn.tree import DecisionTreeClassifier, export_text
+
+    from hierarl.planner.plan_learned import _grown_tree, _Samples
+
+    rng = np.random.default_rng(3)
+    ops = ["raise", "open", "move-left", "grasp", "lower"]
+    samples = _Samples(4)
+    for _ in range(600):  # repeats (weights > 1), ties between operators, a growing buffer
+        features = tuple(float(v) for v in rng.integers(0, 6, 4))
+        samples.add((features, ops[int(rng.integers(0, len(ops)))]), int(rng.integers(1, 4)))
+    if missing:
+        samples.add(((float("nan"), 1.0, 2.0, 3.0), "open"))
+    x, y, weight = samples.arrays()
+    for seed in (0, 7):
+        reference = DecisionTreeClassifier(random_state=seed).fit(x, y, sample_weight=weight)
+        grown = _grown_tree(samples, seed)
+        for field in ("children_left", "children_right", "feature", "threshold", "value",
+                      "weighted_n_node_samples", "impurity"):
+            assert np.array_equal(getattr(grown.tree_, field), getattr(reference.tree_, field),
+                                  equal_nan=True), field
+        assert grown.classes_.tolist() == reference.classes_.tolist()
+        assert grown.classes_.dtype == reference.classes_.dtype
+        assert export_text(grown, show_weights=True) == export_text(reference,
+                                                                    show_weights=True)

@@ -181,25 +181,22 @@ class InducedPolicy:
         if self.induction == "lookup":
             self._lookup = self._exact()
             return True
-        from sklearn.tree import DecisionTreeClassifier  # sklearn on first use only
-
         samples = self.__dict__.get("_samples")
         if samples is None or len(samples) != len(self.examples):
             samples = self._samples = _Samples.of(self.examples, len(self.feature_names))
-        x, y, weight = samples.arrays()
-        self.tree = DecisionTreeClassifier(random_state=self.random_state).fit(
-            x, y, sample_weight=weight)
+        self.tree = _grown_tree(samples, self.random_state)
         t = self.tree.tree_
         value = t.value[:, 0, :]
         value = value / value.sum(axis=1, keepdims=True)
         classes = [str(c) for c in self.tree.classes_]
         # per node at once (a refit after every plan that reached its goal: on the arm one per
         # trial, over a growing tree, so a Python pass per node cost more than sklearn's fit)
-        leaves = zip([classes[i] for i in value.argmax(axis=1).tolist()],
-                     value.max(axis=1).tolist(), t.weighted_n_node_samples.tolist())
+        purity, support = value.max(axis=1), t.weighted_n_node_samples
+        confident = (purity >= self.purity - 1e-12) & (support >= self.support)  # _confident
+        leaves = zip([classes[i] for i in value.argmax(axis=1).tolist()], confident.tolist(),
+                     purity.tolist(), support.tolist())
         self._nodes = (t.children_left.tolist(), t.children_right.tolist(),
-                       t.feature.tolist(), t.threshold.tolist(),
-                       [(op, self._confident(p, w), p, w) for op, p, w in leaves])
+                       t.feature.tolist(), t.threshold.tolist(), list(leaves))
         self._root = self._nested()
         return True
 
@@ -217,6 +214,7 @@ class InducedPolicy:
         return built[0]
 
     def _confident(self, purity: float, support: float) -> bool:
+        # (`fit` asks it of every node at once, as arrays: keep the two the same)
         return purity >= self.purity - 1e-12 and support >= self.support
 
     def _exact(self) -> dict[tuple[float, ...], tuple[str, bool]]:
@@ -291,6 +289,9 @@ class _Samples:
         self._x = np.empty((16, width))
         self._y: list[str] = []
         self._w = np.zeros(16)
+        self._names: list[str] = []  # the operators, numbered as first met
+        self._numbers: dict[str, int] = {}
+        self._y_number = np.zeros(16, dtype=np.intp)  # each row's operator's number
 
     @classmethod
     def of(cls, examples: Counter, width: int) -> "_Samples":
@@ -310,14 +311,53 @@ class _Samples:
             if row == len(self._w):
                 self._x = np.concatenate([self._x, np.empty_like(self._x)])
                 self._w = np.concatenate([self._w, np.zeros_like(self._w)])
+                self._y_number = np.concatenate([self._y_number, np.zeros_like(self._y_number)])
             self._x[row] = key[0]
             self._y.append(key[1])
+            number = self._numbers.get(key[1])
+            if number is None:
+                number = self._numbers[key[1]] = len(self._names)
+                self._names.append(key[1])
+            self._y_number[row] = number
         self._w[row] += count
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(features, operators, weights): the arrays `np.array` makes of the counter's items."""
         n = len(self._y)
         return self._x[:n], np.array(self._y), self._w[:n].copy()
+
+    def encoded(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(features, classes, codes, weights): `arrays()` with the operators as scikit-learn
+        encodes them, `classes[codes]` (the operators sorted, as `np.unique` returns them,
+        and each row's index among them), from the numbers kept as rows came."""
+        n = len(self._y)
+        order = sorted(range(len(self._names)), key=self._names.__getitem__)
+        code = np.empty(len(order), dtype=np.intp)
+        code[order] = np.arange(len(order))
+        classes = np.array([self._names[i] for i in order])
+        return self._x[:n], classes, code[self._y_number[:n]], self._w[:n].copy()
+
+
+def _grown_tree(samples: _Samples, random_state: int):
+    """The fully grown `DecisionTreeClassifier(random_state)` of `samples`, as
+    `fit(*samples.arrays()[:2], sample_weight=weights)` grows it, without scikit-learn's
+    checks of what is already right: the features as the tree reads them (float32, finite;
+    a row with a missing or infinite value goes through the checked fit, which decides
+    what it means) and the operators as integer codes instead of strings, which `fit` would
+    check and encode by sorting them (`np.unique`) at every refit. The tree's search never
+    sees the strings, only those codes, so it is the same tree, with the same `classes_`.
+    On the fetch world's ~1,000 refits of a few thousand samples this is a quarter of
+    their time (`tests/test_plan_learned.py` checks the trees are the same)."""
+    from sklearn.tree import DecisionTreeClassifier  # sklearn on first use only
+
+    x, classes, codes, weight = samples.encoded()
+    tree = DecisionTreeClassifier(random_state=random_state)
+    if not np.isfinite(x).all():
+        return tree.fit(x, classes[codes], sample_weight=weight)
+    tree.fit(np.ascontiguousarray(x, dtype=np.float32), codes, sample_weight=weight,
+             check_input=False)
+    tree.classes_ = classes
+    return tree
 
 
 def _check_rule(purity: float, support: float, induction: str) -> None:
