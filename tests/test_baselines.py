@@ -238,3 +238,32 @@ def test_observations_of_any_state_lie_in_the_scaled_box(data):
     back = (obs.astype(np.float64) + 1.0) / 2.0 * (world.space.high - world.space.low) \
         + world.space.low
     assert np.allclose(back, state, atol=1e-4)
+
+
+@pytest.mark.parametrize("algorithm", ["DQN", "PPO"])
+def test_policies_walk_their_modules_once_to_the_same_effect(algorithm):
+    """The policies' cached walk (`_sb3_parts._ModeOnce`) is SB3's: `parameters()` yields
+    the same objects in the same order, a mode change sets the same modules' flags as SB3's
+    own `set_training_mode`, and a pickled policy walks its own modules again."""
+    pytest.importorskip("stable_baselines3")
+    import torch
+
+    from hierarl.baselines import _sb3_parts
+
+    world = GripperBlock()
+    ours, theirs = (SB3(algorithm)(world, np.random.default_rng(0), 50).model.policy
+                    for _ in range(2))
+    assert list(ours.parameters()) == list(torch.nn.Module.parameters(ours))
+    for mode in (False, True, True, False, True):
+        ours.set_training_mode(mode)
+        super(_sb3_parts._ModeOnce, theirs).set_training_mode(mode)
+        assert ([m.training for m in ours.modules()]
+                == [m.training for m in theirs.modules()])
+    loaded = pickle.loads(pickle.dumps(ours))
+    assert [id(p) for p in loaded.parameters()] == [
+        id(p) for p in torch.nn.Module.parameters(loaded)]
+    for mode in (False, True):
+        loaded.set_training_mode(mode)
+        super(_sb3_parts._ModeOnce, theirs).set_training_mode(mode)
+        assert ([m.training for m in loaded.modules()]
+                == [m.training for m in theirs.modules()])

@@ -4,7 +4,7 @@ and pickle finds these classes here when a checkpointed run is loaded."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 from stable_baselines3 import DQN, PPO
@@ -83,19 +83,64 @@ class TrialVecEnv(DummyVecEnv):
 
 
 class _ModeOnce:
-    """A policy whose `set_training_mode` does its work only when the mode changes. SB3 sets
-    it before every collection, gradient step and prediction (three times per DQN step), and
-    each walks every module; the policy and its modules always change mode together, so a
-    policy already in the mode has every module in it."""
+    """A policy that walks its modules once, not on every call: `set_training_mode` does its
+    work only when the mode changes, over the modules walked when the policy was built, and
+    `parameters()` yields the parameters walked then.
+
+    SB3 sets the mode before every collection, gradient step and prediction (three times per
+    DQN step), and clips the gradient over `policy.parameters()` at every gradient step; each
+    walk visits every module through generators (on a DQN step a tenth of the time). The
+    policy and its modules always change mode together, so a policy already in the mode has
+    every module in it; and SB3 adds no module or parameter to a policy once it is built, so
+    the walk's result is the same each time (the same objects, in the same order). The walk is
+    not pickled: a loaded policy walks again on first use (`_walked` survives pickling, so
+    that it is known to be built)."""
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        self._walked = True  # built: the walk may be cached from now on
+
+    def _walk(self) -> tuple[tuple, tuple]:
+        """(the modules a mode change sets, every parameter), walked once per process."""
+        walk = self.__dict__.get("_walk_cache")
+        if walk is None:
+            walk = (self._mode_modules(), tuple(super().parameters()))
+            self.__dict__["_walk_cache"] = walk  # not through Module.__setattr__
+        return walk
+
+    def _mode_modules(self) -> tuple:
+        """The modules whose `training` flag the policy's `set_training_mode` sets."""
+        return tuple(self.modules())
 
     def set_training_mode(self, mode: bool) -> None:
-        if mode != self.training:
+        if mode == self.training:
+            return
+        if not self.__dict__.get("_walked"):
             super().set_training_mode(mode)
+            return
+        for module in self._walk()[0]:  # Module.__setattr__ would store it there too
+            module.__dict__["training"] = mode
+
+    def parameters(self, recurse: bool = True) -> Iterator[Any]:
+        if not (recurse and self.__dict__.get("_walked")):
+            return super().parameters(recurse)
+        return iter(self._walk()[1])
+
+    def __getstate__(self) -> dict:
+        state = super().__getstate__()
+        state = dict(state)
+        state.pop("_walk_cache", None)
+        return state
 
 
 class QPolicy(_ModeOnce, DQNPolicy):
-    """DQN's MLP policy (SB3's `MlpPolicy`), switching modes only when they change."""
+    """DQN's MLP policy (SB3's `MlpPolicy`), walking its modules once."""
+
+    def _mode_modules(self) -> tuple:
+        # SB3's DQNPolicy.set_training_mode sets its own flag and the online network's
+        # (the target network stays in evaluation mode)
+        return (self, *self.q_net.modules())
 
 
 class ActorCritic(_ModeOnce, ActorCriticPolicy):
-    """PPO's MLP policy (SB3's `MlpPolicy`), switching modes only when they change."""
+    """PPO's MLP policy (SB3's `MlpPolicy`), walking its modules once."""

@@ -350,8 +350,8 @@ def _bounds(world: World) -> tuple[np.ndarray, np.ndarray]:
 def _build_model(parts: Any, spec: SB3, env: Any, seed: int) -> Any:
     """The SB3 model of `spec` on `env` (a trial env, in `parts.TrialVecEnv`, or a VecEnv of
     our own), seeded, with a silent logger set once. The policies are SB3's MLP policies
-    (`parts.QPolicy`, `parts.ActorCritic`: the same networks, a mode switch only when it
-    changes)."""
+    (`parts.QPolicy`, `parts.ActorCritic`: the same networks, walking their modules once
+    instead of at every mode change and gradient clip)."""
     common = {"gamma": spec.gamma, "seed": seed, "verbose": 0, "device": "cpu",
               "policy_kwargs": {"net_arch": list(spec.hidden)}}
     if spec.learning_rate is not None:
