@@ -348,14 +348,16 @@ def _grown_tree(samples: _Samples, random_state: int):
     sees the strings, only those codes, so it is the same tree, with the same `classes_`.
     On the fetch world's ~1,000 refits of a few thousand samples this is a quarter of
     their time (`tests/test_plan_learned.py` checks the trees are the same)."""
-    from sklearn.tree import DecisionTreeClassifier  # sklearn on first use only
+    from sklearn import config_context  # sklearn on first use only
+    from sklearn.tree import DecisionTreeClassifier
 
     x, classes, codes, weight = samples.encoded()
     tree = DecisionTreeClassifier(random_state=random_state)
     if not np.isfinite(x).all():
         return tree.fit(x, classes[codes], sample_weight=weight)
-    tree.fit(np.ascontiguousarray(x, dtype=np.float32), codes, sample_weight=weight,
-             check_input=False)
+    with config_context(skip_parameter_validation=True):  # the defaults, and an int seed
+        tree.fit(np.ascontiguousarray(x, dtype=np.float32), codes, sample_weight=weight,
+                 check_input=False)
     tree.classes_ = classes
     return tree
 
