@@ -113,3 +113,34 @@ def test_the_costliest_cells_start_first_and_the_order_changes_no_record(tmp_pat
         for cell in batch.cells:
             alone = execute(cell)
             assert strip(store.record(cell.run_id).trials) == strip(alone.records)
+
+
+def test_a_cell_runs_with_fewer_full_collections_and_the_same_records():
+    """While a cell runs the oldest generation is collected less often (`execute`), and the
+    thresholds are the caller's again after it, also after a cell that fails; the records are
+    those of the cell run under Python's default thresholds."""
+    import gc
+
+    from hierarl.experiments.engine import _FULL_COLLECTION_EVERY, execute
+    from hierarl.experiments.spec import ExperimentSpec, expand
+    from hierarl.experiments.store import _without_wall
+
+    cell = expand(ExperimentSpec.model_validate({
+        "name": "gc", "trials": 20, "seeds": 1, "max_steps": 200, "world": {"kind": "gripper"},
+        "agents": {"planner": {"kind": "planner", "mode": "learned"}}}))[0]
+    seen: list[tuple[int, int, int]] = []
+
+    class _Watching:
+        run_id, label, seed = "watching", "watching", 0
+
+        def execute(self, records, keep):
+            seen.append(gc.get_threshold())
+            raise RuntimeError("fails inside")
+
+    before = gc.get_threshold()
+    assert execute(_Watching()).failed
+    assert seen == [(before[0], before[1], max(before[2], _FULL_COLLECTION_EVERY))]
+    assert gc.get_threshold() == before
+    reference: list[dict] = []
+    cell.execute(reference, False)
+    assert _without_wall(execute(cell).records) == _without_wall(reference)

@@ -25,6 +25,7 @@ made before, and the others go on. A long cell can do better than rerun: one tha
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import socket
 import threading
@@ -141,7 +142,8 @@ def execute(cell: Cell, keep: bool = False, progress: Progress | None = None) ->
     records: list[dict] = []
     options = {"progress": progress} if progress is not None else {}
     try:
-        summary, trained = cell.execute(records, keep, **options)
+        with _fewer_full_collections():
+            summary, trained = cell.execute(records, keep, **options)
         return RunOutcome(cell.run_id, cell.label, records, summary,
                           wall_seconds=time.perf_counter() - t0, seed=_seed_index(cell),
                           trained=trained, cpu_seconds=time.process_time() - c0)
@@ -151,6 +153,27 @@ def execute(cell: Cell, keep: bool = False, progress: Progress | None = None) ->
         return RunOutcome(cell.run_id, cell.label, records, None, error=error,
                           wall_seconds=time.perf_counter() - t0, seed=_seed_index(cell),
                           cpu_seconds=time.process_time() - c0)
+
+
+_FULL_COLLECTION_EVERY = 100
+"""While a cell runs, the garbage collector's oldest generation is collected after this many
+collections of the middle one (Python's default: 10)."""
+
+
+@contextlib.contextmanager
+def _fewer_full_collections() -> Iterator[None]:
+    """A tenth of Python's full garbage collections while a cell runs, the thresholds as they
+    were after it. A full collection walks every object in the process, and a worker holds
+    millions (numpy, scikit-learn, numba, torch, the planners' memos): on a plan-learned run
+    of the fetch world its few full collections were ~0.6 of ~9 CPU-s. What a cell computes
+    does not depend on when garbage is collected; only cyclic garbage waits longer (the young
+    generations are collected as before)."""
+    before = gc.get_threshold()
+    gc.set_threshold(before[0], before[1], max(before[2], _FULL_COLLECTION_EVERY))
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
 
 
 def _seed_index(cell: Cell) -> Any:
