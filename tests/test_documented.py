@@ -71,3 +71,37 @@ def test_wall_clock_fields_are_what_is_left_out():
 def test_the_command_measures_the_stored_data_again(table, tmp_path):
     fresh = table.run(tmp_path / "out")
     assert without_wall_clock(fresh) == without_wall_clock(table.stored())
+
+
+def _best_model_text(table: str, label: str) -> str:
+    """A flow agent's best-model test reward as the flow tables render it, from stored data."""
+    import json
+
+    stored = json.loads((ROOT / "tests" / "documented" / f"{table}.json").read_text())
+    r = stored["summary"]["agents"][label]["best_model"]["test_reward"]
+    return f"{r['mean']:.1f} ± {r['sd']:.1f} [{r['low']:.1f}, {r['high']:.1f}]"
+
+
+@pytest.mark.parametrize("row, table, labels", [
+    ("| linear | 31.26", "flow-control-ppo-1m", ("ppo-linear-negative", "ppo-linear-positive")),
+    ("| exponential | 32.96", "flow-control-ppo-1m",
+     ("ppo-exponential-negative", "ppo-exponential-positive")),
+    ("| Gaussian | 28.57", "flow-control-ppo-1m",
+     ("ppo-gaussian-negative", "ppo-gaussian-positive")),
+    ("| Gaussian negative | 13.32", "flow-control-ppo-shaping", ("ppo-gaussian-negative",)),
+    ("| with continuity penalty |", "flow-control-ppo-shaping",
+     ("ppo-gaussian-negative-continuity",)),
+    ("| with belief reward |", "flow-control-ppo-shaping", ("ppo-gaussian-negative-belief",)),
+    ("| with both |", "flow-control-ppo-shaping", ("ppo-gaussian-negative-both",)),
+    ("| curiosity-driven |", "flow-control-ppo-shaping", ("ppo-gaussian-negative-curiosity",)),
+    ("| (Table 3.2, 10 M) hyperbolic |", "flow-control-ppo-shaping", ("ppo-hyperbolic",)),
+    ("| (Table 3.2, 10 M) displacement", "flow-control-ppo-shaping", ("ppo-displacement",)),
+])
+def test_the_thesis_beside_tables_quote_the_generated_tables(row, table, labels):
+    """experiments/README.md sets the flow thesis's Tables 3.2 and 3.4 beside ours by hand;
+    each of our cells there must be the generated table's number, from its stored data."""
+    lines = [line for line in (ROOT / "experiments" / "README.md").read_text().splitlines()
+             if line.startswith(row)]
+    assert len(lines) == 1, row
+    cells = [c.strip() for c in lines[0].strip("|").split("|")]
+    assert cells[-len(labels):] == [_best_model_text(table, label) for label in labels]
